@@ -1,0 +1,1 @@
+"""robodiag first-party plugin: health."""

@@ -1,0 +1,1 @@
+"""Entry-point module: importing it registers the io plugin's stages and components."""

@@ -1,0 +1,1 @@
+"""Built-in stages of the core: plugin listing and the run leaderboard."""

@@ -1,0 +1,59 @@
+"""What the runner hands a stage besides its inputs and config: progress and logging."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TypeVar
+
+T = TypeVar("T")
+
+
+@dataclass
+class StageContext:
+    """Run-time services for a stage; a stage never does its own tracking or file I/O.
+
+    Attributes:
+        stage: canonical stage name in the pipeline (``detect``).
+        plugin: registered stage plugin name (``spc.detect``).
+        run_dir: the Hydra run directory (read-only for stages; the runner writes there).
+        quiet: suppress progress output.
+    """
+
+    stage: str
+    plugin: str
+    run_dir: Path
+    quiet: bool = False
+    messages: list[str] = field(default_factory=list)
+
+    def progress(
+        self, items: Iterable[T], total: int | None = None, description: str = ""
+    ) -> Iterator[T]:
+        """Yield `items`, drawing a progress bar on stderr for long work."""
+        if total is None and hasattr(items, "__len__"):
+            total = len(items)  # type: ignore[arg-type]
+        if self.quiet or not sys.stderr.isatty():
+            start = time.perf_counter()
+            count = 0
+            for count, item in enumerate(items, 1):
+                yield item
+            if not self.quiet and count:
+                took = time.perf_counter() - start
+                print(f"  {description or self.stage}: {count} done in {took:.1f} s", file=sys.stderr)
+            return
+        from rich.progress import Progress
+
+        with Progress(transient=True) as bar:
+            task = bar.add_task(description or self.stage, total=total)
+            for item in items:
+                yield item
+                bar.advance(task)
+
+    def log(self, message: str) -> None:
+        """A line for the user; kept in the stage's log artifact."""
+        self.messages.append(message)
+        if not self.quiet:
+            print(f"  [{self.stage}] {message}", file=sys.stderr)

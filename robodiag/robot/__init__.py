@@ -1,0 +1,1 @@
+"""Robot model: one description -> Pinocchio model and MuJoCo model."""
