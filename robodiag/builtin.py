@@ -1,1 +1,78 @@
-"""Built-in stages of the core: plugin listing and the run leaderboard."""
+"""Built-in stages of the core: the plugin listing and the leaderboard of tracked runs."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from omegaconf import DictConfig
+
+from robodiag.context import StageContext
+from robodiag.registry import KINDS, describe, stage
+
+
+@stage("core.plugins", cache=False)
+def list_plugins(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
+    """Every registered plugin by kind, with its parameters."""
+    listing = describe()
+    lines = []
+    for kind in KINDS:
+        entries = listing.get(kind, [])
+        lines.append(f"{kind} ({KINDS[kind]}): {len(entries)}")
+        for name, params, doc in entries:
+            lines.append(f"  {name:<28} {doc}")
+            if params:
+                lines.append(f"  {'':<28}   {params}")
+    counts = {kind: len(listing.get(kind, [])) for kind in KINDS}
+    return {"text": "\n".join(lines), "summary": {"plugins": counts}}
+
+
+def _leaderboard_rows(runs: Any, metric: str | None) -> tuple[list[str], list[list[str]]]:
+    metric_names = sorted({m for r in runs for m in r.data.metrics if m != "seconds"})
+    if metric:
+        metric_names = [metric] + [m for m in metric_names if m != metric]
+    metric_names = metric_names[:6]
+    header = ["run", "robot", "pipeline", "stage", "components", "status", *metric_names]
+    rows = []
+    for r in runs:
+        tags = r.data.tags
+        comps = ",".join(f"{k.split('.', 1)[1]}={v}" for k, v in sorted(tags.items())
+                         if k.startswith("component."))
+        values = [r.data.metrics.get(m) for m in metric_names]
+        rows.append([
+            r.info.run_id[:8], tags.get("robot", ""), tags.get("pipeline", ""),
+            tags.get("stage", ""), comps, r.info.status,
+            *("" if v is None else f"{v:.4g}" for v in values),
+        ])
+    return header, rows
+
+
+@stage("core.compare", config=("tracking", "compare"), cache=False)
+def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
+    """Leaderboard of tracked stage runs, filterable by robot, stage and pipeline."""
+    from robodiag.tracking import _retry, prepare_store
+
+    if cfg.tracking.backend == "none":
+        from robodiag.errors import ConfigError
+
+        raise ConfigError("+stage=compare reads the tracking store: use tracking=sqlite or server")
+    from mlflow.tracking import MlflowClient
+
+    uri, exp_id = prepare_store(cfg.tracking)
+    client = MlflowClient(tracking_uri=uri)
+    filters = ["tags.`robodiag.kind` = 'stage'", "tags.`robodiag.computed` = 'true'"]
+    for key in ("robot", "stage", "pipeline"):
+        value = cfg.compare.get(key)
+        if value:
+            filters.append(f"tags.{key} = '{value}'")
+    order = [f"metrics.{cfg.compare.metric} DESC"] if cfg.compare.metric else []
+    runs = _retry(client.search_runs, [exp_id], " and ".join(filters),
+                  max_results=int(cfg.compare.max_runs),
+                  order_by=order + ["attributes.start_time DESC"])
+    header, rows = _leaderboard_rows(runs, cfg.compare.metric)
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)] if rows else []
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths))] if rows else []
+    lines += ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)) for row in rows]
+    text = "\n".join(lines) if rows else "no tracked runs match (compare.robot / compare.stage)"
+    table = [dict(zip(header, row)) for row in rows]
+    return {"text": text, "files": {"leaderboard.json": table},
+            "summary": {"leaderboard_runs": len(rows)}}

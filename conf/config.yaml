@@ -1,0 +1,24 @@
+# robodiag root config. `robot` and `stage` are not in the defaults: add them with
+# `+robot=<name> +stage=<name>`. Each swappable part is a config group.
+defaults:
+  - robodiag_schema
+  - pipeline: none
+  - tracking: sqlite
+  - _self_
+
+force: false          # recompute stage results even when a finished run has the same fingerprint
+fail_on_fault: false  # exit code 3 when a judging stage detects a fault
+quiet: false
+seed: 0
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d_%H-%M-%S-%f}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S-%f}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
+  callbacks:
+    robodiag_store:
+      _target_: robodiag.tracking.MultirunStoreSetup

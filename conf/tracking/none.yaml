@@ -1,0 +1,3 @@
+# No tracking: nothing is logged and no result is reused.
+backend: none
+experiment: robodiag

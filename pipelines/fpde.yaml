@@ -1,0 +1,8 @@
+# FPDE (paper 000): bounds generator, interval filter, component-based reasoning, fault report.
+name: fpde
+description: model-based fault detection and isolation (First Priority Diagnostic Engine)
+stages:
+  acquire: sim.acquire
+  baseline: fpde.bounds
+  detect: fpde.detect
+  report: fpde.report

@@ -1,0 +1,151 @@
+"""Artifact files: Recordings and bundles, written atomically and read without pickles.
+
+A *bundle* is a dict whose leaves are numpy arrays or JSON values. It is stored as one NPZ: the
+arrays under their '/'-joined key paths and the JSON part under ``__json__``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import DataError
+from robodiag.recording import Recording
+
+BUNDLE_VERSION = 1
+RECORDING_TYPE = "recording"
+
+
+def suffix(type_name: str) -> str:
+    return ".rec.npz" if type_name == RECORDING_TYPE else ".npz"
+
+
+def check_type(name: str, type_name: str, value: Any, stage: str) -> None:
+    """Raise if `value` cannot be stored as artifact `name` of type `type_name`."""
+    if type_name == RECORDING_TYPE:
+        if not isinstance(value, Recording):
+            raise TypeError(
+                f"stage '{stage}' made artifact '{name}' as {type(value).__name__}, "
+                "declared type is recording"
+            )
+    elif not isinstance(value, dict):
+        raise TypeError(
+            f"stage '{stage}' made artifact '{name}' as {type(value).__name__}; "
+            f"bundle type '{type_name}' must be a dict"
+        )
+
+
+def _split(value: Any, prefix: str, arrays: dict[str, np.ndarray]) -> Any:
+    """JSON part of `value`; arrays are moved to `arrays` and replaced by a reference."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "O":
+            value = value.astype(str)
+        arrays[prefix] = value
+        return {"__array__": prefix}
+    if isinstance(value, dict):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str) or "/" in key:
+                raise TypeError(f"bundle key {key!r} at '{prefix}' must be a str without '/'")
+            out[key] = _split(item, f"{prefix}/{key}" if prefix else key, arrays)
+        return out
+    if isinstance(value, (list, tuple)):
+        return [_split(item, f"{prefix}/{i}", arrays) for i, item in enumerate(value)]
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    raise TypeError(f"bundle value at '{prefix}' has unsupported type {type(value).__name__}")
+
+
+def _join(value: Any, arrays: dict[str, np.ndarray]) -> Any:
+    if isinstance(value, dict):
+        if set(value) == {"__array__"}:
+            return arrays[value["__array__"]]
+        return {k: _join(v, arrays) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_join(v, arrays) for v in value]
+    return value
+
+
+def _atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save(value: Any, type_name: str, directory: Path, name: str) -> Path:
+    """Write artifact `name` of `type_name` into `directory`; return its path."""
+    path = directory / f"{name}{suffix(type_name)}"
+    if type_name == RECORDING_TYPE:
+        return value.save(path)
+    arrays: dict[str, np.ndarray] = {}
+    body = _split(value, "", arrays)
+    header = {"bundle_version": BUNDLE_VERSION, "type": type_name, "body": body}
+    arrays["__json__"] = np.array(json.dumps(header))
+    _atomic_savez(path, arrays)
+    return path
+
+
+def load(path: Path, type_name: str) -> Any:
+    """Read an artifact written by `save`, checking its declared type."""
+    if type_name == RECORDING_TYPE:
+        return Recording.load(path)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+        header = json.loads(str(arrays.pop("__json__")))
+    except FileNotFoundError:
+        raise DataError(f"artifact '{path}' does not exist") from None
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise DataError(f"artifact '{path}' is corrupt ({exc}); rerun with force=true") from None
+    if header.get("type") != type_name:
+        raise DataError(
+            f"artifact '{path}' is a '{header.get('type')}', expected '{type_name}'"
+        )
+    return _join(header["body"], arrays)
+
+
+def write_file(directory: Path, filename: str, value: Any) -> Path:
+    """Write a stage's report file atomically: Figure -> PNG, str, bytes, or JSON-able."""
+    path = directory / filename
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        if hasattr(value, "savefig"):
+            value.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=110)
+            import matplotlib.pyplot as plt
+
+            plt.close(value)
+        elif isinstance(value, bytes):
+            Path(tmp).write_bytes(value)
+        elif isinstance(value, str):
+            Path(tmp).write_text(value)
+        else:
+            Path(tmp).write_text(json.dumps(value, indent=2, default=_json_default))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"{type(obj).__name__} is not JSON serialisable")

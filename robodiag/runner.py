@@ -1,0 +1,263 @@
+"""The DAG runner: plans the stages, runs or reuses each, tracks it, writes summary.json.
+
+Cross-cutting work lives here, not in stages: fingerprints and reuse, atomic artifact files,
+MLflow runs (FAILED on error), timing and the human summary.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from robodiag import artifacts
+from robodiag.context import StageContext
+from robodiag.errors import BadInput, RobodiagError
+from robodiag.fingerprint import code_version, fingerprint
+from robodiag.pipeline import PlannedStage, plan, stage_map
+
+RESERVED_OUTPUTS = {"metrics", "summary", "files", "text"}
+
+
+class StageFailed(RobodiagError):
+    """A stage raised an exception that is not bad input: a bug, exit code 1."""
+
+    exit_code = 1
+
+
+class FaultDetected(RobodiagError):
+    """`fail_on_fault=true` and a judging stage found a fault: exit code 3."""
+
+    exit_code = 3
+
+
+def _component_tags(cfg: DictConfig) -> dict[str, str]:
+    tags = {}
+    for key, node in cfg.items():
+        if isinstance(node, DictConfig) and isinstance(node.get("name"), str) and key not in (
+            "robot", "pipeline", "tracking"
+        ):
+            tags[f"component.{key}"] = node.get("name")
+    return tags
+
+
+def _flat_params(cfg: DictConfig) -> dict[str, str]:
+    container = OmegaConf.to_container(cfg, resolve=True)
+    flat: dict[str, str] = {}
+
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict) and value:
+            for k, v in value.items():
+                walk(f"{prefix}.{k}" if prefix else str(k), v)
+        else:
+            flat[prefix] = json.dumps(value) if not isinstance(value, str) else value
+
+    walk("", container)
+    return flat
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=artifacts._json_default))
+    os.replace(tmp, path)
+
+
+def _stage_config(cfg: DictConfig, keys: tuple[str, ...]) -> DictConfig:
+    node = OmegaConf.masked_copy(cfg, [k for k in keys if k in cfg])
+    OmegaConf.resolve(node)
+    return node
+
+
+class Runner:
+    """Runs one pipeline execution for a composed, validated config."""
+
+    def __init__(self, cfg: DictConfig, run_dir: Path) -> None:
+        self.cfg = cfg
+        self.run_dir = run_dir
+        self.quiet = bool(cfg.get("quiet", False))
+        pipeline = cfg.pipeline
+        self.pipeline_name = str(pipeline.name)
+        self.target = str(cfg.stage)
+        stages = stage_map(pipeline.get("stages") or {}, self.pipeline_name)
+        self.order: list[PlannedStage] = plan(stages, self.target, self.pipeline_name)
+        robot = cfg.get("robot")
+        self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
+
+    def execute(self) -> dict[str, Any]:
+        """Run the planned stages; return the summary (also written to summary.json)."""
+        from robodiag.tracking import make_tracker
+
+        # The plugin listing must stay fast: it never opens the store.
+        tracking = {"backend": "none"} if self.target == "plugins" else self.cfg.tracking
+        tracker = make_tracker(tracking)
+        summary: dict[str, Any] = {
+            "robot": self.robot,
+            "pipeline": self.pipeline_name,
+            "stage": self.target,
+            "status": "running",
+            "run_dir": str(self.run_dir),
+            "code_version": code_version(),
+            "tracking_uri": tracker.uri,
+            "run_ids": {},
+            "stages": {},
+        }
+        base_tags = {
+            "robot": self.robot,
+            "pipeline": self.pipeline_name,
+            "stage": self.target,
+            "code_version": code_version(),
+            **_component_tags(self.cfg),
+        }
+        parent = tracker.start_parent(
+            f"{self.robot}/{self.pipeline_name}/{self.target}",
+            {**base_tags, "robodiag.kind": "pipeline"},
+            _flat_params(self.cfg),
+            OmegaConf.to_yaml(self.cfg, resolve=True),
+        )
+        summary["run_ids"]["parent"] = parent
+        produced: dict[str, Any] = {}
+        fingerprints: dict[str, str] = {}
+        try:
+            for ps in self.order:
+                self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary)
+        except BaseException as exc:
+            tracker.end(parent, "FAILED")
+            summary["status"] = "failed"
+            summary["error"] = f"{type(exc).__name__}: {exc}"
+            _write_json(self.run_dir / "summary.json", summary)
+            raise
+        tracker.end(parent, "FINISHED")
+        summary["status"] = "finished"
+        _write_json(self.run_dir / "summary.json", summary)
+        self._print_summary(summary)
+        if self.cfg.get("fail_on_fault") and summary.get("fault_detected"):
+            raise FaultDetected(f"fault detected by stage '{self.target}' (fail_on_fault=true)")
+        return summary
+
+    # ------------------------------------------------------------------ stages
+    def _run_stage(self, ps: PlannedStage, tracker: Any, base_tags: dict[str, str],
+                   produced: dict[str, Any], fingerprints: dict[str, str],
+                   summary: dict[str, Any]) -> None:
+        sd = ps.definition
+        stage_cfg = _stage_config(self.cfg, sd.config)
+        inputs = {name: produced[name] for name in sd.needs}
+        fp = fingerprint(
+            sd.name,
+            OmegaConf.to_container(stage_cfg, resolve=True),
+            {name: fingerprints[name] for name in sd.needs},
+        )
+        stage_dir = self.run_dir / "stages" / ps.name
+        tags = {**base_tags, "stage": ps.name, "plugin": sd.name, "fingerprint": fp,
+                "robodiag.kind": "stage"}
+        started = time.perf_counter()
+        reuse = None
+        if sd.cache and not self.cfg.get("force", False):
+            reuse = tracker.find_result(fp, stage_dir / ".reused")
+        run_id = tracker.start_stage(ps.name, tags)
+        info: dict[str, Any] = {"plugin": sd.name, "fingerprint": fp, "run_id": run_id}
+        try:
+            if reuse is not None:
+                source_run, local = reuse
+                outputs = {
+                    name: artifacts.load(local / f"{name}{artifacts.suffix(t)}", t)
+                    for name, t in sd.makes.items()
+                }
+                stage_summary = json.loads((local / "summary.json").read_text()) if (
+                    local / "summary.json").is_file() else {}
+                info["reused_from"] = source_run
+                tracker.log_stage(run_id, {}, None, {"reused_from": source_run})
+                self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")
+            else:
+                outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir)
+                seconds = time.perf_counter() - started
+                metrics = {**outputs.get("metrics", {}), "seconds": seconds}
+                tracker.log_stage(run_id, metrics, stage_dir / "files")
+                tracker.log_stage(run_id, {}, stage_dir / "logged", {"robodiag.computed": "true"})
+        except BaseException:
+            tracker.end(run_id, "FAILED")
+            raise
+        tracker.end(run_id, "FINISHED")
+        info["seconds"] = round(time.perf_counter() - started, 3)
+        info["reused"] = reuse is not None
+        summary["stages"][ps.name] = info
+        summary["run_ids"][ps.name] = run_id
+        summary.update(stage_summary)
+        for name in sd.makes:
+            produced[name] = outputs[name]
+            fingerprints[name] = fp
+
+    def _compute(self, ps: PlannedStage, inputs: dict[str, Any], stage_cfg: DictConfig,
+                 stage_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+        sd = ps.definition
+        ctx = StageContext(stage=ps.name, plugin=sd.name, run_dir=self.run_dir, quiet=self.quiet)
+        self._say(f"{ps.name}: running {sd.name}")
+        try:
+            outputs = sd.fn(inputs, stage_cfg, ctx)
+        except BadInput:
+            raise
+        except Exception as exc:
+            raise StageFailed(f"stage '{ps.name}' ({sd.name}) failed: {type(exc).__name__}: {exc}"
+                              ) from exc
+        if not isinstance(outputs, dict):
+            raise StageFailed(f"stage '{ps.name}' ({sd.name}) returned {type(outputs).__name__}, "
+                              "not a dict")
+        missing = [name for name in sd.makes if name not in outputs]
+        unknown = [k for k in outputs if k not in sd.makes and k not in RESERVED_OUTPUTS]
+        if missing or unknown:
+            raise StageFailed(f"stage '{ps.name}' ({sd.name}): missing outputs {missing}, "
+                              f"undeclared outputs {unknown}")
+        stage_summary = dict(outputs.get("summary", {}))
+        if sd.judges and "fault_detected" not in stage_summary:
+            raise StageFailed(f"stage '{ps.name}' ({sd.name}) judges a robot but did not set "
+                              "summary['fault_detected']")
+        # Write everything into a temporary directory, then rename it: a failed stage leaves
+        # nothing that a later run would trust.
+        tmp = stage_dir.with_name(f".{stage_dir.name}.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        try:
+            logged = tmp / "logged" / "artifacts"
+            for name, type_name in sd.makes.items():
+                artifacts.check_type(name, type_name, outputs[name], sd.name)
+                artifacts.save(outputs[name], type_name, logged, name)
+            logged.mkdir(parents=True, exist_ok=True)
+            _write_json(logged / "summary.json", stage_summary)
+            for filename, value in outputs.get("files", {}).items():
+                artifacts.write_file(tmp / "files", filename, value)
+            if outputs.get("text"):
+                artifacts.write_file(tmp / "files", "output.txt", str(outputs["text"]))
+            (tmp / "files").mkdir(parents=True, exist_ok=True)
+            if stage_dir.exists():
+                shutil.rmtree(stage_dir)
+            os.replace(tmp, stage_dir)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        if outputs.get("text") and not self.quiet:
+            print(str(outputs["text"]))
+        return outputs, stage_summary
+
+    # ----------------------------------------------------------------- output
+    def _say(self, message: str) -> None:
+        if not self.quiet:
+            print(f"robodiag: {message}", file=sys.stderr)
+
+    def _print_summary(self, summary: dict[str, Any]) -> None:
+        if self.quiet:
+            return
+        skip = {"run_ids", "stages", "run_dir", "code_version", "tracking_uri"}
+        headline = {k: v for k, v in summary.items() if k not in skip}
+        parts = []
+        for key, value in headline.items():
+            if isinstance(value, float):
+                value = f"{value:.4g}"
+            elif isinstance(value, (dict, list)):
+                continue
+            parts.append(f"{key}={value}")
+        print("robodiag: " + "  ".join(parts))
+        print(f"robodiag: summary {self.run_dir / 'summary.json'}")

@@ -1,0 +1,100 @@
+"""Structured-config schemas, registered in Hydra's ConfigStore, and the pipeline group.
+
+The root schema types every top-level key, so a typo'd or mistyped key is an error. Component
+groups (`bounds`, `rules`, `fuzzy`, ...) are `{name: <registered>, <param>: ...}` nodes whose
+parameters are checked against the registered component's signature (robodiag.validate).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from omegaconf import MISSING, OmegaConf
+
+from robodiag.paths import pipelines_dir
+
+#: Config groups whose node names a registered component: group -> registry kind.
+COMPONENT_GROUPS: dict[str, str] = {
+    "bounds": "bounds",
+    "filter": "filter",
+    "reaction": "reaction",
+    "preprocess": "preprocess",
+    "projection": "projection",
+    "chart": "chart",
+    "rules": "rules",
+    "fuzzy": "fuzzy",
+    "classifier": "classifier",
+    "features": "features",
+}
+
+
+@dataclass
+class TrackingSchema:
+    backend: str = "sqlite"  # sqlite | server | none
+    path: str = "outputs/mlflow.db"
+    artifacts: Optional[str] = None
+    uri: Optional[str] = None
+    experiment: str = "robodiag"
+
+
+@dataclass
+class PipelineSchema:
+    name: str = MISSING
+    description: str = ""
+    stages: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class CompareSchema:
+    robot: Optional[str] = None
+    stage: Optional[str] = None
+    pipeline: Optional[str] = None
+    metric: Optional[str] = None
+    max_runs: int = 20
+
+
+@dataclass
+class RobodiagSchema:
+    robot: Any = None
+    stage: Optional[str] = None
+    pipeline: PipelineSchema = field(default_factory=PipelineSchema)
+    tracking: TrackingSchema = field(default_factory=TrackingSchema)
+    compare: CompareSchema = field(default_factory=CompareSchema)
+    force: bool = False
+    fail_on_fault: bool = False
+    quiet: bool = False
+    seed: int = 0
+    # groups owned by plugins; their content is validated by the plugin's schema or registry
+    task: Any = None
+    sensors: Any = None
+    fault: Any = None
+    acquire: Any = None
+    data: Any = None
+    bounds: Any = None
+    filter: Any = None
+    reaction: Any = None
+    fpde: Any = None
+    preprocess: Any = None
+    projection: Any = None
+    chart: Any = None
+    rules: Any = None
+    spc: Any = None
+    fuzzy: Any = None
+    health: Any = None
+    classifier: Any = None
+    features: Any = None
+    evaluate: Any = None
+
+
+def register_configs() -> None:
+    """Store the schemas and every shipped pipeline (group `pipeline`) in the ConfigStore."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    cs.store(name="robodiag_schema", node=RobodiagSchema)
+    cs.store(group="tracking", name="tracking_schema", node=TrackingSchema)
+    cs.store(group="pipeline", name="none", node=PipelineSchema(name="none"))
+    for path in sorted(pipelines_dir().glob("*.yaml")):
+        node = OmegaConf.load(path)
+        cs.store(group="pipeline", name=path.stem, node=node)

@@ -1,0 +1,94 @@
+"""Checks of the command line and of the composed config, before anything runs."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from robodiag import registry
+from robodiag.errors import ConfigError
+from robodiag.schema import COMPONENT_GROUPS
+
+#: Keys through which Hydra or OmegaConf could import and call arbitrary code.
+FORBIDDEN_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_")
+
+#: Stages that need no robot.
+ROBOTLESS_STAGES = ("plugins", "compare")
+
+
+def check_argv(argv: Sequence[str]) -> None:
+    """Refuse overrides that could make Hydra import a callable (`_target_`, callbacks)."""
+    for arg in argv:
+        key = arg.split("=", 1)[0].lstrip("+~")
+        parts = key.split(".")
+        if any(p in FORBIDDEN_KEYS for p in parts) or key.startswith("hydra.callbacks") or (
+            key.startswith("hydra/callbacks")
+        ):
+            raise ConfigError(
+                f"override '{arg}' is refused: components are chosen by registered name "
+                "(e.g. classifier=svm_ovo), never by _target_ or hydra.callbacks"
+            )
+
+
+def scan_forbidden(node: Any, path: str = "") -> None:
+    """Raise if any key of the composed config is `_target_`-like."""
+    if isinstance(node, DictConfig):
+        for key in node.keys():
+            where = f"{path}.{key}" if path else str(key)
+            if key in FORBIDDEN_KEYS:
+                raise ConfigError(
+                    f"config key '{where}' is refused: components are chosen by registered "
+                    "name, never by _target_"
+                )
+            scan_forbidden(node._get_node(key), where)
+    elif isinstance(node, ListConfig):
+        for i, item in enumerate(node._iter_ex(resolve=False)):
+            scan_forbidden(item, f"{path}[{i}]")
+
+
+def group_options(group: str) -> list[str]:
+    """Options of a config group, from every search path (including --config-dir)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    gh = GlobalHydra.instance()
+    if not gh.is_initialized():
+        return []
+    return sorted(
+        o for o in gh.config_loader().get_group_options(group) if not o.endswith("_schema")
+    )
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Validate a composed config: robot and stage chosen, no forbidden keys, components known."""
+    scan_forbidden(cfg)
+    stage = cfg.get("stage")
+    if not stage:
+        raise ConfigError(
+            f"no stage chosen: add +stage=<name>; choices: {', '.join(group_options('stage'))}"
+        )
+    robot = cfg.get("robot")
+    if stage not in ROBOTLESS_STAGES and not isinstance(robot, DictConfig):
+        choices = ", ".join(group_options("robot")) or "none installed"
+        if robot is not None:
+            raise ConfigError(f"unknown robot '{robot}'; choices: {choices} (+robot=<name>)")
+        raise ConfigError(f"no robot chosen: add +robot=<name>; choices: {choices}")
+    stages = cfg.pipeline.get("stages") or {}
+    if stage not in ROBOTLESS_STAGES and stage not in stages:
+        raise ConfigError(
+            f"pipeline '{cfg.pipeline.name}' has no stage '{stage}'; its stages: "
+            f"{', '.join(stages) or 'none'} (choose another stage or pipeline=...)"
+        )
+    for group, kind in COMPONENT_GROUPS.items():
+        node = cfg.get(group)
+        if node is None:
+            continue
+        if not isinstance(node, DictConfig) or not isinstance(node.get("name"), str):
+            raise ConfigError(
+                f"config group '{group}' must be {{name: <registered {kind}>, ...}}; "
+                f"registered: {', '.join(registry.names(kind)) or 'none'}"
+            )
+        params = OmegaConf.to_container(node, resolve=True)
+        name = params.pop("name")
+        registry.check_params(kind, name, params, where=f"'{group}'")
