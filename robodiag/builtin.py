@@ -69,10 +69,11 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
                   max_results=int(cfg.compare.max_runs),
                   order_by=order + ["attributes.start_time DESC"])
     header, rows = _leaderboard_rows(runs, cfg.compare.metric)
-    widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)] if rows else []
-    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths))] if rows else []
-    lines += ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)) for row in rows]
+    columns = zip(header, *rows, strict=True)
+    widths = [max(len(str(x)) for x in col) for col in columns] if rows else []
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True))] if rows else []
+    lines += ["  ".join(str(c).ljust(w) for c, w in zip(row, widths, strict=True)) for row in rows]
     text = "\n".join(lines) if rows else "no tracked runs match (compare.robot / compare.stage)"
-    table = [dict(zip(header, row)) for row in rows]
+    table = [dict(zip(header, row, strict=True)) for row in rows]
     return {"text": text, "files": {"leaderboard.json": table},
             "summary": {"leaderboard_runs": len(rows)}}

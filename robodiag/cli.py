@@ -31,9 +31,16 @@ def _one_line(exc: BaseException) -> str:
         group, _, option = exc.missing_cfg_file.rpartition("/")
         options = ", ".join(o for o in (exc.options or []) if not o.endswith("_schema"))
         if group:
-            return f"unknown {group} '{option}'; choices: {options or 'none'} (+{group}=<name>)"
+            plus = "+" if group in ("robot", "stage") else ""
+            hint = f"{plus}{group}=<name>"
+            return f"unknown {group} '{option}'; choices: {options or 'none'} ({hint})"
     text = " ".join(str(exc).split())
     cause = exc.__cause__
+    key = getattr(cause, "full_key", None)
+    if key and "not in" in str(cause):
+        from robodiag.validate import allowed_keys_hint
+
+        return f"unknown config key '{key}'; {allowed_keys_hint(key)}"
     if cause is not None and str(cause) and str(cause) not in text:
         text += " (" + " ".join(str(cause).split()) + ")"
     return text.replace("Error merging override ", "bad override ")

@@ -38,11 +38,13 @@ class StageContext:
         if self.quiet or not sys.stderr.isatty():
             start = time.perf_counter()
             count = 0
-            for count, item in enumerate(items, 1):
+            for item in items:
+                count += 1
                 yield item
             if not self.quiet and count:
                 took = time.perf_counter() - start
-                print(f"  {description or self.stage}: {count} done in {took:.1f} s", file=sys.stderr)
+                label = description or self.stage
+                print(f"  {label}: {count} done in {took:.1f} s", file=sys.stderr)
             return
         from rich.progress import Progress
 

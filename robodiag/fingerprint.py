@@ -32,7 +32,8 @@ def code_version() -> str:
 
 
 def fingerprint(plugin: str, config: Mapping[str, Any], inputs: Mapping[str, str]) -> str:
-    """Hash of a stage plugin, the code version, its resolved config and its inputs' fingerprints."""
+    """Hash of a stage plugin, the code version, its resolved config and its inputs'
+    fingerprints."""
     payload = {
         "plugin": plugin,
         "code": code_version(),

@@ -128,7 +128,8 @@ class Recording:
         """All channels of a kind, shape (cycles, samples, k), ordered by joint."""
         cols = [self.index(c.name) for c in self.of_kind(kind)]
         if not cols:
-            raise DataError(f"no channel of kind '{kind}' in {self.meta.get('source', 'recording')}")
+            source = self.meta.get("source", "recording")
+            raise DataError(f"no channel of kind '{kind}' in {source}")
         return self.data[:, :, cols]
 
     def select_cycles(self, which: np.ndarray | slice | list[int]) -> Recording:
@@ -156,7 +157,8 @@ class Recording:
         comps = sorted({c for r in recordings for c in r.truth_components})
         truth = None
         if comps:
-            truth = np.zeros((sum(r.n_cycles for r in recordings), first.n_samples, len(comps)), bool)
+            total = sum(r.n_cycles for r in recordings)
+            truth = np.zeros((total, first.n_samples, len(comps)), bool)
             row = 0
             for r in recordings:
                 for j, c in enumerate(r.truth_components):
@@ -175,7 +177,9 @@ class Recording:
         """Check shapes, dtypes, labels and finiteness; raise DataError with what and how."""
         where = self.meta.get("source", "recording")
         if self.data.ndim != 3:
-            raise DataError(f"{where}: data must be (cycles, samples, channels), got {self.data.shape}")
+            raise DataError(
+                f"{where}: data must be (cycles, samples, channels), got {self.data.shape}"
+            )
         if not np.issubdtype(self.data.dtype, np.floating):
             raise DataError(f"{where}: data must be floating point, got {self.data.dtype}")
         if self.data.shape[2] != len(self.channels):
@@ -256,7 +260,9 @@ class Recording:
         except FileNotFoundError:
             raise DataError(f"recording file '{path}' does not exist") from None
         except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
-            raise DataError(f"recording file '{path}' is corrupt or not a recording ({exc})") from None
+            raise DataError(
+                f"recording file '{path}' is corrupt or not a recording ({exc})"
+            ) from None
         version = header.get("schema_version")
         if version != SCHEMA_VERSION:
             raise DataError(

@@ -223,14 +223,17 @@ def check_params(kind: str, name: str, params: Mapping[str, Any], where: str = "
                 f"wrong type for '{key}'{place}: {value!r} is not {tname} ({kind} '{name}')"
             )
     missing = [
-        p.name for p in allowed.values() if p.default is inspect.Parameter.empty and p.name not in params
+        p.name
+        for p in allowed.values()
+        if p.default is inspect.Parameter.empty and p.name not in params
     ]
     if missing:
         raise ConfigError(f"{kind} '{name}'{place} needs parameter(s): {', '.join(missing)}")
 
 
 def create(kind: str, name: str, **params: Any) -> Any:
-    """Build the registered component `kind`/`name` with `params` (checked against its signature)."""
+    """Build the registered component `kind`/`name` with `params` (checked against its
+    signature)."""
     check_params(kind, name, params)
     return get(kind, name).obj(**params)
 

@@ -8,7 +8,7 @@ parameters are checked against the registered component's signature (robodiag.va
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 from omegaconf import MISSING, OmegaConf
 
@@ -33,8 +33,8 @@ COMPONENT_GROUPS: dict[str, str] = {
 class TrackingSchema:
     backend: str = "sqlite"  # sqlite | server | none
     path: str = "outputs/mlflow.db"
-    artifacts: Optional[str] = None
-    uri: Optional[str] = None
+    artifacts: str | None = None
+    uri: str | None = None
     experiment: str = "robodiag"
 
 
@@ -47,17 +47,17 @@ class PipelineSchema:
 
 @dataclass
 class CompareSchema:
-    robot: Optional[str] = None
-    stage: Optional[str] = None
-    pipeline: Optional[str] = None
-    metric: Optional[str] = None
+    robot: str | None = None
+    stage: str | None = None
+    pipeline: str | None = None
+    metric: str | None = None
     max_runs: int = 20
 
 
 @dataclass
 class RobodiagSchema:
     robot: Any = None
-    stage: Optional[str] = None
+    stage: str | None = None
     pipeline: PipelineSchema = field(default_factory=PipelineSchema)
     tracking: TrackingSchema = field(default_factory=TrackingSchema)
     compare: CompareSchema = field(default_factory=CompareSchema)
@@ -85,6 +85,9 @@ class RobodiagSchema:
     classifier: Any = None
     features: Any = None
     evaluate: Any = None
+    scenarios: Any = None
+    # settings of third-party plugins: ext.<plugin>.<key>
+    ext: dict[str, Any] = field(default_factory=dict)
 
 
 def register_configs() -> None:

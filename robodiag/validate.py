@@ -60,20 +60,44 @@ def group_options(group: str) -> list[str]:
     )
 
 
+def allowed_keys_hint(full_key: str) -> str:
+    """'allowed: ...' for the parent of a dotted key, when the parent has a schema."""
+    import typing
+    from dataclasses import fields
+
+    from robodiag.schema import RobodiagSchema
+
+    schema: Any = RobodiagSchema
+    for part in full_key.split(".")[:-1]:
+        field_type = typing.get_type_hints(schema).get(part)
+        if not hasattr(field_type, "__dataclass_fields__"):
+            return "check the spelling in the config file or override"
+        schema = field_type
+    return "allowed: " + ", ".join(f.name for f in fields(schema))
+
+
 def check_config(cfg: DictConfig) -> None:
     """Validate a composed config: robot and stage chosen, no forbidden keys, components known."""
+    from dataclasses import fields
+
+    from robodiag.schema import RobodiagSchema
+
     scan_forbidden(cfg)
+    known = {f.name for f in fields(RobodiagSchema)}
+    for key in cfg.keys():
+        if key not in known:
+            raise ConfigError(f"unknown config key '{key}'; {allowed_keys_hint(str(key))}")
     stage = cfg.get("stage")
-    if not stage:
-        raise ConfigError(
-            f"no stage chosen: add +stage=<name>; choices: {', '.join(group_options('stage'))}"
-        )
     robot = cfg.get("robot")
     if stage not in ROBOTLESS_STAGES and not isinstance(robot, DictConfig):
         choices = ", ".join(group_options("robot")) or "none installed"
         if robot is not None:
             raise ConfigError(f"unknown robot '{robot}'; choices: {choices} (+robot=<name>)")
         raise ConfigError(f"no robot chosen: add +robot=<name>; choices: {choices}")
+    if not stage:
+        raise ConfigError(
+            f"no stage chosen: add +stage=<name>; choices: {', '.join(group_options('stage'))}"
+        )
     stages = cfg.pipeline.get("stages") or {}
     if stage not in ROBOTLESS_STAGES and stage not in stages:
         raise ConfigError(

@@ -1,0 +1,6 @@
+name: toy
+stages:
+  acquire: toy.make
+  baseline: toy.double
+  detect: toy.judge
+  train: toy.fail

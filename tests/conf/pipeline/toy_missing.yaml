@@ -1,0 +1,3 @@
+name: toy_missing
+stages:
+  detect: toy.judge

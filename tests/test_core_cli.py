@@ -1,0 +1,72 @@
+"""The CLI: one clear line and exit 2 for bad input, never a traceback."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+CONF = str(Path(__file__).resolve().parent / "conf")
+
+
+def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    return subprocess.run([sys.executable, "-m", "robodiag", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=120)
+
+
+def assert_one_line(proc: subprocess.CompletedProcess, *fragments: str) -> None:
+    err = proc.stderr.strip()
+    assert proc.returncode == 2, (proc.returncode, err)
+    assert "Traceback" not in err
+    assert len(err.splitlines()) == 1, err
+    for fragment in fragments:
+        assert fragment in err, err
+
+
+def test_no_robot_names_the_choices(tmp_path):
+    assert_one_line(cli(cwd=tmp_path), "+robot=", "beagle2", "delta_drv90l")
+
+
+@pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (["+robot=nope", "+stage=detect"], ["unknown robot 'nope'", "beagle2"]),
+        (["+robot=toy", "+stage=nope"], ["unknown stage 'nope'", "detect", "compare"]),
+        (["+robot=toy", "+stage=detect", "nokey=1"], ["unknown config key 'nokey'", "force"]),
+        (["+robot=toy", "+stage=detect", "+nokey=1"], ["unknown config key 'nokey'"]),
+        (["+robot=toy", "+stage=detect", "tracking.nokey=1"],
+         ["unknown config key 'tracking.nokey'", "allowed: backend"]),
+        (["+robot=toy", "+stage=detect", "force=maybe"], ["force=maybe", "not a valid bool"]),
+        (["+robot=toy", "+stage=detect", "tracking=nope"], ["unknown tracking 'nope'", "sqlite"]),
+        (["+robot=toy", "+stage=detect", "rules.name=nope"], ["unknown rules 'nope'"]),
+        (["+robot=toy", "+stage=detect", "+rules._target_=os.system"], ["_target_", "refused"]),
+        (["+robot=toy", "+stage=detect", "+hydra.callbacks.x._target_=os.getcwd"],
+         ["hydra.callbacks", "refused"]),
+        (["+robot=toy", "+stage=detect", "pipeline=nope"], ["unknown pipeline 'nope'"]),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(args, fragments, tmp_path):
+    assert_one_line(cli("--config-dir", CONF, "tracking=none", *args, cwd=tmp_path), *fragments)
+
+
+def test_target_in_a_config_file_is_refused(tmp_path):
+    robot = tmp_path / "conf" / "robot"
+    robot.mkdir(parents=True)
+    (robot / "evil.yaml").write_text(
+        "# @package _global_\nrobot:\n  name: evil\n  arm:\n    _target_: os.system\n")
+    proc = cli("--config-dir", str(tmp_path / "conf"), "+robot=evil", "+stage=detect",
+               "tracking=none", cwd=tmp_path)
+    assert_one_line(proc, "robot.arm._target_", "refused")
+
+
+def test_plugin_listing_shows_kinds_and_names(tmp_path):
+    proc = cli("+stage=plugins", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    for kind in ("stage (", "fault (", "bounds (", "rules (", "fuzzy (", "classifier ("):
+        assert kind in out
+    assert "core.compare" in out and "core.plugins" in out

@@ -1,0 +1,160 @@
+"""The DAG runner with test-only plugins: order, reuse, force, failure, tracking."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import toy_plugins  # noqa: F401  (registers the toy plugins)
+from toy_plugins import calls
+
+import robodiag
+from robodiag.errors import ConfigError, DataError, PipelineError
+from robodiag.runner import FaultDetected, StageFailed
+
+CONF = str(Path(__file__).resolve().parent / "conf")
+
+
+def run(*overrides: str, tracking: list[str], run_dir: list[str]) -> dict:
+    return robodiag.run(["--config-dir", CONF, "+robot=toy", *tracking, *run_dir, *overrides])
+
+
+def mlflow_client(store: Path):
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(tracking_uri=f"sqlite:///{store / 'mlflow.db'}")
+
+
+def test_ancestors_run_once_in_order(tracking_args, run_dir_args, tmp_path):
+    calls.clear()
+    summary = run("+stage=detect", "force=true", "acquire.n=7", tracking=tracking_args,
+                  run_dir=run_dir_args)
+    assert list(summary["stages"]) == ["acquire", "baseline", "detect"]
+    assert calls == {"make": 1, "double": 1, "judge": 1}
+    assert summary["status"] == "finished"
+    assert summary["total"] == pytest.approx(2 * sum(range(7)))
+    assert summary["fault_detected"] is False
+    on_disk = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert on_disk["run_ids"] == summary["run_ids"]
+    assert (tmp_path / "run" / "stages" / "baseline" / "files" / "doubled.txt").is_file()
+
+
+def test_reuse_and_force(tracking_args, run_dir_args, store_dir):
+    calls.clear()
+    first = run("+stage=baseline", "acquire.n=11", tracking=tracking_args, run_dir=run_dir_args)
+    computed = dict(calls)
+    second = run("+stage=baseline", "acquire.n=11", tracking=tracking_args, run_dir=run_dir_args)
+    assert dict(calls) == computed, "a reused result must not be recomputed"
+    assert second["stages"]["baseline"]["reused"] is True
+    assert second["stages"]["baseline"]["reused_from"] == first["run_ids"]["baseline"]
+    assert second["stages"]["baseline"]["fingerprint"] == first["stages"]["baseline"]["fingerprint"]
+    run("+stage=baseline", "acquire.n=11", "force=true", tracking=tracking_args,
+        run_dir=run_dir_args)
+    assert calls["double"] == computed["double"] + 1 and calls["make"] == computed["make"] + 1
+    # another config value is another fingerprint: computed again
+    third = run("+stage=baseline", "acquire.n=12", tracking=tracking_args, run_dir=run_dir_args)
+    assert third["stages"]["baseline"]["reused"] is False
+    # a reused stage downstream of a changed one is recomputed (input fingerprints)
+    fourth = run("+stage=baseline", "acquire.n=11", "seed=3", tracking=tracking_args,
+                 run_dir=run_dir_args)
+    assert fourth["stages"]["acquire"]["reused"] is True
+    assert fourth["stages"]["baseline"]["reused"] is False
+
+
+def test_parent_nested_runs_and_tags(tracking_args, run_dir_args, store_dir):
+    summary = run("+stage=detect", "acquire.n=5", "force=true", tracking=tracking_args,
+                  run_dir=run_dir_args)
+    client = mlflow_client(store_dir)
+    parent = client.get_run(summary["run_ids"]["parent"])
+    assert parent.info.status == "FINISHED"
+    assert parent.data.tags["robot"] == "toy" and parent.data.tags["pipeline"] == "toy"
+    assert parent.data.tags["component.rules"] == "toy_rules"
+    assert "code_version" in parent.data.tags
+    assert parent.data.params["acquire.n"] == "5"
+    for name in ("acquire", "baseline", "detect"):
+        child = client.get_run(summary["run_ids"][name])
+        assert child.data.tags["mlflow.parentRunId"] == parent.info.run_id
+        assert child.data.tags["stage"] == name
+        assert child.data.tags["fingerprint"] == summary["stages"][name]["fingerprint"]
+        assert child.info.status == "FINISHED"
+    assert client.get_run(summary["run_ids"]["acquire"]).data.metrics["n"] == 5.0
+    arts = [a.path for a in client.list_artifacts(summary["run_ids"]["baseline"], "artifacts")]
+    assert "artifacts/doubled.npz" in arts
+
+
+def test_failing_stage_marks_runs_failed_and_leaves_nothing_trusted(
+    tracking_args, run_dir_args, store_dir, tmp_path
+):
+    with pytest.raises(StageFailed, match="toy failure"):
+        run("+stage=train", "acquire.n=3", "force=true", tracking=tracking_args,
+            run_dir=run_dir_args)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["status"] == "failed"
+    client = mlflow_client(store_dir)
+    parent = client.get_run(summary["run_ids"]["parent"])
+    assert parent.info.status == "FAILED"
+    failed = client.search_runs(
+        [parent.info.experiment_id],
+        f"tags.mlflow.parentRunId = '{parent.info.run_id}' and tags.stage = 'train'")
+    assert [r.info.status for r in failed] == ["FAILED"]
+    assert "robodiag.computed" not in failed[0].data.tags
+    assert not (tmp_path / "run" / "stages" / "train").exists()
+    assert not list((tmp_path / "run" / "stages").glob(".*tmp"))
+
+
+def test_bad_data_in_stage_is_bad_input(tracking_args, run_dir_args):
+    with pytest.raises(DataError, match="acquire.n must be >= 0"):
+        run("+stage=acquire", "acquire.n=-1", tracking=tracking_args, run_dir=run_dir_args)
+
+
+def test_fail_on_fault(tracking_args, run_dir_args):
+    summary = run("+stage=detect", "acquire.limit=1.0", tracking=tracking_args,
+                  run_dir=run_dir_args)
+    assert summary["fault_detected"] is True
+    with pytest.raises(FaultDetected):
+        run("+stage=detect", "acquire.limit=1.0", "fail_on_fault=true", tracking=tracking_args,
+            run_dir=run_dir_args)
+
+
+def test_tracking_none_logs_nothing(run_dir_args):
+    summary = robodiag.run(["--config-dir", CONF, "+robot=toy", "+stage=baseline",
+                            "tracking=none", *run_dir_args])
+    assert summary["run_ids"] == {"parent": None, "acquire": None, "baseline": None}
+
+
+@pytest.mark.parametrize(
+    ("pipeline", "message"),
+    [
+        ("toy_cycle", "cycle: detect -> acquire -> detect"),
+        ("toy_missing", "needs 'doubled' but no stage makes it"),
+        ("toy_mistyped", "needs 'numbers' as recording, but stage 'acquire' makes it as numbers"),
+    ],
+)
+def test_dag_errors_before_anything_runs(pipeline, message, run_dir_args):
+    calls.clear()
+    with pytest.raises(PipelineError, match=message):
+        robodiag.run(["--config-dir", CONF, "+robot=toy", f"pipeline={pipeline}",
+                      "+stage=detect", "tracking=none", *run_dir_args])
+    assert not calls
+
+
+def test_component_params_checked(run_dir_args):
+    base = ["--config-dir", CONF, "+robot=toy", "+stage=acquire", "tracking=none", *run_dir_args]
+    with pytest.raises(ConfigError, match="unknown parameter 'kk'.*allowed: k, z, label"):
+        robodiag.run([*base, "+rules.kk=3"])
+    with pytest.raises(ConfigError, match="wrong type for 'k'"):
+        robodiag.run([*base, "+rules.k=abc"])
+    with pytest.raises(ConfigError, match="unknown rules 'nope'; registered rules plugins:"):
+        robodiag.run([*base, "rules.name=nope"])
+
+
+def test_registry_create_checks_params():
+    from robodiag import registry
+
+    comp = registry.create("rules", "toy_rules", k=5, z=2.5)
+    assert (comp.k, comp.z) == (5, 2.5)
+    with pytest.raises(ConfigError, match="wrong type for 'z'"):
+        registry.create("rules", "toy_rules", z="x")
+    with pytest.raises(ConfigError, match="unknown plugin kind"):
+        registry.create("nokind", "x")

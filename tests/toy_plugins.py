@@ -1,0 +1,78 @@
+"""Test-only plugins that drive the core: they count their calls so tests can see reuse."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from robodiag.errors import DataError
+from robodiag.registry import component, stage
+
+calls: Counter[str] = Counter()
+
+
+@component("rules", "toy_rules")
+class ToyRules:
+    """Flags values beyond z sigma (test component)."""
+
+    def __init__(self, k: int = 3, z: float = 3.0, label: str | None = None) -> None:
+        self.k = k
+        self.z = z
+        self.label = label
+
+
+@stage("toy.make", makes={"numbers": "numbers"}, config=("acquire",))
+def make(inputs, cfg, ctx):
+    """Makes n numbers."""
+    calls["make"] += 1
+    n = int(cfg.acquire.n)
+    if n < 0:
+        raise DataError(f"acquire.n must be >= 0, got {n}")
+    return {"numbers": {"values": np.arange(n, dtype=float), "n": n},
+            "metrics": {"n": float(n)}}
+
+
+@stage("toy.double", needs={"numbers": "numbers"}, makes={"doubled": "numbers"},
+       config=("seed",))
+def double(inputs, cfg, ctx):
+    """Doubles the numbers."""
+    calls["double"] += 1
+    values = inputs["numbers"]["values"] * 2 + cfg.seed
+    return {"doubled": {"values": values, "n": int(values.size)},
+            "files": {"doubled.txt": " ".join(map(str, values))}}
+
+
+@stage("toy.judge", needs={"doubled": "numbers"}, config=("acquire",), judges=True,
+       cache=False)
+def judge(inputs, cfg, ctx):
+    """Faulty when the sum exceeds acquire.limit."""
+    calls["judge"] += 1
+    total = float(inputs["doubled"]["values"].sum())
+    return {"summary": {"fault_detected": total > cfg.acquire.limit, "total": total},
+            "text": f"total {total}"}
+
+
+@stage("toy.fail", needs={"numbers": "numbers"}, makes={"broken": "numbers"})
+def fail(inputs, cfg, ctx):
+    """Always fails (a bug in a stage)."""
+    calls["fail"] += 1
+    raise RuntimeError("toy failure")
+
+
+@stage("toy.wants_recording", needs={"numbers": "recording"}, makes={"x": "numbers"})
+def wants_recording(inputs, cfg, ctx):
+    """Declares a need of the wrong type."""
+    return {"x": {}}
+
+
+@stage("toy.loop_a", needs={"b": "numbers"}, makes={"a": "numbers"})
+def loop_a(inputs, cfg, ctx):
+    """Half of a cycle."""
+    return {"a": {}}
+
+
+@stage("toy.loop_b", needs={"a": "numbers"}, makes={"b": "numbers"})
+def loop_b(inputs, cfg, ctx):
+    """Other half of a cycle."""
+    return {"b": {}}
