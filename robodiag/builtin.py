@@ -59,7 +59,8 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
 
     uri, exp_id = prepare_store(cfg.tracking)
     client = MlflowClient(tracking_uri=uri)
-    filters = ["tags.`robodiag.kind` = 'stage'", "tags.`robodiag.computed` = 'true'"]
+    filters = ["tags.`robodiag.kind` = 'stage'", "tags.`robodiag.computed` = 'true'",
+               "tags.plugin != 'core.compare'", "tags.plugin != 'core.plugins'"]
     for key in ("robot", "stage", "pipeline"):
         value = cfg.compare.get(key)
         if value:
