@@ -1,0 +1,97 @@
+"""Running a fitted SPC model over cycles: chart values, rule flags and segment alarms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import ConfigError
+from robodiag.recording import Recording
+from robodiag_spc.model import SpcModel
+
+
+@dataclass
+class Monitored:
+    """Chart series of some cycles under a fitted model (k = PCA components, G = groups)."""
+
+    z: np.ndarray  # (cycles, samples, channels) normalised channels
+    xbar: np.ndarray  # (cycles, k, G) running group means
+    r: np.ndarray  # (cycles, k, G) running group ranges
+    xbar_beyond: np.ndarray  # (cycles, k, G) outside the Xbar limits
+    r_beyond: np.ndarray  # (cycles, k, G) outside the R limits
+    flags: dict[int, np.ndarray]  # rule -> (cycles, k, G)
+
+
+def monitor(model: SpcModel, rec: Recording, rules: Any) -> Monitored:
+    """Preprocess, project, chart and apply the rule set to every cycle of `rec`."""
+    z = model.preprocess.transform(rec)
+    y = model.projection.transform(z)
+    xbar, r = model.chart.groups(y)
+    out_x, out_r = model.chart.beyond(xbar, r)
+    xbar_t = np.moveaxis(xbar, 2, 1)
+    flags = rules.flags(xbar_t, model.chart.center_.T, model.chart.sigma_.T)
+    return Monitored(z, xbar_t, np.moveaxis(r, 2, 1), np.moveaxis(out_x, 2, 1),
+                     np.moveaxis(out_r, 2, 1), flags)
+
+
+def parse_segments(segments: Any, n_samples: int) -> list[tuple[int, int]]:
+    """Sub-task segments as [start, stop) sample ranges: None (whole cycle), a count, or ranges."""
+    if segments is None:
+        return [(0, n_samples)]
+    if isinstance(segments, int) and not isinstance(segments, bool):
+        if not 1 <= segments <= n_samples:
+            raise ConfigError(f"spc.segments: {segments} segments for {n_samples} samples")
+        edges = np.linspace(0, n_samples, segments + 1).round().astype(int)
+        return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    try:
+        ranges = [(int(a), int(b)) for a, b in segments]
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"spc.segments: {segments!r} must be null, a number of equal segments, or a list of "
+            "[start, stop] sample ranges"
+        ) from None
+    for a, b in ranges:
+        if not 0 <= a < b <= n_samples:
+            raise ConfigError(
+                f"spc.segments: range [{a}, {b}] is not inside 0..{n_samples} with start < stop"
+            )
+    return ranges
+
+
+def segment_alarms(
+    flags: dict[str, np.ndarray],
+    thresholds: dict[str, float],
+    segments: list[tuple[int, int]],
+    offset: int,
+    n_samples: int,
+    scale: bool,
+) -> list[dict[str, Any]]:
+    """Alarms per cycle, segment and source: a source's count in a segment exceeds its threshold.
+
+    `flags` are (cycles, L) bool per source, point `i` ending at sample `i + offset`. A point
+    belongs to the segment holding that sample. With `scale`, thresholds scale with the
+    segment's share of the cycle. Returns one record per alarm (cycle, segment, source, count,
+    threshold, sample at which the running count first exceeded the threshold).
+    """
+    alarms: list[dict[str, Any]] = []
+    for seg, (a, b) in enumerate(segments):
+        lo, hi = max(a - offset, 0), max(b - offset, 0)
+        factor = (b - a) / n_samples if scale else 1.0
+        for source, limit in thresholds.items():
+            part = flags[source][:, lo:hi]
+            if part.shape[1] == 0:
+                continue
+            running = np.cumsum(part, axis=1)
+            crossed = running > limit * factor
+            for cyc in np.flatnonzero(crossed[:, -1]):
+                alarms.append({
+                    "cycle": int(cyc),
+                    "segment": seg,
+                    "source": source,
+                    "count": int(running[cyc, -1]),
+                    "threshold": round(limit * factor, 3),
+                    "sample": int(lo + crossed[cyc].argmax() + offset),
+                })
+    return alarms

@@ -1,0 +1,64 @@
+"""The ``spc`` config node of the detect stage: which chart judges, segments, T²/SPE thresholds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+from robodiag.errors import ConfigError
+
+JUDGES = ("xbar_r", "t2_spe", "any")
+
+
+@dataclass(frozen=True)
+class SpcSettings:
+    """Detect-stage settings (``conf/spc/*.yaml``).
+
+    Attributes:
+        judge: chart family that decides an alarm: ``xbar_r`` (paper 001: Xbar chart with the
+            rule set's warning thresholds), ``t2_spe`` (Hotelling T² / SPE) or ``any``.
+        segments: sub-tasks alarmed on their own: null (whole cycle), a number of equal
+            segments, or a list of [start, stop) sample ranges.
+        scale_thresholds: scale warning thresholds by a segment's share of the cycle.
+        alpha: confidence of the T² and SPE limits.
+        t2_threshold, spe_threshold: samples beyond the T² / SPE limit in a segment that raise
+            an alarm.
+        plot_cycles: at most this many cycles drawn in each chart.
+    """
+
+    judge: str = "xbar_r"
+    segments: Any = None
+    scale_thresholds: bool = True
+    alpha: float = 0.999
+    t2_threshold: int = 50
+    spe_threshold: int = 50
+    plot_cycles: int = 12
+
+
+def parse_settings(node: Any) -> SpcSettings:
+    """Validate the ``spc`` node; ConfigError naming the bad key and the allowed ones."""
+    from omegaconf import DictConfig, OmegaConf
+
+    if node is None:
+        return SpcSettings()
+    values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+    if not isinstance(values, dict):
+        raise ConfigError(f"spc: expected a mapping of detect settings, got {values!r}")
+    allowed = {f.name for f in fields(SpcSettings)}
+    for key in values:
+        if key not in allowed:
+            raise ConfigError(f"unknown key 'spc.{key}'; allowed: {', '.join(sorted(allowed))}")
+    settings = SpcSettings(**values)
+    if settings.judge not in JUDGES:
+        raise ConfigError(f"spc.judge: '{settings.judge}' is not one of {', '.join(JUDGES)}")
+    if not isinstance(settings.scale_thresholds, bool):
+        raise ConfigError(f"spc.scale_thresholds: {settings.scale_thresholds!r} is not a bool")
+    if isinstance(settings.alpha, bool) or not isinstance(settings.alpha, (int, float)) or not (
+        0.5 <= settings.alpha < 1
+    ):
+        raise ConfigError(f"spc.alpha: must be in [0.5, 1), got {settings.alpha!r}")
+    for key in ("t2_threshold", "spe_threshold", "plot_cycles"):
+        value = getattr(settings, key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"spc.{key}: must be an integer >= 0, got {value!r}")
+    return settings

@@ -1,0 +1,139 @@
+"""Stages ``spc.baseline`` and ``spc.detect`` (paper 001 §3.1, DESIGN §6 items 1-4)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from robodiag.context import StageContext
+from robodiag.errors import ConfigError, DataError
+from robodiag.registry import create_from_config, stage
+from robodiag_spc import report
+from robodiag_spc.detection import monitor, parse_segments, segment_alarms
+from robodiag_spc.model import _plain, check_compatible, fit_model, from_bundle, to_bundle
+from robodiag_spc.settings import parse_settings
+
+NORMAL_FAULTS = {"none", "", "unknown"}
+
+
+def robot_name(cfg: Any) -> str | None:
+    """Robot name of the config: ``robot.name``, or ``robot`` when it is a plain string."""
+    node = cfg.get("robot") if hasattr(cfg, "get") else None
+    if node is None:
+        return None
+    if isinstance(node, str):
+        return node
+    name = node.get("name") if hasattr(node, "get") else None
+    return None if name is None else str(name)
+
+
+def _component_nodes(cfg: Any, stage_name: str, slots: tuple[str, ...]) -> dict[str, Any]:
+    nodes = {}
+    for slot in slots:
+        node = cfg.get(slot) if hasattr(cfg, "get") else None
+        if node is None:
+            raise ConfigError(
+                f"{stage_name}: config '{slot}' is missing; select one, e.g. {slot}="
+                + {"preprocess": "spc_channels", "projection": "pca", "chart": "xbar_r",
+                   "rules": "nelson"}[slot]
+            )
+        nodes[slot] = node
+    return nodes
+
+
+@stage(
+    "spc.baseline",
+    needs={"reference": "recording"},
+    makes={"spc_baseline": "spc_baseline"},
+    config=("robot", "preprocess", "projection", "chart"),
+)
+def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Shift/scale weights, PCA model and time-varying Xbar-R limits from normal cycles."""
+    ref = inputs["reference"]
+    faults = {str(f) for f in np.asarray(ref.labels.get("fault", [])).tolist()} - NORMAL_FAULTS
+    if faults:
+        raise DataError(
+            f"spc baseline: reference {ref.meta.get('source', 'recording')} has cycles with "
+            f"fault(s) {', '.join(sorted(faults))}; the baseline needs normal cycles only"
+        )
+    nodes = _component_nodes(cfg, "spc.baseline", ("preprocess", "projection", "chart"))
+    robot = robot_name(cfg) or str(ref.meta.get("robot", ""))
+    model = fit_model(ref, nodes, robot)
+    ratio = model.projection.explained_variance_ratio_
+    ctx.log(
+        f"{ref.n_cycles} normal cycles x {ref.n_samples} samples, "
+        f"{len(model.preprocess.channel_names_)} channels, {model.projection.n_components_} "
+        f"component(s) explaining {100 * ratio.sum():.1f} % of the variance"
+    )
+    return {
+        "spc_baseline": to_bundle(model),
+        "metrics": {
+            "reference_cycles": float(ref.n_cycles),
+            "explained_variance_ratio": float(ratio.sum()),
+            "n_components": float(model.projection.n_components_),
+        },
+        "summary": {
+            "reference_cycles": ref.n_cycles,
+            "channels": len(model.preprocess.channel_names_),
+            "n_components": model.projection.n_components_,
+            "explained_variance_ratio": round(float(ratio.sum()), 4),
+        },
+        "text": f"spc baseline: {ref.n_cycles} normal cycles, {model.projection.n_components_} "
+        f"PCA component(s) ({100 * ratio.sum():.1f} % variance), Xbar-R n={model.chart.n}",
+    }
+
+
+@stage(
+    "spc.detect",
+    needs={"recordings": "recording", "spc_baseline": "spc_baseline"},
+    makes={"spc_detection": "spc_detection"},
+    config=("robot", "preprocess", "projection", "chart", "rules", "spc"),
+    judges=True,
+)
+def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Xbar-R chart values, Nelson-rule counts, T²/SPE and alarms per cycle (and sub-task)."""
+    model = from_bundle(inputs["spc_baseline"])
+    nodes = _component_nodes(cfg, "spc.detect", ("preprocess", "projection", "chart", "rules"))
+    for slot in ("preprocess", "projection", "chart"):
+        if _plain(nodes[slot]) != model.configs[slot]:
+            raise DataError(
+                f"spc baseline was built with {slot} {model.configs[slot]}, this run asks for "
+                f"{_plain(nodes[slot])}; rebuild the baseline (+stage=baseline force=true)"
+            )
+    settings = parse_settings(cfg.get("spc"))
+    rules = create_from_config("rules", nodes["rules"], "rules")
+    rec = inputs["recordings"]
+    check_compatible(model, rec, robot_name(cfg))
+    segments = parse_segments(settings.segments, rec.n_samples)
+    model.t2_spe.set_alpha(settings.alpha)
+
+    mon = monitor(model, rec, rules)
+    t2, spe = model.t2_spe.statistics(mon.z)
+    t2_beyond = t2 > model.t2_spe.t2_limit_
+    spe_beyond = spe > model.t2_spe.spe_limit_
+    k = mon.xbar.shape[1]
+    prefix = [f"pc{c + 1}." if k > 1 else "" for c in range(k)]
+    rule_flags = {f"{prefix[c]}rule{r}": f[:, c] for r, f in mon.flags.items() for c in range(k)}
+    rule_thr = {f"{prefix[c]}rule{r}": float(t) for r, t in rules.alarm_thresholds().items()
+                for c in range(k)}
+    n = model.chart.n
+    xbar_alarms = segment_alarms(rule_flags, rule_thr, segments, n - 1, rec.n_samples,
+                                 settings.scale_thresholds)
+    t2_alarms = segment_alarms(
+        {"t2": t2_beyond, "spe": spe_beyond},
+        {"t2": float(settings.t2_threshold), "spe": float(settings.spe_threshold)},
+        segments, 0, rec.n_samples, settings.scale_thresholds,
+    )
+    judged = {"xbar_r": xbar_alarms, "t2_spe": t2_alarms, "any": xbar_alarms + t2_alarms}
+    alarms = sorted(judged[settings.judge], key=lambda a: (a["cycle"], a["sample"]))
+    contributions = model.t2_spe.contributions(mon.z, t2_beyond, spe_beyond)
+
+    result = report.build(
+        rec=rec, model=model, mon=mon, rules=rules, rule_flags=rule_flags, t2=t2, spe=spe,
+        t2_beyond=t2_beyond, spe_beyond=spe_beyond, alarms=alarms,
+        other_alarms=[a for a in xbar_alarms + t2_alarms if a not in alarms],
+        contributions=contributions, settings=settings, segments=segments,
+    )
+    ctx.log(result["text"].splitlines()[0])
+    return result
