@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 import robodiag_spc.plugin  # noqa: F401  (registers the components)
-from robodiag.errors import ConfigError, DataError
-from robodiag.registry import create
 from robodiag_spc.constants import xbar_r_constants
 from robodiag_spc.rules import NelsonRules, WesternElectricRules
+
+from robodiag.errors import ConfigError, DataError
+from robodiag.registry import create
 
 # A2, D3, D4 of the standard table (e.g. Montgomery, Appendix VI)
 STANDARD_TABLE = {
@@ -70,7 +70,8 @@ def loop_nelson(values, center, sigma, k2=9, k3=6, k4=14, k5=2, m5=3, k6=4, m6=5
 
 
 def flagged(rule: int, values, center=0.0, sigma=1.0, **params) -> list[int]:
-    return np.flatnonzero(NelsonRules(**params).flags(np.asarray(values, float), center, sigma)[rule]).tolist()
+    flags = NelsonRules(**params).flags(np.asarray(values, float), center, sigma)
+    return np.flatnonzero(flags[rule]).tolist()
 
 
 # ------------------------------------------------------------------------ conventions

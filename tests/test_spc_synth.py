@@ -42,7 +42,8 @@ def make_recording(
     q_err = lag * qd_cmd + 2e-5 * rng.standard_normal(q_cmd.shape)
     tau = 2.0 * qdd + 5.0 * np.cos(q_cmd) + 0.8 * np.tanh(50 * qd_cmd)
     tau = tau + 0.05 * rng.standard_normal(tau.shape)
-    acc = 0.3 * np.sin(2 * np.pi * 7 * t)[None, :] + 0.02 * rng.standard_normal((n_cycles, n_samples))
+    acc = 0.3 * np.sin(2 * np.pi * 7 * t)[None, :]
+    acc = acc + 0.02 * rng.standard_normal((n_cycles, n_samples))
     k = fault_joint - 1
     if fault == "friction":
         extra = severity * (1.5 * np.tanh(50 * qd_cmd[:, :, k]) + 2.0 * qd_cmd[:, :, k])

@@ -1,0 +1,119 @@
+"""SPC components: the 19 channels, PCA, time-varying Xbar-R limits, T²/SPE and contributions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import robodiag_spc.plugin  # noqa: F401
+from robodiag_spc.charts import T2SpeChart, XbarRChart, sliding_groups
+from robodiag_spc.preprocess import SpcChannels
+from robodiag_spc.projection import PcaProjection
+from test_spc_synth import DT, make_recording
+
+from robodiag.errors import ConfigError, DataError
+from robodiag.registry import create
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return make_recording(10, seed=11, n_samples=600)
+
+
+def test_spc_channels_are_the_19_error_channels(reference) -> None:
+    pre = create("preprocess", "spc_channels").fit(reference)
+    assert len(pre.channel_names_) == 19
+    assert pre.channel_names_[:2] == ["q_err_1", "q_err_2"] and pre.channel_names_[-1] == "acc_z"
+    raw = pre.errors(reference)
+    q_err_3 = reference.channel("q_cmd_3") - reference.channel("q_fb_3")
+    np.testing.assert_allclose(raw[:, :, 2], q_err_3)
+    np.testing.assert_allclose(raw[:, :, 8], np.gradient(q_err_3, DT, axis=1))
+    tau = reference.channel("tau_fb_5")
+    np.testing.assert_allclose(raw[:, :, 16], tau.mean(axis=0) - tau)
+    np.testing.assert_allclose(raw[:, :, 18], reference.channel("acc_z"))
+    z = pre.transform(reference).reshape(-1, 19)
+    np.testing.assert_allclose(z.mean(axis=0), 0.0, atol=1e-9)
+    np.testing.assert_allclose(z.std(axis=0), 1.0, rtol=1e-9)
+
+
+def test_velocity_from_channels_and_joint_selection(reference) -> None:
+    pre = SpcChannels(joints=[2, 5], velocity="channels", acc=False).fit(reference)
+    assert pre.channel_names_ == ["q_err_2", "q_err_5", "qd_err_2", "qd_err_5", "tau_err_2",
+                                  "tau_err_5"]
+    raw = pre.errors(reference)
+    np.testing.assert_allclose(raw[:, :, 3],
+                               reference.channel("qd_cmd_5") - reference.channel("qd_fb_5"))
+
+
+def test_spc_channels_errors(reference) -> None:
+    with pytest.raises(ConfigError, match="velocity"):
+        SpcChannels(velocity="numeric")
+    pre = SpcChannels().fit(reference)
+    short = make_recording(2, seed=1, n_samples=500)
+    with pytest.raises(DataError, match="500 samples per cycle, the normal reference 600"):
+        pre.transform(short)
+    missing = reference.select_channels([n for n in reference.channel_names if n != "tau_fb_4"])
+    with pytest.raises(DataError, match="lacks channel\\(s\\) tau_fb_4"):
+        pre.transform(missing)
+    with pytest.raises(DataError, match="not fitted"):
+        SpcChannels().transform(reference)
+
+
+def test_pca_matches_svd_and_explained_variance_choice() -> None:
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(4000, 5)) @ np.diag([5.0, 3.0, 1.0, 0.5, 0.1]) @ np.linalg.qr(
+        rng.normal(size=(5, 5)))[0]
+    pca = PcaProjection(n_components=2).fit(x.reshape(40, 100, 5))
+    _, sing, vt = np.linalg.svd(x - x.mean(axis=0), full_matrices=False)
+    np.testing.assert_allclose(np.abs(pca.components_), np.abs(vt[:2]), atol=1e-8)
+    np.testing.assert_allclose(pca.eigenvalues_, sing**2 / len(x), rtol=1e-8)
+    assert pca.transform(x.reshape(40, 100, 5)).shape == (40, 100, 2)
+    ratios = np.cumsum(pca.eigenvalues_) / pca.eigenvalues_.sum()
+    chosen = PcaProjection(explained_variance=float(ratios[2]) - 1e-6).fit(x)
+    assert chosen.n_components_ == 3
+    with pytest.raises(ConfigError, match="6 components"):
+        PcaProjection(n_components=6).fit(x)
+
+
+def test_sliding_groups_equal_explicit_windows() -> None:
+    rng = np.random.default_rng(1)
+    y = rng.normal(size=(3, 40, 2))
+    mean, rng_ = sliding_groups(y, 4)
+    for g in range(37):
+        win = y[:, g : g + 4]
+        np.testing.assert_allclose(mean[:, g], win.mean(axis=1))
+        np.testing.assert_allclose(rng_[:, g], win.max(axis=1) - win.min(axis=1))
+
+
+def test_xbar_r_limits_on_a_hand_example() -> None:
+    # two reference cycles, groups of n=2: group means and ranges by hand
+    y = np.array([[0.0, 2.0, 2.0], [2.0, 2.0, 6.0]])[:, :, None]
+    chart = XbarRChart(n=2).fit(y)
+    np.testing.assert_allclose(chart.center_[:, 0], [(1 + 2) / 2, (2 + 4) / 2])
+    np.testing.assert_allclose(chart.rbar_[:, 0], [(2 + 0) / 2, (0 + 4) / 2])
+    np.testing.assert_allclose(chart.ucl_[:, 0], chart.center_[:, 0] + 1.880 * chart.rbar_[:, 0],
+                               atol=1e-3)
+    np.testing.assert_allclose(chart.r_ucl_[:, 0], 3.267 * chart.rbar_[:, 0], atol=1e-3)
+    np.testing.assert_allclose(chart.sigma_, 1.880 * chart.rbar_ / 3, atol=1e-3)
+    xbar, r = chart.groups(np.array([[[1.5], [1.5], [14.0]]]))
+    out_x, out_r = chart.beyond(xbar, r)
+    assert out_x[0, :, 0].tolist() == [False, True] and out_r[0, :, 0].tolist() == [False, True]
+    with pytest.raises(ConfigError, match="2..10"):
+        create("chart", "xbar_r", n=12)
+
+
+def test_t2_spe_limits_and_contributions_name_the_deviating_channel() -> None:
+    rng = np.random.default_rng(2)
+    base = np.sin(np.linspace(0, 6, 300))[None, :, None] * np.array([3.0, 2.0, 1.0, 0.5])
+    ref = base + rng.normal(0, 0.1, size=(30, 300, 4))
+    pca = PcaProjection(n_components=1).fit(ref)
+    chart = T2SpeChart(alpha=0.99).fit(ref, pca.components_)
+    t2, spe = chart.statistics(ref)
+    assert 0.975 < (spe <= chart.spe_limit_).mean() < 0.999
+    assert 0.975 < (t2 <= chart.t2_limit_).mean() < 0.999
+    test = base + rng.normal(0, 0.1, size=(2, 300, 4))
+    test[1, 100:200, 2] += 1.0
+    t2, spe = chart.statistics(test)
+    shares = chart.contributions(test, t2 > chart.t2_limit_, spe > chart.spe_limit_)
+    np.testing.assert_allclose(shares.sum(axis=1), 1.0)
+    assert shares[1].argmax() == 2 and shares[1, 2] > 0.5  # smearing spreads the rest
+    assert (spe[1, 100:200] > chart.spe_limit_).mean() > 0.9
