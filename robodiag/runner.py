@@ -121,6 +121,11 @@ class Runner:
             OmegaConf.to_yaml(self.cfg, resolve=True),
         )
         summary["run_ids"]["parent"] = parent
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        resolved = self.run_dir / "resolved_config.yaml"
+        tmp = resolved.with_name(f".{resolved.name}.tmp")
+        tmp.write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
+        os.replace(tmp, resolved)
         produced: dict[str, Any] = {}
         fingerprints: dict[str, str] = {}
         try:

@@ -87,7 +87,7 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     """
     uri, artifact_location = store_uri(cfg)
     experiment = str(cfg.get("experiment") or "robodiag")
-    os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "1")
+    os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
     from filelock import FileLock
 
@@ -97,6 +97,9 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
         lock = FileLock(str(db) + ".lock", timeout=300)
     else:
         lock = FileLock(str(Path(tempfile.gettempdir()) / "robodiag-tracking.lock"), timeout=300)
+    import logging
+
+    logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)
     with lock:
         from mlflow.tracking import MlflowClient
 

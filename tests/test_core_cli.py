@@ -47,10 +47,13 @@ def test_no_robot_names_the_choices(tmp_path):
         (["+robot=toy", "+stage=detect", "+hydra.callbacks.x._target_=os.getcwd"],
          ["hydra.callbacks", "refused"]),
         (["+robot=toy", "+stage=detect", "pipeline=nope"], ["unknown pipeline 'nope'"]),
+        (["+stage=compare", "tracking=server", "tracking.uri=http://127.0.0.1:9"],
+         ["tracking server http://127.0.0.1:9 is unreachable"]),
     ],
 )
 def test_bad_input_is_one_line_exit_2(args, fragments, tmp_path):
-    assert_one_line(cli("--config-dir", CONF, "tracking=none", *args, cwd=tmp_path), *fragments)
+    tracking = [] if any(a.startswith("tracking=") for a in args) else ["tracking=none"]
+    assert_one_line(cli("--config-dir", CONF, *tracking, *args, cwd=tmp_path), *fragments)
 
 
 def test_target_in_a_config_file_is_refused(tmp_path):
