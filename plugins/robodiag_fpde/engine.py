@@ -1,0 +1,230 @@
+"""The First Priority Diagnostic Engine on a Recording: sensor check, repair, interval filter,
+component-based reasoning, gripper-window suppression and the per-interval fault lists."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import ConfigError, DataError
+from robodiag.recording import Recording
+from robodiag_fpde.interval_filter import IntervalFilter
+from robodiag_fpde.reasoning import ComponentReasoner
+from robodiag_fpde.sensors import PlausibilityCheck
+from robodiag_fpde.variables import Kinematics, channel_of, ee_trajectory
+
+EE_SOURCES = ("auto", "measured", "model")
+
+
+def check_recording(rec: Recording, bounds: dict[str, Any]) -> None:
+    """DataError unless `rec` covers the planned motion of `bounds` sample for sample."""
+    where = rec.meta.get("source", "recording")
+    planned = int(np.asarray(bounds["t"]).shape[0])
+    if rec.n_samples != planned:
+        raise DataError(
+            f"{where} has {rec.n_samples} samples per cycle but the planned motion (fpde_bounds) "
+            f"has {planned}; record the same task, or rebuild the bounds for this task"
+        )
+    dt = float(bounds["sample_time"])
+    if not np.isclose(rec.sample_time, dt, rtol=1e-6, atol=0.0):
+        raise DataError(
+            f"{where} is sampled every {rec.sample_time} s, the planned motion every {dt} s; "
+            "resample the recording or rebuild the bounds"
+        )
+
+
+def _require(rec: Recording, names: list[str], purpose: str) -> None:
+    missing = [n for n in names if not rec.has(n)]
+    if missing:
+        where = rec.meta.get("source", "recording")
+        raise DataError(
+            f"{where} lacks channel(s) {', '.join(missing)} needed for {purpose}; it has "
+            f"{', '.join(rec.channel_names)}; record them or change fpde.ee_source"
+        )
+
+
+def _last_good(good: np.ndarray) -> np.ndarray:
+    """Index of the last good sample at or before each sample (-1 if none): (C, S)."""
+    idx = np.where(good, np.arange(good.shape[1])[None, :], -1)
+    return np.maximum.accumulate(idx, axis=1)
+
+
+def _integrate(vel: np.ndarray, dt: float) -> np.ndarray:
+    inc = 0.5 * (vel[:, 1:] + vel[:, :-1]) * dt
+    return np.concatenate([np.zeros_like(vel[:, :1]), np.cumsum(inc, axis=1)], axis=1)
+
+
+def _smooth_derivative(x: np.ndarray, dt: float, half: int = 10) -> np.ndarray:
+    pad = np.pad(x, ((0, 0), (half, half)), mode="edge")
+    return (pad[:, 2 * half :] - pad[:, : -2 * half]) / (2 * half * dt)
+
+
+def repair(
+    pos: np.ndarray, vel: np.ndarray, bad_pos: np.ndarray, bad_vel: np.ndarray,
+    des_pos: np.ndarray, des_vel: np.ndarray, dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Replace flagged samples of a position/velocity pair (C, S) from its healthy partner.
+
+    A flagged position is the last healthy position plus the integral of a healthy velocity;
+    a flagged velocity is the smoothed derivative of a healthy position; where both are
+    flagged, the planned value is used and the sample is not judged (returned ignore masks).
+    """
+    pos_f = np.where(np.isfinite(pos), pos, des_pos)
+    vel_f = np.where(np.isfinite(vel), vel, des_vel)
+    last = _last_good(~bad_pos)
+    integral = _integrate(vel_f, dt)
+    anchor = np.take_along_axis(pos_f, np.maximum(last, 0), axis=1)
+    anchored = anchor + integral - np.take_along_axis(integral, np.maximum(last, 0), axis=1)
+    pos_rep = np.where(last >= 0, anchored, des_pos)
+    deriv = _smooth_derivative(np.where(bad_pos, pos_rep, pos_f), dt)
+    both = bad_pos & bad_vel
+    new_pos = np.where(bad_pos & ~bad_vel, pos_rep, pos_f)
+    new_vel = np.where(bad_vel & ~bad_pos, deriv, vel_f)
+    new_pos = np.where(both, des_pos, new_pos)
+    new_vel = np.where(both, des_vel, new_vel)
+    return new_pos, new_vel, both, both
+
+
+def suppressed_intervals(edges: np.ndarray, dt: float, windows: list) -> np.ndarray:
+    """(N,) True for intervals overlapping a gripper-action window [t0, t1] (seconds)."""
+    start, stop = edges[:-1] * dt, edges[1:] * dt
+    out = np.zeros(len(start), dtype=bool)
+    for w in windows:
+        if len(w) != 2 or not float(w[0]) <= float(w[1]):
+            raise ConfigError(f"fpde.gripper_windows: {list(w)} must be [start_s, end_s]")
+        out |= (start < float(w[1])) & (stop > float(w[0]))
+    return out
+
+
+def run_fpde(
+    rec: Recording,
+    bounds: dict[str, Any],
+    robot: Kinematics,
+    interval_filter: IntervalFilter,
+    reasoner: ComponentReasoner,
+    sensor_check: PlausibilityCheck,
+    ee_source: str = "auto",
+    gripper_windows: list | None = None,
+) -> dict[str, Any]:
+    """Diagnose every cycle of `rec` against `bounds` (an ``fpde_bounds`` bundle)."""
+    if ee_source not in EE_SOURCES:
+        raise ConfigError(f"fpde.ee_source: '{ee_source}' is not one of {', '.join(EE_SOURCES)}")
+    check_recording(rec, bounds)
+    axes = tuple(bounds["axes"])
+    n = int(len(bounds["link_lengths"]))
+    if robot.n_joints != n:
+        raise DataError(f"fpde_bounds are for {n} joints, the robot model has {robot.n_joints}")
+    variables = list(bounds["variables"])
+    a = len(axes)
+    dt = float(bounds["sample_time"])
+    notes: list[str] = []
+    joint_ch = [channel_of(v) for v in variables[2 * a :]]
+    _require(rec, joint_ch, "the joint reasoning")
+    ee_ch = [channel_of(v) for v in variables[: 2 * a]]
+    if ee_source == "measured":
+        _require(rec, ee_ch, "the end-effector observation (fpde.ee_source=measured)")
+    measured = ee_source != "model" and all(rec.has(c) for c in ee_ch)
+    if not measured:
+        notes.append(
+            "no end-effector observation channels (" + ", ".join(ee_ch) + "): end-effector "
+            "from joint sensors and nominal kinematics; link (translational) reasoning skipped"
+        )
+    first = 0 if measured else 2 * a
+    channels = (ee_ch if measured else []) + joint_ch
+    data = rec.select_channels(channels).data.astype(float)  # (C, S, K)
+    desired = np.asarray(bounds["desired"])[:, first:]
+    half = 0.5 * (np.asarray(bounds["upper"]) - np.asarray(bounds["lower"]))[:, first:]
+    scale = np.maximum(half, 1e-9)
+    kinds = (["ee_pos"] * a + ["ee_vel"] * a if measured else []) + ["q_fb"] * n + ["qd_fb"] * n
+    k0 = 2 * a if measured else 0
+    # joint position/velocity pairs only: a step of the observed end-effector is physical
+    # (a link fault), so end-effector channels get the NaN, range and stuck checks alone
+    pairs = [(k0 + i, k0 + n + i) for i in range(n)]
+    sensor_check.fit(dt)
+    flags, reasons = sensor_check.check(data, kinds, desired, scale, pairs)
+
+    ignore = np.zeros_like(flags)
+    clean = data.copy()
+    for p, v in pairs:
+        if not (flags[:, :, p].any() or flags[:, :, v].any()):
+            continue
+        cp, cv_, ip, iv = repair(
+            data[:, :, p], data[:, :, v], flags[:, :, p], flags[:, :, v],
+            desired[None, :, p], desired[None, :, v], dt,
+        )
+        clean[:, :, p], clean[:, :, v] = cp, cv_
+        ignore[:, :, p], ignore[:, :, v] = ip, iv
+    q, qd = clean[:, :, k0 : k0 + n], clean[:, :, k0 + n : k0 + 2 * n]
+    if measured:
+        ee_pos, ee_vel = clean[:, :, :a], clean[:, :, a : 2 * a]
+        values, ign = clean, ignore
+    else:
+        ee_pos, ee_vel = ee_trajectory(robot, q, qd, axes)
+        values = np.concatenate([ee_pos, ee_vel, q, qd], axis=2)
+        ign = np.concatenate([np.zeros_like(ignore[:, :, : 2 * a]), ignore], axis=2)
+
+    interval_filter.fit(rec.n_samples)
+    lower, upper = np.asarray(bounds["lower"]), np.asarray(bounds["upper"])
+    filtered = interval_filter.apply(values, lower, upper, ign)
+    n_int = interval_filter.n_intervals
+    edges = (np.arange(n_int + 1) * rec.n_samples) // n_int
+    windows = list(gripper_windows or []) + list(rec.meta.get("gripper_windows", []) or [])
+    quiet = suppressed_intervals(edges, dt, windows)
+    if quiet.any():
+        notes.append(
+            "gripper action: intervals " + ", ".join(str(j + 1) for j in np.flatnonzero(quiet))
+            + " not judged"
+        )
+        filtered["faulty"] = filtered["faulty"] & ~quiet[None, :, None]
+        filtered["ci"] = np.where(filtered["faulty"], filtered["ci"], -1)
+        filtered["cv"] = np.where(filtered["faulty"], filtered["cv"], np.nan)
+        filtered["deviation"] = np.where(filtered["faulty"], filtered["deviation"], 0.0)
+    reasoner.fit(robot, axes)
+    found = reasoner.reason(
+        filtered, interval_filter.index_, interval_filter.valid_, q, qd,
+        ee_pos if measured else None, ee_vel if measured else None,
+    )
+    in_interval = flags[:, interval_filter.index_] & interval_filter.valid_[None, :, :, None]
+    sensor = in_interval.any(axis=2)
+    faults = fault_lists(found, sensor, channels, axes)
+    return {
+        "axes": list(axes),
+        "variables": variables,
+        "channels": channels,
+        "sample_time": dt,
+        "edges": edges,
+        "ee_measured": measured,
+        "suppressed": quiet,
+        **filtered,
+        **found,
+        "sensor": sensor,
+        "sensor_reasons": reasons,
+        "faults": faults,
+        "fault_detected": np.array([any(bool(f) for f in cyc) for cyc in faults], dtype=bool),
+        "notes": notes,
+        "values": values,
+    }
+
+
+def modelling_names(axes: tuple[str, ...]) -> list[str]:
+    """Names of modelling errors per end-effector variable: Mx, My, Mxv, Myv."""
+    return [f"M{x}" for x in axes] + [f"M{x}v" for x in axes]
+
+
+def fault_lists(
+    found: dict[str, np.ndarray], sensor: np.ndarray, channels: list[str], axes: tuple[str, ...]
+) -> list[list[list[str]]]:
+    """Per cycle, per interval: the reported components (J, L, S:channel, M names)."""
+    joint, link, model = found["joint"], found["link"], found["modelling"]
+    mnames = modelling_names(axes)
+    c, nint, n = joint.shape
+    names = (
+        [f"J{i + 1}" for i in range(n)] + [f"L{i + 1}" for i in range(n)]
+        + [f"S:{ch}" for ch in channels] + mnames
+    )
+    table = np.concatenate([joint, link, sensor, model], axis=2)
+    out: list[list[list[str]]] = [[[] for _ in range(nint)] for _ in range(c)]
+    for ci, j, k in np.argwhere(table):
+        out[ci][j].append(names[k])
+    return out

@@ -1,0 +1,89 @@
+"""Interval filter of FPDE: per interval, the ratio of samples within bounds and the
+characteristic value (the sample farthest outside its bound)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robodiag.errors import ConfigError, DataError
+from robodiag.registry import component
+
+
+def interval_index(n_samples: int, n_intervals: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sample indices of each interval padded to equal length, and the padding mask.
+
+    Returns (index (N, L), valid (N, L)); interval j holds samples
+    ``[j*S//N, (j+1)*S//N)``, so equal-length intervals when N divides S.
+    """
+    edges = (np.arange(n_intervals + 1) * n_samples) // n_intervals
+    sizes = np.diff(edges)
+    width = int(sizes.max())
+    offsets = np.arange(width)
+    valid = offsets[None, :] < sizes[:, None]
+    index = np.where(valid, edges[:-1, None] + offsets[None, :], edges[:-1, None])
+    return index, valid
+
+
+@component("filter", "interval")
+class IntervalFilter:
+    """N time intervals; faulty when the in-bounds ratio Pr_j < lambda; CI/CV per interval."""
+
+    def __init__(self, n_intervals: int = 20, threshold: float = 1.0) -> None:
+        self.n_intervals = n_intervals
+        self.threshold = threshold
+
+    def fit(self, n_samples: int) -> IntervalFilter:
+        """Fix the interval layout for motions of `n_samples` samples."""
+        if self.n_intervals < 1:
+            raise ConfigError(f"filter.n_intervals must be >= 1, got {self.n_intervals}")
+        if not 0.0 < self.threshold <= 1.0:
+            raise ConfigError(f"filter.threshold (lambda) must be in (0, 1], got {self.threshold}")
+        if n_samples < self.n_intervals:
+            raise DataError(
+                f"motion has {n_samples} samples, fewer than filter.n_intervals="
+                f"{self.n_intervals}; lower filter.n_intervals"
+            )
+        self.n_samples_ = int(n_samples)
+        self.index_, self.valid_ = interval_index(n_samples, self.n_intervals)
+        return self
+
+    def apply(
+        self,
+        values: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        ignore: np.ndarray | None = None,
+    ) -> dict[str, np.ndarray]:
+        """Filter values (C, S, V) against bounds (S, V).
+
+        `ignore` (C, S, V) bool marks samples not judged (counted as within bounds).
+        Returns arrays (C, N, V): ``ratio`` Pr_j, ``faulty`` (Pr_j < lambda), ``ci`` sample
+        index of the characteristic value (-1 where not faulty), ``cv`` its value (NaN where not
+        faulty) and ``deviation`` its distance outside the bound (0 where not faulty).
+        """
+        if values.shape[1] != self.n_samples_:
+            raise DataError(
+                f"recording has {values.shape[1]} samples per cycle, the bounds {self.n_samples_}"
+            )
+        excess = np.maximum(values - upper[None], lower[None] - values)
+        excess = np.where(np.isnan(excess), np.inf, excess)  # NaN is never within bounds
+        if ignore is not None:
+            excess = np.where(ignore, -np.inf, excess)
+        gathered = excess[:, self.index_, :]  # (C, N, L, V)
+        valid = self.valid_[None, :, :, None]
+        outside = (gathered > 0) & valid
+        counts = self.valid_.sum(axis=1)[None, :, None]
+        ratio = 1.0 - outside.sum(axis=2) / counts
+        faulty = ratio < self.threshold
+        masked = np.where(valid, gathered, -np.inf)
+        pos = masked.argmax(axis=2)  # (C, N, V)
+        ci = self.index_[np.arange(self.n_intervals)[None, :, None], pos]
+        cv = np.take_along_axis(values, ci, axis=1)
+        dev = np.take_along_axis(masked, pos[:, :, None, :], axis=2)[:, :, 0]
+        return {
+            "ratio": ratio,
+            "faulty": faulty,
+            "ci": np.where(faulty, ci, -1),
+            "cv": np.where(faulty, cv, np.nan),
+            "deviation": np.where(faulty, dev, 0.0),
+        }

@@ -1,0 +1,175 @@
+"""Component-based reasoning of FPDE: orientation (joint), translational (link) and
+modelling faults, only in intervals where the end-effector is faulty (paper 000, step 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robodiag.errors import ConfigError
+from robodiag.registry import component
+from robodiag_fpde.variables import Kinematics, ee_trajectory, jacobian, link_bases
+
+
+def _solve_masked(gram: np.ndarray, rhs: np.ndarray, member: np.ndarray) -> np.ndarray:
+    """Least squares restricted to `member` links: (..., n, n), (..., n), (..., n) -> (..., n)."""
+    both = member[..., :, None] & member[..., None, :]
+    eye = np.eye(gram.shape[-1], dtype=bool)
+    a = np.where(both, gram, 0.0) + np.where(eye & ~member[..., None, :], 1.0, 0.0)
+    b = np.where(member, rhs, 0.0)
+    return np.linalg.solve(a, b[..., None])[..., 0]
+
+
+@component("reasoner", "component_based")
+class ComponentReasoner:
+    """Joint faults J<i>, link faults L<i>, else modelling errors M<axis>, per faulty interval."""
+
+    def __init__(
+        self,
+        link_tolerance: float = 0.05,
+        sensitivity_min: float = 0.1,
+        explain_fraction: float = 0.5,
+        ridge: float = 1e-9,
+    ) -> None:
+        self.link_tolerance = link_tolerance
+        self.sensitivity_min = sensitivity_min
+        self.explain_fraction = explain_fraction
+        self.ridge = ridge
+
+    def fit(self, robot: Kinematics, axes: tuple[str, ...]) -> ComponentReasoner:
+        """Bind the reasoner to a robot's kinematics and the end-effector axes judged."""
+        for key in ("link_tolerance", "sensitivity_min", "explain_fraction"):
+            value = getattr(self, key)
+            if not 0.0 <= value <= 1.0:
+                raise ConfigError(f"fpde.reasoner.{key} must be in [0, 1], got {value}")
+        self.robot_ = robot
+        self.axes_ = tuple(axes)
+        self.link_lengths_ = np.asarray(robot.link_lengths, dtype=float).copy()
+        return self
+
+    def reason(
+        self,
+        filtered: dict[str, np.ndarray],
+        index: np.ndarray,
+        valid: np.ndarray,
+        q: np.ndarray,
+        qd: np.ndarray,
+        ee_pos: np.ndarray | None = None,
+        ee_vel: np.ndarray | None = None,
+    ) -> dict[str, np.ndarray]:
+        """Isolate faults in the intervals where an end-effector variable is faulty.
+
+        Args:
+            filtered: interval filter result, arrays (C, N, V) in FPDE variable order.
+            index, valid: the filter's interval layout (N, L).
+            q, qd: (C, S, n) measured (sensor-checked) joint positions and velocities.
+            ee_pos, ee_vel: (C, S, A) observed end-effector, or None (no link reasoning).
+
+        Returns arrays: ``ee_faulty`` (C, N); ``joint`` (C, N, n) orientation faults;
+        ``joint_explains`` (C, N, 2A, n) joint i explains end-effector variable e;
+        ``link`` (C, N, n) translational faults; ``link_estimate`` (C, N, n) length that
+        explains the end-effector with the other links at their desired values (NaN where not
+        estimated); ``link_explains`` (C, N, 2A, n); ``modelling`` (C, N, 2A).
+        """
+        n = self.robot_.n_joints
+        a = len(self.axes_)
+        faulty = filtered["faulty"]
+        ee_var = faulty[:, :, : 2 * a]
+        ee_faulty = ee_var.any(axis=2)
+        joint_pos = faulty[:, :, 2 * a : 2 * a + n]
+        joint_vel = faulty[:, :, 2 * a + n : 2 * a + 2 * n]
+        joint = (joint_pos | joint_vel) & ee_faulty[:, :, None]
+
+        # sensitivity of each end-effector coordinate to each joint at its characteristic instant
+        ci = np.maximum(filtered["ci"][:, :, : 2 * a], 0)  # (C, N, 2A)
+        q_at = np.take_along_axis(q[:, :, None, :], ci[:, :, :, None], axis=1)  # (C,N,2A,n)
+        jac = np.abs(jacobian(self.robot_, q_at, self.axes_))  # (C, N, 2A, A, n)
+        row = np.tile(np.arange(a), 2)
+        sens = np.take_along_axis(jac, row[None, None, :, None, None], axis=3)[:, :, :, 0, :]
+        sens = sens / np.maximum(sens.max(axis=-1, keepdims=True), 1e-12)
+        sensitive = sens >= self.sensitivity_min
+        by_kind = np.concatenate(
+            [np.repeat(joint_pos[:, :, None, :], a, axis=2),
+             np.repeat(joint_vel[:, :, None, :], a, axis=2)],
+            axis=2,
+        )
+        joint_explains = by_kind & sensitive & ee_var[..., None]
+
+        c, nint = ee_faulty.shape
+        link = np.zeros((c, nint, n), dtype=bool)
+        link_estimate = np.full((c, nint, n), np.nan)
+        link_explains = np.zeros((c, nint, 2 * a, n), dtype=bool)
+        if ee_pos is not None and ee_vel is not None:
+            link, link_estimate, link_explains = self._links(
+                ee_faulty, ee_var, index, valid, q, qd, ee_pos, ee_vel
+            )
+        explained = joint_explains.any(axis=-1) | link_explains.any(axis=-1)
+        return {
+            "ee_faulty": ee_faulty,
+            "joint": joint,
+            "joint_explains": joint_explains,
+            "link": link,
+            "link_estimate": link_estimate,
+            "link_explains": link_explains,
+            "modelling": ee_var & ~explained,
+        }
+
+    def _links(self, ee_faulty, ee_var, index, valid, q, qd, ee_pos, ee_vel):
+        """Translational faults, computed on the samples of the faulty intervals only."""
+        robot, axes, lengths = self.robot_, self.axes_, self.link_lengths_
+        n, a = robot.n_joints, len(axes)
+        c, nint = ee_faulty.shape
+        link = np.zeros((c, nint, n), dtype=bool)
+        estimate = np.full((c, nint, n), np.nan)
+        explains_all = np.zeros((c, nint, 2 * a, n), dtype=bool)
+        cyc, itv = np.nonzero(ee_faulty)
+        if cyc.size == 0:
+            return link, estimate, explains_all
+        rows = (cyc[:, None], index[itv])  # (M, L) samples of each faulty interval
+        mask = valid[itv][..., None]  # (M, L, 1)
+        qg, qdg = q[rows], qd[rows]
+        pos_model, vel_model = ee_trajectory(robot, qg, qdg, axes)
+        dpos, dvel = link_bases(robot, qg, qdg, axes)  # (M, L, n, A)
+        r = np.where(mask, ee_pos[rows] - pos_model, 0.0)  # (M, L, A)
+        rv = np.where(mask, ee_vel[rows] - vel_model, 0.0)
+        d = np.where(mask[..., None], dpos, 0.0)
+        dv = np.where(mask[..., None], dvel, 0.0)
+        gram = np.einsum("mlia,mlka->mik", d, d)
+        scale = np.maximum(np.trace(gram, axis1=-2, axis2=-1), 1e-12)
+        gram = gram + self.ridge * scale[:, None, None] * np.eye(n)
+        rhs = np.einsum("mlia,mla->mi", d, r)
+        energy0 = np.einsum("mla,mla->m", r, r)
+        single = rhs / np.diagonal(gram, axis1=-2, axis2=-1)  # one link, others as desired
+        estimate[cyc, itv] = lengths + single
+
+        # greedy forward selection: add the link that best explains the remaining residual
+        chosen = np.zeros(rhs.shape, dtype=bool)
+        energy = energy0.copy()
+        active = np.ones(len(cyc), dtype=bool)
+        eye = np.eye(n, dtype=bool)
+        for _ in range(n):
+            cand = chosen[:, None, :] | eye  # (M, candidate, n)
+            delta = _solve_masked(gram[:, None], rhs[:, None, :], cand)
+            e_new = energy0[:, None] - np.einsum("mki,mi->mk", delta, rhs)
+            e_new = np.where(chosen, np.inf, e_new)
+            best = e_new.argmin(axis=-1)
+            pick = np.arange(len(cyc))
+            e_best, d_best = e_new[pick, best], delta[pick, best, best]
+            out = np.abs(d_best) > self.link_tolerance * lengths[best]
+            gain = energy - e_best >= self.explain_fraction * energy
+            take = active & out & gain & np.isfinite(e_best) & (energy > 0)
+            chosen[pick[take], best[take]] = True
+            energy = np.where(take, e_best, energy)
+            active &= take
+        delta = _solve_masked(gram, rhs, chosen)
+        found = chosen & (np.abs(delta) > self.link_tolerance * lengths)
+        delta = np.where(found, delta, 0.0)
+
+        def explains(res: np.ndarray, basis: np.ndarray) -> np.ndarray:
+            got = np.einsum("mlia,mi->mlai", basis, delta) ** 2  # contribution of each link
+            need = np.einsum("mla->ma", res**2)
+            return (got.sum(axis=1) >= self.explain_fraction * need[..., None]) & found[:, None]
+
+        link[cyc, itv] = found
+        explains_all[cyc, itv] = np.concatenate([explains(r, d), explains(rv, dv)], axis=1)
+        explains_all &= ee_var[..., None]
+        return link, estimate, explains_all

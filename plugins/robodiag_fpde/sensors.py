@@ -1,0 +1,120 @@
+"""Sensor plausibility checks, run before reasoning so that FPDE works on a correct scenario."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robodiag.errors import ConfigError
+from robodiag.registry import component
+
+#: Reason bits of a sensor fault, in bit order.
+REASONS = ("nan", "range", "stuck", "inconsistent")
+DEFAULT_RANGES = {
+    "q_fb": [-6.3, 6.3],
+    "qd_fb": [-20.0, 20.0],
+    "ee_pos": [-5.0, 5.0],
+    "ee_vel": [-20.0, 20.0],
+}
+DEFAULT_TOLERANCE = {"q_fb": 0.01, "ee_pos": 0.005}
+
+
+def reason_text(mask: int) -> str:
+    """Human text of a reason bit mask (``stuck, inconsistent``)."""
+    return ", ".join(r for b, r in enumerate(REASONS) if mask & (1 << b))
+
+
+def _cumtrapz(vel: np.ndarray, dt: float) -> np.ndarray:
+    inc = 0.5 * (vel[:, 1:] + vel[:, :-1]) * dt
+    return np.concatenate([np.zeros_like(vel[:, :1]), np.cumsum(inc, axis=1)], axis=1)
+
+
+@component("sensor_check", "plausibility")
+class PlausibilityCheck:
+    """Per channel: NaN/inf, out of range, stuck, velocity inconsistent with d(position)/dt."""
+
+    def __init__(
+        self,
+        ranges: dict | None = None,
+        stuck_window: int = 100,
+        stuck_tolerance: float = 1e-9,
+        stuck_motion: float = 1e-3,
+        tolerance: dict | None = None,
+        latch: bool = True,
+    ) -> None:
+        self.ranges = ranges
+        self.stuck_window = stuck_window
+        self.stuck_tolerance = stuck_tolerance
+        self.stuck_motion = stuck_motion
+        self.tolerance = tolerance
+        self.latch = latch
+
+    def fit(self, sample_time: float) -> PlausibilityCheck:
+        """Validate the parameters for recordings sampled every `sample_time` s."""
+        if self.stuck_window < 2:
+            raise ConfigError(f"sensor_check.stuck_window must be >= 2, got {self.stuck_window}")
+        ranges = {**DEFAULT_RANGES, **(self.ranges or {})}
+        for key, value in ranges.items():
+            if len(value) != 2 or not value[0] < value[1]:
+                raise ConfigError(
+                    f"sensor_check.ranges.{key}: {value} must be [low, high] with low < high"
+                )
+        self.ranges_ = {k: (float(v[0]), float(v[1])) for k, v in ranges.items()}
+        self.tolerance_ = {**DEFAULT_TOLERANCE, **(self.tolerance or {})}
+        self.sample_time_ = float(sample_time)
+        return self
+
+    def check(
+        self,
+        data: np.ndarray,
+        kinds: list[str],
+        desired: np.ndarray,
+        scale: np.ndarray,
+        pairs: list[tuple[int, int]],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Flag implausible samples.
+
+        Args:
+            data: (C, S, K) measured channels.
+            kinds: channel kind of each column (``q_fb``, ``qd_fb``, ``ee_pos``, ``ee_vel``).
+            desired: (S, K) planned value of each channel (stuck needs commanded motion).
+            scale: (S, K) > 0, bound half-widths: which member of an inconsistent
+                position/velocity pair is faulty is the one farther from its plan in these units.
+            pairs: (position column, velocity column) pairs checked for consistency.
+
+        Returns:
+            flags (C, S, K) bool, latched from the first implausible sample when `latch`;
+            reasons (C, K) int bit masks over REASONS.
+        """
+        from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+        c, s, k = data.shape
+        finite = np.isfinite(data)
+        bits = np.zeros((c, s, k), dtype=np.int64)
+        bits |= (~finite).astype(np.int64) << 0
+        lo = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[0] for kind in kinds])
+        hi = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[1] for kind in kinds])
+        bits |= (finite & ((data < lo) | (data > hi))).astype(np.int64) << 1
+        filled = np.where(finite, data, desired[None])
+        w = self.stuck_window
+        spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
+        planned = maximum_filter1d(desired, w, axis=0) - minimum_filter1d(desired, w, axis=0)
+        stuck = (spread <= self.stuck_tolerance) & (planned[None] >= self.stuck_motion)
+        bits |= stuck.astype(np.int64) << 2
+        for p, v in pairs:
+            tol = float(self.tolerance_.get(kinds[p], np.inf))
+            integral = _cumtrapz(filled[:, :, v], self.sample_time_)
+            drift = filled[:, :, p] - filled[:, :1, p] - integral
+            bad = np.abs(drift) > tol
+            off_p = np.abs(filled[:, :, p] - desired[None, :, p]) / scale[None, :, p]
+            off_v = np.abs(filled[:, :, v] - desired[None, :, v]) / scale[None, :, v]
+            n_bad = np.maximum(bad.sum(axis=1), 1)
+            blame_p = (np.where(bad, off_p, 0).sum(axis=1) / n_bad) >= (
+                np.where(bad, off_v, 0).sum(axis=1) / n_bad
+            )
+            bits[:, :, p] |= (bad & blame_p[:, None]).astype(np.int64) << 3
+            bits[:, :, v] |= (bad & ~blame_p[:, None]).astype(np.int64) << 3
+        flags = bits != 0
+        if self.latch:
+            flags = np.maximum.accumulate(flags, axis=1)
+        reasons = np.bitwise_or.reduce(bits, axis=1)
+        return flags, reasons

@@ -1,0 +1,233 @@
+"""FPDE stages: bounds (baseline), detect, report, evaluate (DESIGN §5, paper 000)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from robodiag.context import StageContext
+from robodiag.errors import DataError
+from robodiag.recording import Recording
+from robodiag.registry import stage
+from robodiag_fpde.engine import run_fpde
+from robodiag_fpde.evaluation import score
+from robodiag_fpde.settings import build, fpde_settings
+
+
+def _robot(cfg: Any) -> Any:
+    from robodiag.robot.model import load_robot
+
+    return load_robot(cfg.get("robot"))
+
+
+def planned_motion(rec: Recording, n_joints: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Time, commanded q and qd (samples, n) of the planned motion in a reference Recording."""
+    names = [f"q_cmd_{i}" for i in range(1, n_joints + 1)]
+    names += [f"qd_cmd_{i}" for i in range(1, n_joints + 1)]
+    missing = [n for n in names if not rec.has(n)]
+    if missing:
+        raise DataError(
+            f"{rec.meta.get('source', 'reference recording')} lacks the commanded trajectory "
+            f"channel(s) {', '.join(missing)} that the FPDE bounds are built from"
+        )
+    if rec.n_cycles < 1:
+        raise DataError("the reference recording has no cycle")
+    cmd = rec.select_channels(names).data[0]
+    if not np.isfinite(cmd).all():
+        raise DataError("the commanded trajectory (q_cmd/qd_cmd) of the reference has NaN/inf")
+    return rec.time, cmd[:, :n_joints], cmd[:, n_joints:]
+
+
+def bounds_bundle(gen: Any, sample_time: float, robot_name: str) -> dict[str, Any]:
+    """The ``fpde_bounds`` artifact of a fitted bounds generator."""
+    bundle = {
+        "kind": gen.registered_name,
+        "robot": robot_name,
+        "axes": list(gen.axes_),
+        "variables": list(gen.variables_),
+        "sample_time": float(sample_time),
+        "t": gen.t_,
+        "desired": gen.desired_,
+        "lower": gen.lower_,
+        "upper": gen.upper_,
+        "link_lengths": gen.link_lengths_,
+    }
+    for extra in ("tau_desired_", "tau_lower_", "tau_upper_"):
+        if hasattr(gen, extra):
+            bundle[extra.rstrip("_")] = getattr(gen, extra)
+    return bundle
+
+
+@stage(
+    "fpde.bounds",
+    needs={"reference": "recording"},
+    makes={"fpde_bounds": "fpde_bounds"},
+    config=("robot", "bounds", "fpde"),
+)
+def bounds_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """FPDE bounds of the planned motion (kinematic or dynamic model): the tracked baseline."""
+    settings = fpde_settings(cfg)
+    robot = _robot(cfg)
+    t, q, qd = planned_motion(inputs["reference"], robot.n_joints)
+    gen = build("bounds", cfg.get("bounds"), "bounds")
+    gen.fit(t, q, qd, robot, tuple(settings["axes"]))
+    bundle = bounds_bundle(gen, inputs["reference"].sample_time, robot.name)
+    half = 0.5 * (gen.upper_ - gen.lower_)
+    a = len(gen.axes_)
+    metrics = {
+        "ee_halfwidth_mean_m": float(half[:, :a].mean()),
+        "joint_halfwidth_mean_rad": float(half[:, 2 * a : 2 * a + robot.n_joints].mean()),
+    }
+    text = (
+        f"{gen.registered_name} bounds for {len(t)} samples, variables "
+        f"{', '.join(gen.variables_)}; mean half-width end-effector "
+        f"{metrics['ee_halfwidth_mean_m'] * 1000:.1f} mm"
+    )
+    return {"fpde_bounds": bundle, "metrics": metrics, "text": text,
+            "summary": {"bounds": gen.registered_name}}
+
+
+def detect_recording(rec: Recording, bounds: dict[str, Any], cfg: Any) -> dict[str, Any]:
+    """Run the configured FPDE on a Recording; the detection bundle plus per-cycle reactions."""
+    settings = fpde_settings(cfg)
+    robot = _robot(cfg)
+    filt = build("filter", cfg.get("filter"), "filter")
+    reasoner = build("reasoner", settings["reasoner"], "fpde.reasoner")
+    sensor = build("sensor_check", settings["sensor_check"], "fpde.sensor_check")
+    policy = build("reaction", cfg.get("reaction"), "reaction").fit()
+    if list(bounds["axes"]) != settings["axes"]:
+        raise DataError(
+            f"fpde_bounds were built for axes {list(bounds['axes'])}, fpde.axes is "
+            f"{settings['axes']}; rebuild the bounds (force=true) or set fpde.axes"
+        )
+    det = run_fpde(rec, bounds, robot, filt, reasoner, sensor, settings["ee_source"],
+                   settings["gripper_windows"])
+    det["reactions"] = [policy.decide(cyc) for cyc in det["faults"]]
+    return det
+
+
+def _components(det: dict[str, Any]) -> list[str]:
+    return sorted({f for cyc in det["faults"] for interval in cyc for f in interval})
+
+
+@stage(
+    "fpde.detect",
+    needs={"recordings": "recording", "fpde_bounds": "fpde_bounds"},
+    makes={"fpde_detection": "fpde_detection"},
+    config=("robot", "filter", "fpde", "reaction"),
+    judges=True,
+)
+def detect_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Sensor check, interval filter and component-based reasoning on the recordings."""
+    bounds = inputs["fpde_bounds"]
+    det = detect_recording(inputs["recordings"], bounds, cfg)
+    for note in det["notes"]:
+        ctx.log(note)
+    det.update(t=np.asarray(bounds["t"]), lower=np.asarray(bounds["lower"]),
+               upper=np.asarray(bounds["upper"]), desired=np.asarray(bounds["desired"]),
+               bounds_kind=bounds.get("kind", ""))
+    per_cycle = [[j + 1 for j, f in enumerate(cyc) if f] for cyc in det["faults"]]
+    found = _components(det)
+    detected = bool(det["fault_detected"].any())
+    lines = [
+        f"cycle {c}: faulty intervals {', '.join(map(str, ints)) or 'none'}"
+        + (f"; action {det['reactions'][c]['action']}" if ints else "")
+        for c, ints in enumerate(per_cycle)
+    ]
+    text = "\n".join(lines[:10])
+    if len(lines) > 10:
+        text += f"\n... {len(lines) - 10} more cycles"
+    return {
+        "fpde_detection": det,
+        "metrics": {
+            "faulty_intervals": float(sum(len(x) for x in per_cycle)),
+            "faulty_cycles": float(det["fault_detected"].sum()),
+        },
+        "summary": {
+            "fault_detected": detected,
+            "faulty_intervals": per_cycle[0] if len(per_cycle) == 1 else per_cycle,
+            "components": found,
+            "reaction": det["reactions"][0]["action"] if det["reactions"] else "none",
+        },
+        "text": text + (f"\ncomponents: {', '.join(found)}" if found else "\nno fault"),
+    }
+
+
+@stage(
+    "fpde.report",
+    needs={"fpde_detection": "fpde_detection"},
+    makes={"fpde_report": "fpde_report"},
+    config=("fpde",),
+)
+def report_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """The paper's Table 2 fault report (terminal, CSV, JSON), Figs 4-6 and the reaction."""
+    from robodiag_fpde.table import columns, format_table, table_rows, to_csv, to_json
+
+    settings = fpde_settings(cfg)
+    det = inputs["fpde_detection"]
+    n_cycles = len(det["faults"])
+    cycle = settings["report_cycle"]
+    if cycle >= n_cycles:
+        raise DataError(f"fpde.report_cycle={cycle} but the detection has {n_cycles} cycle(s)")
+    cols = columns(list(det["axes"]))
+    rows = table_rows(det, cycle)
+    reaction = det["reactions"][cycle]
+    react_line = (
+        f"reaction: {reaction['action']} (interval {reaction['interval']}, "
+        f"{', '.join(reaction['cause'])})" if reaction["action"] != "none" else "reaction: none"
+    )
+    notes = [f"note: {n}" for n in det.get("notes", [])]
+    text = "\n".join(
+        [f"FPDE fault report, cycle {cycle} ({det.get('bounds_kind', '')} bounds)",
+         format_table(rows, cols), react_line, *notes]
+    )
+    report = to_json(det, list(det["reactions"]))
+    files: dict[str, Any] = {"fpde_report.csv": to_csv(det), "fpde_report.json": report}
+    if settings["plots"]:
+        from robodiag_fpde.plots import end_effector_figure, joint_figure
+
+        files["fpde_end_effector.png"] = end_effector_figure(det, cycle)
+        files["fpde_joints.png"] = joint_figure(det, cycle, velocity=False)
+        files["fpde_joint_speeds.png"] = joint_figure(det, cycle, velocity=True)
+    return {
+        "fpde_report": {"columns": cols, "rows": rows, "report": report},
+        "files": files,
+        "text": text,
+        "summary": {"reaction": reaction["action"]},
+    }
+
+
+@stage(
+    "fpde.evaluate",
+    needs={"scenarios": "recording", "fpde_bounds": "fpde_bounds"},
+    makes={"fpde_evaluation": "fpde_evaluation"},
+    config=("robot", "filter", "fpde", "reaction"),
+)
+def evaluate_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """FPDE over seeded random fault scenarios vs the twin's truth: precision, recall, isolation."""
+    rec = inputs["scenarios"]
+    if rec.n_cycles < 1:
+        raise DataError("the scenarios recording has no cycle")
+    det = detect_recording(rec, inputs["fpde_bounds"], cfg)
+    result = score(det["faults"], rec.truth, rec.truth_components, det["edges"],
+                   rec.labels.get("fault"))
+    keys = ("detection_precision", "detection_recall", "isolation_accuracy",
+            "false_alarm_intervals", "false_alarm_runs", "fault_runs_detected")
+    metrics = {k: float(result[k]) for k in keys}
+    text = (
+        f"{result['scenarios']} scenarios ({result['healthy_runs']} healthy): detection "
+        f"precision {result['detection_precision']:.3f}, recall {result['detection_recall']:.3f}, "
+        f"isolation accuracy {result['isolation_accuracy']:.3f}, false alarms on healthy runs "
+        f"{result['false_alarm_intervals']} intervals in {result['false_alarm_runs']} runs"
+    )
+    for name, row in result.get("by_fault", {}).items():
+        text += (f"\n  {name:<24} cycles {row['cycles']:>4}  recall {row['recall']:.3f}  "
+                 f"isolation {row['isolation_accuracy']:.3f}  FP {row['false_positive_intervals']}")
+    return {
+        "fpde_evaluation": result,
+        "metrics": metrics,
+        "summary": {"accuracy": metrics["isolation_accuracy"], **metrics},
+        "files": {"fpde_evaluation.json": result},
+        "text": text,
+    }

@@ -1,0 +1,125 @@
+"""FPDE engine on synthetic recordings: joint, link, sensor, multiple and modelling faults,
+gripper windows and bad input."""
+
+from __future__ import annotations
+
+import pytest
+from robodiag_fpde.engine import run_fpde
+from robodiag_fpde.stages import bounds_bundle
+from test_fpde_synthetic import DT, PlanarArm, motion, recording
+
+from robodiag.errors import DataError
+from robodiag.registry import create
+
+ARM = PlanarArm()
+
+
+@pytest.fixture(scope="module")
+def bounds():
+    t, q, qd = motion()
+    gen = create("bounds", "kinematic", ee_floor=0.01, ee_velocity_floor=0.02,
+                 joint_velocity_floor=0.02).fit(t, q, qd, ARM)
+    return bounds_bundle(gen, DT, ARM.name)
+
+
+def diagnose(rec, bounds, **kw):
+    return run_fpde(rec, bounds, ARM, create("filter", "interval"),
+                    create("reasoner", "component_based"), create("sensor_check", "plausibility"),
+                    **kw)
+
+
+def faulty(det, cycle=0):
+    return [j + 1 for j, f in enumerate(det["faults"][cycle]) if f]
+
+
+def components(det, cycle=0):
+    return sorted({x for f in det["faults"][cycle] for x in f})
+
+
+JOINT1 = {"kind": "joint", "joint": 1, "t": [2.0, 2.5], "size": 0.15}
+LINK2 = {"kind": "link", "link": 2, "t0": 4.0, "scale": 1.15}
+
+
+def test_healthy_run_has_no_faulty_interval(bounds):
+    det = diagnose(recording([[], []]), bounds)
+    assert not det["fault_detected"].any()
+    assert det["faults"] == [[[] for _ in range(20)]] * 2
+
+
+def test_joint_fault_is_isolated_in_its_intervals(bounds):
+    det = diagnose(recording([[JOINT1]]), bounds)
+    ints = faulty(det)
+    assert ints and set(ints) <= {9, 10, 11}  # 2.0-2.5 s = intervals 9 and 10 (+ the edge)
+    assert all("J1" in det["faults"][0][j - 1] for j in ints)
+    assert {x for x in components(det) if not x.startswith("M")} == {"J1"}
+    assert det["joint_explains"][0, ints[0] - 1].any()
+
+
+def test_link_fault_is_translational_not_a_joint(bounds):
+    det = diagnose(recording([[LINK2]]), bounds)
+    assert faulty(det) == [17, 18, 19, 20]
+    assert all(det["faults"][0][j] == ["L2"] for j in range(16, 20))
+    est = det["link_estimate"][0, 17]
+    assert est[1] == pytest.approx(0.35 * 1.15, rel=0.01)
+
+
+def test_several_faults_at_once_and_in_different_intervals(bounds):
+    both = [{"kind": "joint", "joint": 1, "t": [1.0, 1.5], "size": 0.12},
+            {"kind": "joint", "joint": 3, "t": [1.0, 1.5], "size": 0.25}, LINK2]
+    det = diagnose(recording([both]), bounds)
+    first = {x for j in (5, 6) for x in det["faults"][0][j - 1] if not x.startswith("M")}
+    assert first == {"J1", "J3"}
+    assert det["faults"][0][18] == ["L2"]
+    assert not any(det["faults"][0][j] for j in range(7, 16))
+
+
+def test_sensor_fault_is_reported_as_such_and_reasoning_runs_on_repaired_data(bounds):
+    bias = {"kind": "bias", "joint": 2, "t0": 1.5, "size": 0.05}
+    det = diagnose(recording([[bias]]), bounds)
+    assert faulty(det) == list(range(7, 21))
+    assert all(det["faults"][0][j] == ["S:q_fb_2"] for j in range(6, 20))
+    stuck = {"kind": "stuck", "joint": 3, "t0": 2.5}
+    det = diagnose(recording([[stuck, LINK2]]), bounds)
+    assert det["faults"][0][18] == ["L2", "S:q_fb_3"]  # repaired q3 keeps the link reasoning right
+
+
+def test_nan_channel_is_a_sensor_fault_not_a_traceback(bounds):
+    nan = {"kind": "nan", "joint": 1, "t0": 3.0}
+    det = diagnose(recording([[nan]]), bounds)
+    assert faulty(det) == list(range(13, 21))
+    assert components(det) == ["S:q_fb_1"]
+
+
+def test_modelling_error_when_no_component_explains_the_end_effector(bounds):
+    rec = recording([[]])
+    rec.data[0, 3000:3100, rec.index("ee_vy")] += 0.3  # the camera sees a speed no joint explains
+    det = diagnose(rec, bounds)
+    assert faulty(det) == [13]
+    assert det["faults"][0][12] == ["Myv"]
+
+
+def test_gripper_window_suppresses_behaviour_faults(bounds):
+    rec = recording([[JOINT1]])
+    det = diagnose(rec, bounds, gripper_windows=[[2.0, 2.75]])
+    assert not det["fault_detected"].any()
+    assert det["suppressed"][8:11].all() and det["suppressed"].sum() == 3
+    assert any("gripper" in n for n in det["notes"])
+
+
+def test_without_end_effector_channels_link_reasoning_is_skipped_with_a_note(bounds):
+    det = diagnose(recording([[JOINT1, LINK2]], ee=False), bounds)
+    assert any("link (translational) reasoning skipped" in n for n in det["notes"])
+    assert "L2" not in components(det) and "J1" in components(det)
+    with pytest.raises(DataError, match="ee_x, ee_y, ee_vx, ee_vy"):
+        diagnose(recording([[]], ee=False), bounds, ee_source="measured")
+
+
+def test_bad_input_is_a_clear_data_error(bounds):
+    rec = recording([[]])
+    with pytest.raises(DataError, match="lacks channel\\(s\\) q_fb_2"):
+        names = [n for n in rec.channel_names if n != "q_fb_2"]
+        diagnose(rec.select_channels(names), bounds)
+    short = rec.select_channels(list(rec.channel_names))
+    short.data = short.data[:, :4000]
+    with pytest.raises(DataError, match="4000 samples per cycle but the planned motion"):
+        diagnose(short, bounds)
