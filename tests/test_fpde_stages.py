@@ -1,0 +1,132 @@
+"""FPDE stages called directly: bounds -> detect -> report, evaluate, artifact round trip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from test_fpde_synthetic import recording
+
+from robodiag import artifacts
+from robodiag.context import StageContext
+from robodiag.errors import ConfigError, DataError
+from robodiag.registry import get_stage
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def config(bounds="kinematic", **fpde):
+    node = OmegaConf.create({
+        "robot": OmegaConf.load(CONF / "robot" / "beagle2.yaml").robot,
+        "bounds": OmegaConf.load(CONF / "bounds" / f"{bounds}.yaml"),
+        "filter": OmegaConf.load(CONF / "filter" / "interval.yaml"),
+        "reaction": OmegaConf.load(CONF / "reaction" / "default.yaml"),
+        "fpde": OmegaConf.load(CONF / "fpde" / "default.yaml"),
+    })
+    for key, value in fpde.items():
+        node.fpde[key] = value
+    return node
+
+
+def run(name, inputs, cfg, tmp_path):
+    sd = get_stage(name)
+    ctx = StageContext(stage=name.split(".")[1], plugin=name, run_dir=tmp_path, quiet=True)
+    sub = OmegaConf.masked_copy(cfg, [k for k in sd.config if k in cfg])
+    out = sd.fn(inputs, sub, ctx)
+    for artifact, type_name in sd.makes.items():
+        artifacts.check_type(artifact, type_name, out[artifact], name)
+    return out
+
+
+CASE = [
+    {"kind": "joint", "joint": 1, "t": [0.0, 0.5], "size": 0.1},
+    {"kind": "joint", "joint": 2, "t": [0.0, 0.5], "size": 0.1},
+    {"kind": "joint", "joint": 1, "t": [2.75, 3.0], "size": 0.12},
+    {"kind": "link", "link": 3, "t0": 4.5, "scale": 1.3},
+]
+
+
+@pytest.fixture(scope="module")
+def bounds(tmp_path_factory):
+    out = run("fpde.bounds", {"reference": recording([[]])}, config(), tmp_path_factory.mktemp("b"))
+    return out["fpde_bounds"]
+
+
+def test_bounds_stage_makes_the_baseline_bundle(bounds):
+    assert bounds["kind"] == "kinematic" and bounds["robot"] == "beagle2"
+    assert bounds["lower"].shape == (5000, 10) and np.all(bounds["lower"] <= bounds["upper"])
+
+
+def test_detect_and_report_stages_on_the_case_study(bounds, tmp_path):
+    cfg = config()
+    det_out = run("fpde.detect", {"recordings": recording([CASE]), "fpde_bounds": bounds}, cfg,
+                  tmp_path)
+    summary = det_out["summary"]
+    assert summary["fault_detected"] is True
+    assert summary["faulty_intervals"][:2] == [1, 2] and 19 in summary["faulty_intervals"]
+    assert {"J1", "J2", "L3"} <= set(summary["components"])
+    assert summary["reaction"] == "emergency_stop"
+    # the detection survives the runner's artifact store; the report runs on the loaded copy
+    path = artifacts.save(det_out["fpde_detection"], "fpde_detection", tmp_path, "det")
+    loaded = artifacts.load(path, "fpde_detection")
+    rep = run("fpde.report", {"fpde_detection": loaded}, cfg, tmp_path)
+    text = rep["text"]
+    header = "interval  CIx  CVx  CIy  CVy  CIxv  CVxv  CIyv  CVyv  Jx  Jy  Jxv  Jyv  fault"
+    assert " ".join(header.split()) in " ".join(text.split())
+    rows = {r["interval"]: r for r in rep["fpde_report"]["rows"]}
+    assert "J1" in rows["12"]["fault"] and rows["19"]["fault"] == "L3"
+    assert rows["8"]["fault"] == "#" and rows["8"]["CIx"] == "#"
+    assert "reaction: emergency_stop (interval 1" in text
+    files = rep["files"]
+    assert files["fpde_report.csv"].splitlines()[0].startswith("cycle,interval,CIx,CVx")
+    assert len(files["fpde_report.csv"].splitlines()) == 21
+    assert files["fpde_report.json"]["cycles"][0]["faulty_intervals"][0]["interval"] == 1
+    for name in ("fpde_end_effector.png", "fpde_joints.png", "fpde_joint_speeds.png"):
+        assert type(files[name]).__name__ == "Figure"
+    artifacts.write_file(tmp_path, "fpde_end_effector.png", files["fpde_end_effector.png"])
+    assert (tmp_path / "fpde_end_effector.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_healthy_recording_judges_no_fault(bounds, tmp_path):
+    out = run("fpde.detect", {"recordings": recording([[]]), "fpde_bounds": bounds}, config(),
+              tmp_path)
+    assert out["summary"]["fault_detected"] is False and out["summary"]["faulty_intervals"] == []
+    assert out["summary"]["reaction"] == "none"
+
+
+def test_evaluate_stage_scores_against_truth(bounds, tmp_path):
+    joint = {"kind": "joint", "joint": 2, "t": [1.0, 1.5], "size": 0.15}
+    link = {"kind": "link", "link": 1, "t0": 3.0, "scale": 1.1}
+    bias = {"kind": "bias", "joint": 3, "t0": 2.0, "size": 0.05}
+    scenarios = recording([[], [], [joint], [link], [bias], [joint, link]])
+    out = run("fpde.evaluate", {"scenarios": scenarios, "fpde_bounds": bounds}, config(),
+              tmp_path)
+    m = out["metrics"]
+    assert m["false_alarm_intervals"] == 0 and m["false_alarm_runs"] == 0
+    assert m["isolation_accuracy"] >= 0.9 and m["detection_precision"] >= 0.9
+    assert out["summary"]["accuracy"] == m["isolation_accuracy"]
+    assert out["fpde_evaluation"]["healthy_runs"] == 2
+    assert "isolation accuracy" in out["text"]
+
+
+def test_stage_config_and_data_errors(bounds, tmp_path):
+    with pytest.raises(ConfigError, match="unknown key\\(s\\) fpde.axis"):
+        run("fpde.detect", {"recordings": recording([[]]), "fpde_bounds": bounds},
+            config(axis=["x"]), tmp_path)
+    with pytest.raises(DataError, match="axes \\['x', 'y'\\], fpde.axes is \\['x'\\]"):
+        run("fpde.detect", {"recordings": recording([[]]), "fpde_bounds": bounds},
+            config(axes=["x"]), tmp_path)
+    cfg = config()
+    cfg.reaction.joint = "explode"
+    with pytest.raises(ConfigError, match="reaction.joint: unknown action 'explode'"):
+        run("fpde.detect", {"recordings": recording([[]]), "fpde_bounds": bounds}, cfg, tmp_path)
+    ref = recording([[]])
+    ref = ref.select_channels([n for n in ref.channel_names if n != "qd_cmd_2"])
+    with pytest.raises(DataError, match="commanded trajectory channel\\(s\\) qd_cmd_2"):
+        run("fpde.bounds", {"reference": ref}, config(), tmp_path)
+    no_truth = recording([[]])
+    no_truth.truth = None
+    with pytest.raises(DataError, match="no ground truth"):
+        run("fpde.evaluate", {"scenarios": no_truth, "fpde_bounds": bounds}, config(), tmp_path)
