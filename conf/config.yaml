@@ -4,6 +4,20 @@ defaults:
   - robodiag_schema
   - pipeline: none
   - tracking: sqlite
+  # the digital twin: a robot config overrides these with its own defaults
+  - fault: none
+  - acquire: default
+  # FPDE (pipeline fpde)
+  - bounds: kinematic
+  - filter: interval
+  - fpde: default
+  - reaction: default
+  # SPC detection (pipeline spc)
+  - preprocess: spc_channels
+  - projection: pca
+  - chart: xbar_r
+  - rules: nelson
+  - spc: default
   - _self_
 
 force: false          # recompute stage results even when a finished run has the same fingerprint

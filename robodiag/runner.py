@@ -178,6 +178,8 @@ class Runner:
                 info["reused_from"] = source_run
                 tracker.log_stage(run_id, {}, None, {"reused_from": source_run})
                 self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")
+                if ps.name == self.target and (local / "text.txt").is_file() and not self.quiet:
+                    print((local / "text.txt").read_text())
             else:
                 outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir)
                 seconds = time.perf_counter() - started
@@ -232,6 +234,8 @@ class Runner:
                 artifacts.save(outputs[name], type_name, logged, name)
             logged.mkdir(parents=True, exist_ok=True)
             _write_json(logged / "summary.json", stage_summary)
+            if outputs.get("text"):
+                artifacts.write_file(logged, "text.txt", str(outputs["text"]))
             for filename, value in outputs.get("files", {}).items():
                 artifacts.write_file(tmp / "files", filename, value)
             if outputs.get("text"):

@@ -100,6 +100,8 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     import logging
 
     logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)
+    logging.getLogger("mlflow").setLevel(logging.WARNING)
+    logging.getLogger("alembic").setLevel(logging.WARNING)
     with lock:
         from mlflow.tracking import MlflowClient
 
