@@ -117,3 +117,24 @@ def test_t2_spe_limits_and_contributions_name_the_deviating_channel() -> None:
     np.testing.assert_allclose(shares.sum(axis=1), 1.0)
     assert shares[1].argmax() == 2 and shares[1, 2] > 0.5  # smearing spreads the rest
     assert (spe[1, 100:200] > chart.spe_limit_).mean() > 0.9
+
+
+@pytest.mark.parametrize("velocity", ["from_angles", "channels"])
+def test_fused_projection_equals_preprocess_then_pca(reference, velocity) -> None:
+    from dataclasses import replace
+
+    from robodiag_spc.fused import FusedProjection
+
+    pre = SpcChannels(velocity=velocity).fit(reference)
+    pca = PcaProjection(n_components=2).fit(pre.transform(reference))
+    rec = make_recording(3, "belt", seed=12, n_samples=600)
+    expected = pca.transform(pre.transform(rec))
+    fused = FusedProjection(pre, pca)
+    np.testing.assert_allclose(fused.transform(rec), expected, rtol=1e-9, atol=1e-9)
+    # NaN in a channel the model does not read does not leak into the scores
+    data = rec.data.copy()
+    unused = "qd_fb_3" if velocity == "from_angles" else None
+    if unused:
+        data[:, 10, rec.index(unused)] = np.nan
+        np.testing.assert_allclose(fused.transform(replace(rec, data=data)), expected,
+                                   rtol=1e-9, atol=1e-9)

@@ -36,20 +36,18 @@ def loop_nelson(values, center, sigma, k2=9, k3=6, k4=14, k5=2, m5=3, k6=4, m6=5
         return range(i - k + 1, i + 1) if i >= k - 1 else None
 
     def m_of_n(i, zone, k, m):
-        up = v[i] > c[i] + zone * s[i]
-        down = v[i] < c[i] - zone * s[i]
         window = range(max(0, i - m + 1), i + 1)
-        if up:
-            return sum(v[j] > c[j] + zone * s[j] for j in window) >= k
-        if down:
-            return sum(v[j] < c[j] - zone * s[j] for j in window) >= k
+        if dev[i] > zone * s[i]:
+            return sum(dev[j] > zone * s[j] for j in window) >= k
+        if dev[i] < -zone * s[i]:
+            return sum(dev[j] < -zone * s[j] for j in window) >= k
         return False
 
     for i in range(n):
-        out[1][i] = v[i] > c[i] + 3.0 * s[i] or v[i] < c[i] - 3.0 * s[i]
+        out[1][i] = dev[i] > 3.0 * s[i] or dev[i] < -3.0 * s[i]
         w = last(i, k2)
         if w is not None:
-            out[2][i] = all(v[j] > c[j] for j in w) or all(v[j] < c[j] for j in w)
+            out[2][i] = all(dev[j] > 0 for j in w) or all(dev[j] < 0 for j in w)
         w = last(i, k3)
         if w is not None:
             steps = [dev[j] - dev[j - 1] for j in list(w)[1:]]
@@ -62,10 +60,10 @@ def loop_nelson(values, center, sigma, k2=9, k3=6, k4=14, k5=2, m5=3, k6=4, m6=5
         out[6][i] = m_of_n(i, 1.0, k6, m6)
         w = last(i, k7)
         if w is not None:
-            out[7][i] = all(abs(v[j] - c[j]) < s[j] for j in w)
+            out[7][i] = all(abs(dev[j]) < s[j] for j in w)
         w = last(i, k8)
         if w is not None:
-            out[8][i] = all(v[j] > c[j] + s[j] or v[j] < c[j] - s[j] for j in w)
+            out[8][i] = all(dev[j] > s[j] or dev[j] < -s[j] for j in w)
     return out
 
 

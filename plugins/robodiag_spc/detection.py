@@ -9,6 +9,7 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
+from robodiag_spc.fused import FusedProjection
 from robodiag_spc.model import SpcModel
 
 
@@ -16,7 +17,7 @@ from robodiag_spc.model import SpcModel
 class Monitored:
     """Chart series of some cycles under a fitted model (k = PCA components, G = groups)."""
 
-    z: np.ndarray  # (cycles, samples, channels) normalised channels
+    y: np.ndarray  # (cycles, samples, k) PCA scores
     xbar: np.ndarray  # (cycles, k, G) running group means
     r: np.ndarray  # (cycles, k, G) running group ranges
     xbar_beyond: np.ndarray  # (cycles, k, G) outside the Xbar limits
@@ -25,14 +26,16 @@ class Monitored:
 
 
 def monitor(model: SpcModel, rec: Recording, rules: Any) -> Monitored:
-    """Preprocess, project, chart and apply the rule set to every cycle of `rec`."""
-    z = model.preprocess.transform(rec)
-    y = model.projection.transform(z)
+    """Preprocess, project, chart and apply the rule set to every cycle of `rec`.
+
+    Preprocessing and projection run as one affine map of the raw channels (FusedProjection).
+    """
+    y = FusedProjection(model.preprocess, model.projection).transform(rec)
     xbar, r = model.chart.groups(y)
     out_x, out_r = model.chart.beyond(xbar, r)
     xbar_t = np.moveaxis(xbar, 2, 1)
     flags = rules.flags(xbar_t, model.chart.center_.T, model.chart.sigma_.T)
-    return Monitored(z, xbar_t, np.moveaxis(r, 2, 1), np.moveaxis(out_x, 2, 1),
+    return Monitored(y, xbar_t, np.moveaxis(r, 2, 1), np.moveaxis(out_x, 2, 1),
                      np.moveaxis(out_r, 2, 1), flags)
 
 

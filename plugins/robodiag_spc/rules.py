@@ -1,6 +1,7 @@
 """Run rules on a control-chart series: Nelson rules 1-8 and the Western Electric rules.
 
-Conventions (Minitab, DESIGN §6 item 4): strict comparisons; a point on the centre line breaks a
+Conventions (Minitab, DESIGN §6 item 4): strict comparisons of the deviation from the centre
+line with k·sigma; a point on the centre line breaks a
 same-side run; a tie breaks trend and alternation runs; the point that completes a pattern is
 flagged, and every further point while the pattern continues; the "m of n beyond a zone" rules
 flag only a point that is itself beyond the zone (windows are shorter at the start of a series).
@@ -17,28 +18,33 @@ import numpy as np
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import component
-from robodiag_spc.runs import run_length, window_count
+from robodiag_spc.runs import in_a_row, window_count
 
 Flags = dict[int, np.ndarray]
 
 
-def _prepare(values: Any, center: Any, sigma: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _prepare(values: Any, center: Any, sigma: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(deviation from the centre with the shape of `values`, sigma broadcastable to it)."""
     v = np.asarray(values, dtype=np.float64)
+    c = np.asarray(center, dtype=np.float64)
+    s = np.asarray(sigma, dtype=np.float64)
     if v.ndim == 0:
         raise DataError("rules: values must be a series (1-D or more), got a scalar")
     try:
-        c = np.broadcast_to(np.asarray(center, dtype=np.float64), v.shape)
-        s = np.broadcast_to(np.asarray(sigma, dtype=np.float64), v.shape)
+        ok = np.broadcast_shapes(v.shape, c.shape, s.shape) == v.shape
     except ValueError:
+        ok = False
+    if not ok:
         raise DataError(
-            f"rules: center {np.shape(center)} and sigma {np.shape(sigma)} do not broadcast to "
-            f"values {v.shape}; pass scalars or per-sample arrays"
-        ) from None
-    if not (np.isfinite(v).all() and np.isfinite(c).all() and np.isfinite(s).all()):
+            f"rules: center {c.shape} and sigma {s.shape} do not broadcast to values {v.shape}; "
+            "pass scalars or per-sample arrays"
+        )
+    dev = v - c
+    if not (np.isfinite(dev).all() and np.isfinite(s).all()):
         raise DataError("rules: values, center or sigma contain NaN/inf; clean the series first")
     if (s < 0).any():
         raise DataError("rules: sigma must be >= 0 everywhere")
-    return v, c, s
+    return dev, s
 
 
 def _positive_int(name: str, value: int, low: int) -> int:
@@ -88,9 +94,9 @@ class _RuleSet:
         return dict(self.thresholds)
 
 
-def _beyond(v: np.ndarray, c: np.ndarray, s: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
-    """(above c + k·s, below c − k·s), strict."""
-    return v > c + k * s, v < c - k * s
+def _beyond(dev: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(deviation above +limit, deviation below −limit), strict."""
+    return dev > limit, dev < -limit
 
 
 def _m_of_n(up: np.ndarray, down: np.ndarray, k: int, m: int) -> np.ndarray:
@@ -98,21 +104,21 @@ def _m_of_n(up: np.ndarray, down: np.ndarray, k: int, m: int) -> np.ndarray:
     return (up & (window_count(up, m) >= k)) | (down & (window_count(down, m) >= k))
 
 
-def _same_side(v: np.ndarray, c: np.ndarray, k: int) -> np.ndarray:
-    return (run_length(v > c) >= k) | (run_length(v < c) >= k)
+def _same_side(dev: np.ndarray, k: int) -> np.ndarray:
+    return in_a_row(dev > 0, k) | in_a_row(dev < 0, k)
 
 
 def _trend(dev: np.ndarray, k: int) -> np.ndarray:
     step = np.zeros(dev.shape, dtype=np.float64)
     step[..., 1:] = np.diff(dev, axis=-1)
-    return (run_length(step > 0) >= k - 1) | (run_length(step < 0) >= k - 1)
+    return in_a_row(step > 0, k - 1) | in_a_row(step < 0, k - 1)
 
 
 def _alternating(dev: np.ndarray, k: int) -> np.ndarray:
     alt = np.zeros(dev.shape, dtype=bool)
     step = np.diff(dev, axis=-1)
     alt[..., 2:] = (step[..., 1:] * step[..., :-1]) < 0
-    return run_length(alt) >= k - 2
+    return in_a_row(alt, k - 2)
 
 
 @component("rules", "nelson")
@@ -162,20 +168,19 @@ class NelsonRules(_RuleSet):
 
         `center` and `sigma` are scalars or arrays broadcastable to `values` (per-sample limits).
         """
-        v, c, s = _prepare(values, center, sigma)
-        up3, dn3 = _beyond(v, c, s, 3.0)
-        up2, dn2 = _beyond(v, c, s, 2.0)
-        up1, dn1 = _beyond(v, c, s, 1.0)
-        dev = v - c
+        dev, s = _prepare(values, center, sigma)
+        adev = np.abs(dev)
+        up2, dn2 = _beyond(dev, 2.0 * s)
+        up1, dn1 = _beyond(dev, s)
         return {
-            1: up3 | dn3,
-            2: _same_side(v, c, self.k2),
+            1: adev > 3.0 * s,
+            2: _same_side(dev, self.k2),
             3: _trend(dev, self.k3),
             4: _alternating(dev, self.k4),
             5: _m_of_n(up2, dn2, self.k5, self.m5),
             6: _m_of_n(up1, dn1, self.k6, self.m6),
-            7: run_length(np.abs(dev) < s) >= self.k7,
-            8: run_length(up1 | dn1) >= self.k8,
+            7: in_a_row(adev < s, self.k7),
+            8: in_a_row(adev > s, self.k8),
         }
 
 
@@ -212,13 +217,12 @@ class WesternElectricRules(_RuleSet):
 
     def flags(self, values: Any, center: Any, sigma: Any) -> Flags:
         """Per-rule boolean flags, same shape as `values` (rules run along the last axis)."""
-        v, c, s = _prepare(values, center, sigma)
-        up3, dn3 = _beyond(v, c, s, 3.0)
-        up2, dn2 = _beyond(v, c, s, 2.0)
-        up1, dn1 = _beyond(v, c, s, 1.0)
+        dev, s = _prepare(values, center, sigma)
+        up2, dn2 = _beyond(dev, 2.0 * s)
+        up1, dn1 = _beyond(dev, s)
         return {
-            1: up3 | dn3,
+            1: np.abs(dev) > 3.0 * s,
             2: _m_of_n(up2, dn2, self.k2, self.m2),
             3: _m_of_n(up1, dn1, self.k3, self.m3),
-            4: _same_side(v, c, self.k4),
+            4: _same_side(dev, self.k4),
         }

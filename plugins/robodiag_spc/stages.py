@@ -109,7 +109,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     model.t2_spe.set_alpha(settings.alpha)
 
     mon = monitor(model, rec, rules)
-    t2, spe = model.t2_spe.statistics(mon.z)
+    z = model.preprocess.transform(rec)
+    t2, spe = model.t2_spe.statistics(z)
     t2_beyond = t2 > model.t2_spe.t2_limit_
     spe_beyond = spe > model.t2_spe.spe_limit_
     k = mon.xbar.shape[1]
@@ -127,7 +128,7 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     )
     judged = {"xbar_r": xbar_alarms, "t2_spe": t2_alarms, "any": xbar_alarms + t2_alarms}
     alarms = sorted(judged[settings.judge], key=lambda a: (a["cycle"], a["sample"]))
-    contributions = model.t2_spe.contributions(mon.z, t2_beyond, spe_beyond)
+    contributions = model.t2_spe.contributions(z, t2_beyond, spe_beyond)
 
     result = report.build(
         rec=rec, model=model, mon=mon, rules=rules, rule_flags=rule_flags, t2=t2, spe=spe,

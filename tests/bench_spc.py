@@ -1,0 +1,86 @@
+"""Benchmark: SPC detection throughput on one core, vectorised vs a per-point loop of the rules.
+
+Run: python -m pytest tests/bench_spc.py -m benchmark -s
+End to end = preprocessing (19 channels) + PCA projection + Xbar-R groups and limits + all 8
+Nelson rules + per-rule counts, over many 2411-sample cycles. The loop is `loop_nelson` from
+tests/test_spc_rules.py (the oracle of the equivalence test), run in the same command.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import robodiag_spc.plugin  # noqa: F401
+from robodiag_spc.fused import FusedProjection
+from robodiag_spc.model import fit_model
+from robodiag_spc.rules import NelsonRules
+from test_spc_rules import loop_nelson
+from test_spc_synth import make_recording
+
+CYCLES = 160
+LOOP_CYCLES = 3
+REPEATS = 5
+
+
+def best_time(fn, repeats: int = REPEATS) -> float:
+    fn()
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+@pytest.mark.benchmark
+def test_spc_throughput_vs_loop() -> None:
+    from threadpoolctl import threadpool_limits
+
+    configs = {"preprocess": {"name": "spc_channels"}, "projection": {"name": "pca"},
+               "chart": {"name": "xbar_r", "n": 5}}
+    model = fit_model(make_recording(30, seed=1), configs, "delta_drv90l")
+    rec = make_recording(CYCLES, "friction", severity=0.5, seed=2)
+    rules = NelsonRules()
+    chart = model.chart
+    centre, sigma = chart.center_.T, chart.sigma_.T
+    samples = rec.n_cycles * rec.n_samples
+
+    def end_to_end(fused: bool = True):
+        if fused:
+            y = FusedProjection(model.preprocess, model.projection).transform(rec)
+        else:
+            y = model.projection.transform(model.preprocess.transform(rec))
+        xbar, r = chart.groups(y)
+        chart.beyond(xbar, r)
+        return rules.counts(rules.flags(np.moveaxis(xbar, 2, 1), centre, sigma))
+
+    with threadpool_limits(1):
+        t_fused = best_time(end_to_end)
+        t_plain = best_time(lambda: end_to_end(False))
+        y = FusedProjection(model.preprocess, model.projection).transform(rec)
+        xbar = np.moveaxis(chart.groups(y)[0], 2, 1)  # (cycles, 1, groups)
+        t_rules = best_time(lambda: rules.flags(xbar, centre, sigma))
+        series = [(xbar[c, 0], centre[0], sigma[0]) for c in range(LOOP_CYCLES)]
+        start = time.perf_counter()
+        slow = [loop_nelson(*s) for s in series]
+        t_loop = time.perf_counter() - start
+
+    fast = rules.flags(xbar[:LOOP_CYCLES, 0], centre[0], sigma[0])
+    for c in range(LOOP_CYCLES):
+        for rule in range(1, 9):
+            np.testing.assert_array_equal(fast[rule][c], slow[c][rule])
+    points = xbar.shape[0] * xbar.shape[2]
+    loop_points = LOOP_CYCLES * xbar.shape[2]
+    rate_rules = points / t_rules
+    rate_loop = loop_points / t_loop
+    print(f"\nSPC benchmark, one core, {CYCLES} cycles x {rec.n_samples} samples x 19 channels")
+    print(f"  end to end (fused preprocessing+PCA, Xbar-R, 8 rules): "
+          f"{samples / t_fused / 1e6:6.2f} M samples/s ({t_fused * 1e3:.0f} ms)")
+    print(f"  end to end (19 channels materialised):               "
+          f"{samples / t_plain / 1e6:6.2f} M samples/s ({t_plain * 1e3:.0f} ms)")
+    print(f"  8 Nelson rules, vectorised: {rate_rules / 1e6:8.2f} M points/s")
+    print(f"  8 Nelson rules, per-point loop: {rate_loop / 1e3:8.1f} k points/s "
+          f"({LOOP_CYCLES} cycles)")
+    print(f"  speed-up of the rules: {rate_rules / rate_loop:.0f}x")
