@@ -1,8 +1,8 @@
 """Robot model: one description -> Pinocchio model and MuJoCo model.
 
-    from robodiag.robot import load_robot, RobotModel
-    robot = load_robot(cfg.robot)
-    traj = robodiag.robot.motion.plan(robot, cfg.task)
+from robodiag.robot import load_robot, RobotModel
+robot = load_robot(cfg.robot)
+traj = robodiag.robot.motion.plan(robot, cfg.task)
 """
 
 from __future__ import annotations

@@ -1,0 +1,11 @@
+# How many cycles the twin simulates, and from which seed (per-cycle seeds are derived from
+# it, per artifact stream: another seed gives held-out cycles). `path`: load a Recording NPZ
+# instead of simulating. Robot configs override cycles/reference_cycles.
+cycles: 4
+reference_cycles: 30
+seed: 0
+path: null
+evaluation:
+  original: 30
+  current: 10
+  joints: [1, 2, 3, 4, 5, 6]

@@ -1,0 +1,2 @@
+# healthy robot
+faults: []

@@ -1,0 +1,283 @@
+"""Stages ``sim.acquire`` and ``sim.acquire_evaluation``: labelled Recordings from the twin.
+
+``sim.acquire`` makes ``reference`` (``acquire.reference_cycles`` healthy cycles) and
+``recordings`` (``acquire.cycles`` cycles under the configured ``fault``), or loads both from
+``acquire.path`` (an NPZ written by ``Recording.save``; cycles labelled ``normal`` become the
+reference). Per-cycle random generators come from ``acquire.seed`` and a stream number per
+artifact, so runs are reproducible and another seed gives held-out cycles.
+
+``sim.acquire_evaluation`` makes ``eval_original`` (``acquire.evaluation.original`` healthy
+operations) and ``eval_current`` (``acquire.evaluation.current`` operations under ``fault``)
+of the evaluation task ``acquire.evaluation.task`` (type ``joint_sweep``). Layout: one cycle =
+one evaluation operation that sweeps each joint of ``acquire.evaluation.joints`` in turn
+(out at constant speed and back, the others locked); channels are those of ``sensors``
+(``q_cmd_i``, ``q_fb_i``, ``qd_cmd_i``, ``qd_fb_i``, ``tau_fb_i``, ``acc_z``...);
+``meta["segments"]`` maps each swept joint (str, 1-based) to ``[first, end)`` sample indices
+of its own part of the operation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from robodiag.context import StageContext
+from robodiag.errors import ConfigError, DataError
+from robodiag.recording import Recording
+from robodiag.registry import stage
+from robodiag_sim.faults import Fault, build_faults, describe
+from robodiag_sim.sensors import channel_plan, measure
+from robodiag_sim.twin import Spread, Twin
+
+STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3}
+
+
+def _plain(node: Any) -> Any:
+    from omegaconf import DictConfig, ListConfig, OmegaConf
+
+    if isinstance(node, (DictConfig, ListConfig)):
+        return OmegaConf.to_container(node, resolve=True)
+    return node
+
+
+def _count(acquire: Mapping[str, Any], key: str, default: int, where: str = "acquire") -> int:
+    value = acquire.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{where}.{key} must be an integer >= 1, got {value!r}")
+    return value
+
+
+def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Generator], np.ndarray]:
+    """Independent generators of `count` cycles of one stream, and their integer seed labels."""
+    seqs = [np.random.SeedSequence(seed, spawn_key=(stream, i)) for i in range(count)]
+    labels = np.array([int(s.generate_state(1, np.uint32)[0]) for s in seqs], dtype=np.int64)
+    return [np.random.default_rng(s) for s in seqs], labels
+
+
+def build_twin(robot_cfg: Any, task_cfg: Any) -> Twin:
+    """Twin of the composed robot and task config nodes."""
+    from robodiag.robot import controller_gains, load_robot
+
+    robot = load_robot(robot_cfg)
+    if task_cfg is None:
+        raise ConfigError(
+            "no task configured; the robot config selects one (e.g. task=delta_pick_place)"
+        )
+    twin_cfg = dict(robot.config.get("twin") or {})
+    timestep = float(twin_cfg.get("timestep", 0.0005))
+    return Twin(
+        robot,
+        task_cfg,
+        controller_gains(robot),
+        timestep,
+        Spread.from_config(twin_cfg.get("spread")),
+    )
+
+
+def simulate_recording(
+    twin: Twin,
+    sensors_cfg: Any,
+    faults: list[Fault],
+    count: int,
+    seed: int,
+    stream: int,
+    ctx: StageContext | None = None,
+    description: str = "cycles",
+    meta: dict[str, Any] | None = None,
+) -> Recording:
+    """Simulate `count` cycles under `faults` and measure them into a labelled Recording."""
+    plan_ = channel_plan(sensors_cfg, twin.robot, twin.sample_time)
+    rngs, labels = cycle_rngs(seed, stream, count)
+    progress = (lambda items: ctx.progress(items, count, description)) if ctx else None
+    signals = twin.run(faults, rngs, progress)
+    values = measure(signals, plan_, rngs)
+    t = signals.t
+    for f in faults:
+        f.corrupt(values, t, rngs[0])
+    data = np.stack([values[c["spec"].name] for c in plan_], axis=-1)
+    comps = sorted({f.component() for f in faults})
+    truth = np.zeros((count, len(t), len(comps)), dtype=bool)
+    for f in faults:
+        truth[:, :, comps.index(f.component())] |= f.active(t)[None, :]
+    severity = max((float(f.severity) for f in faults), default=0.0)
+    rec = Recording(
+        data=data,
+        channels=tuple(c["spec"] for c in plan_),
+        sample_time=twin.sample_time,
+        labels={
+            "condition": np.full(count, "fault" if faults else "normal"),
+            "fault": np.full(count, describe(faults)),
+            "severity": np.full(count, severity),
+            "seed": labels,
+        },
+        truth=truth,
+        truth_components=tuple(comps),
+        meta={
+            "robot": twin.robot.name,
+            "source": "sim",
+            "physics_step": twin.timestep,
+            "faults": [
+                {
+                    "name": getattr(f, "registered_name", ""),
+                    **{k: v for k, v in vars(f).items() if not k.endswith("_")},
+                }
+                for f in faults
+            ],
+            **(meta or {}),
+        },
+    )
+    return rec.validate()
+
+
+def load_recording(
+    path: str, sensors_cfg: Any, robot_cfg: Any, sample_time: float | None
+) -> Recording:
+    """A Recording file checked against the configured sensors (every channel present)."""
+    from robodiag.robot import load_robot
+
+    rec = Recording.load(path)
+    robot = load_robot(robot_cfg)
+    wanted = [
+        c["spec"].name for c in channel_plan(sensors_cfg, robot, sample_time or rec.sample_time)
+    ]
+    missing = [n for n in wanted if not rec.has(n)]
+    if missing:
+        raise DataError(
+            f"recording '{path}' lacks channel(s) {', '.join(missing)} that sensors configures; "
+            f"it has: {', '.join(rec.channel_names)}"
+        )
+    if sample_time is not None and abs(rec.sample_time - sample_time) > 1e-9:
+        raise DataError(
+            f"recording '{path}' is sampled at {rec.sample_time} s, the task at {sample_time} s"
+        )
+    return rec.select_channels(wanted).validate()
+
+
+@stage(
+    "sim.acquire",
+    makes={"reference": "recording", "recordings": "recording"},
+    config=("robot", "task", "sensors", "fault", "acquire"),
+)
+def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Simulate (or load) normal reference cycles and cycles under the configured fault."""
+    acq = _plain(cfg.get("acquire")) or {}
+    if acq.get("path"):
+        from robodiag.robot.motion import task_samples
+
+        dt = task_samples(cfg.task)[1] if cfg.get("task") is not None else None
+        rec = load_recording(str(acq["path"]), cfg.sensors, cfg.robot, dt)
+        normal = np.asarray(rec.labels["condition"]) == "normal"
+        if not normal.any():
+            raise DataError(
+                f"recording '{acq['path']}' has no cycle labelled 'normal' for the reference"
+            )
+        reference, recordings = rec.select_cycles(np.flatnonzero(normal)), rec
+        text = f"loaded {rec.n_cycles} cycles from {acq['path']} ({int(normal.sum())} normal)"
+    else:
+        twin = build_twin(cfg.robot, cfg.task)
+        faults = build_faults(cfg.get("fault"), twin.robot)
+        seed = int(acq.get("seed", 0))
+        task_name = str(_plain(cfg.task).get("name", "task"))
+        meta = {"task": task_name}
+        reference = simulate_recording(
+            twin,
+            cfg.sensors,
+            [],
+            _count(acq, "reference_cycles", 30),
+            seed,
+            STREAMS["reference"],
+            ctx,
+            "reference cycles",
+            meta,
+        )
+        recordings = simulate_recording(
+            twin,
+            cfg.sensors,
+            faults,
+            _count(acq, "cycles", 4),
+            seed,
+            STREAMS["recordings"],
+            ctx,
+            f"cycles ({describe(faults)})",
+            meta,
+        )
+        text = (
+            f"simulated {reference.n_cycles} normal + {recordings.n_cycles} cycles "
+            f"({describe(faults)}) of {recordings.n_samples} samples x "
+            f"{len(recordings.channels)} channels at {recordings.sample_time * 1000:g} ms"
+        )
+    return {
+        "reference": reference,
+        "recordings": recordings,
+        "metrics": {
+            "reference_cycles": float(reference.n_cycles),
+            "cycles": float(recordings.n_cycles),
+        },
+        "summary": {
+            "cycles": recordings.n_cycles,
+            "reference_cycles": reference.n_cycles,
+            "samples": recordings.n_samples,
+            "channels": len(recordings.channels),
+        },
+        "text": text,
+    }
+
+
+@stage(
+    "sim.acquire_evaluation",
+    makes={"eval_original": "recording", "eval_current": "recording"},
+    config=("robot", "sensors", "fault", "acquire"),
+)
+def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Simulate the evaluation operation: healthy originals and current ones under the fault."""
+    acq = _plain(cfg.get("acquire")) or {}
+    ev = acq.get("evaluation")
+    if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
+        raise ConfigError(
+            "acquire.evaluation.task is missing; the robot config must add an evaluation task "
+            "(e.g. '- /task@acquire.evaluation.task: delta_evaluation' in its defaults)"
+        )
+    task = dict(ev["task"])
+    if task.get("type") != "joint_sweep":
+        raise ConfigError("acquire.evaluation.task.type must be joint_sweep (one joint at a time)")
+    if ev.get("joints") is not None:
+        task["joints"] = list(ev["joints"])
+    twin = build_twin(cfg.robot, task)
+    faults = build_faults(cfg.get("fault"), twin.robot)
+    seed = int(acq.get("seed", 0))
+    segments = {str(j): [int(a), int(b)] for j, (a, b) in twin.traj.segments.items()}
+    meta = {"task": str(task.get("name", "evaluation")), "segments": segments}
+    where = "acquire.evaluation"
+    original = simulate_recording(
+        twin,
+        cfg.sensors,
+        [],
+        _count(ev, "original", 30, where),
+        seed,
+        STREAMS["eval_original"],
+        ctx,
+        "original evaluation operations",
+        meta,
+    )
+    current = simulate_recording(
+        twin,
+        cfg.sensors,
+        faults,
+        _count(ev, "current", 10, where),
+        seed,
+        STREAMS["eval_current"],
+        ctx,
+        f"current evaluation operations ({describe(faults)})",
+        meta,
+    )
+    return {
+        "eval_original": original,
+        "eval_current": current,
+        "summary": {"eval_original": original.n_cycles, "eval_current": current.n_cycles},
+        "text": (
+            f"simulated {original.n_cycles} original + {current.n_cycles} current evaluation "
+            f"operations ({describe(faults)}), joints {', '.join(segments)}"
+        ),
+    }

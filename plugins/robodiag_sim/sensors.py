@@ -1,0 +1,149 @@
+"""Sensor model: true twin signals -> recorded channels (noise, resolution, sample-and-hold).
+
+The `sensors` config lists channel groups::
+
+    sensors:
+      channels:
+        - {kind: q_fb, joints: [1, 2], noise: 1.0e-5, resolution: 1.0e-5, source: motor}
+        - {kind: acc, axis: z, noise: 0.02}
+        - {kind: ee_pos, axes: [x, y], noise: 1.0e-4, sample_time: 0.01}
+
+``joints`` defaults to all joints; ``noise`` is a white-noise sigma and ``resolution`` a
+quantisation step, both in the channel's unit; ``sample_time`` (a multiple of the task's) holds
+each value until the next update. Sources: ``q_cmd``/``qd_cmd`` the planned motion, ``q_fb``/
+``qd_fb`` the encoder on the motor side (``source: link`` for a link-side encoder), ``q_motor``
+the rotor angle, ``tau_fb`` the servo torque (link side), ``tau_cmd`` the feedforward torque,
+``acc`` the tool accelerometer (proper acceleration in the tool frame), ``ee_pos``/``ee_vel``
+the tool point in world coordinates (a camera or tracker).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import ConfigError
+from robodiag.recording import CHANNEL_KINDS, ChannelSpec
+
+JOINT_KINDS = ("q_cmd", "qd_cmd", "q_fb", "qd_fb", "tau_fb", "tau_cmd", "q_motor")
+AXES = {"x": 0, "y": 1, "z": 2}
+KEYS = {"kind", "joints", "noise", "resolution", "sample_time", "source", "axis", "axes", "name"}
+
+
+def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[str, Any]]:
+    """One dict per recorded channel: spec, source signal, column, noise, resolution, hold."""
+    from omegaconf import DictConfig, OmegaConf
+
+    cfg = (
+        OmegaConf.to_container(sensors_cfg, resolve=True)
+        if isinstance(sensors_cfg, DictConfig)
+        else sensors_cfg
+    )
+    groups = (cfg or {}).get("channels") if isinstance(cfg, Mapping) else None
+    if not groups:
+        raise ConfigError(
+            "sensors.channels is empty; choose a sensors config, e.g. sensors=delta_drv90l"
+        )
+    out: list[dict[str, Any]] = []
+    for k, group in enumerate(groups):
+        where = f"sensors.channels[{k}]"
+        unknown = set(group) - KEYS
+        if unknown:
+            raise ConfigError(
+                f"unknown key(s) {sorted(unknown)} in {where}; allowed: {', '.join(sorted(KEYS))}"
+            )
+        kind = group.get("kind")
+        common = _common(group, where, sample_time)
+        if kind in JOINT_KINDS:
+            joints = group.get("joints") or list(range(1, robot.n_joints + 1))
+            source = group.get("source", "motor")
+            if source not in ("motor", "link"):
+                raise ConfigError(f"{where}.source must be 'motor' or 'link', got {source!r}")
+            for joint in joints:
+                idx = robot.check_joint(joint, f"{where}.joints")
+                spec = ChannelSpec(f"{kind}_{joint}", kind, int(joint), CHANNEL_KINDS[kind])
+                out.append(
+                    {"spec": spec, "signal": _joint_signal(kind, source), "col": idx, **common}
+                )
+        elif kind == "acc":
+            axis = str(group.get("axis", "z"))
+            if axis not in AXES:
+                raise ConfigError(f"{where}.axis must be x, y or z, got {axis!r}")
+            spec = ChannelSpec(group.get("name", f"acc_{axis}"), "acc", None, "m/s^2", axis)
+            out.append({"spec": spec, "signal": "ee_acc", "col": AXES[axis], **common})
+        elif kind in ("ee_pos", "ee_vel"):
+            for axis in group.get("axes", ["x", "y", "z"]):
+                if axis not in AXES:
+                    raise ConfigError(f"{where}.axes must hold x, y or z, got {axis!r}")
+                name = f"ee_{axis}" if kind == "ee_pos" else f"ee_v{axis}"
+                spec = ChannelSpec(name, kind, None, CHANNEL_KINDS[kind], axis)
+                out.append({"spec": spec, "signal": kind, "col": AXES[axis], **common})
+        else:
+            allowed = ", ".join((*JOINT_KINDS, "acc", "ee_pos", "ee_vel"))
+            raise ConfigError(f"{where}.kind {kind!r} is not simulated; use one of {allowed}")
+    names = [c["spec"].name for c in out]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise ConfigError(f"sensors.channels define {sorted(dup)} more than once")
+    return out
+
+
+def _joint_signal(kind: str, source: str) -> str:
+    return {
+        "q_cmd": "cmd_q",
+        "qd_cmd": "cmd_qd",
+        "q_fb": "q_motor" if source == "motor" else "q_link",
+        "qd_fb": "qd_motor" if source == "motor" else "qd_link",
+        "q_motor": "q_motor",
+        "tau_fb": "tau",
+        "tau_cmd": "tau_ff",
+    }[kind]
+
+
+def _common(group: Mapping[str, Any], where: str, sample_time: float) -> dict[str, Any]:
+    noise = group.get("noise", 0.0)
+    resolution = group.get("resolution", 0.0)
+    for key, value in (("noise", noise), ("resolution", resolution)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
+            raise ConfigError(f"{where}.{key} must be a number >= 0, got {value!r}")
+    hold = 1
+    if group.get("sample_time") is not None:
+        ratio = float(group["sample_time"]) / sample_time
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ConfigError(
+                f"{where}.sample_time {group['sample_time']} s is not a whole multiple of the "
+                f"task sample time {sample_time} s"
+            )
+        hold = int(round(ratio))
+    return {"noise": float(noise), "resolution": float(resolution), "hold": hold}
+
+
+def measure(
+    signals: Any, plan_: list[dict[str, Any]], rngs: list[np.random.Generator]
+) -> dict[str, np.ndarray]:
+    """Recorded values per channel name, (cycles, samples), with noise, quantisation and hold."""
+    traj = signals.traj
+    cycles = signals.q_link.shape[0]
+    sources = {
+        "cmd_q": np.broadcast_to(traj.q, (cycles,) + traj.q.shape),
+        "cmd_qd": np.broadcast_to(traj.qd, (cycles,) + traj.qd.shape),
+    }
+    out: dict[str, np.ndarray] = {}
+    noise = [rng.standard_normal((len(plan_), len(traj.t))) for rng in rngs]
+    stacked = np.stack(noise, axis=0)  # (cycles, channels, samples)
+    for k, ch in enumerate(plan_):
+        base = sources.get(ch["signal"])
+        if base is None:
+            base = getattr(signals, ch["signal"])
+        values = np.array(base[:, :, ch["col"]], dtype=float)
+        if ch["noise"] > 0:
+            values = values + ch["noise"] * stacked[:, k]
+        if ch["resolution"] > 0:
+            values = np.round(values / ch["resolution"]) * ch["resolution"]
+        if ch["hold"] > 1:
+            idx = (np.arange(values.shape[1]) // ch["hold"]) * ch["hold"]
+            values = values[:, idx]
+        out[ch["spec"].name] = values
+    return out

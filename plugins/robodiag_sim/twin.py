@@ -1,0 +1,273 @@
+"""The MuJoCo digital twin: simulate cycles of a task with faults, without a Python step loop.
+
+Per cycle: the robot's parameters get a small random spread (seeded), the cycle is cut into
+time segments where the physics faults are constant, each segment is one ``mujoco.rollout``
+call over a control sequence precomputed for every physics step (servo setpoint with the
+velocity and feedforward terms folded in, disturbance torques), and the states are sampled
+at the task's sample time. The servo is a MuJoCo ``general`` actuator per joint:
+
+    tau = kp (ctrl - q_motor) - kd qd_motor,   ctrl = q_ref + (kd qd_ref + tau_ff) / kp
+
+which is the PD + feedforward law of `robodiag.robot.control` evaluated every 0.5 ms step.
+Belt joints have a rotor hinge (armature = reflected motor inertia) tied to the link joint by
+a fixed tendon spring-damper; the servo and the encoder sit on the rotor.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import ConfigError, DataError
+from robodiag.robot.builders import TwinOptions, sensor_slices
+from robodiag.robot.control import Gains, feedforward
+from robodiag.robot.motion import Trajectory, plan
+from robodiag_sim.faults import Fault, TwinParams
+
+
+@dataclass
+class Spread:
+    """Per-cycle relative spread (1 sigma) of link masses, friction and servo gains."""
+
+    mass: float = 0.01
+    friction: float = 0.05
+    gains: float = 0.0
+
+    @classmethod
+    def from_config(cls, cfg: Any) -> Spread:
+        cfg = dict(cfg or {})
+        unknown = set(cfg) - {"mass", "friction", "gains"}
+        if unknown:
+            raise ConfigError(
+                f"unknown key(s) {sorted(unknown)} in robot.twin.spread; "
+                "allowed: mass, friction, gains"
+            )
+        out = cls(**{k: float(v) for k, v in cfg.items()})
+        if min(out.mass, out.friction, out.gains) < 0:
+            raise ConfigError("robot.twin.spread values must be >= 0")
+        return out
+
+
+@dataclass
+class CycleSignals:
+    """True signals of simulated cycles at the sample instants, arrays (cycles, samples, ...)."""
+
+    t: np.ndarray
+    traj: Trajectory  # desired motion at the sample instants
+    q_link: np.ndarray
+    qd_link: np.ndarray
+    q_motor: np.ndarray
+    qd_motor: np.ndarray
+    tau: np.ndarray
+    ee_pos: np.ndarray
+    ee_vel: np.ndarray
+    ee_acc: np.ndarray  # proper acceleration (a - g) in the tool frame
+    tau_ff: np.ndarray
+
+
+class Twin:
+    """A robot + task + controller ready to simulate cycles.
+
+    Args:
+        robot: RobotModel; task_cfg: the task node; gains: controller gains;
+        timestep: physics step (s), must divide the task's sample time; spread: Spread.
+    """
+
+    def __init__(
+        self, robot: Any, task_cfg: Any, gains: Gains, timestep: float, spread: Spread
+    ) -> None:
+        from robodiag.robot.motion import task_samples
+
+        self.robot = robot
+        self.gains = gains
+        self.spread = spread
+        self.samples, self.sample_time = task_samples(task_cfg)
+        if not timestep > 0:
+            raise ConfigError(f"robot.twin.timestep must be > 0 s, got {timestep}")
+        ratio = self.sample_time / timestep
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ConfigError(
+                f"sample time {self.sample_time} s is not a whole multiple of the physics step "
+                f"{timestep} s (robot.twin.timestep); choose a step that divides it, e.g. "
+                f"{self.sample_time / max(1, math.ceil(ratio)):.6g}"
+            )
+        self.ratio = int(round(ratio))
+        self.timestep = self.sample_time / self.ratio
+        self.fine = plan(robot, task_cfg, self.timestep)
+        self.traj = plan(robot, task_cfg)
+        self.tau_ff = feedforward(
+            robot, self.fine.q, self.fine.qd, self.fine.qdd, gains.feedforward
+        )
+        self.steps = len(self.fine.t)
+        self.coulomb_slope = self._coulomb_slope()
+
+    def _coulomb_slope(self) -> list[float]:
+        """Slope of the regularised Coulomb friction per joint: a quarter of the explicit
+        stability limit 2 M / dt, with M the smallest link-side inertia along the motion."""
+        robot = self.robot
+        every = max(1, self.steps // 200)
+        mass = robot.mass_matrix(self.fine.q[::every], armature=False)
+        diag = np.diagonal(mass, axis1=-2, axis2=-1).min(axis=0)
+        diag = diag + np.where(robot.belts, 0.0, robot.armature)
+        return list(0.5 * np.maximum(diag, 1e-6) / self.timestep)
+
+    # ------------------------------------------------------------- controls
+    def controls(self, faults: list[Fault], gains: Gains) -> np.ndarray:
+        """Control sequence (steps, 3n): servo ctrl, disturbance torques, friction (unused, 0)."""
+        n = self.robot.n_joints
+        t = self.fine.t
+        q_ref = self.fine.q.copy()
+        dist = np.zeros((self.steps, n))
+        for f in faults:
+            off = f.setpoint(t, n)
+            if off is not None:
+                q_ref += off
+            d = f.disturbance(t, n)
+            if d is not None:
+                dist += d
+        servo = q_ref + (gains.kd * self.fine.qd + self.tau_ff) / gains.kp
+        return np.concatenate([servo, dist, np.zeros_like(dist)], axis=1)
+
+    def segments(self, faults: list[Fault]) -> list[tuple[int, int, TwinParams]]:
+        """(first step, end step, parameters) of each piece with constant physics faults."""
+        n = self.robot.n_joints
+        physics = [f for f in faults if f.where == "physics"]
+        edges = {0, self.steps}
+        for f in physics:
+            for b in f.boundaries():
+                step = int(round(b / self.timestep))
+                if 0 < step < self.steps:
+                    edges.add(step)
+        edges_sorted = sorted(edges)
+        out = []
+        for a, b in zip(edges_sorted[:-1], edges_sorted[1:], strict=True):
+            params = TwinParams(n)
+            t0 = a * self.timestep
+            for f in physics:
+                if f.onset - 1e-12 <= t0 < f.end - 1e-12:
+                    f.apply(params)
+            out.append((a, b, params))
+        return out
+
+    # ------------------------------------------------------------ one cycle
+    def cycle_robot(self, rng: np.random.Generator) -> tuple[Any, Gains, np.ndarray]:
+        """Robot variant of one cycle (mass spread), its gains and friction factors (n,)."""
+        n = self.robot.n_joints
+        mass = np.clip(1.0 + self.spread.mass * rng.standard_normal(n), 0.5, 1.5)
+        fric = np.clip(1.0 + self.spread.friction * rng.standard_normal(n), 0.1, 3.0)
+        gain = np.clip(1.0 + self.spread.gains * rng.standard_normal(n), 0.5, 1.5)
+        gains = Gains(self.gains.kp * gain, self.gains.kd * gain, self.gains.feedforward)
+        return self.robot.with_parameters(mass_scale=mass), gains, fric
+
+    def model(self, variant: Any, gains: Gains, fric: np.ndarray, params: TwinParams) -> Any:
+        import mujoco
+
+        robot = variant.with_parameters(
+            length_scale=params.length_scale,
+            payload=variant.chain.payload + params.payload,
+        )
+        opts = TwinOptions(
+            twin=True,
+            timestep=self.timestep,
+            kp=list(gains.kp),
+            kd=list(gains.kd),
+            backlash=list(params.backlash),
+            belt_scale=list(params.belt_scale),
+            friction_scale=[tuple(fric[i] * params.friction_scale[i]) for i in range(len(fric))],
+            friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
+            coulomb_slope=self.coulomb_slope,
+        )
+        return mujoco.MjModel.from_xml_string(robot.mjcf(**opts.__dict__))
+
+    def initial_state(self, m: Any, d: Any, variant: Any, params: TwinParams) -> np.ndarray:
+        """Full physics state at rest on the trajectory start, belts pre-loaded by gravity."""
+        import mujoco
+
+        q0 = self.fine.q[0]
+        tau_g = variant.gravity_torque(q0)
+        mujoco.mj_resetData(m, d)
+        for i, joint in enumerate(variant.chain.joints):
+            link_adr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"j{i + 1}")]
+            d.qpos[link_adr] = q0[i]
+            rid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"rotor{i + 1}")
+            if rid >= 0:
+                k = joint.belt.stiffness * params.belt_scale[i]
+                stretch = tau_g[i] / k + math.copysign(params.backlash[i], tau_g[i])
+                d.qpos[m.jnt_qposadr[rid]] = q0[i]
+                d.qpos[link_adr] = q0[i] - stretch
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        state = np.zeros(mujoco.mj_stateSize(m, spec))
+        mujoco.mj_getState(m, d, state, spec)
+        return state
+
+    def simulate(self, faults: list[Fault], rng: np.random.Generator) -> np.ndarray:
+        """Sensordata of one cycle at the sample instants, (samples, nsensordata)."""
+        import mujoco
+        from mujoco import rollout
+
+        variant, gains, fric = self.cycle_robot(rng)
+        ctrl = self.controls(faults, gains)
+        pieces = []
+        state = None
+        data = None
+        for a, b, params in self.segments(faults):
+            m = self.model(variant, gains, fric, params)
+            if data is None:
+                data = mujoco.MjData(m)
+                state = self.initial_state(m, data, variant, params)
+            states, sens = rollout.rollout(m, data, state[None], ctrl[None, a:b])
+            if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+                raise DataError(
+                    f"the twin of '{self.robot.name}' went unstable (bad qacc); lower "
+                    "robot.twin.timestep or the belt stiffness / servo gains"
+                )
+            pieces.append(sens[0])
+            state = states[0, -1]
+        sens = np.concatenate(pieces)
+        # keep two rows per sample: the sample instant and the next step (for the acceleration)
+        idx = np.arange(self.samples) * self.ratio
+        nxt = np.minimum(idx + 1, len(sens) - 1)
+        return np.stack([sens[idx], sens[nxt]], axis=1)
+
+    def run(
+        self,
+        faults: list[Fault],
+        rngs: Iterable[np.random.Generator],
+        progress: Callable[[Iterable[Any]], Iterable[Any]] | None = None,
+    ) -> CycleSignals:
+        """Simulate one cycle per generator; true signals at the sample instants."""
+        rngs = list(rngs)
+        items = progress(rngs) if progress else rngs
+        raw = np.stack([self.simulate(faults, rng) for rng in items])  # (c, samples, 2, ns)
+        n = self.robot.n_joints
+        sl = sensor_slices(n)
+        now, nxt = raw[:, :, 0], raw[:, :, 1]
+        vel_now = now[..., sl["ee_vel"]]
+        acc_world = (nxt[..., sl["ee_vel"]] - vel_now) / self.timestep - self.robot.gravity
+        quat = now[..., sl["tool_quat"]]
+        ee_acc = _rotate_inverse(quat, acc_world)
+        ff = self.tau_ff[:: self.ratio][: self.samples]
+        return CycleSignals(
+            t=self.traj.t,
+            traj=self.traj,
+            q_link=now[..., sl["q_link"]],
+            qd_link=now[..., sl["qd_link"]],
+            q_motor=now[..., sl["q_motor"]],
+            qd_motor=now[..., sl["qd_motor"]],
+            tau=now[..., sl["tau"]],
+            ee_pos=now[..., sl["ee_pos"]],
+            ee_vel=vel_now,
+            ee_acc=ee_acc,
+            tau_ff=np.broadcast_to(ff, (len(rngs),) + ff.shape).copy(),
+        )
+
+
+def _rotate_inverse(quat: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """Rotate world vectors into the frames of unit quaternions (w, x, y, z), vectorised."""
+    w, u = quat[..., :1], -quat[..., 1:]
+    t = 2.0 * np.cross(u, vec)
+    return vec + w * t + np.cross(u, t)

@@ -1,0 +1,329 @@
+"""Robot description: a serial chain parsed from the `robot` config node (YAML chain or URDF).
+
+One description feeds both the Pinocchio model and the MuJoCo model (DESIGN §2), so every
+geometric and inertial number lives here, in link (output) units:
+
+- ``offset`` / ``rpy``: placement of joint i's frame in joint i-1's frame (joint 1: in the base).
+- ``axis``: joint axis in its own frame. ``tool``: tool point in the last joint's frame.
+- ``mass``, ``com`` (default: middle of the next offset), ``inertia`` about the com in the joint
+  frame ``[ixx, iyy, izz, ixy, ixz, iyz]`` (default: a solid cylinder of ``radius`` along the
+  segment to the next joint).
+- transmission: ``gear_ratio``, ``motor_inertia`` (motor side) -> armature ``N² J_m`` (link side);
+  optional ``belt`` {stiffness N·m/rad, damping N·m·s/rad} between motor and link (twin only).
+- ``friction`` {coulomb N·m, viscous N·m·s/rad}, ``limits_deg``, ``repeatability_deg``.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Belt:
+    """Elastic transmission between motor (rotor) and link: a spring-damper, link units."""
+
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One revolute joint and the link it carries (link units)."""
+
+    name: str
+    offset: np.ndarray
+    rpy: np.ndarray
+    axis: np.ndarray
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray  # (3, 3) about the com, joint frame
+    limits: tuple[float, float]  # rad
+    repeatability: float  # rad
+    gear_ratio: float = 1.0
+    motor_inertia: float = 0.0
+    coulomb: float = 0.0
+    viscous: float = 0.0
+    torque_limit: float | None = None
+    belt: Belt | None = None
+
+    @property
+    def armature(self) -> float:
+        """Reflected rotor inertia on the link side, N² J_m."""
+        return self.gear_ratio**2 * self.motor_inertia
+
+
+@dataclass(frozen=True)
+class ChainSpec:
+    """A serial chain of revolute joints with a tool point."""
+
+    name: str
+    joints: tuple[JointSpec, ...]
+    tool: np.ndarray
+    gravity: np.ndarray
+    planar: bool = False
+    payload: float = 0.0  # point mass at the tool, kg
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return len(self.joints)
+
+
+def _vec(value: Any, size: int, where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(list(value), dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where} must be a list of {size} numbers, got {value!r}") from None
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{where} must be a list of {size} finite numbers, got {value!r}")
+    return arr
+
+
+def _num(value: Any, where: str, minimum: float | None = 0.0) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f"{where} must be a finite number, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(f"{where} must be >= {minimum}, got {value}")
+    return float(value)
+
+
+def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    """Rotation matrix of roll-pitch-yaw angles (URDF convention, R = Rz Ry Rx)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def cylinder_inertia(mass: float, segment: np.ndarray, radius: float) -> np.ndarray:
+    """Inertia about the centre of a solid cylinder of `radius` spanning `segment`."""
+    length = float(np.linalg.norm(segment))
+    axial = 0.5 * mass * radius**2
+    transverse = mass * (3 * radius**2 + length**2) / 12.0
+    if length < 1e-12:
+        return np.eye(3) * axial
+    u = segment / length
+    return transverse * np.eye(3) + (axial - transverse) * np.outer(u, u)
+
+
+def _inertia_matrix(values: np.ndarray) -> np.ndarray:
+    ixx, iyy, izz, ixy, ixz, iyz = values
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
+def _joint(raw: Mapping[str, Any], index: int, next_offset: np.ndarray) -> JointSpec:
+    where = f"robot.joints[{index}]"
+    known = {
+        "name",
+        "offset",
+        "rpy",
+        "axis",
+        "mass",
+        "com",
+        "inertia",
+        "radius",
+        "limits_deg",
+        "repeatability_deg",
+        "gear_ratio",
+        "motor_inertia",
+        "friction",
+        "belt",
+        "torque_limit",
+    }
+    unknown = set(raw) - known
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {sorted(unknown)} in {where}; allowed: {', '.join(sorted(known))}"
+        )
+    axis = _vec(raw.get("axis", [0, 0, 1]), 3, f"{where}.axis")
+    if np.linalg.norm(axis) < 1e-9:
+        raise ConfigError(f"{where}.axis must be a non-zero vector")
+    mass = _num(raw.get("mass", 0.0), f"{where}.mass")
+    com = raw.get("com")
+    com = next_offset / 2.0 if com is None else _vec(com, 3, f"{where}.com")
+    if raw.get("inertia") is not None:
+        inertia = _inertia_matrix(_vec(raw["inertia"], 6, f"{where}.inertia"))
+        if np.any(np.linalg.eigvalsh(inertia) < 0):
+            raise ConfigError(f"{where}.inertia is not positive semi-definite")
+    else:
+        radius = _num(raw.get("radius", 0.02), f"{where}.radius")
+        inertia = cylinder_inertia(mass, next_offset, radius)
+    limits = raw.get("limits_deg", [-180.0, 180.0])
+    lo, hi = _vec(limits, 2, f"{where}.limits_deg")
+    if lo >= hi:
+        raise ConfigError(f"{where}.limits_deg must be [lower, upper] with lower < upper")
+    friction = raw.get("friction") or {}
+    belt = raw.get("belt")
+    if belt is not None:
+        belt = Belt(
+            stiffness=_num(belt.get("stiffness"), f"{where}.belt.stiffness", 1e-9),
+            damping=_num(belt.get("damping", 0.0), f"{where}.belt.damping"),
+        )
+    gear = _num(raw.get("gear_ratio", 1.0), f"{where}.gear_ratio", 1e-9)
+    motor_inertia = _num(raw.get("motor_inertia", 0.0), f"{where}.motor_inertia")
+    if belt is not None and gear**2 * motor_inertia <= 0:
+        raise ConfigError(f"{where}: a belt needs motor_inertia > 0 (the rotor's inertia)")
+    torque_limit = raw.get("torque_limit")
+    return JointSpec(
+        name=str(raw.get("name", f"j{index + 1}")),
+        offset=_vec(raw.get("offset", [0, 0, 0]), 3, f"{where}.offset"),
+        rpy=_vec(raw.get("rpy", [0, 0, 0]), 3, f"{where}.rpy"),
+        axis=axis / np.linalg.norm(axis),
+        mass=mass,
+        com=com,
+        inertia=inertia,
+        limits=(math.radians(lo), math.radians(hi)),
+        repeatability=math.radians(
+            _num(raw.get("repeatability_deg", 0.0), f"{where}.repeatability_deg")
+        ),
+        gear_ratio=gear,
+        motor_inertia=motor_inertia,
+        coulomb=_num(friction.get("coulomb", 0.0), f"{where}.friction.coulomb"),
+        viscous=_num(friction.get("viscous", 0.0), f"{where}.friction.viscous"),
+        torque_limit=None
+        if torque_limit is None
+        else _num(torque_limit, f"{where}.torque_limit", 1e-9),
+        belt=belt,
+    )
+
+
+def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
+    """ChainSpec from a plain `robot` mapping (joints list, or `file:` naming a URDF)."""
+    if not isinstance(cfg, Mapping):
+        raise ConfigError("robot must be a mapping with 'name' and 'joints' (or 'file')")
+    name = str(cfg.get("name", "robot"))
+    if cfg.get("file"):
+        joints_raw, tool = _urdf_chain(cfg)
+    else:
+        joints_raw = cfg.get("joints")
+        if not joints_raw:
+            raise ConfigError(f"robot '{name}' has no joints; give robot.joints or robot.file")
+        tool = _vec(cfg.get("tool", [0, 0, 0]), 3, "robot.tool")
+    overrides = cfg.get("joint_properties") or {}
+    joints = []
+    for i, raw in enumerate(joints_raw):
+        raw = {**dict(raw), **dict(overrides.get(raw.get("name", ""), {}))}
+        nxt = joints_raw[i + 1].get("offset", [0, 0, 0]) if i + 1 < len(joints_raw) else tool
+        joints.append(_joint(raw, i, np.asarray(nxt, dtype=float)))
+    gravity = _vec(cfg.get("gravity", [0, 0, -9.81]), 3, "robot.gravity")
+    return ChainSpec(
+        name=name,
+        joints=tuple(joints),
+        tool=np.asarray(tool, dtype=float),
+        gravity=gravity,
+        planar=bool(cfg.get("planar", False)),
+        payload=_num(cfg.get("payload", 0.0), "robot.payload"),
+    )
+
+
+def _floats(text: str | None, default: str) -> list[float]:
+    return [float(v) for v in (text or default).split()]
+
+
+def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarray]:
+    """Joint dicts of the serial revolute chain of a URDF file (fixed joints are merged)."""
+    path = Path(str(cfg["file"])).expanduser()
+    if not path.is_absolute() and cfg.get("base_dir"):
+        path = Path(str(cfg["base_dir"])) / path
+    if not path.is_file():
+        raise ConfigError(
+            f"robot.file '{path}' does not exist; give an existing URDF path (absolute, or "
+            "relative to the working directory)"
+        )
+    if path.suffix.lower() != ".urdf":
+        raise ConfigError(f"robot.file '{path}': only URDF files are read (got '{path.suffix}')")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ConfigError(f"robot.file '{path}' is not valid XML ({exc})") from None
+    links = {link.get("name"): link for link in root.findall("link")}
+    children: dict[str, list[ET.Element]] = {}
+    for joint in root.findall("joint"):
+        children.setdefault(joint.find("parent").get("link"), []).append(joint)
+    child_links = {j.find("child").get("link") for j in root.findall("joint")}
+    roots = [name for name in links if name not in child_links]
+    if len(roots) != 1:
+        raise ConfigError(f"robot.file '{path}': expected one root link, found {roots}")
+    tool_link = cfg.get("tool_link")
+    joints: list[dict[str, Any]] = []
+    pending = np.eye(4)  # fixed transforms since the last revolute joint
+    link = roots[0]
+    while True:
+        kids = children.get(link, [])
+        if len(kids) > 1:
+            raise ConfigError(f"robot.file '{path}': link '{link}' branches; only serial chains")
+        if not kids or link == tool_link:
+            break
+        joint = kids[0]
+        origin = joint.find("origin")
+        xyz = _floats(origin.get("xyz") if origin is not None else None, "0 0 0")
+        rpy = _floats(origin.get("rpy") if origin is not None else None, "0 0 0")
+        local = np.eye(4)
+        local[:3, :3] = rpy_matrix(np.asarray(rpy))
+        local[:3, 3] = xyz
+        pending = pending @ local
+        link = joint.find("child").get("link")
+        jtype = joint.get("type")
+        if jtype == "fixed":
+            continue
+        if jtype not in ("revolute", "continuous"):
+            raise ConfigError(f"robot.file '{path}': joint type '{jtype}' is not supported")
+        axis_el = joint.find("axis")
+        limit = joint.find("limit")
+        lims = [-180.0, 180.0]
+        if limit is not None and jtype == "revolute":
+            lims = [
+                math.degrees(float(limit.get("lower", -math.pi))),
+                math.degrees(float(limit.get("upper", math.pi))),
+            ]
+        inertial = links[link].find("inertial")
+        entry: dict[str, Any] = {
+            "name": joint.get("name"),
+            "offset": pending[:3, 3].tolist(),
+            "rpy": _rpy_of(pending[:3, :3]),
+            "axis": _floats(axis_el.get("xyz") if axis_el is not None else None, "1 0 0"),
+            "limits_deg": lims,
+        }
+        if inertial is not None:
+            entry.update(_urdf_inertial(inertial))
+        joints.append(entry)
+        pending = np.eye(4)
+    if not joints:
+        raise ConfigError(f"robot.file '{path}' has no revolute joints")
+    tool = pending[:3, 3] + np.asarray(cfg.get("tool", [0, 0, 0]), dtype=float)
+    return joints, tool
+
+
+def _rpy_of(rot: np.ndarray) -> list[float]:
+    pitch = math.asin(max(-1.0, min(1.0, -rot[2, 0])))
+    roll = math.atan2(rot[2, 1], rot[2, 2])
+    yaw = math.atan2(rot[1, 0], rot[0, 0])
+    return [roll, pitch, yaw]
+
+
+def _urdf_inertial(inertial: ET.Element) -> dict[str, Any]:
+    origin = inertial.find("origin")
+    xyz = np.asarray(_floats(origin.get("xyz") if origin is not None else None, "0 0 0"))
+    rpy = np.asarray(_floats(origin.get("rpy") if origin is not None else None, "0 0 0"))
+    mass = float(inertial.find("mass").get("value"))
+    el = inertial.find("inertia")
+    keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
+    local = _inertia_matrix(np.asarray([float(el.get(k, 0.0)) for k in keys]))
+    rot = rpy_matrix(rpy)
+    full = rot @ local @ rot.T
+    return {
+        "mass": mass,
+        "com": xyz.tolist(),
+        "inertia": [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]],
+    }

@@ -1,0 +1,128 @@
+"""Vectorised kinematics and recursive Newton-Euler dynamics of a ChainSpec (numpy).
+
+Every function takes joint arrays of shape (..., n) and works on all leading rows at once; the
+only Python loop is over the n joints. Results are checked against Pinocchio and MuJoCo in the
+tests (FK to 1e-9, inverse dynamics to 1e-8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robodiag.robot.description import ChainSpec, rpy_matrix
+
+
+def axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotations about a unit `axis` by `angle` (...,): shape (..., 3, 3) (Rodrigues)."""
+    x, y, z = axis
+    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    s = np.sin(angle)[..., None, None]
+    c = np.cos(angle)[..., None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def joint_frames(
+    chain: ChainSpec, q: np.ndarray, lengths: np.ndarray | None = None
+) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+    """World rotations (..., 3, 3) and origins (..., 3) of every joint frame, and the tool point.
+
+    `lengths` (n,) rescales each link's offset (joint i -> i+1, last: the tool) to that length.
+    """
+    q = np.asarray(q, dtype=float)
+    offsets = [j.offset for j in chain.joints[1:]] + [chain.tool]
+    if lengths is not None:
+        lengths = np.asarray(lengths, dtype=float)
+        norms = [np.linalg.norm(o) for o in offsets]
+        offsets = [
+            o * (lengths[i] / norms[i]) if norms[i] > 0 else o for i, o in enumerate(offsets)
+        ]
+    rot = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3))
+    pos = np.broadcast_to(chain.joints[0].offset, q.shape[:-1] + (3,))
+    rots, poss = [], []
+    for i, joint in enumerate(chain.joints):
+        if i > 0:
+            pos = pos + np.einsum("...ij,j->...i", rot, offsets[i - 1])
+        fixed = rpy_matrix(joint.rpy)
+        rot = np.einsum("...ij,jk->...ik", rot, fixed) @ axis_rotation(joint.axis, q[..., i])
+        rots.append(rot)
+        poss.append(pos)
+    tool = pos + np.einsum("...ij,j->...i", rot, offsets[-1])
+    return rots, poss, tool
+
+
+def ee_position(chain: ChainSpec, q: np.ndarray, lengths: np.ndarray | None = None) -> np.ndarray:
+    """World position of the tool point, shape (..., 3)."""
+    return joint_frames(chain, q, lengths)[2]
+
+
+def ee_velocity(
+    chain: ChainSpec, q: np.ndarray, qd: np.ndarray, lengths: np.ndarray | None = None
+) -> np.ndarray:
+    """World linear velocity of the tool point, shape (..., 3)."""
+    rots, poss, tool = joint_frames(chain, q, lengths)
+    qd = np.asarray(qd, dtype=float)
+    vel = np.zeros(tool.shape)
+    for i, joint in enumerate(chain.joints):
+        z = np.einsum("...ij,j->...i", rots[i], joint.axis)
+        vel = vel + np.cross(z, tool - poss[i]) * qd[..., i : i + 1]
+    return vel
+
+
+def rnea(
+    chain: ChainSpec,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    gravity: np.ndarray | None = None,
+    armature: bool = True,
+) -> np.ndarray:
+    """Joint torques (..., n) of the rigid chain for (q, qd, qdd), world-frame Newton-Euler.
+
+    Includes the tool payload (point mass) and, if `armature`, the reflected rotor inertia.
+    """
+    q, qd, qdd = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
+    g = chain.gravity if gravity is None else np.asarray(gravity, dtype=float)
+    rots, poss, tool = joint_frames(chain, q)
+    shape = q.shape[:-1] + (3,)
+    w = np.zeros(shape)
+    dw = np.zeros(shape)
+    acc = np.broadcast_to(-g, shape).copy()  # acceleration of the previous origin (gravity trick)
+    prev = np.broadcast_to(chain.joints[0].offset, shape)
+    forces, moments, comps, zs = [], [], [], []
+    for i, joint in enumerate(chain.joints):
+        r = poss[i] - prev
+        acc = acc + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        z = np.einsum("...ij,j->...i", rots[i], joint.axis)
+        dw = dw + z * qdd[..., i : i + 1] + np.cross(w, z) * qd[..., i : i + 1]
+        w = w + z * qd[..., i : i + 1]
+        c = np.einsum("...ij,j->...i", rots[i], joint.com)
+        a_c = acc + np.cross(dw, c) + np.cross(w, np.cross(w, c))
+        inertia = rots[i] @ joint.inertia @ np.swapaxes(rots[i], -1, -2)
+        force = joint.mass * a_c
+        moment = np.einsum("...ij,...j->...i", inertia, dw) + np.cross(
+            w, np.einsum("...ij,...j->...i", inertia, w)
+        )
+        if i == chain.n - 1 and chain.payload > 0:
+            rp = tool - poss[i]
+            a_p = acc + np.cross(dw, rp) + np.cross(w, np.cross(w, rp))
+            f_p = chain.payload * a_p
+            # shift the payload force to the link com and add its moment about the com
+            moment = moment + np.cross(rp - c, f_p)
+            force = force + f_p
+        forces.append(force)
+        moments.append(moment)
+        comps.append(c)
+        zs.append(z)
+        prev = poss[i]
+    tau = np.zeros(q.shape)
+    f_next = np.zeros(shape)
+    n_next = np.zeros(shape)
+    for i in range(chain.n - 1, -1, -1):
+        r_next = (poss[i + 1] - poss[i]) if i + 1 < chain.n else np.zeros(shape)
+        n_i = moments[i] + np.cross(comps[i], forces[i]) + n_next + np.cross(r_next, f_next)
+        f_i = forces[i] + f_next
+        tau[..., i] = np.einsum("...i,...i->...", n_i, zs[i])
+        if armature:
+            tau[..., i] += chain.joints[i].armature * qdd[..., i]
+        f_next, n_next = f_i, n_i
+    return tau

@@ -1,0 +1,43 @@
+"""Benchmark of the digital twin: simulated seconds per wall second, 30 delta cycles, one core.
+
+Run: pytest tests/bench_sim.py -m benchmark -s
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+@pytest.mark.benchmark
+def test_bench_delta_30_cycles() -> None:
+    from robodiag_sim.acquire import build_twin, cycle_rngs
+    from robodiag_sim.faults import build_faults
+
+    robot = OmegaConf.load(CONF / "robot" / "delta_drv90l.yaml").robot
+    task = OmegaConf.load(CONF / "task" / "delta_pick_place.yaml")
+    twin = build_twin(robot, task)
+    for label, fault in (("healthy", "none"), ("belt_looseness_j5", "belt_looseness_j5")):
+        faults = build_faults(OmegaConf.load(CONF / "fault" / f"{fault}.yaml"), twin.robot)
+        rngs, _ = cycle_rngs(0, 0, 30)
+        twin.run(faults, rngs[:1])  # warm-up: imports, first model compile
+        start = time.perf_counter()
+        signals = twin.run(faults, rngs)
+        wall = time.perf_counter() - start
+        simulated = 30 * twin.samples * twin.sample_time
+        assert np.isfinite(signals.tau).all()
+        load = os.getloadavg()[0]
+        print(
+            f"\n[bench] delta_drv90l {label}: 30 cycles x {twin.samples * twin.sample_time:.3f} s "
+            f"simulated in {wall:.2f} s wall -> {simulated / wall:.0f}x real time "
+            f"({twin.steps * 30 / wall / 1000:.0f}k physics steps/s, "
+            f"step {twin.timestep * 1000:g} ms, "
+            f"1 thread, load average {load:.1f})"
+        )
