@@ -17,7 +17,9 @@ from robodiag.registry import get_stage
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
-def config(bounds="kinematic", **fpde):
+def config(bounds="kinematic", isolation="kinematic", **fpde):
+    """FPDE config from conf/; the synthetic recordings are kinematic (no physics): their joints
+    are named by the bounds, not by the dynamic residual."""
     node = OmegaConf.create({
         "robot": OmegaConf.load(CONF / "robot" / "beagle2.yaml").robot,
         "bounds": OmegaConf.load(CONF / "bounds" / f"{bounds}.yaml"),
@@ -25,6 +27,7 @@ def config(bounds="kinematic", **fpde):
         "reaction": OmegaConf.load(CONF / "reaction" / "default.yaml"),
         "fpde": OmegaConf.load(CONF / "fpde" / "default.yaml"),
     })
+    node.fpde.isolation = isolation
     for key, value in fpde.items():
         node.fpde[key] = value
     return node

@@ -15,5 +15,11 @@ reasoner:
   link_tolerance: 0.05    # k: a link length outside l(1 +- k) is a translational fault
   sensitivity_min: 0.1    # a joint explains a coordinate if its Jacobian entry is >= this share
   explain_fraction: 0.5   # share of the residual a link must explain to be reported
+  root_ratio: 0.1         # dynamic isolation: joints within this share of the worst residual
+isolation: dynamic    # dynamic: the joint behind an orientation fault is the one whose row of
+                      # the closed-loop model (controller + rigid dynamics) is violated;
+                      # kinematic: the fewest out-of-bounds joints that explain the end-effector
+residual_window: 25   # samples averaged in the dynamic residual
+residual_margin: 2.0  # threshold = margin x the largest residual of the healthy reference
 report_cycle: 0       # the cycle shown as Table 2 and in the figures
 plots: true

@@ -106,8 +106,15 @@ def run_fpde(
     sensor_check: PlausibilityCheck,
     ee_source: str = "auto",
     gripper_windows: list | None = None,
+    isolation: str = "dynamic",
+    residual_window: int = 25,
 ) -> dict[str, Any]:
-    """Diagnose every cycle of `rec` against `bounds` (an ``fpde_bounds`` bundle)."""
+    """Diagnose every cycle of `rec` against `bounds` (an ``fpde_bounds`` bundle).
+
+    `isolation`: ``dynamic`` names the joint behind an orientation fault by its dynamic
+    residual (needs a RobotModel and the bounds' healthy residual thresholds), ``kinematic``
+    by the joints outside their bounds alone.
+    """
     if ee_source not in EE_SOURCES:
         raise ConfigError(f"fpde.ee_source: '{ee_source}' is not one of {', '.join(EE_SOURCES)}")
     check_recording(rec, bounds)
@@ -180,10 +187,14 @@ def run_fpde(
         filtered["ci"] = np.where(filtered["faulty"], filtered["ci"], -1)
         filtered["cv"] = np.where(filtered["faulty"], filtered["cv"], np.nan)
         filtered["deviation"] = np.where(filtered["faulty"], filtered["deviation"], 0.0)
+    consistency = None
+    if isolation == "dynamic":
+        consistency = _consistency(rec, bounds, robot, q, qd, interval_filter, residual_window,
+                                   notes)
     reasoner.fit(robot, axes)
     found = reasoner.reason(
-        filtered, interval_filter.index_, interval_filter.valid_, q, qd,
-        ee_pos if measured else None, ee_vel if measured else None,
+        filtered, interval_filter.index_, interval_filter.valid_, values,
+        np.asarray(bounds["desired"]), 0.5 * (upper - lower), measured, consistency,
     )
     in_interval = flags[:, interval_filter.index_] & interval_filter.valid_[None, :, :, None]
     sensor = in_interval.any(axis=2)
@@ -205,6 +216,24 @@ def run_fpde(
         "notes": notes,
         "values": values,
     }
+
+
+def _consistency(rec, bounds, robot, q, qd, interval_filter, window, notes):
+    """Per interval, each joint's largest dynamic residual over its threshold (C, N, n)."""
+    from robodiag_fpde.dynamics import control_residual, has_dynamics
+
+    if "residual_threshold" not in bounds or not has_dynamics(robot):
+        notes.append(
+            "dynamic isolation unavailable (no robot dynamics or no healthy residual "
+            "thresholds in fpde_bounds): joints named by their bounds alone"
+        )
+        return None
+    residual = control_residual(robot, q, qd, np.asarray(bounds["plan_q"]),
+                                np.asarray(bounds["plan_qd"]), float(bounds["sample_time"]),
+                                window)
+    z = np.abs(residual) / np.asarray(bounds["residual_threshold"])
+    gathered = z[:, interval_filter.index_]  # (C, N, L, n)
+    return np.where(interval_filter.valid_[None, :, :, None], gathered, 0.0).max(axis=2)
 
 
 def modelling_names(axes: tuple[str, ...]) -> list[str]:

@@ -36,12 +36,15 @@ def score(
     components: tuple[str, ...],
     edges: np.ndarray,
     labels: np.ndarray | None = None,
+    settle: int = 1,
 ) -> dict[str, Any]:
     """Detection precision/recall, isolation accuracy and false alarms, per interval.
 
-    An interval is detected when anything is reported (modelling errors included); it is
-    isolated correctly when the reported J/L/S components equal the true ones.
-    Healthy cycles are those whose truth is empty throughout.
+    An interval is detected when anything is reported (modelling errors included). It is
+    isolated correctly when the reported J/L/S components include every true one and nothing
+    else. The `settle` intervals after a fault ends may still show its effect (the servo
+    settles): a report there is neither a false alarm nor required, and it must name only that
+    fault's components. Healthy cycles are those whose truth is empty throughout.
     """
     if truth is None:
         raise DataError(
@@ -52,15 +55,20 @@ def score(
     n_cyc, n_int = len(sets), len(edges) - 1
     if len(faults) != n_cyc:
         raise DataError(f"{len(faults)} diagnosed cycles for {n_cyc} truth cycles")
+    lenient = [[set().union(*cyc[max(0, j - settle) : j + 1]) for j in range(n_int)]
+               for cyc in sets]
     pred_any = np.array([[bool(f) for f in cyc] for cyc in faults])
     true_any = np.array([[bool(s) for s in cyc] for cyc in sets])
-    correct = np.array(
-        [[{x for x in faults[c][j] if _physical(x)} == sets[c][j] for j in range(n_int)]
-         for c in range(n_cyc)]
-    )
+    true_ext = np.array([[bool(s) for s in cyc] for cyc in lenient])
+
+    def right(c: int, j: int) -> bool:
+        got = {x for x in faults[c][j] if _physical(x)}
+        return sets[c][j] <= got <= lenient[c][j] and bool(got)
+
+    correct = np.array([[right(c, j) for j in range(n_int)] for c in range(n_cyc)])
     scored = ~unscored
-    tp = pred_any & true_any & scored
-    fp = pred_any & ~true_any & scored
+    tp = pred_any & true_ext & scored
+    fp = pred_any & ~true_ext & scored
     fn = ~pred_any & true_any & scored
     healthy = ~true_any.any(axis=1) & ~unscored.any(axis=1)
 
@@ -72,7 +80,7 @@ def score(
         "healthy_runs": int(healthy.sum()),
         "faulty_intervals_true": int((true_any & scored).sum()),
         "detection_precision": ratio(tp.sum(), tp.sum() + fp.sum()),
-        "detection_recall": ratio(tp.sum(), tp.sum() + fn.sum()),
+        "detection_recall": ratio((tp & true_any).sum(), (tp & true_any).sum() + fn.sum()),
         "isolation_accuracy": ratio((tp & correct).sum(), tp.sum()),
         "false_alarm_intervals": int((pred_any & healthy[:, None]).sum()),
         "false_alarm_runs": int((pred_any.any(axis=1) & healthy).sum()),
@@ -81,13 +89,14 @@ def score(
         ),
     }
     if labels is not None:
+        names = np.asarray(labels).astype(str)
         by_label = {}
-        for name in sorted(set(np.asarray(labels).astype(str))):
-            rows = np.asarray(labels).astype(str) == name
-            t = tp[rows]
+        for name in sorted(set(names)):
+            rows = names == name
+            t, found = tp[rows], (tp & true_any)[rows]
             by_label[name] = {
                 "cycles": int(rows.sum()),
-                "recall": ratio(t.sum(), t.sum() + fn[rows].sum()),
+                "recall": ratio(found.sum(), found.sum() + fn[rows].sum()),
                 "isolation_accuracy": ratio((t & correct[rows]).sum(), t.sum()),
                 "false_positive_intervals": int(fp[rows].sum()),
             }

@@ -28,16 +28,18 @@ class ComponentReasoner:
         link_tolerance: float = 0.05,
         sensitivity_min: float = 0.1,
         explain_fraction: float = 0.5,
+        root_ratio: float = 0.1,
         ridge: float = 1e-9,
     ) -> None:
         self.link_tolerance = link_tolerance
         self.sensitivity_min = sensitivity_min
         self.explain_fraction = explain_fraction
+        self.root_ratio = root_ratio
         self.ridge = ridge
 
     def fit(self, robot: Kinematics, axes: tuple[str, ...]) -> ComponentReasoner:
         """Bind the reasoner to a robot's kinematics and the end-effector axes judged."""
-        for key in ("link_tolerance", "sensitivity_min", "explain_fraction"):
+        for key in ("link_tolerance", "sensitivity_min", "explain_fraction", "root_ratio"):
             value = getattr(self, key)
             if not 0.0 <= value <= 1.0:
                 raise ConfigError(f"fpde.reasoner.{key} must be in [0, 1], got {value}")
@@ -51,24 +53,35 @@ class ComponentReasoner:
         filtered: dict[str, np.ndarray],
         index: np.ndarray,
         valid: np.ndarray,
-        q: np.ndarray,
-        qd: np.ndarray,
-        ee_pos: np.ndarray | None = None,
-        ee_vel: np.ndarray | None = None,
+        values: np.ndarray,
+        desired: np.ndarray,
+        half: np.ndarray,
+        ee_observed: bool = True,
+        consistency: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """Isolate faults in the intervals where an end-effector variable is faulty.
 
         Args:
             filtered: interval filter result, arrays (C, N, V) in FPDE variable order.
             index, valid: the filter's interval layout (N, L).
-            q, qd: (C, S, n) measured (sensor-checked) joint positions and velocities.
-            ee_pos, ee_vel: (C, S, A) observed end-effector, or None (no link reasoning).
+            values: (C, S, V) judged (sensor-checked) variables: observed end-effector, joints.
+            desired, half: (S, V) centre and half-width of the bounds.
+            ee_observed: the end-effector part of `values` is an observation (not joint FK);
+                without it there is no link reasoning.
+            consistency: (C, N, n) per interval, the largest dynamic residual of each joint in
+                units of its healthy threshold (`robodiag_fpde.dynamics`), or None.
 
-        Returns arrays: ``ee_faulty`` (C, N); ``joint`` (C, N, n) orientation faults;
-        ``joint_explains`` (C, N, 2A, n) joint i explains end-effector variable e;
-        ``link`` (C, N, n) translational faults; ``link_estimate`` (C, N, n) length that
-        explains the end-effector with the other links at their desired values (NaN where not
-        estimated); ``link_explains`` (C, N, 2A, n); ``modelling`` (C, N, 2A).
+        Orientation faults: where some joint is dynamically inconsistent (> 1), those joints
+        within `root_ratio` of the worst one; otherwise, among the joints outside their bounds,
+        the fewest that explain the end-effector (joints in the set as measured, the others at
+        their desired values) until the rest of the deviation is within its bounds.
+        Translational faults: see `_links`.
+
+        Returns arrays: ``ee_faulty`` (C, N); ``joint`` (C, N, n); ``joint_explains``
+        (C, N, 2A, n) joint i explains end-effector variable e;
+        ``link`` (C, N, n); ``link_estimate`` (C, N, n) the length that explains the
+        end-effector with the other links at their desired values (NaN where not estimated);
+        ``link_explains`` (C, N, 2A, n); ``modelling`` (C, N, 2A).
         """
         n = self.robot_.n_joints
         a = len(self.axes_)
@@ -77,7 +90,14 @@ class ComponentReasoner:
         ee_faulty = ee_var.any(axis=2)
         joint_pos = faulty[:, :, 2 * a : 2 * a + n]
         joint_vel = faulty[:, :, 2 * a + n : 2 * a + 2 * n]
-        joint = (joint_pos | joint_vel) & ee_faulty[:, :, None]
+        q, qd = values[..., 2 * a : 2 * a + n], values[..., 2 * a + n :]
+        candidates = (joint_pos | joint_vel) & ee_faulty[:, :, None]
+        joint = self._joints(candidates, index, valid, values, desired, half)
+        if consistency is not None:
+            worst = consistency.max(axis=-1, keepdims=True)
+            root = (consistency > 1.0) & (consistency >= self.root_ratio * worst)
+            root &= ee_faulty[:, :, None]
+            joint = np.where(root.any(axis=-1, keepdims=True), root, joint)
 
         # sensitivity of each end-effector coordinate to each joint at its characteristic instant
         ci = np.maximum(filtered["ci"][:, :, : 2 * a], 0)  # (C, N, 2A)
@@ -92,15 +112,15 @@ class ComponentReasoner:
              np.repeat(joint_vel[:, :, None, :], a, axis=2)],
             axis=2,
         )
-        joint_explains = by_kind & sensitive & ee_var[..., None]
+        joint_explains = by_kind & sensitive & ee_var[..., None] & joint[:, :, None, :]
 
         c, nint = ee_faulty.shape
         link = np.zeros((c, nint, n), dtype=bool)
         link_estimate = np.full((c, nint, n), np.nan)
         link_explains = np.zeros((c, nint, 2 * a, n), dtype=bool)
-        if ee_pos is not None and ee_vel is not None:
+        if ee_observed:
             link, link_estimate, link_explains = self._links(
-                ee_faulty, ee_var, index, valid, q, qd, ee_pos, ee_vel
+                ee_faulty, ee_var, index, valid, q, qd, values[..., :a], values[..., a : 2 * a]
             )
         explained = joint_explains.any(axis=-1) | link_explains.any(axis=-1)
         return {
@@ -112,6 +132,52 @@ class ComponentReasoner:
             "link_explains": link_explains,
             "modelling": ee_var & ~explained,
         }
+
+    def _joints(self, candidates, index, valid, values, desired, half):
+        """Greedy minimal set of out-of-bounds joints that explains the end-effector."""
+        robot, axes = self.robot_, self.axes_
+        n, a = robot.n_joints, len(axes)
+        joint = np.zeros(candidates.shape, dtype=bool)
+        cyc, itv = np.nonzero(candidates.any(axis=-1))
+        if cyc.size == 0:
+            return joint
+        samples = index[itv]  # (M, L)
+        rows = values[cyc[:, None], samples]  # (M, L, V)
+        mask = valid[itv][:, None, :, None]  # (M, 1, L, 1)
+        obs = rows[..., : 2 * a][:, None]
+        q_m, qd_m = rows[..., 2 * a : 2 * a + n][:, None], rows[..., 2 * a + n :][:, None]
+        q_d = desired[samples][..., 2 * a : 2 * a + n][:, None]
+        qd_d = desired[samples][..., 2 * a + n :][:, None]
+        scale = np.maximum(half[samples][..., : 2 * a], 1e-12)[:, None]
+        cand = candidates[cyc, itv]  # (M, n)
+
+        def residual(member):  # member (M, K, n) -> worst and summed squared error (M, K)
+            sel = member[:, :, None, :]
+            pos, vel = ee_trajectory(robot, np.where(sel, q_m, q_d), np.where(sel, qd_m, qd_d),
+                                     axes)
+            err = np.where(mask, (obs - np.concatenate([pos, vel], axis=-1)) / scale, 0.0)
+            return np.abs(err).max(axis=(2, 3)), (err**2).sum(axis=(2, 3))
+
+        worst, energy = (x[:, 0] for x in residual(np.zeros((len(cyc), 1, n), dtype=bool)))
+        chosen = np.zeros((len(cyc), n), dtype=bool)
+        eye = np.eye(n, dtype=bool)
+        pick = np.arange(len(cyc))
+        for _ in range(n):
+            active = worst > 1.0  # some end-effector sample still unexplained
+            if not active.any():
+                break
+            w_new, e_new = residual(chosen[:, None, :] | eye)
+            e_new = np.where(chosen | ~cand, np.inf, e_new)
+            best = e_new.argmin(axis=-1)
+            e_best = e_new[pick, best]
+            take = active & np.isfinite(e_best) & (e_best < energy)
+            chosen[pick[take], best[take]] = True
+            worst = np.where(take, w_new[pick, best], worst)
+            energy = np.where(take, e_best, energy)
+            if not take.any():
+                break
+        joint[cyc, itv] = chosen
+        return joint
 
     def _links(self, ee_faulty, ee_var, index, valid, q, qd, ee_pos, ee_vel):
         """Translational faults, computed on the samples of the faulty intervals only."""

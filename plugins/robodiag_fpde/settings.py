@@ -15,6 +15,9 @@ DEFAULTS: dict[str, Any] = {
     "gripper_windows": [],
     "sensor_check": {"name": "plausibility"},
     "reasoner": {"name": "component_based"},
+    "isolation": "dynamic",
+    "residual_window": 25,
+    "residual_margin": 2.0,
     "report_cycle": 0,
     "plots": True,
 }
@@ -42,6 +45,16 @@ def fpde_settings(cfg: Any) -> dict[str, Any]:
         )
     if not isinstance(out["gripper_windows"], list):
         raise ConfigError("fpde.gripper_windows must be a list of [start_s, end_s] pairs")
+    if out["isolation"] not in ("dynamic", "kinematic"):
+        raise ConfigError(
+            f"fpde.isolation: '{out['isolation']}' is not one of dynamic, kinematic"
+        )
+    if not isinstance(out["residual_window"], int) or out["residual_window"] < 1:
+        raise ConfigError(
+            f"fpde.residual_window must be an int >= 1, got {out['residual_window']!r}"
+        )
+    if not isinstance(out["residual_margin"], (int, float)) or out["residual_margin"] <= 0:
+        raise ConfigError(f"fpde.residual_margin must be > 0, got {out['residual_margin']!r}")
     if not isinstance(out["report_cycle"], int) or out["report_cycle"] < 0:
         raise ConfigError(f"fpde.report_cycle must be an int >= 0, got {out['report_cycle']!r}")
     return out

@@ -39,6 +39,30 @@ def planned_motion(rec: Recording, n_joints: int) -> tuple[np.ndarray, np.ndarra
     return rec.time, cmd[:, :n_joints], cmd[:, n_joints:]
 
 
+def healthy_residuals(
+    rec: Recording, bundle: dict[str, Any], robot: Any, settings: dict[str, Any]
+) -> list[str]:
+    """Add per-joint dynamic residual thresholds from the healthy reference cycles."""
+    from robodiag_fpde.dynamics import control_residual, has_dynamics, residual_threshold
+
+    n = robot.n_joints
+    names = [f"q_fb_{i}" for i in range(1, n + 1)] + [f"qd_fb_{i}" for i in range(1, n + 1)]
+    if settings["isolation"] != "dynamic":
+        return []
+    if not has_dynamics(robot) or not all(rec.has(c) for c in names):
+        return ["no robot dynamics or no q_fb/qd_fb in the reference: dynamic isolation off"]
+    data = rec.select_channels(names).data
+    if not np.isfinite(data).all():
+        raise DataError(
+            f"{rec.meta.get('source', 'reference recording')}: NaN/inf in the joint feedback of "
+            "the healthy reference cycles; re-acquire the reference"
+        )
+    residual = control_residual(robot, data[..., :n], data[..., n:], bundle["plan_q"],
+                                bundle["plan_qd"], rec.sample_time, settings["residual_window"])
+    bundle["residual_threshold"] = residual_threshold(residual, settings["residual_margin"])
+    return []
+
+
 def bounds_bundle(gen: Any, sample_time: float, robot_name: str) -> dict[str, Any]:
     """The ``fpde_bounds`` artifact of a fitted bounds generator."""
     bundle = {
@@ -73,6 +97,10 @@ def bounds_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     gen = build("bounds", cfg.get("bounds"), "bounds")
     gen.fit(t, q, qd, robot, tuple(settings["axes"]))
     bundle = bounds_bundle(gen, inputs["reference"].sample_time, robot.name)
+    bundle["plan_q"], bundle["plan_qd"] = q, qd
+    notes = healthy_residuals(inputs["reference"], bundle, robot, settings)
+    for note in notes:
+        ctx.log(note)
     half = 0.5 * (gen.upper_ - gen.lower_)
     a = len(gen.axes_)
     metrics = {
@@ -102,7 +130,8 @@ def detect_recording(rec: Recording, bounds: dict[str, Any], cfg: Any) -> dict[s
             f"{settings['axes']}; rebuild the bounds (force=true) or set fpde.axes"
         )
     det = run_fpde(rec, bounds, robot, filt, reasoner, sensor, settings["ee_source"],
-                   settings["gripper_windows"])
+                   settings["gripper_windows"], settings["isolation"],
+                   settings["residual_window"])
     det["reactions"] = [policy.decide(cyc) for cyc in det["faults"]]
     return det
 

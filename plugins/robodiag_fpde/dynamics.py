@@ -1,0 +1,56 @@
+"""Dynamic consistency of each joint: the residual of its row of the closed-loop model.
+
+With the measured state, a healthy joint satisfies ``M(q) qdd + h(q, qd) + f(qd) = tau_ctrl``
+row by row, where ``tau_ctrl`` is the nominal controller law (PD on the planned motion plus its
+feedforward, ``robodiag.robot.control``). A joint whose own behaviour changed (friction, a
+collision on it, a servo fault) violates its row; a joint that only follows the coupling of a
+faulty neighbour does not. FPDE uses this to name the joint behind an orientation fault.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def has_dynamics(robot: Any) -> bool:
+    """True when `robot` offers what the residual needs (a RobotModel does)."""
+    return all(hasattr(robot, k) for k in ("rnea", "mass_matrix", "chain", "config"))
+
+
+def control_residual(
+    robot: Any,
+    q: np.ndarray,
+    qd: np.ndarray,
+    q_cmd: np.ndarray,
+    qd_cmd: np.ndarray,
+    dt: float,
+    window: int = 25,
+) -> np.ndarray:
+    """Smoothed closed-loop model residual per joint, (C, S, n) N*m.
+
+    q, qd: (C, S, n) measured; q_cmd, qd_cmd: (S, n) the planned motion. The acceleration is
+    the central difference of qd and the residual is averaged over `window` samples, so that
+    every term of the model sees the same smoothing (the residual is linear in qdd).
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    from robodiag.robot.control import controller_gains, feedforward
+
+    gains = controller_gains(robot)
+    qdd_cmd = np.gradient(qd_cmd, dt, axis=0)
+    tau_ff = feedforward(robot, q_cmd, qd_cmd, qdd_cmd, gains.feedforward)
+    tau = gains.kp * (q_cmd[None] - q) + gains.kd * (qd_cmd[None] - qd) + tau_ff[None]
+    limit = np.array([j.torque_limit or np.inf for j in robot.chain.joints])
+    tau = np.clip(tau, -limit, limit)
+    coulomb = np.array([j.coulomb for j in robot.chain.joints])
+    viscous = np.array([j.viscous for j in robot.chain.joints])
+    qdd = np.gradient(qd, dt, axis=1)
+    model = robot.rnea(q, qd, qdd) + coulomb * np.tanh(qd / 1e-2) + viscous * qd
+    return uniform_filter1d(model - tau, max(int(window), 1), axis=1, mode="nearest")
+
+
+def residual_threshold(residual: np.ndarray, margin: float, floor: float = 1e-3) -> np.ndarray:
+    """Per-joint threshold (n,) from healthy residuals (C, S, n): margin x the largest one."""
+    return margin * np.abs(residual).max(axis=(0, 1)) + floor

@@ -1,0 +1,40 @@
+"""Dynamic consistency residual: zero on the nominal closed loop, on the faulty joint only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from robodiag_fpde.dynamics import control_residual, has_dynamics, residual_threshold
+from test_fpde_synthetic import motion
+
+
+@pytest.fixture(scope="module")
+def beagle2():
+    from robodiag.robot.model import load_robot
+
+    conf = Path(__file__).resolve().parents[1] / "conf" / "robot" / "beagle2.yaml"
+    return load_robot(OmegaConf.load(conf).robot)
+
+
+def test_residual_names_the_joint_whose_own_dynamics_changed(beagle2):
+    from robodiag.robot.control import closed_loop
+    from robodiag.robot.motion import Trajectory
+
+    t, q, qd = motion(samples=1500)
+    traj = Trajectory(t=t, q=q, qd=qd, qdd=np.gradient(qd, t[1] - t[0], axis=0))
+    heavy_j3 = beagle2.with_parameters(friction=np.array([1.0, 1.0, 30.0]))
+    sim = closed_loop(beagle2, traj, variants=[beagle2, heavy_j3])
+    res = control_residual(beagle2, sim.q, sim.qd, q, qd, t[1] - t[0])
+    inner = slice(50, -50)
+    healthy, faulty = np.abs(res[0, inner]).max(axis=0), np.abs(res[1, inner]).max(axis=0)
+    # the nominal loop satisfies every row of the model up to discretisation
+    assert healthy.max() < 0.05
+    # more friction on joint 3: its row is violated, the coupled joints 1 and 2 stay consistent
+    assert faulty[2] > 10 * healthy[2] and faulty[2] > 0.1
+    assert faulty[0] < 0.05 and faulty[1] < 0.05
+    thr = residual_threshold(res[:1], margin=2.0)
+    assert thr.shape == (3,) and np.all(thr >= 2 * healthy)
+    assert has_dynamics(beagle2) and not has_dynamics(object())
