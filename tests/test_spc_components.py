@@ -138,3 +138,20 @@ def test_fused_projection_equals_preprocess_then_pca(reference, velocity) -> Non
         data[:, 10, rec.index(unused)] = np.nan
         np.testing.assert_allclose(fused.transform(replace(rec, data=data)), expected,
                                    rtol=1e-9, atol=1e-9)
+
+
+def test_xbar_sigma_from_the_spread_of_reference_cycles() -> None:
+    from robodiag_spc.charts import moving_mean
+
+    np.testing.assert_allclose(moving_mean(np.arange(6.0)[:, None], 3)[:, 0],
+                               [1.0, 1.0, 2.0, 3.0, 4.0, 4.0])
+    rng = np.random.default_rng(5)
+    # cycles differ by a constant offset of sd 0.5; within a cycle only tiny noise
+    y = (rng.normal(0, 0.5, size=(400, 1, 1)) + rng.normal(0, 0.01, size=(400, 200, 1)))
+    by_range = XbarRChart(n=5).fit(y)
+    by_cycles = XbarRChart(n=5, sigma="cycles", smooth=9).fit(y)
+    assert np.median(by_range.sigma_) < 0.02  # within-group ranges miss the cycle spread
+    np.testing.assert_allclose(by_cycles.sigma_, 0.5, rtol=0.1)
+    np.testing.assert_allclose(by_cycles.ucl_ - by_cycles.center_, 3 * by_cycles.sigma_)
+    with pytest.raises(ConfigError, match="chart.sigma"):
+        create("chart", "xbar_r", sigma="pooled")

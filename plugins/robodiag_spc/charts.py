@@ -30,21 +30,44 @@ def sliding_groups(y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return mean, hi - lo
 
 
+SIGMA_SOURCES = ("range", "cycles")
+
+
+def moving_mean(x: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving mean along axis 0 over `width` rows (shorter windows at the ends)."""
+    width = min(width, x.shape[0])
+    csum = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
+    lo = np.clip(np.arange(x.shape[0]) - width // 2, 0, None)
+    hi = np.clip(lo + width, None, x.shape[0])
+    lo = hi - width
+    return (csum[hi] - csum[lo]) / width
+
+
 @component("chart", "xbar_r")
 class XbarRChart:
     """Xbar-R chart with time-varying limits from normal reference cycles.
 
     At each time T every reference cycle gives one group of `n` consecutive projected values;
-    X̿(T) and R̄(T) average over cycles. Xbar limits X̿ ± A2·R̄, R limits D3·R̄ and D4·R̄, zone
-    sigma A2·R̄/3.
+    X̿(T) and R̄(T) average over cycles. R limits D3·R̄ and D4·R̄. Xbar zone sigma
+    (``sigma: range``, paper 001) A2·R̄/3, so the Xbar limits are X̿ ± A2·R̄; or
+    (``sigma: cycles``) the spread of the reference cycles' group means about X̿(T), its variance
+    averaged over `smooth` neighbouring groups, with limits X̿ ± 3 sigma.
 
     Args:
         n: sample group size, 2..10.
+        sigma: ``range`` (within-group ranges) or ``cycles`` (between-cycle spread).
+        smooth: groups over which the between-cycle variance is averaged (``sigma: cycles``).
     """
 
-    def __init__(self, n: int = 5) -> None:
+    def __init__(self, n: int = 5, sigma: str = "range", smooth: int = 25) -> None:
         self.n = n
+        self.sigma = sigma
+        self.smooth = smooth
         xbar_r_constants(n)  # validates n
+        if sigma not in SIGMA_SOURCES:
+            raise ConfigError(f"chart.sigma: '{sigma}' is not one of {', '.join(SIGMA_SOURCES)}")
+        if isinstance(smooth, bool) or not isinstance(smooth, int) or smooth < 1:
+            raise ConfigError(f"chart.smooth: must be an integer >= 1, got {smooth!r}")
 
     def fit(self, y: np.ndarray) -> XbarRChart:
         """Learn limits from projected reference values `y` (cycles, samples, components)."""
@@ -57,9 +80,15 @@ class XbarRChart:
         xbar, r = sliding_groups(y, self.n)
         self.center_ = xbar.mean(axis=0)
         self.rbar_ = r.mean(axis=0)
-        self.sigma_ = self.a2_ * self.rbar_ / 3.0
-        self.ucl_ = self.center_ + self.a2_ * self.rbar_
-        self.lcl_ = self.center_ - self.a2_ * self.rbar_
+        if self.sigma == "range":
+            self.sigma_ = self.a2_ * self.rbar_ / 3.0
+        else:
+            if y.shape[0] < 2:
+                raise DataError("chart 'xbar_r': sigma 'cycles' needs >= 2 reference cycles")
+            var = xbar.var(axis=0, ddof=1)
+            self.sigma_ = np.sqrt(moving_mean(var, self.smooth))
+        self.ucl_ = self.center_ + 3.0 * self.sigma_
+        self.lcl_ = self.center_ - 3.0 * self.sigma_
         self.r_ucl_ = self.d4_ * self.rbar_
         self.r_lcl_ = self.d3_ * self.rbar_
         return self

@@ -15,8 +15,8 @@ class SpcSettings:
     """Detect-stage settings (``conf/spc/*.yaml``).
 
     Attributes:
-        judge: chart family that decides an alarm: ``xbar_r`` (paper 001: Xbar chart with the
-            rule set's warning thresholds), ``t2_spe`` (Hotelling T² / SPE) or ``any``.
+        judge: chart family that decides an alarm: ``t2_spe`` (Hotelling T² / SPE, default),
+            ``xbar_r`` (paper 001: Xbar chart with the rule set's warning thresholds) or ``any``.
         segments: sub-tasks alarmed on their own: null (whole cycle), a number of equal
             segments, or a list of [start, stop) sample ranges.
         scale_thresholds: scale warning thresholds by a segment's share of the cycle.
@@ -26,12 +26,12 @@ class SpcSettings:
         plot_cycles: at most this many cycles drawn in each chart.
     """
 
-    judge: str = "xbar_r"
+    judge: str = "t2_spe"
     segments: Any = None
     scale_thresholds: bool = True
     alpha: float = 0.999
-    t2_threshold: int = 50
-    spe_threshold: int = 50
+    t2_threshold: int = 300
+    spe_threshold: int = 300
     plot_cycles: int = 12
 
 
