@@ -72,8 +72,7 @@ def task_samples(task_cfg: Any) -> tuple[int, float]:
     task = _plain(task_cfg)
     dt = _positive(task, "sample_time")
     if task.get("type") == "joint_sweep":
-        per_joint = _sweep_duration(task)
-        return int(round(per_joint * len(task.get("joints", [])) / dt)), dt
+        return _sweep_samples(task) * len(task.get("joints", [])), dt
     samples = task.get("samples")
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 2:
         raise ConfigError(f"task.samples must be an integer >= 2, got {samples!r}")
@@ -101,7 +100,7 @@ def plan(robot: Any, task_cfg: Any, sample_time: float | None = None) -> Traject
     if kind == "cartesian_waypoints":
         return _cartesian(robot, task, t, duration)
     if kind == "joint_sweep":
-        return _sweep(robot, task, t, int(round(ratio)))
+        return _sweep(robot, task, t)
     raise ConfigError(
         f"unknown task.type {kind!r}; use cartesian_waypoints, joint_waypoints or joint_sweep"
     )
@@ -201,13 +200,14 @@ def _cartesian(robot: Any, task: Mapping[str, Any], t: np.ndarray, duration: flo
     return Trajectory(t, q, qd, qdd)
 
 
-def _sweep_duration(task: Mapping[str, Any]) -> float:
+def _sweep_samples(task: Mapping[str, Any]) -> int:
+    """Task samples of one joint's part: settle, out, back, settle (rounded up)."""
     amplitude = _positive(task, "amplitude_deg")
     speed = _positive(task, "speed_deg_s")
     ramp = _positive(task, "ramp", 0.1)
     settle = float(task.get("settle", 0.2))
     move = amplitude / speed + ramp
-    return 2 * settle + 2 * move
+    return math.ceil((2 * settle + 2 * move) / _positive(task, "sample_time") - 1e-9)
 
 
 def _constant_speed_move(distance: float, length: float, ramp: float, tau: np.ndarray):
@@ -232,7 +232,7 @@ def _constant_speed_move(distance: float, length: float, ramp: float, tau: np.nd
     return pos, np.where(inside, vel, 0.0), np.where(inside, acc, 0.0)
 
 
-def _sweep(robot: Any, task: Mapping[str, Any], t: np.ndarray, ratio: int) -> Trajectory:
+def _sweep(robot: Any, task: Mapping[str, Any], t: np.ndarray) -> Trajectory:
     joints = task.get("joints", [])
     if not joints:
         raise ConfigError("task.joints (joint_sweep) must list the joints to sweep, e.g. [1, 2, 3]")
@@ -244,13 +244,13 @@ def _sweep(robot: Any, task: Mapping[str, Any], t: np.ndarray, ratio: int) -> Tr
     ramp = _positive(task, "ramp", 0.1)
     settle = float(task.get("settle", 0.2))
     move = amplitude / speed + ramp
-    per_joint = 2 * settle + 2 * move
+    per_samples = _sweep_samples(task)
+    per_joint = per_samples * float(task["sample_time"])
     n = robot.n_joints
     q = np.broadcast_to(home, (len(t), n)).copy()
     qd = np.zeros_like(q)
     qdd = np.zeros_like(q)
     segments: dict[int, tuple[int, int]] = {}
-    step = len(t) // len(joints)
     for k, joint in enumerate(joints):
         j = robot.check_joint(joint, f"task.joints[{k}]")
         start = k * per_joint + settle
@@ -259,8 +259,7 @@ def _sweep(robot: Any, task: Mapping[str, Any], t: np.ndarray, ratio: int) -> Tr
         q[:, j] += out[0] + back[0]
         qd[:, j] += out[1] + back[1]
         qdd[:, j] += out[2] + back[2]
-        lo = int(round(k * step / ratio))
-        segments[int(joint)] = (lo, int(round((k + 1) * step / ratio)))
+        segments[int(joint)] = (k * per_samples, (k + 1) * per_samples)
     lims = robot.limits
     if np.any(q < lims[:, 0]) or np.any(q > lims[:, 1]):
         raise ConfigError(f"task joint sweep leaves the joint limits of robot '{robot.name}'")

@@ -1,0 +1,204 @@
+"""Stages sim.acquire / sim.acquire_evaluation on composed configs, and the CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+from robodiag.context import StageContext
+from robodiag.errors import ConfigError, DataError
+from robodiag.paths import conf_dir
+from robodiag.registry import get_stage
+
+ROOT = Path(__file__).resolve().parents[1]
+KEYS = ("robot", "task", "sensors", "fault", "acquire")
+
+
+def compose(overrides: list[str]):
+    """The composed config of `overrides`, restricted to the keys the sim stages read."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from robodiag.schema import register_configs
+
+    register_configs()
+    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+        cfg = hydra_compose("config", overrides=overrides)
+    return OmegaConf.create({k: cfg.get(k) for k in KEYS})
+
+
+def ctx(tmp_path: Path, name: str = "sim.acquire") -> StageContext:
+    return StageContext(stage="acquire", plugin=name, run_dir=tmp_path, quiet=True)
+
+
+def acquire(cfg, tmp_path: Path) -> dict:
+    return get_stage("sim.acquire").fn({}, cfg, ctx(tmp_path))
+
+
+def test_delta_acquire_makes_labelled_cycles_with_the_19_channels(tmp_path: Path) -> None:
+    cfg = compose(["+robot=delta_drv90l", "acquire.reference_cycles=2", "acquire.cycles=2"])
+    assert cfg.fault.faults[0].name == "friction"  # the robot's default fault scenario
+    out = acquire(cfg, tmp_path)
+    ref, rec = out["reference"], out["recordings"]
+    assert ref.data.shape[:2] == (2, 2411) and rec.data.shape[:2] == (2, 2411)
+    assert ref.sample_time == pytest.approx(0.006)
+    for j in range(1, 7):  # 6 angle, 6 velocity and 6 torque errors derivable + accelerometer
+        for kind in ("q_cmd", "q_fb", "qd_cmd", "qd_fb", "tau_fb"):
+            assert rec.has(f"{kind}_{j}")
+    assert rec.has("acc_z") and len(rec.channels) >= 19
+    assert (
+        list(ref.labels["condition"]) == ["normal"] * 2
+        and list(ref.labels["fault"]) == ["none"] * 2
+    )
+    assert list(rec.labels["fault"]) == ["friction"] * 2 and rec.labels["severity"][0] == 2.0
+    assert rec.truth_components == ("J5",) and rec.truth.all()
+    assert ref.truth.shape == (2, 2411, 0)
+    assert len(set(ref.labels["seed"]) | set(rec.labels["seed"])) == 4
+    # the accelerometer reads gravity plus motion; the torques are physical
+    assert 5.0 < ref.channel("acc_z").mean() < 11.0
+    assert np.abs(ref.channel("tau_fb_2")).mean() > 5.0
+    assert out["summary"] == {"cycles": 2, "reference_cycles": 2, "samples": 2411, "channels": 31}
+
+
+def test_beagle2_acquire_is_5_s_at_1_khz_with_the_end_effector(tmp_path: Path) -> None:
+    cfg = compose(["+robot=beagle2", "acquire.reference_cycles=1", "acquire.cycles=1"])
+    out = acquire(cfg, tmp_path)
+    rec = out["recordings"]
+    assert rec.n_samples == 5000 and rec.sample_time == pytest.approx(0.001)
+    for name in ("ee_x", "ee_y", "ee_vx", "ee_vy", "q_cmd_3", "qd_fb_1", "tau_fb_2"):
+        assert rec.has(name)
+    assert set(rec.truth_components) == {"C", "J1", "J3", "L2"}
+    # the measured end-effector is where the kinematics puts the measured joints
+    from robodiag.robot import load_robot
+
+    robot = load_robot(cfg.robot)
+    q = np.stack([rec.channel(f"q_fb_{j}")[0] for j in (1, 2, 3)], axis=1)
+    healthy = ~rec.truth[0].any(axis=1)
+    ee = robot.ee_position(q)[healthy, :2]
+    measured = np.stack([rec.channel("ee_x")[0], rec.channel("ee_y")[0]], axis=1)[healthy]
+    assert np.abs(ee - measured).mean() < 3e-3  # camera noise 0.5 mm, encoder noise
+
+
+def test_same_seed_same_cycles_new_seed_new_cycles(tmp_path: Path) -> None:
+    base = ["+robot=beagle2", "fault=none", "acquire.reference_cycles=1", "acquire.cycles=1"]
+    a = acquire(compose(base), tmp_path)["reference"]
+    b = acquire(compose(base), tmp_path)["reference"]
+    c = acquire(compose([*base, "acquire.seed=1"]), tmp_path)["reference"]
+    np.testing.assert_array_equal(a.data, b.data)
+    assert not np.allclose(a.channel("tau_fb_1"), c.channel("tau_fb_1"))
+    assert a.labels["seed"][0] != c.labels["seed"][0]
+
+
+def test_acquire_loads_a_recording_file_instead(tmp_path: Path) -> None:
+    cfg = compose(["+robot=beagle2", "acquire.reference_cycles=1", "acquire.cycles=1"])
+    sim = acquire(cfg, tmp_path)
+    from robodiag.recording import Recording
+
+    both = Recording.concat([sim["reference"], sim["recordings"]])
+    path = both.save(tmp_path / "logs.npz")
+    cfg.acquire.path = str(path)
+    out = acquire(cfg, tmp_path)
+    assert out["recordings"].n_cycles == 2 and out["reference"].n_cycles == 1
+    np.testing.assert_array_equal(out["reference"].data, sim["reference"].data)
+    # a file that lacks a configured channel is refused
+    path2 = both.select_channels([n for n in both.channel_names if n != "ee_y"]).save(
+        tmp_path / "short.npz"
+    )
+    cfg.acquire.path = str(path2)
+    with pytest.raises(DataError, match="lacks channel"):
+        acquire(cfg, tmp_path)
+
+
+def test_evaluation_operations_layout(tmp_path: Path) -> None:
+    cfg = compose(
+        [
+            "+robot=delta_drv90l",
+            "fault=belt_looseness_j5",
+            "acquire.evaluation.original=2",
+            "acquire.evaluation.current=1",
+            "acquire.evaluation.joints=[4,5]",
+        ]
+    )
+    cfg = OmegaConf.create({k: cfg[k] for k in ("robot", "sensors", "fault", "acquire")})
+    out = get_stage("sim.acquire_evaluation").fn({}, cfg, ctx(tmp_path, "sim.acquire_evaluation"))
+    orig, cur = out["eval_original"], out["eval_current"]
+    assert orig.n_cycles == 2 and cur.n_cycles == 1
+    segments = orig.meta["segments"]
+    assert list(segments) == ["4", "5"]
+    (a4, b4), (a5, b5) = segments["4"], segments["5"]
+    assert b4 == a5 and b5 == orig.n_samples
+    qd = orig.channel("qd_cmd_5")[0]
+    assert np.abs(qd[a4:b4]).max() == 0 and np.abs(qd[a5:b5]).max() > 0.5
+    assert cur.labels["fault"][0] == "belt_looseness" and cur.truth.all()
+
+    def band(rec, lo: float, hi: float) -> np.ndarray:
+        acc = rec.channel("acc_z")[:, a5:b5]
+        spec = np.abs(np.fft.rfft(acc - acc.mean(axis=1, keepdims=True), axis=1))
+        f = np.fft.rfftfreq(b5 - a5, rec.sample_time)
+        return np.sqrt((spec[:, (f >= lo) & (f < hi)] ** 2).sum(axis=1))
+
+    # the loose belt moves the joint-5 belt mode down: more vibration near 38 Hz, less near 68
+    assert band(cur, 35, 41).min() > 1.2 * band(orig, 35, 41).max()
+    assert band(cur, 60, 75).max() < band(orig, 60, 75).min()
+
+
+def test_missing_evaluation_task_is_a_config_error(tmp_path: Path) -> None:
+    cfg = compose(["+robot=beagle2"])
+    cfg = OmegaConf.create({k: cfg[k] for k in ("robot", "sensors", "fault", "acquire")})
+    with pytest.raises(ConfigError, match="acquire.evaluation.task is missing"):
+        get_stage("sim.acquire_evaluation").fn({}, cfg, ctx(tmp_path))
+
+
+def test_physics_step_must_divide_the_sample_time(tmp_path: Path) -> None:
+    cfg = compose(["+robot=delta_drv90l", "robot.twin.timestep=0.0007"])
+    with pytest.raises(ConfigError, match="not a whole multiple of the physics step"):
+        acquire(cfg, tmp_path)
+
+
+def run_cli(args: list[str], tmp_path: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    common = [
+        f"hydra.run.dir={tmp_path / 'run'}",
+        f"tracking.path={tmp_path / 'mlflow.db'}",
+        f"tracking.artifacts={tmp_path / 'mlartifacts'}",
+        "quiet=true",
+    ]
+    return subprocess.run(
+        [sys.executable, "-m", "robodiag", *args, *common],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=300,
+    )
+
+
+def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    cases = [
+        (["fault.faults.0.joint=7"], "joint 7 does not exist"),
+        (["fault.faults.0.severity=-2.0"], "must be >= 0"),
+        (["robot.twin.timestep=0.0007"], "not a whole multiple"),
+        (["+robot.file=/no/such/robot.urdf"], "robot.file '/no/such/robot.urdf' does not exist"),
+    ]
+    for extra, message in cases:
+        proc = run_cli(["+robot=delta_drv90l", "+stage=acquire", *extra], tmp_path)
+        errors = [line for line in proc.stderr.splitlines() if "error" in line.lower()]
+        assert proc.returncode == 2, proc.stderr
+        assert len(errors) == 1 and message in errors[0], proc.stderr
+        assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.slow
+def test_cli_delta_acquire_30_normal_cycles(tmp_path: Path) -> None:
+    proc = run_cli(["+robot=delta_drv90l", "+stage=acquire"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["reference_cycles"] == 30 and summary["samples"] == 2411
+    assert summary["channels"] >= 19

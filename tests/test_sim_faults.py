@@ -1,0 +1,190 @@
+"""Each fault changes what the physics predicts (or, for sensor faults, only the sensor)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from robodiag_sim.acquire import build_twin, cycle_rngs, simulate_recording
+from robodiag_sim.faults import build_faults
+
+from robodiag.errors import ConfigError
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def load(group: str, name: str):
+    node = OmegaConf.load(CONF / group / f"{name}.yaml")
+    return node.robot if group == "robot" else node
+
+
+def faults_of(twin, items: list[dict]):
+    return build_faults({"faults": items}, twin.robot)
+
+
+@pytest.fixture(scope="module")
+def delta():
+    return build_twin(load("robot", "delta_drv90l"), load("task", "delta_pick_place"))
+
+
+@pytest.fixture(scope="module")
+def delta_healthy(delta):
+    return delta.run([], cycle_rngs(0, 0, 3)[0])
+
+
+@pytest.fixture(scope="module")
+def beagle():
+    return build_twin(load("robot", "beagle2"), load("task", "beagle2_deploy"))
+
+
+def rms(x: np.ndarray, axis: int = 1) -> np.ndarray:
+    return np.sqrt((x**2).mean(axis=axis))
+
+
+def test_healthy_cycles_track_within_the_controller_error(delta, delta_healthy) -> None:
+    err = delta_healthy.q_motor - delta.traj.q[None]
+    # a few tenths of a degree at most: friction against a PD servo, no integral action
+    assert np.degrees(np.abs(err).max()) < 0.6
+    assert np.degrees(rms(err).max()) < 0.15
+    # normal cycles differ (1 % mass, 5 % friction spread) but only a little
+    tau = np.abs(delta_healthy.tau).mean(axis=1)
+    assert np.all(tau.std(axis=0) > 0)
+    assert np.all(tau.std(axis=0) < 0.06 * tau.mean(axis=0) + 1e-3)
+
+
+def test_friction_j5_raises_joint5_torque_during_motion(delta, delta_healthy) -> None:
+    faulty = delta.run(
+        faults_of(delta, [{"name": "friction", "joint": 5, "severity": 2.0}]),
+        cycle_rngs(0, 1, 3)[0],
+    )
+    moving = np.abs(delta.traj.qd[:, 4]) > 0.05
+    normal = np.abs(delta_healthy.tau[:, moving, 4]).mean(axis=1)
+    fault = np.abs(faulty.tau[:, moving, 4]).mean(axis=1)
+    spread = normal.max() - normal.min()
+    assert fault.min() - normal.max() > 10 * spread
+    assert fault.mean() > 1.25 * normal.mean()
+    # the other joints stay within their normal cycle-to-cycle range
+    for j in (0, 1, 2, 3):
+        a, b = np.abs(delta_healthy.tau[:, :, j]).mean(1), np.abs(faulty.tau[:, :, j]).mean(1)
+        assert abs(a.mean() - b.mean()) < 3 * np.ptp(a) + 0.01 * a.mean()
+
+
+def test_belt_looseness_moves_the_link_side_not_the_motor_side(delta, delta_healthy) -> None:
+    faulty = delta.run(
+        faults_of(delta, [{"name": "belt_looseness", "joint": 5, "severity": 2.0}]),
+        cycle_rngs(0, 1, 3)[0],
+    )
+    q5 = delta.traj.q[None, :, 4]
+    link_h, link_f = rms(delta_healthy.q_link[..., 4] - q5), rms(faulty.q_link[..., 4] - q5)
+    motor_h, motor_f = rms(delta_healthy.q_motor[..., 4] - q5), rms(faulty.q_motor[..., 4] - q5)
+    assert link_f.min() > 2 * link_h.max()  # lost motion at reversals, softer belt
+    assert abs(motor_f.mean() - motor_h.mean()) < 0.15 * motor_h.mean()
+    tau_h, tau_f = np.abs(delta_healthy.tau[..., 4]).mean(), np.abs(faulty.tau[..., 4]).mean()
+    assert abs(tau_f - tau_h) < 0.05 * tau_h
+
+    def band(signals, lo: float, hi: float) -> np.ndarray:
+        acc = signals.ee_acc[..., 2] - signals.ee_acc[..., 2].mean(axis=1, keepdims=True)
+        spec = np.abs(np.fft.rfft(acc, axis=1))
+        f = np.fft.rfftfreq(acc.shape[1], delta.sample_time)
+        return np.sqrt((spec[:, (f >= lo) & (f < hi)] ** 2).sum(axis=1)) / acc.shape[1]
+
+    # the accelerometer spectrum changes: more energy where the softer belt mode now sits
+    assert band(faulty, 20, 50).min() > 1.5 * band(delta_healthy, 20, 50).max()
+
+
+def test_encoder_bias_shifts_only_the_measured_angle(delta) -> None:
+    sensors = load("sensors", "delta_drv90l")
+    bias = faults_of(delta, [{"name": "encoder_bias", "joint": 1, "severity": 0.5}])
+    healthy = simulate_recording(delta, sensors, [], 1, seed=7, stream=1)
+    faulty = simulate_recording(delta, sensors, bias, 1, seed=7, stream=1)
+    diff = faulty.data - healthy.data
+    changed = [c for k, c in enumerate(faulty.channel_names) if np.abs(diff[..., k]).max() > 0]
+    assert changed == ["q_fb_1"]
+    np.testing.assert_allclose(
+        np.degrees(faulty.channel("q_fb_1") - healthy.channel("q_fb_1")), 0.5, atol=1e-3
+    )
+    assert faulty.truth_components == ("S:q_fb_1",) and faulty.truth.all()
+
+
+def test_other_encoder_faults(delta) -> None:
+    sensors = load("sensors", "delta_drv90l")
+    items = [
+        {"name": "encoder_stuck", "joint": 2, "onset": 5.0, "duration": 2.0},
+        {"name": "encoder_drift", "joint": 3, "severity": 0.1, "onset": 1.0},
+        {"name": "encoder_noise", "joint": 4, "severity": 0.2},
+    ]
+    rec = simulate_recording(delta, sensors, faults_of(delta, items), 1, seed=3, stream=1)
+    ref = simulate_recording(delta, sensors, [], 1, seed=3, stream=1)
+    t = rec.time
+    stuck = rec.channel("q_fb_2")[0, (t >= 5.0) & (t < 7.0)]
+    assert np.all(stuck == stuck[0]) and np.ptp(ref.channel("q_fb_2")[0, (t >= 5) & (t < 7)]) > 0
+    drift = np.degrees(rec.channel("q_fb_3") - ref.channel("q_fb_3"))[0]
+    np.testing.assert_allclose(drift[t >= 1.0], 0.1 * (t[t >= 1.0] - 1.0), atol=1e-3)
+    assert np.all(drift[t < 1.0] == 0)
+    noise = np.degrees(rec.channel("q_fb_4") - ref.channel("q_fb_4"))[0]
+    assert noise.std() == pytest.approx(0.2, rel=0.1)
+    assert rec.truth_components == ("S:q_fb_2", "S:q_fb_3", "S:q_fb_4")
+
+
+def test_payload_raises_shoulder_torque(delta, delta_healthy) -> None:
+    heavy = delta.run(
+        faults_of(delta, [{"name": "payload", "severity": 2.0, "onset": 7.0}]),
+        cycle_rngs(0, 1, 1)[0],
+    )
+    t = delta.traj.t
+    before, after = t < 7.0, t >= 7.0
+    normal = np.abs(delta_healthy.tau[0, :, 1])
+    loaded = np.abs(heavy.tau[0, :, 1])
+    assert abs(loaded[before].mean() - normal[before].mean()) < 0.01 * normal[before].mean()
+    assert loaded[after].mean() > 1.1 * normal[after].mean()
+
+
+def test_case_study_faults_act_in_their_intervals(beagle) -> None:
+    faults = build_faults(load("fault", "beagle2_case_study"), beagle.robot)
+    sensors = load("sensors", "beagle2")
+    rec = simulate_recording(beagle, sensors, faults, 1, seed=0, stream=1)
+    ref = simulate_recording(beagle, sensors, [], 1, seed=0, stream=1)
+    t = rec.time
+    assert rec.truth_components == ("C", "J1", "J3", "L2")
+    truth = dict(zip(rec.truth_components, rec.truth[0].T, strict=True))
+    np.testing.assert_array_equal(truth["L2"], (t >= 1.5) & (t < 1.75))
+    np.testing.assert_array_equal(truth["J1"], (t >= 2.75) & (t < 3.0))
+
+    def dev(name: str, lo: float, hi: float) -> float:
+        m = (t >= lo) & (t < hi)
+        return float(np.abs(rec.channel(name)[0, m] - ref.channel(name)[0, m]).max())
+
+    # link-2 deflection: the end-effector moves off, the joint encoders do not
+    assert dev("ee_y", 1.5, 1.75) > 0.03
+    assert max(dev(f"q_fb_{j}", 1.5, 1.75) for j in (1, 2, 3)) < np.radians(0.1)
+    # joint-1 servo fault: joint 1 and the end-effector are off by degrees / centimetres
+    assert dev("q_fb_1", 2.8, 3.0) > np.radians(5.0)
+    assert dev("ee_y", 2.8, 3.0) > 0.05
+    # joint-3 friction: joint 3 lags by degrees while the fault lasts
+    assert dev("q_fb_3", 3.75, 4.25) > np.radians(1.5)
+    # collision on joint 2: a torque and angle disturbance at 0.30-0.36 s only
+    assert dev("q_fb_2", 0.3, 0.45) > np.radians(0.5)
+    # outside the faulty intervals the cycle is healthy
+    assert dev("ee_x", 0.6, 1.5) < 0.01 and dev("q_fb_1", 0.6, 1.5) < np.radians(0.1)
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ({"name": "friction", "joint": 7}, "joint 7 does not exist on robot 'delta_drv90l'"),
+        ({"name": "friction", "joint": 5, "severity": -1.0}, "must be >= 0"),
+        ({"name": "belt_looseness", "joint": 2}, "joint 2 of robot 'delta_drv90l' has no belt"),
+        ({"name": "link_deflection", "link": 0}, "link 0 does not exist"),
+        ({"name": "friction", "joint": 5, "onset": -1.0}, "onset"),
+        ({"name": "collision", "joint": 1, "duration": None}, "finite duration"),
+        ({"name": "frication", "joint": 5}, "unknown fault 'frication'"),
+        ({"name": "friction", "joint": 5, "sevrity": 1.0}, "unknown parameter 'sevrity'"),
+        ({"name": "friction", "joint": "5"}, "wrong type for 'joint'"),
+    ],
+)
+def test_bad_fault_config_is_one_clear_error(delta, item: dict, message: str) -> None:
+    with pytest.raises(ConfigError, match=message) as info:
+        faults_of(delta, [item])
+    assert "\n" not in str(info.value)
