@@ -1,0 +1,80 @@
+"""Joint health indices from the overlap of two normal distributions (paper 001 Eqs. 14-17).
+
+At every sample the original operations give a normal distribution N(mo, sigma) and the current
+ones are assumed to share that sigma with mean mc. The overlap area of N(mo, sigma) and
+N(mc, sigma) is 2 Phi(-|mo - mc| / (2 sigma)); a joint's index (JAEI or JTI) is its mean over the
+samples of that joint's evaluation motion. RAEI and RTI are the minima over joints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robodiag.errors import DataError
+from robodiag.registry import component
+
+
+def overlap(mean_original: np.ndarray, sigma: np.ndarray, mean_current: np.ndarray) -> np.ndarray:
+    """Overlap area 2 Phi(-|mo - mc| / (2 sigma)) elementwise; sigma 0 gives 1 if equal else 0."""
+    from scipy.special import erfc
+
+    gap = np.abs(np.asarray(mean_current, float) - np.asarray(mean_original, float))
+    sigma = np.asarray(sigma, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(sigma > 0, gap / (2.0 * sigma), np.where(gap > 0, np.inf, 0.0))
+    return erfc(z / np.sqrt(2.0))  # 2 Phi(-z) = erfc(z / sqrt 2)
+
+
+@component("index", "overlap")
+class OverlapIndex:
+    """Per-joint index: mean over samples of the overlap of original and current distributions.
+
+    Parameters:
+        sigma_floor: lower bound on the original sigma at a sample (same unit as the signal);
+            0 keeps the paper's formula, a small value keeps near-constant samples from
+            dominating.
+    """
+
+    def __init__(self, sigma_floor: float = 0.0) -> None:
+        self.sigma_floor = sigma_floor
+
+    def fit(self, mean: np.ndarray, sigma: np.ndarray) -> OverlapIndex:
+        """Learn the original per-sample mean and sigma, each (samples, joints)."""
+        mean, sigma = np.asarray(mean, float), np.asarray(sigma, float)
+        if mean.shape != sigma.shape or mean.ndim != 2:
+            raise DataError(
+                f"overlap index: original mean {mean.shape} and sigma {sigma.shape} must both be "
+                "(samples, joints)"
+            )
+        if not (np.isfinite(mean).all() and np.isfinite(sigma).all()) or (sigma < 0).any():
+            raise DataError("overlap index: original mean/sigma contain NaN, inf or sigma < 0")
+        if self.sigma_floor < 0:
+            raise DataError(f"overlap index: sigma_floor must be >= 0, got {self.sigma_floor}")
+        self.mean_ = mean
+        self.sigma_ = np.maximum(sigma, self.sigma_floor)
+        return self
+
+    def overlaps(self, current_mean: np.ndarray) -> np.ndarray:
+        """Overlap at every sample and joint, shape (samples, joints)."""
+        current_mean = np.asarray(current_mean, float)
+        if current_mean.shape != self.mean_.shape:
+            raise DataError(
+                f"overlap index: current mean has shape {current_mean.shape}, the original "
+                f"{self.mean_.shape} (samples, joints); evaluate with the same operation"
+            )
+        if not np.isfinite(current_mean).all():
+            raise DataError("overlap index: the current operations contain NaN or inf values")
+        return overlap(self.mean_, self.sigma_, current_mean)
+
+    def index(self, current_mean: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Per-joint index (joints,): mean overlap over the samples selected by `mask`."""
+        values = self.overlaps(current_mean)
+        if mask is None:
+            return values.mean(axis=0)
+        mask = np.asarray(mask, bool)
+        if mask.shape != values.shape or not mask.any(axis=0).all():
+            raise DataError(
+                f"overlap index: sample mask {mask.shape} must match {values.shape} and select "
+                "at least one sample per joint"
+            )
+        return (values * mask).sum(axis=0) / mask.sum(axis=0)

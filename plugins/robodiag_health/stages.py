@@ -1,0 +1,199 @@
+"""Stages ``health.baseline`` and ``health.evaluate`` (paper 001 §3.3, Tables 7 and 8)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+
+from robodiag.context import StageContext
+from robodiag.errors import DataError
+from robodiag.recording import Recording
+from robodiag.registry import create_from_config, stage
+from robodiag_health.operations import evaluated_joints, joint_signals, segment_mask
+from robodiag_health.settings import health_settings
+
+BASELINE_KEYS = (
+    "joints",
+    "mask",
+    "angle_error_mean",
+    "angle_error_sigma",
+    "torque_mean",
+    "torque_sigma",
+)
+
+
+def _enough(rec: Recording, name: str, needed: int, key: str) -> None:
+    if rec.n_cycles < needed:
+        raise DataError(
+            f"{name} has {rec.n_cycles} evaluation operations; health evaluation needs at least "
+            f"{needed} (health.{key}); acquire more operations"
+        )
+
+
+@stage(
+    "health.baseline",
+    needs={"eval_original": "recording"},
+    makes={"health_baseline": "health_baseline"},
+    config=("robot", "health"),
+)
+def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Per-sample mean and sigma of joint angle error and torque of the original operations."""
+    settings = health_settings(cfg.get("health"))
+    rec: Recording = inputs["eval_original"]
+    _enough(rec, "eval_original", settings.min_original, "min_original")
+    joints = evaluated_joints(rec, "eval_original")
+    angle_error, torque = joint_signals(rec, joints, "eval_original")
+    bundle = {
+        "joints": np.asarray(joints, dtype=np.int64),
+        "mask": segment_mask(rec, joints, "eval_original"),
+        "angle_error_mean": angle_error.mean(axis=0),
+        "angle_error_sigma": angle_error.std(axis=0, ddof=1),
+        "torque_mean": torque.mean(axis=0),
+        "torque_sigma": torque.std(axis=0, ddof=1),
+        "n_original": rec.n_cycles,
+        "n_samples": rec.n_samples,
+    }
+    return {
+        "health_baseline": bundle,
+        "metrics": {"n_original": float(rec.n_cycles)},
+        "summary": {"health_baseline_operations": rec.n_cycles},
+        "text": f"health baseline from {rec.n_cycles} original operations, joints "
+        + ", ".join(map(str, joints)),
+    }
+
+
+def _check_baseline(base: dict) -> None:
+    missing = [k for k in BASELINE_KEYS if k not in base]
+    if missing:
+        raise DataError(
+            f"health_baseline lacks {', '.join(missing)}; recompute it with health.baseline "
+            "(force=true)"
+        )
+
+
+def _current_means(rec: Recording, base: dict) -> tuple[np.ndarray, np.ndarray]:
+    joints = [int(j) for j in np.asarray(base["joints"])]
+    found = evaluated_joints(rec, "eval_current")
+    if found != joints or rec.n_samples != int(base["n_samples"]):
+        raise DataError(
+            f"eval_current (joints {found}, {rec.n_samples} samples) is not the operation of the "
+            f"health baseline (joints {joints}, {int(base['n_samples'])} samples); evaluate with "
+            "the same evaluation task or recompute the baseline"
+        )
+    if not np.array_equal(segment_mask(rec, joints, "eval_current"), np.asarray(base["mask"])):
+        raise DataError(
+            "eval_current's joint segments differ from the health baseline's; evaluate with the "
+            "same evaluation task or recompute the baseline"
+        )
+    angle_error, torque = joint_signals(rec, joints, "eval_current")
+    return angle_error.mean(axis=0), torque.mean(axis=0)
+
+
+def index_table(joints: list[int], jaei: np.ndarray, jti: np.ndarray) -> str:
+    """Table 7 of paper 001 as CSV text: one row per index, one column per joint."""
+    header = "index," + ",".join(f"joint_{j}" for j in joints)
+    rows = [
+        name + "," + ",".join(f"{v:.6g}" for v in values)
+        for name, values in (("JAEI", jaei), ("JTI", jti))
+    ]
+    return "\n".join([header, *rows]) + "\n"
+
+
+def rhi_level(fuzzy: Any, rhi: float) -> str:
+    """The output set in which `rhi` has the highest membership (``good``, ``slight_aging``...)."""
+    grades = [float(mf(np.asarray(rhi))) for mf in fuzzy.output_sets_]
+    return fuzzy.output_sets_[int(np.argmax(grades))].label
+
+
+@stage(
+    "health.evaluate",
+    needs={"eval_current": "recording", "health_baseline": "health_baseline"},
+    makes={"health_result": "health_result"},
+    config=("robot", "fuzzy", "health"),
+    judges=True,
+)
+def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """JAEI/JTI per joint, RAEI, RTI and the fuzzy robot health index RHI of the current robot."""
+    settings = health_settings(cfg.get("health"))
+    base: dict = inputs["health_baseline"]
+    _check_baseline(base)
+    rec: Recording = inputs["eval_current"]
+    _enough(rec, "eval_current", settings.min_current, "min_current")
+    angle_now, torque_now = _current_means(rec, base)
+    mask = np.asarray(base["mask"], bool)
+    angle_index = create_from_config("index", settings.index, "health.index")
+    torque_index = create_from_config("index", settings.index, "health.index")
+    angle_index.fit(base["angle_error_mean"], base["angle_error_sigma"])
+    torque_index.fit(base["torque_mean"], base["torque_sigma"])
+    jaei = angle_index.index(angle_now, mask)
+    jti = torque_index.index(torque_now, mask)
+    joints = [int(j) for j in np.asarray(base["joints"])]
+    fuzzy = create_from_config("fuzzy", cfg.fuzzy, "fuzzy").fit()
+    raei, rti = float(jaei.min()), float(jti.min())
+    rhi = float(fuzzy.evaluate(raei, rti))
+    joint_rhi = np.asarray(fuzzy.evaluate(jaei, jti), float).reshape(-1)
+    weakest = joints[int(np.argmin(joint_rhi))]
+    level = rhi_level(fuzzy, rhi)
+    fault = rhi < settings.alarm_level
+    result = {
+        "joints": np.asarray(joints, dtype=np.int64),
+        "jaei": jaei,
+        "jti": jti,
+        "joint_rhi": joint_rhi,
+        "raei": raei,
+        "rti": rti,
+        "rhi": rhi,
+        "rhi_level": level,
+        "raei_joint": joints[int(np.argmin(jaei))],
+        "rti_joint": joints[int(np.argmin(jti))],
+        "weakest_joint": weakest,
+        "alarm_level": settings.alarm_level,
+        "fault_detected": bool(fault),
+        "n_current": rec.n_cycles,
+    }
+    table = {
+        "joints": joints,
+        "JAEI": [float(v) for v in jaei],
+        "JTI": [float(v) for v in jti],
+        "joint_RHI": [float(v) for v in joint_rhi],
+        "RAEI": raei,
+        "RTI": rti,
+        "RHI": rhi,
+        "RHI_level": level,
+        "weakest_joint": weakest,
+    }
+    files: dict[str, Any] = {
+        "health_indices.csv": index_table(joints, jaei, jti),
+        "health_indices.json": json.loads(json.dumps(table)),
+    }
+    if settings.plots:
+        from robodiag_health.plots import membership_functions, rhi_surface
+
+        files["rhi_surface.png"] = rhi_surface(fuzzy, settings.surface_points, (raei, rti, rhi))
+        files["membership_functions.png"] = membership_functions(fuzzy)
+    metrics = {"rhi": rhi, "raei": raei, "rti": rti}
+    metrics.update({f"jaei_j{j}": float(v) for j, v in zip(joints, jaei, strict=True)})
+    metrics.update({f"jti_j{j}": float(v) for j, v in zip(joints, jti, strict=True)})
+    verdict = "below" if fault else "at or above"
+    text = (
+        index_table(joints, jaei, jti).replace(",", "\t")
+        + f"RAEI {raei:.4f} (joint {result['raei_joint']})  RTI {rti:.4g} (joint "
+        f"{result['rti_joint']})  RHI {rhi:.3f} ({level.replace('_', ' ')}), "
+        f"{verdict} the alarm level {settings.alarm_level}; weakest joint {weakest}"
+    )
+    return {
+        "health_result": result,
+        "metrics": metrics,
+        "summary": {
+            "fault_detected": bool(fault),
+            "rhi": rhi,
+            "rhi_level": level,
+            "raei": raei,
+            "rti": rti,
+            "weakest_joint": weakest,
+        },
+        "files": files,
+        "text": text,
+    }
