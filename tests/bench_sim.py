@@ -28,15 +28,19 @@ def test_bench_delta_30_cycles() -> None:
         faults = build_faults(OmegaConf.load(CONF / "fault" / f"{fault}.yaml"), twin.robot)
         rngs, _ = cycle_rngs(0, 0, 30)
         twin.run(faults, rngs[:1])  # warm-up: imports, first model compile
-        start = time.perf_counter()
-        signals = twin.run(faults, rngs)
-        wall = time.perf_counter() - start
+        walls = []
+        for _ in range(3):  # other processes share the cores: report the best and the median
+            start = time.perf_counter()
+            signals = twin.run(faults, rngs)
+            walls.append(time.perf_counter() - start)
+            assert np.isfinite(signals.tau).all()
+        wall, median = min(walls), float(np.median(walls))
         simulated = 30 * twin.samples * twin.sample_time
-        assert np.isfinite(signals.tau).all()
         load = os.getloadavg()[0]
         print(
             f"\n[bench] delta_drv90l {label}: 30 cycles x {twin.samples * twin.sample_time:.3f} s "
             f"simulated in {wall:.2f} s wall -> {simulated / wall:.0f}x real time "
+            f"(median of 3 passes {simulated / median:.0f}x) "
             f"({twin.steps * 30 / wall / 1000:.0f}k physics steps/s, "
             f"step {twin.timestep * 1000:g} ms, "
             f"1 thread, load average {load:.1f})"
