@@ -182,9 +182,9 @@ class RhiMamdani:
             bad = np.flatnonzero(~np.isfinite(flat) | (flat < low) | (flat > high))
             if bad.size:
                 raise DataError(
-                    f"{WHERE} rhi_mamdani: {name} = {flat[bad[0]]!r} (index {bad[0]}, {bad.size} "
-                    f"value(s)) is outside its universe [{low:g}, {high:g}]; health indices are "
-                    "overlap fractions in [0, 1], check how they were computed"
+                    f"{WHERE} rhi_mamdani: {name} = {float(flat[bad[0]]):g} (index {bad[0]}, "
+                    f"{bad.size} value(s)) is outside its universe [{low:g}, {high:g}]; health "
+                    "indices are overlap fractions in [0, 1], check how they were computed"
                 )
             columns.append(flat)
         return columns, arrays[0].shape

@@ -134,7 +134,8 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     raei, rti = float(jaei.min()), float(jti.min())
     rhi = float(fuzzy.evaluate(raei, rti))
     joint_rhi = np.asarray(fuzzy.evaluate(jaei, jti), float).reshape(-1)
-    weakest = joints[int(np.argmin(joint_rhi))]
+    # the joint whose own indices give the lowest RHI; ties go to the lowest single index
+    weakest = joints[int(np.lexsort((np.minimum(jaei, jti), joint_rhi))[0])]
     level = rhi_level(fuzzy, rhi)
     fault = rhi < settings.alarm_level
     result = {
