@@ -202,3 +202,18 @@ def test_cli_delta_acquire_30_normal_cycles(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["reference_cycles"] == 30 and summary["samples"] == 2411
     assert summary["channels"] >= 19
+
+
+def test_config_typos_are_named(tmp_path: Path) -> None:
+    cfg = compose(["+robot=beagle2", "+acquire.cycels=3"])
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['cycels'\] in acquire"):
+        acquire(cfg, tmp_path)
+    cfg = compose(["+robot=beagle2", "+robot.gravty=[0,0,0]"])
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['gravty'\] in robot 'beagle2'"):
+        acquire(cfg, tmp_path)
+    cfg = compose(["+robot=beagle2", "+task.move_time=1.0"])
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['move_time'\] in task"):
+        acquire(cfg, tmp_path)
+    cfg = compose(["+robot=beagle2", "sensors.channels.0.kind=q_cmdd"])
+    with pytest.raises(ConfigError, match="kind 'q_cmdd' is not simulated"):
+        acquire(cfg, tmp_path)

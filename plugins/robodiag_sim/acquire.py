@@ -42,6 +42,21 @@ def _plain(node: Any) -> Any:
     return node
 
 
+ACQUIRE_KEYS = {"cycles", "reference_cycles", "seed", "path", "evaluation"}
+EVALUATION_KEYS = {"original", "current", "joints", "task"}
+
+
+def _check_keys(node: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    unknown = set(node) - allowed
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {sorted(unknown)} in {where}; allowed: {', '.join(sorted(allowed))}"
+        )
+    seed = node.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"{where}.seed must be an integer >= 0, got {seed!r}")
+
+
 def _count(acquire: Mapping[str, Any], key: str, default: int, where: str = "acquire") -> int:
     value = acquire.get(key, default)
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -66,6 +81,11 @@ def build_twin(robot_cfg: Any, task_cfg: Any) -> Twin:
             "no task configured; the robot config selects one (e.g. task=delta_pick_place)"
         )
     twin_cfg = dict(robot.config.get("twin") or {})
+    if set(twin_cfg) - {"timestep", "spread"}:
+        raise ConfigError(
+            f"unknown key(s) {sorted(set(twin_cfg) - {'timestep', 'spread'})} in robot.twin; "
+            "allowed: spread, timestep"
+        )
     timestep = float(twin_cfg.get("timestep", 0.0005))
     return Twin(
         robot,
@@ -163,6 +183,7 @@ def load_recording(
 def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate (or load) normal reference cycles and cycles under the configured fault."""
     acq = _plain(cfg.get("acquire")) or {}
+    _check_keys(acq, ACQUIRE_KEYS, "acquire")
     if acq.get("path"):
         from robodiag.robot.motion import task_samples
 
@@ -233,12 +254,14 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
 def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate the evaluation operation: healthy originals and current ones under the fault."""
     acq = _plain(cfg.get("acquire")) or {}
+    _check_keys(acq, ACQUIRE_KEYS, "acquire")
     ev = acq.get("evaluation")
     if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
         raise ConfigError(
             "acquire.evaluation.task is missing; the robot config must add an evaluation task "
             "(e.g. '- /task@acquire.evaluation.task: delta_evaluation' in its defaults)"
         )
+    _check_keys(ev, EVALUATION_KEYS, "acquire.evaluation")
     task = dict(ev["task"])
     if task.get("type") != "joint_sweep":
         raise ConfigError("acquire.evaluation.task.type must be joint_sweep (one joint at a time)")

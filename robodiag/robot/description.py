@@ -78,6 +78,23 @@ class ChainSpec:
         return len(self.joints)
 
 
+#: Top-level keys of the `robot` config node.
+ROBOT_KEYS = {
+    "name",
+    "planar",
+    "gravity",
+    "tool",
+    "payload",
+    "joints",
+    "file",
+    "tool_link",
+    "base_dir",
+    "joint_properties",
+    "controller",
+    "twin",
+}
+
+
 def _vec(value: Any, size: int, where: str) -> np.ndarray:
     try:
         arr = np.asarray(list(value), dtype=float)
@@ -203,6 +220,12 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
     if not isinstance(cfg, Mapping):
         raise ConfigError("robot must be a mapping with 'name' and 'joints' (or 'file')")
     name = str(cfg.get("name", "robot"))
+    unknown = set(cfg) - ROBOT_KEYS
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {sorted(unknown)} in robot '{name}'; allowed: "
+            f"{', '.join(sorted(ROBOT_KEYS))}"
+        )
     if cfg.get("file"):
         joints_raw, tool = _urdf_chain(cfg)
     else:

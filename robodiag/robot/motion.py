@@ -51,6 +51,25 @@ def _plain(cfg: Any) -> dict[str, Any]:
     return dict(cfg)
 
 
+_COMMON = {"name", "type", "sample_time", "samples", "start_dwell", "move_times", "dwell"}
+#: Keys each task type accepts.
+TASK_KEYS = {
+    "joint_waypoints": _COMMON | {"waypoints_deg"},
+    "cartesian_waypoints": _COMMON | {"waypoints", "elbow"},
+    "joint_sweep": {
+        "name",
+        "type",
+        "sample_time",
+        "joints",
+        "home_deg",
+        "amplitude_deg",
+        "speed_deg_s",
+        "ramp",
+        "settle",
+    },
+}
+
+
 def _positive(task: Mapping[str, Any], key: str, default: float | None = None) -> float:
     value = task.get(key, default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
@@ -94,6 +113,12 @@ def plan(robot: Any, task_cfg: Any, sample_time: float | None = None) -> Traject
         raise ConfigError(f"task.sample_time {dt_task} is not a multiple of the step {dt}")
     t = np.arange(int(round(samples * ratio))) * dt
     kind = task.get("type")
+    allowed = TASK_KEYS.get(kind)
+    if allowed is not None and set(task) - allowed:
+        raise ConfigError(
+            f"unknown key(s) {sorted(set(task) - allowed)} in task '{task.get('name', kind)}' "
+            f"({kind}); allowed: {', '.join(sorted(allowed))}"
+        )
     if kind == "joint_waypoints":
         q, qd, qdd = _joint_waypoints(robot, task, t, duration)
         return Trajectory(t, q, qd, qdd)
