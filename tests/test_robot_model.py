@@ -194,3 +194,65 @@ def test_bad_joint_description_is_a_config_error() -> None:
     robot = load_robot(robot_cfg("beagle2"))
     with pytest.raises(ConfigError, match="joint 4 does not exist"):
         robot.check_joint(4, "fault.faults[0]")
+
+
+MJCF = """<mujoco model="three">
+  <compiler angle="degree"/>
+  <worldbody>
+    <body name="a" pos="0 0 0.2" euler="0 0 30">
+      <joint name="j1" type="hinge" axis="0 0 1" armature="0.05" damping="0.3" range="-90 90"/>
+      <inertial pos="0.1 0 0.05" mass="2.0" diaginertia="0.02 0.03 0.04" euler="10 0 0"/>
+      <body name="b" pos="0.3 0 0.1" euler="90 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0" pos="0 0 0.05"/>
+        <inertial pos="0.2 0 0" mass="1.2" diaginertia="0.004 0.02 0.02"/>
+        <body name="c" pos="0.4 0 0">
+          <joint name="j3" type="hinge" axis="1 0 0"/>
+          <inertial pos="0.05 0.01 0" mass="0.5" diaginertia="0.001 0.002 0.002"/>
+          <site name="tip" pos="0.12 0.02 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>"""
+
+
+def test_mjcf_file_description_gives_the_same_models(tmp_path: Path) -> None:
+    import mujoco
+
+    path = tmp_path / "three.xml"
+    path.write_text(MJCF)
+    robot = load_robot({"name": "three", "file": str(path), "tool_site": "tip"})
+    assert robot.n_joints == 3
+    np.testing.assert_allclose(np.degrees(robot.limits[0]), [-90, 90])
+    assert robot.chain.joints[0].viscous == pytest.approx(0.3)
+    original = mujoco.MjModel.from_xml_path(str(path))
+    off = mujoco.mjtDisableBit
+    original.opt.disableflags |= off.mjDSBL_DAMPER | off.mjDSBL_CONSTRAINT  # no limit forces
+    ours = robot.mujoco()
+    q, qd, qdd = random_states(3, count=200, seed=5)
+    tau = robot.rnea(q, qd, qdd)
+    site = mujoco.mj_name2id(original, mujoco.mjtObj.mjOBJ_SITE, "tip")
+    for i in range(len(q)):
+        for model in (original, ours):
+            d = mujoco.MjData(model)
+            d.qpos[:], d.qvel[:], d.qacc[:] = q[i], qd[i], qdd[i]
+            mujoco.mj_inverse(model, d)
+            assert np.abs(d.qfrc_inverse - tau[i]).max() < 1e-8
+        d = mujoco.MjData(original)
+        d.qpos[:] = q[i]
+        mujoco.mj_kinematics(original, d)
+        np.testing.assert_allclose(robot.ee_position(q[i]), d.site_xpos[site], atol=1e-12)
+
+
+def test_planar_links_shorthand_equals_the_joint_form() -> None:
+    full = OmegaConf.to_container(robot_cfg("beagle2"))
+    lengths = [0.40, 0.35, 0.25]
+    links = []
+    for joint, length in zip(full["joints"], lengths, strict=True):
+        link = {k: v for k, v in joint.items() if k not in ("offset", "axis")}
+        links.append({"length": length, **link})
+    short = {k: v for k, v in full.items() if k not in ("joints", "tool")}
+    a, b = load_robot(full), load_robot({**short, "links": links})
+    q, qd, qdd = random_states(3, count=50, seed=6)
+    np.testing.assert_allclose(a.rnea(q, qd, qdd), b.rnea(q, qd, qdd), atol=1e-12)
+    np.testing.assert_allclose(a.ee_position(q), b.ee_position(q), atol=1e-12)

@@ -92,6 +92,9 @@ ROBOT_KEYS = {
     "joint_properties",
     "controller",
     "twin",
+    "links",
+    "base",
+    "tool_site",
 }
 
 
@@ -227,7 +230,10 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
             f"{', '.join(sorted(ROBOT_KEYS))}"
         )
     if cfg.get("file"):
-        joints_raw, tool = _urdf_chain(cfg)
+        suffix = Path(str(cfg["file"])).suffix.lower()
+        joints_raw, tool = _mjcf_chain(cfg) if suffix == ".xml" else _urdf_chain(cfg)
+    elif cfg.get("links") is not None:
+        joints_raw, tool = _planar_links(cfg)
     else:
         joints_raw = cfg.get("joints")
         if not joints_raw:
@@ -250,22 +256,54 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
     )
 
 
+def robot_file(cfg: Mapping[str, Any]) -> Path:
+    """The existing description file named by ``robot.file`` (relative to ``base_dir``)."""
+    path = Path(str(cfg["file"])).expanduser()
+    if not path.is_absolute() and cfg.get("base_dir"):
+        path = Path(str(cfg["base_dir"])) / path
+    if not path.is_file():
+        raise ConfigError(
+            f"robot.file '{path}' does not exist; give an existing URDF or MJCF path "
+            "(absolute, or relative to the working directory)"
+        )
+    return path
+
+
+def _planar_links(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarray]:
+    """Joint dicts of a planar arm given as ``links: [{length, mass, ...joint keys}]``.
+
+    Joint i sits at the end of link i-1 (joint 1 at ``base``), axes along z, links along x.
+    """
+    links = cfg["links"]
+    if not isinstance(links, (list, tuple)) or not links:
+        raise ConfigError("robot.links must be a non-empty list of {length: m, mass: kg, ...}")
+    joints = []
+    previous = _vec(cfg.get("base", [0.0, 0.0, 0.0]), 3, "robot.base")
+    for i, link in enumerate(links):
+        link = dict(link)
+        length = _num(link.pop("length", None), f"robot.links[{i}].length", 1e-9)
+        joints.append({"offset": previous.tolist(), "axis": [0, 0, 1], **link})
+        previous = np.array([length, 0.0, 0.0])
+    return joints, previous
+
+
+def _mjcf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarray]:
+    from robodiag.robot.mjcf_file import mjcf_chain
+
+    return mjcf_chain(robot_file(cfg), cfg)
+
+
 def _floats(text: str | None, default: str) -> list[float]:
     return [float(v) for v in (text or default).split()]
 
 
 def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarray]:
     """Joint dicts of the serial revolute chain of a URDF file (fixed joints are merged)."""
-    path = Path(str(cfg["file"])).expanduser()
-    if not path.is_absolute() and cfg.get("base_dir"):
-        path = Path(str(cfg["base_dir"])) / path
-    if not path.is_file():
-        raise ConfigError(
-            f"robot.file '{path}' does not exist; give an existing URDF path (absolute, or "
-            "relative to the working directory)"
-        )
+    path = robot_file(cfg)
     if path.suffix.lower() != ".urdf":
-        raise ConfigError(f"robot.file '{path}': only URDF files are read (got '{path.suffix}')")
+        raise ConfigError(
+            f"robot.file '{path}': give a URDF (.urdf) or MJCF (.xml) file, not '{path.suffix}'"
+        )
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
@@ -314,7 +352,7 @@ def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
         entry: dict[str, Any] = {
             "name": joint.get("name"),
             "offset": pending[:3, 3].tolist(),
-            "rpy": _rpy_of(pending[:3, :3]),
+            "rpy": rpy_of(pending[:3, :3]),
             "axis": _floats(axis_el.get("xyz") if axis_el is not None else None, "1 0 0"),
             "limits_deg": lims,
         }
@@ -324,11 +362,11 @@ def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
         pending = np.eye(4)
     if not joints:
         raise ConfigError(f"robot.file '{path}' has no revolute joints")
-    tool = pending[:3, 3] + np.asarray(cfg.get("tool", [0, 0, 0]), dtype=float)
+    tool = pending[:3, 3] + pending[:3, :3] @ np.asarray(cfg.get("tool", [0, 0, 0]), dtype=float)
     return joints, tool
 
 
-def _rpy_of(rot: np.ndarray) -> list[float]:
+def rpy_of(rot: np.ndarray) -> list[float]:
     pitch = math.asin(max(-1.0, min(1.0, -rot[2, 0])))
     roll = math.atan2(rot[2, 1], rot[2, 2])
     yaw = math.atan2(rot[1, 0], rot[0, 0])
