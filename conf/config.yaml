@@ -18,6 +18,9 @@ defaults:
   - chart: xbar_r
   - rules: nelson
   - spc: default
+  # health evaluation (pipeline spc)
+  - fuzzy: rhi_mamdani
+  - health: default
   - _self_
 
 force: false          # recompute stage results even when a finished run has the same fingerprint

@@ -5,3 +5,6 @@ stages:
   acquire: sim.acquire
   baseline: spc.baseline
   detect: spc.detect
+  acquire_evaluation: sim.acquire_evaluation
+  health_baseline: health.baseline
+  health: health.evaluate
