@@ -115,7 +115,7 @@ def simulate_recording(
     values = measure(signals, plan_, rngs)
     t = signals.t
     for f in faults:
-        f.corrupt(values, t, rngs[0])
+        f.corrupt(values, t, rngs)
     data = np.stack([values[c["spec"].name] for c in plan_], axis=-1)
     comps = sorted({f.component() for f in faults})
     truth = np.zeros((count, len(t), len(comps)), dtype=bool)

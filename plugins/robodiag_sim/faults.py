@@ -105,9 +105,9 @@ class Fault:
         return None
 
     def corrupt(
-        self, channels: dict[str, np.ndarray], t: np.ndarray, rng: np.random.Generator
+        self, channels: dict[str, np.ndarray], t: np.ndarray, rngs: list[np.random.Generator]
     ) -> None:
-        """Corrupt recorded channels (name -> (cycles, samples)) in place."""
+        """Corrupt recorded channels (name -> (cycles, samples)) in place; one rng per cycle."""
 
 
 class JointFault(Fault):
@@ -283,14 +283,14 @@ class EncoderFault(JointFault):
         return []
 
     def corrupt(
-        self, channels: dict[str, np.ndarray], t: np.ndarray, rng: np.random.Generator
+        self, channels: dict[str, np.ndarray], t: np.ndarray, rngs: list[np.random.Generator]
     ) -> None:
         name = f"q_fb_{self.joint}"
         if name in channels:
             mask = self.active(t)
-            channels[name][:, mask] = self._corrupt(channels[name][:, mask], t[mask], rng)
+            channels[name][:, mask] = self._corrupt(channels[name][:, mask], t[mask], rngs)
 
-    def _corrupt(self, values: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _corrupt(self, values: np.ndarray, t: np.ndarray, rngs: list) -> np.ndarray:
         raise NotImplementedError
 
 
@@ -298,7 +298,7 @@ class EncoderFault(JointFault):
 class EncoderBias(EncoderFault):
     """Encoder bias: the measured angle is off by `severity` degrees."""
 
-    def _corrupt(self, values: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _corrupt(self, values: np.ndarray, t: np.ndarray, rngs: list) -> np.ndarray:
         return values + math.radians(self.severity)
 
 
@@ -306,7 +306,7 @@ class EncoderBias(EncoderFault):
 class EncoderDrift(EncoderFault):
     """Encoder drift: the measured angle drifts by `severity` degrees per second from onset."""
 
-    def _corrupt(self, values: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _corrupt(self, values: np.ndarray, t: np.ndarray, rngs: list) -> np.ndarray:
         return values + math.radians(self.severity) * (t - self.onset)
 
 
@@ -314,7 +314,7 @@ class EncoderDrift(EncoderFault):
 class EncoderStuck(EncoderFault):
     """Stuck encoder: the measured angle holds its value at onset (severity unused)."""
 
-    def _corrupt(self, values: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _corrupt(self, values: np.ndarray, t: np.ndarray, rngs: list) -> np.ndarray:
         return np.repeat(values[:, :1], values.shape[1], axis=1) if values.size else values
 
 
@@ -322,8 +322,9 @@ class EncoderStuck(EncoderFault):
 class EncoderNoise(EncoderFault):
     """Noisy encoder: white noise of `severity` degrees RMS added to the measured angle."""
 
-    def _corrupt(self, values: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        return values + rng.normal(0.0, math.radians(self.severity), values.shape)
+    def _corrupt(self, values: np.ndarray, t: np.ndarray, rngs: list) -> np.ndarray:
+        sigma = math.radians(self.severity)
+        return values + np.stack([rng.normal(0.0, sigma, values.shape[1]) for rng in rngs])
 
 
 def build_faults(cfg: Mapping[str, Any] | None, robot: Any) -> list[Fault]:
