@@ -126,14 +126,16 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         {"t2": float(settings.t2_threshold), "spe": float(settings.spe_threshold)},
         segments, 0, rec.n_samples, settings.scale_thresholds,
     )
-    judged = {"xbar_r": xbar_alarms, "t2_spe": t2_alarms, "any": xbar_alarms + t2_alarms}
-    alarms = sorted(judged[settings.judge], key=lambda a: (a["cycle"], a["sample"]))
+    judged = {"xbar_r": (xbar_alarms, t2_alarms), "t2_spe": (t2_alarms, xbar_alarms),
+              "any": (xbar_alarms + t2_alarms, [])}
+    alarms, other_alarms = judged[settings.judge]
+    alarms = sorted(alarms, key=lambda a: (a["cycle"], a["sample"]))
     contributions = model.t2_spe.contributions(z, t2_beyond, spe_beyond)
 
     result = report.build(
         rec=rec, model=model, mon=mon, rules=rules, rule_flags=rule_flags, t2=t2, spe=spe,
         t2_beyond=t2_beyond, spe_beyond=spe_beyond, alarms=alarms,
-        other_alarms=[a for a in xbar_alarms + t2_alarms if a not in alarms],
+        other_alarms=other_alarms,
         contributions=contributions, settings=settings, segments=segments,
     )
     ctx.log(result["text"].splitlines()[0])
