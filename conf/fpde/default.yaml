@@ -16,6 +16,8 @@ reasoner:
   sensitivity_min: 0.1    # a joint explains a coordinate if its Jacobian entry is >= this share
   explain_fraction: 0.5   # share of the residual a link must explain to be reported
   root_ratio: 0.1         # dynamic isolation: joints within this share of the worst residual
+  joint_gain: 0.1         # kinematic isolation: share of the end-effector deviation each
+                          # further joint must explain
 isolation: dynamic    # dynamic: the joint behind an orientation fault is the one whose row of
                       # the closed-loop model (controller + rigid dynamics) is violated;
                       # kinematic: the fewest out-of-bounds joints that explain the end-effector

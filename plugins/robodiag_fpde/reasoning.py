@@ -29,17 +29,20 @@ class ComponentReasoner:
         sensitivity_min: float = 0.1,
         explain_fraction: float = 0.5,
         root_ratio: float = 0.1,
+        joint_gain: float = 0.1,
         ridge: float = 1e-9,
     ) -> None:
         self.link_tolerance = link_tolerance
         self.sensitivity_min = sensitivity_min
         self.explain_fraction = explain_fraction
         self.root_ratio = root_ratio
+        self.joint_gain = joint_gain
         self.ridge = ridge
 
     def fit(self, robot: Kinematics, axes: tuple[str, ...]) -> ComponentReasoner:
         """Bind the reasoner to a robot's kinematics and the end-effector axes judged."""
-        for key in ("link_tolerance", "sensitivity_min", "explain_fraction", "root_ratio"):
+        for key in ("link_tolerance", "sensitivity_min", "explain_fraction", "root_ratio",
+                    "joint_gain"):
             value = getattr(self, key)
             if not 0.0 <= value <= 1.0:
                 raise ConfigError(f"fpde.reasoner.{key} must be in [0, 1], got {value}")
@@ -92,11 +95,28 @@ class ComponentReasoner:
         joint_vel = faulty[:, :, 2 * a + n : 2 * a + 2 * n]
         q, qd = values[..., 2 * a : 2 * a + n], values[..., 2 * a + n :]
         candidates = (joint_pos | joint_vel) & ee_faulty[:, :, None]
-        joint = self._joints(candidates, index, valid, values, desired, half)
+        c, nint = ee_faulty.shape
+        link = np.zeros((c, nint, n), dtype=bool)
+        link_estimate = np.full((c, nint, n), np.nan)
+        link_explains = np.zeros((c, nint, 2 * a, n), dtype=bool)
+        delta = np.zeros((c, nint, n))
+        if ee_observed:
+            link, link_estimate, link_explains, delta = self._links(
+                ee_faulty, ee_var, index, valid, q, qd, values[..., :a], values[..., a : 2 * a]
+            )
+        joint = self._joints(candidates, index, valid, values, desired, half, delta)
         if consistency is not None:
             worst = consistency.max(axis=-1, keepdims=True)
             root = (consistency > 1.0) & (consistency >= self.root_ratio * worst)
+            # a joint within its bounds is named only when no translational fault is found
+            # (a longer link changes the dynamics of the joint that carries it, too)
+            root &= candidates | ~link.any(axis=-1, keepdims=True)
             root &= ee_faulty[:, :, None]
+            # the servo settles after a fault ends: no joint inconsistent any more, the joints
+            # named in the interval before still explain the motion
+            before = np.concatenate([np.zeros_like(root[:, :1]), root[:, :-1]], axis=1)
+            settling = ~(consistency > 1.0).any(axis=-1, keepdims=True) & (before & candidates)
+            root = root | settling
             joint = np.where(root.any(axis=-1, keepdims=True), root, joint)
 
         # sensitivity of each end-effector coordinate to each joint at its characteristic instant
@@ -114,14 +134,6 @@ class ComponentReasoner:
         )
         joint_explains = by_kind & sensitive & ee_var[..., None] & joint[:, :, None, :]
 
-        c, nint = ee_faulty.shape
-        link = np.zeros((c, nint, n), dtype=bool)
-        link_estimate = np.full((c, nint, n), np.nan)
-        link_explains = np.zeros((c, nint, 2 * a, n), dtype=bool)
-        if ee_observed:
-            link, link_estimate, link_explains = self._links(
-                ee_faulty, ee_var, index, valid, q, qd, values[..., :a], values[..., a : 2 * a]
-            )
         explained = joint_explains.any(axis=-1) | link_explains.any(axis=-1)
         return {
             "ee_faulty": ee_faulty,
@@ -133,8 +145,14 @@ class ComponentReasoner:
             "modelling": ee_var & ~explained,
         }
 
-    def _joints(self, candidates, index, valid, values, desired, half):
-        """Greedy minimal set of out-of-bounds joints that explains the end-effector."""
+    def _joints(self, candidates, index, valid, values, desired, half, delta):
+        """Greedy minimal set of out-of-bounds joints that explains the end-effector.
+
+        The end-effector predicted for a joint set is the desired one, plus the shift of the
+        translational faults found (`delta` (C, N, n) link length errors), plus, for each joint
+        in the set, the exact change of the tool point when that joint alone is as measured
+        (the superposition is exact to first order in the deviations).
+        """
         robot, axes = self.robot_, self.axes_
         n, a = robot.n_joints, len(axes)
         joint = np.zeros(candidates.shape, dtype=bool)
@@ -143,22 +161,33 @@ class ComponentReasoner:
             return joint
         samples = index[itv]  # (M, L)
         rows = values[cyc[:, None], samples]  # (M, L, V)
+        plan = desired[samples]
         mask = valid[itv][:, None, :, None]  # (M, 1, L, 1)
-        obs = rows[..., : 2 * a][:, None]
-        q_m, qd_m = rows[..., 2 * a : 2 * a + n][:, None], rows[..., 2 * a + n :][:, None]
-        q_d = desired[samples][..., 2 * a : 2 * a + n][:, None]
-        qd_d = desired[samples][..., 2 * a + n :][:, None]
+        obs, base = rows[..., : 2 * a][:, None], plan[..., : 2 * a][:, None]
+        one = np.eye(n, dtype=bool)[None, :, None, :]  # joint k alone as measured
+        q_m, q_d = rows[..., 2 * a : 2 * a + n], plan[..., 2 * a : 2 * a + n]
+        qd_m, qd_d = rows[..., 2 * a + n :], plan[..., 2 * a + n :]
+        q_one = np.where(one, q_m[:, None], q_d[:, None])  # (M, n, L, n)
+        qd_one = np.where(one, qd_m[:, None], qd_d[:, None])
+        pos, vel = ee_trajectory(robot, q_one, qd_one, axes)
+        contrib = np.concatenate([pos, vel], axis=-1) - base  # (M, n, L, 2A)
+        shifted = np.flatnonzero(delta[cyc, itv].any(axis=-1))
+        if shifted.size:
+            dpos, dvel = link_bases(robot, q_m[shifted], qd_m[shifted], axes)  # (K, L, n, A)
+            shift = np.einsum("klia,ki->kla", np.concatenate([dpos, dvel], axis=-1),
+                              delta[cyc[shifted], itv[shifted]])
+            base = base.copy()
+            base[shifted, 0] += shift
         scale = np.maximum(half[samples][..., : 2 * a], 1e-12)[:, None]
         cand = candidates[cyc, itv]  # (M, n)
 
         def residual(member):  # member (M, K, n) -> worst and summed squared error (M, K)
-            sel = member[:, :, None, :]
-            pos, vel = ee_trajectory(robot, np.where(sel, q_m, q_d), np.where(sel, qd_m, qd_d),
-                                     axes)
-            err = np.where(mask, (obs - np.concatenate([pos, vel], axis=-1)) / scale, 0.0)
+            pred = base + np.einsum("mkn,mnle->mkle", member.astype(float), contrib)
+            err = np.where(mask, (obs - pred) / scale, 0.0)
             return np.abs(err).max(axis=(2, 3)), (err**2).sum(axis=(2, 3))
 
         worst, energy = (x[:, 0] for x in residual(np.zeros((len(cyc), 1, n), dtype=bool)))
+        need = self.joint_gain * energy  # each joint must explain this share of the deviation
         chosen = np.zeros((len(cyc), n), dtype=bool)
         eye = np.eye(n, dtype=bool)
         pick = np.arange(len(cyc))
@@ -170,7 +199,7 @@ class ComponentReasoner:
             e_new = np.where(chosen | ~cand, np.inf, e_new)
             best = e_new.argmin(axis=-1)
             e_best = e_new[pick, best]
-            take = active & np.isfinite(e_best) & (e_best < energy)
+            take = active & np.isfinite(e_best) & (energy - e_best >= need)
             chosen[pick[take], best[take]] = True
             worst = np.where(take, w_new[pick, best], worst)
             energy = np.where(take, e_best, energy)
@@ -187,16 +216,31 @@ class ComponentReasoner:
         link = np.zeros((c, nint, n), dtype=bool)
         estimate = np.full((c, nint, n), np.nan)
         explains_all = np.zeros((c, nint, 2 * a, n), dtype=bool)
+        delta_all = np.zeros((c, nint, n))
         cyc, itv = np.nonzero(ee_faulty)
         if cyc.size == 0:
-            return link, estimate, explains_all
+            return link, estimate, explains_all, delta_all
         rows = (cyc[:, None], index[itv])  # (M, L) samples of each faulty interval
         mask = valid[itv][..., None]  # (M, L, 1)
         qg, qdg = q[rows], qd[rows]
         pos_model, vel_model = ee_trajectory(robot, qg, qdg, axes)
-        dpos, dvel = link_bases(robot, qg, qdg, axes)  # (M, L, n, A)
         r = np.where(mask, ee_pos[rows] - pos_model, 0.0)  # (M, L, A)
-        rv = np.where(mask, ee_vel[rows] - vel_model, 0.0)
+        # a link outside l(1 +- k) moves the tool point by at least k * l: intervals whose
+        # observed end-effector stays within half of that of the joint-sensor kinematics
+        # cannot hold a translational fault
+        gate = 0.5 * self.link_tolerance * lengths[lengths > 0].min()
+        off = np.linalg.norm(r, axis=-1, keepdims=True) >= gate  # (M, L, 1)
+        keep = off.any(axis=(1, 2))
+        cyc, itv, rows, qg, qdg = (cyc[keep], itv[keep], (rows[0][keep], rows[1][keep]),
+                                   qg[keep], qdg[keep])
+        if cyc.size == 0:
+            return link, estimate, explains_all, delta_all
+        # a fault that starts or ends inside the interval: fit the link on the samples where
+        # the end-effector is off the joint-sensor kinematics, not on the whole interval
+        mask = mask[keep] & off[keep]
+        r = np.where(mask, r[keep], 0.0)
+        rv = np.where(mask, ee_vel[rows] - vel_model[keep], 0.0)
+        dpos, dvel = link_bases(robot, qg, qdg, axes)  # (M, L, n, A)
         d = np.where(mask[..., None], dpos, 0.0)
         dv = np.where(mask[..., None], dvel, 0.0)
         gram = np.einsum("mlia,mlka->mik", d, d)
@@ -238,4 +282,5 @@ class ComponentReasoner:
         link[cyc, itv] = found
         explains_all[cyc, itv] = np.concatenate([explains(r, d), explains(rv, dv)], axis=1)
         explains_all &= ee_var[..., None]
-        return link, estimate, explains_all
+        delta_all[cyc, itv] = delta
+        return link, estimate, explains_all, delta_all

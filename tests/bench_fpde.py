@@ -1,0 +1,180 @@
+"""FPDE benchmarks (run with ``pytest -m benchmark -s tests/bench_fpde.py``).
+
+- speed: bounds + sensor check + interval filter + reasoning for one 5 s, 1 kHz, 3-joint
+  motion of the Beagle 2 twin (Must show 5: < 50 ms);
+- evaluation: >= 200 seeded random fault scenarios simulated by the MuJoCo twin (joint, link,
+  sensor, several at once, healthy), FPDE reports scored per interval against the twin's truth
+  (Must show 3). `scenario_faults` is the scenario mix the `scenarios` artifact should carry.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+pytestmark = pytest.mark.benchmark
+
+
+def node(group: str, name: str):
+    cfg = OmegaConf.load(CONF / group / f"{name}.yaml")
+    return cfg.robot if group == "robot" else cfg
+
+
+def fpde_config(bounds: str = "kinematic"):
+    return OmegaConf.create({
+        "robot": node("robot", "beagle2"), "bounds": node("bounds", bounds),
+        "filter": node("filter", "interval"), "reaction": node("reaction", "default"),
+        "fpde": node("fpde", "default"),
+    })
+
+
+def scenario_faults(rng: np.random.Generator) -> tuple[str, list[dict]]:
+    """One random scenario: (kind, fault configs) for the Beagle 2 twin (5 s motion)."""
+
+    def onset(lo=0.3, hi=4.2):
+        return float(np.round(rng.uniform(lo, hi), 3))
+
+    def duration():
+        return None if rng.random() < 0.5 else float(np.round(rng.uniform(0.3, 1.0), 3))
+
+    def joint_fault(j=None):
+        j = int(j or rng.integers(1, 4))
+        if rng.random() < 0.7:
+            return {"name": "servo_offset", "joint": j, "severity": float(rng.uniform(3, 8)),
+                    "onset": onset(), "duration": duration()}
+        return {"name": "friction", "joint": 3, "severity": 2.0,
+                "coulomb": float(rng.uniform(1.0, 2.0)), "onset": onset(), "duration": duration()}
+
+    def link_fault():
+        return {"name": "link_deflection", "link": int(rng.integers(1, 4)),
+                "severity": float(rng.uniform(0.08, 0.2)), "shorten": bool(rng.random() < 0.3),
+                "onset": onset(), "duration": duration()}
+
+    def sensor_fault():
+        kind = str(rng.choice(["encoder_bias", "encoder_drift", "encoder_stuck", "encoder_noise"]))
+        severity = {"encoder_bias": rng.uniform(2, 5), "encoder_drift": rng.uniform(2, 5),
+                    "encoder_stuck": 1.0, "encoder_noise": rng.uniform(1, 3)}[kind]
+        return {"name": kind, "joint": int(rng.integers(1, 4)), "severity": float(severity),
+                "onset": onset()}
+
+    draw = rng.random()
+    if draw < 0.2:
+        return "healthy", []
+    if draw < 0.4:
+        return "joint", [joint_fault()]
+    if draw < 0.55:
+        return "link", [link_fault()]
+    if draw < 0.7:
+        return "sensor", [sensor_fault()]
+    if draw < 0.85:  # several faults of different kinds at different times
+        first, second = link_fault(), joint_fault()
+        first["onset"], first["duration"] = onset(0.3, 1.8), 0.6
+        second["onset"], second["duration"] = onset(2.8, 4.2), None
+        return "multiple", [first, second]
+    a, b = rng.choice([1, 2, 3], size=2, replace=False)  # two joints at once
+    t0 = onset(0.5, 4.0)
+    fa = {"name": "servo_offset", "joint": int(a), "severity": float(rng.uniform(3, 8)),
+          "onset": t0, "duration": 0.5}
+    fb = {"name": "servo_offset", "joint": int(b), "severity": float(rng.uniform(3, 8)),
+          "onset": t0, "duration": 0.5}
+    return "simultaneous", [fa, fb]
+
+
+def simulate_scenarios(count: int = 240, seed: int = 7):
+    """A Recording of `count` twin cycles, each with its own random faults and truth."""
+    from robodiag_sim.acquire import build_twin, simulate_recording
+    from robodiag_sim.faults import build_faults
+
+    from robodiag.recording import Recording
+
+    rng = np.random.default_rng(seed)
+    twin = build_twin(node("robot", "beagle2"), node("task", "beagle2_deploy"))
+    sensors = node("sensors", "beagle2")
+    reference = simulate_recording(twin, sensors, [], 10, seed, 0)
+    cycles, kinds = [], []
+    for k in range(count):
+        kind, faults = scenario_faults(rng)
+        built = build_faults({"faults": faults}, twin.robot)
+        cycles.append(simulate_recording(twin, sensors, built, 1, seed + 1 + k, 5))
+        kinds.append(kind)
+    rec = Recording.concat(cycles)
+    rec.labels["kind"] = np.array(kinds)
+    return reference, rec
+
+
+def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
+    from robodiag_fpde.engine import run_fpde
+    from robodiag_fpde.settings import fpde_settings
+    from robodiag_fpde.stages import bounds_bundle, healthy_residuals, planned_motion
+    from robodiag_sim.acquire import build_twin, simulate_recording
+    from robodiag_sim.faults import build_faults
+
+    from robodiag.registry import create
+    from robodiag.robot.model import load_robot
+
+    cfg = fpde_config()
+    twin = build_twin(cfg.robot, node("task", "beagle2_deploy"))
+    sensors = node("sensors", "beagle2")
+    ref = simulate_recording(twin, sensors, [], 4, 0, 0)
+    faults = build_faults(OmegaConf.load(CONF / "fault" / "beagle2_case_study.yaml"), twin.robot)
+    rec = simulate_recording(twin, sensors, faults, 1, 0, 1)
+    robot = load_robot(cfg.robot)
+    settings = fpde_settings(cfg)
+    t, q, qd = planned_motion(ref, 3)
+    bundle = bounds_bundle(create("bounds", "kinematic").fit(t, q, qd, robot), ref.sample_time,
+                           robot.name)
+    bundle["plan_q"], bundle["plan_qd"] = q, qd
+    healthy_residuals(ref, bundle, robot, settings)
+    params = {k: v for k, v in OmegaConf.to_container(cfg.bounds).items() if k != "name"}
+
+    def once(isolation: str) -> dict:
+        b = create("bounds", "kinematic", **params).fit(t, q, qd, robot)
+        bun = {**bounds_bundle(b, ref.sample_time, robot.name),
+               "plan_q": q, "plan_qd": qd, "residual_threshold": bundle["residual_threshold"]}
+        return run_fpde(rec, bun, robot, create("filter", "interval"),
+                        create("reasoner", "component_based"),
+                        create("sensor_check", "plausibility", tolerance={"q_fb": 0.01}),
+                        isolation=isolation)
+
+    for isolation in ("kinematic", "dynamic"):
+        once(isolation)
+        times = []
+        for _ in range(15):
+            start = time.perf_counter()
+            det = once(isolation)
+            times.append(time.perf_counter() - start)
+        ms = 1000 * np.median(times)
+        print(f"\nFPDE bounds+sensor check+filter+reasoning, 5 s 1 kHz 3 joints, "
+              f"isolation={isolation}: median {ms:.1f} ms (min {1000 * min(times):.1f} ms)")
+        assert det["fault_detected"][0]
+        assert ms < 50
+
+
+def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
+    from test_fpde_stages import run
+
+    start = time.perf_counter()
+    reference, scenarios = simulate_scenarios()
+    took = time.perf_counter() - start
+    results = {}
+    for bounds in ("kinematic", "dynamic"):
+        cfg = fpde_config(bounds)
+        b = run("fpde.bounds", {"reference": reference}, cfg, tmp_path)["fpde_bounds"]
+        out = run("fpde.evaluate", {"scenarios": scenarios, "fpde_bounds": b}, cfg, tmp_path)
+        results[bounds] = out
+        print(f"\n[{bounds} bounds] {out['text']}")
+        kinds = scenarios.labels["kind"]
+        print("  scenario kinds:", {k: int((kinds == k).sum()) for k in sorted(set(kinds))})
+        for miss in out["fpde_evaluation"]["isolation_misses"][:8]:
+            print("  miss:", miss, scenarios.labels["fault"][miss["cycle"]])
+    print(f"  ({scenarios.n_cycles} scenarios simulated in {took:.1f} s)")
+    assert scenarios.n_cycles >= 200
+    for out in results.values():
+        m = out["metrics"]
+        assert m["false_alarm_intervals"] == 0
+        assert m["isolation_accuracy"] >= 0.95
