@@ -175,3 +175,12 @@ def test_inputs_outside_unit_interval_are_a_data_error(rhi, raei, rti, bad):
     assert "\n" not in str(err.value)
     with pytest.raises(DataError):
         rhi.reference_evaluate(raei, rti)
+
+
+def test_validate_config_checks_before_a_run():
+    params = default_params()
+    params["rules"][2]["raei"] = "huge"
+    system = create("fuzzy", "rhi_mamdani", **params)  # the constructor only stores parameters
+    with pytest.raises(ConfigError, match=r"rules\[2\]: unknown raei set 'huge'"):
+        system.validate_config()
+    create("fuzzy", "rhi_mamdani", **default_params()).validate_config()

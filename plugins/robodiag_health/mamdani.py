@@ -155,6 +155,10 @@ class RhiMamdani:
                 "add rules so every combination of overlapping input sets has one"
             )
 
+    def validate_config(self) -> None:
+        """Raise ConfigError if the rule base is unusable (what `fit` checks), before a run."""
+        self.fit()
+
     # ------------------------------------------------------------ evaluate
     def memberships(self, name: str, values: np.ndarray) -> np.ndarray:
         """Membership of `values` (n,) in each set of input `name`, shape (n, sets)."""

@@ -24,9 +24,12 @@ def rhi_surface(
     rhi = fuzzy.evaluate(raei, rti)
     fig = Figure(figsize=(6.4, 5.0))
     ax = fig.add_subplot(projection="3d")
-    ax.plot_surface(raei, rti, rhi, cmap="viridis", linewidth=0, antialiased=True)
+    ax.plot_surface(raei, rti, rhi, cmap="viridis", linewidth=0, antialiased=True, alpha=0.8)
     if marker is not None:
-        ax.scatter(*[[v] for v in marker], color="red", s=40, depthshade=False, label="this robot")
+        a, t, r = marker
+        ax.plot([a, a], [t, t], [0.0, r], color="red", linewidth=1.5)
+        ax.scatter([a], [t], [r], color="red", s=40, depthshade=False,
+                   label=f"this robot: RHI {r:.3f}")
         ax.legend(loc="upper left")
     ax.set_xlabel("RAEI")
     ax.set_ylabel("RTI")
