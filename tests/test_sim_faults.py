@@ -188,3 +188,31 @@ def test_bad_fault_config_is_one_clear_error(delta, item: dict, message: str) ->
     with pytest.raises(ConfigError, match=message) as info:
         faults_of(delta, [item])
     assert "\n" not in str(info.value)
+
+
+def test_torque_ripple_is_part_of_the_motor_torque(delta) -> None:
+    from robodiag_sim.twin import Twin
+
+    rippled = Twin(
+        delta.robot,
+        load("task", "delta_pick_place"),
+        delta.gains,
+        delta.timestep,
+        delta.spread,
+        torque_noise=[0, 0, 0, 0, 0.05, 0],
+    )
+    rngs = cycle_rngs(0, 0, 1)[0]
+    a = delta.run([], cycle_rngs(0, 0, 1)[0])
+    b = rippled.run([], rngs)
+    diff = (b.tau - a.tau)[0]
+    assert 0.02 < diff[:, 4].std() < 0.08  # white ripple, sampled at 6 ms
+    assert np.abs(diff[:, :4]).max() < 0.05 * np.abs(a.tau[0, :, :4]).max()
+    with pytest.raises(ConfigError, match="torque_noise"):
+        Twin(
+            delta.robot,
+            load("task", "delta_pick_place"),
+            delta.gains,
+            delta.timestep,
+            delta.spread,
+            torque_noise=-1.0,
+        )

@@ -81,10 +81,11 @@ def build_twin(robot_cfg: Any, task_cfg: Any) -> Twin:
             "no task configured; the robot config selects one (e.g. task=delta_pick_place)"
         )
     twin_cfg = dict(robot.config.get("twin") or {})
-    if set(twin_cfg) - {"timestep", "spread"}:
+    unknown = set(twin_cfg) - {"timestep", "spread", "torque_noise"}
+    if unknown:
         raise ConfigError(
-            f"unknown key(s) {sorted(set(twin_cfg) - {'timestep', 'spread'})} in robot.twin; "
-            "allowed: spread, timestep"
+            f"unknown key(s) {sorted(unknown)} in robot.twin; allowed: spread, timestep, "
+            "torque_noise"
         )
     timestep = float(twin_cfg.get("timestep", 0.0005))
     return Twin(
@@ -93,6 +94,7 @@ def build_twin(robot_cfg: Any, task_cfg: Any) -> Twin:
         controller_gains(robot),
         timestep,
         Spread.from_config(twin_cfg.get("spread")),
+        twin_cfg.get("torque_noise", 0.0),
     )
 
 

@@ -74,17 +74,30 @@ class Twin:
 
     Args:
         robot: RobotModel; task_cfg: the task node; gains: controller gains;
-        timestep: physics step (s), must divide the task's sample time; spread: Spread.
+        timestep: physics step (s), must divide the task's sample time; spread: Spread;
+        torque_noise: motor torque ripple, N·m RMS per physics step (scalar or per joint).
     """
 
     def __init__(
-        self, robot: Any, task_cfg: Any, gains: Gains, timestep: float, spread: Spread
+        self,
+        robot: Any,
+        task_cfg: Any,
+        gains: Gains,
+        timestep: float,
+        spread: Spread,
+        torque_noise: float | list[float] = 0.0,
     ) -> None:
         from robodiag.robot.motion import task_samples
 
         self.robot = robot
         self.gains = gains
         self.spread = spread
+        noise = np.broadcast_to(np.asarray(torque_noise, dtype=float), (robot.n_joints,))
+        if np.any(noise < 0) or not np.all(np.isfinite(noise)):
+            raise ConfigError(
+                "robot.twin.torque_noise must be >= 0 N·m (one value or one per joint)"
+            )
+        self.torque_noise = noise.copy()
         self.samples, self.sample_time = task_samples(task_cfg)
         if not timestep > 0:
             raise ConfigError(f"robot.twin.timestep must be > 0 s, got {timestep}")
@@ -116,8 +129,14 @@ class Twin:
         return list(0.5 * np.maximum(diag, 1e-6) / self.timestep)
 
     # ------------------------------------------------------------- controls
-    def controls(self, faults: list[Fault], gains: Gains) -> np.ndarray:
-        """Control sequence (steps, 3n): servo ctrl, disturbance torques, friction (unused, 0)."""
+    def controls(
+        self, faults: list[Fault], gains: Gains, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """Control sequence (steps, 3n): servo ctrl, disturbance torques, friction (unused, 0).
+
+        With `rng`, the motor torque gets white ripple of ``torque_noise`` N·m RMS per step
+        (commutation / current-loop ripple): it is part of the motor torque the servo applies.
+        """
         n = self.robot.n_joints
         t = self.fine.t
         q_ref = self.fine.q.copy()
@@ -129,7 +148,10 @@ class Twin:
             d = f.disturbance(t, n)
             if d is not None:
                 dist += d
-        servo = q_ref + (gains.kd * self.fine.qd + self.tau_ff) / gains.kp
+        torque = self.tau_ff
+        if rng is not None and np.any(self.torque_noise > 0):
+            torque = torque + self.torque_noise * rng.standard_normal((self.steps, n))
+        servo = q_ref + (gains.kd * self.fine.qd + torque) / gains.kp
         return np.concatenate([servo, dist, np.zeros_like(dist)], axis=1)
 
     def segments(self, faults: list[Fault]) -> list[tuple[int, int, TwinParams]]:
@@ -210,7 +232,7 @@ class Twin:
         from mujoco import rollout
 
         variant, gains, fric = self.cycle_robot(rng)
-        ctrl = self.controls(faults, gains)
+        ctrl = self.controls(faults, gains, rng)
         pieces = []
         state = None
         data = None
