@@ -181,10 +181,9 @@ def run_cli(args: list[str], tmp_path: Path) -> subprocess.CompletedProcess:
 
 
 def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    # (negative severity and a step that does not divide the sample time: in-process tests)
     cases = [
         (["fault.faults.0.joint=7"], "joint 7 does not exist"),
-        (["fault.faults.0.severity=-2.0"], "must be >= 0"),
-        (["robot.twin.timestep=0.0007"], "not a whole multiple"),
         (["+robot.file=/no/such/robot.urdf"], "robot.file '/no/such/robot.urdf' does not exist"),
     ]
     for extra, message in cases:
