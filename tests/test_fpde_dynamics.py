@@ -7,7 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
-from robodiag_fpde.dynamics import control_residual, has_dynamics, residual_threshold
+from robodiag_fpde.dynamics import (
+    control_residual,
+    has_dynamics,
+    plan_feedforward,
+    residual_threshold,
+)
 from test_fpde_synthetic import motion
 
 
@@ -27,7 +32,8 @@ def test_residual_names_the_joint_whose_own_dynamics_changed(beagle2):
     traj = Trajectory(t=t, q=q, qd=qd, qdd=np.gradient(qd, t[1] - t[0], axis=0))
     heavy_j3 = beagle2.with_parameters(friction=np.array([1.0, 1.0, 30.0]))
     sim = closed_loop(beagle2, traj, variants=[beagle2, heavy_j3])
-    res = control_residual(beagle2, sim.q, sim.qd, q, qd, t[1] - t[0])
+    dt = t[1] - t[0]
+    res = control_residual(beagle2, sim.q, sim.qd, q, qd, plan_feedforward(beagle2, q, qd, dt), dt)
     inner = slice(50, -50)
     healthy, faulty = np.abs(res[0, inner]).max(axis=0), np.abs(res[1, inner]).max(axis=0)
     # the nominal loop satisfies every row of the model up to discretisation

@@ -19,36 +19,45 @@ def has_dynamics(robot: Any) -> bool:
     return all(hasattr(robot, k) for k in ("rnea", "mass_matrix", "chain", "config"))
 
 
+def plan_feedforward(robot: Any, q_cmd: np.ndarray, qd_cmd: np.ndarray, dt: float) -> np.ndarray:
+    """Feedforward torque (S, n) of the nominal controller along the planned motion."""
+    from robodiag.robot.control import controller_gains, feedforward
+
+    gains = controller_gains(robot)
+    qdd_cmd = np.gradient(qd_cmd, dt, axis=0)
+    return feedforward(robot, q_cmd, qd_cmd, qdd_cmd, gains.feedforward)
+
+
 def control_residual(
     robot: Any,
     q: np.ndarray,
     qd: np.ndarray,
     q_cmd: np.ndarray,
     qd_cmd: np.ndarray,
+    tau_ff: np.ndarray,
     dt: float,
     window: int = 25,
 ) -> np.ndarray:
-    """Smoothed closed-loop model residual per joint, (C, S, n) N*m.
+    """Smoothed closed-loop model residual per joint, (..., S, n) N*m.
 
-    q, qd: (C, S, n) measured; q_cmd, qd_cmd: (S, n) the planned motion. The acceleration is
-    the central difference of qd and the residual is averaged over `window` samples, so that
-    every term of the model sees the same smoothing (the residual is linear in qdd).
+    q, qd: (..., S, n) measured; q_cmd, qd_cmd, tau_ff: the planned motion and its feedforward
+    (`plan_feedforward`), broadcastable to q. Time runs along axis -2. The acceleration is the
+    central difference of qd and the residual is averaged over `window` samples, so that every
+    term of the model sees the same smoothing (the residual is linear in qdd).
     """
     from scipy.ndimage import uniform_filter1d
 
-    from robodiag.robot.control import controller_gains, feedforward
+    from robodiag.robot.control import controller_gains
 
     gains = controller_gains(robot)
-    qdd_cmd = np.gradient(qd_cmd, dt, axis=0)
-    tau_ff = feedforward(robot, q_cmd, qd_cmd, qdd_cmd, gains.feedforward)
-    tau = gains.kp * (q_cmd[None] - q) + gains.kd * (qd_cmd[None] - qd) + tau_ff[None]
+    tau = gains.kp * (q_cmd - q) + gains.kd * (qd_cmd - qd) + tau_ff
     limit = np.array([j.torque_limit or np.inf for j in robot.chain.joints])
     tau = np.clip(tau, -limit, limit)
     coulomb = np.array([j.coulomb for j in robot.chain.joints])
     viscous = np.array([j.viscous for j in robot.chain.joints])
-    qdd = np.gradient(qd, dt, axis=1)
+    qdd = np.gradient(qd, dt, axis=-2)
     model = robot.rnea(q, qd, qdd) + coulomb * np.tanh(qd / 1e-2) + viscous * qd
-    return uniform_filter1d(model - tau, max(int(window), 1), axis=1, mode="nearest")
+    return uniform_filter1d(model - tau, max(int(window), 1), axis=-2, mode="nearest")
 
 
 def residual_threshold(residual: np.ndarray, margin: float, floor: float = 1e-3) -> np.ndarray:

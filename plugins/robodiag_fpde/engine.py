@@ -189,8 +189,8 @@ def run_fpde(
         filtered["deviation"] = np.where(filtered["faulty"], filtered["deviation"], 0.0)
     consistency = None
     if isolation == "dynamic":
-        consistency = _consistency(rec, bounds, robot, q, qd, interval_filter, residual_window,
-                                   notes)
+        consistency = _consistency(rec, bounds, robot, q, qd, filtered, interval_filter,
+                                   residual_window, a, notes)
     reasoner.fit(robot, axes)
     found = reasoner.reason(
         filtered, interval_filter.index_, interval_filter.valid_, values,
@@ -218,8 +218,12 @@ def run_fpde(
     }
 
 
-def _consistency(rec, bounds, robot, q, qd, interval_filter, window, notes):
-    """Per interval, each joint's largest dynamic residual over its threshold (C, N, n)."""
+def _consistency(rec, bounds, robot, q, qd, filtered, interval_filter, window, a, notes):
+    """Per interval, each joint's largest dynamic residual over its threshold (C, N, n).
+
+    Computed only for the intervals whose end-effector is faulty (the others stay 0), on their
+    samples plus `window` samples either side.
+    """
     from robodiag_fpde.dynamics import control_residual, has_dynamics
 
     if "residual_threshold" not in bounds or not has_dynamics(robot):
@@ -228,12 +232,22 @@ def _consistency(rec, bounds, robot, q, qd, interval_filter, window, notes):
             "thresholds in fpde_bounds): joints named by their bounds alone"
         )
         return None
-    residual = control_residual(robot, q, qd, np.asarray(bounds["plan_q"]),
-                                np.asarray(bounds["plan_qd"]), float(bounds["sample_time"]),
-                                window)
+    index, valid = interval_filter.index_, interval_filter.valid_
+    out = np.zeros(filtered["faulty"].shape[:2] + (q.shape[-1],))
+    cyc, itv = np.nonzero(filtered["faulty"][:, :, : 2 * a].any(axis=2))
+    if cyc.size == 0:
+        return out
+    pad = int(window)
+    span = np.arange(-pad, index.shape[1] + pad)
+    samples = np.clip(index[itv, :1] + span[None, :], 0, q.shape[1] - 1)  # (M, L + 2 pad)
+    core = np.zeros(samples.shape, dtype=bool)
+    core[:, pad : pad + index.shape[1]] = valid[itv]
+    plan = [np.asarray(bounds[k])[samples] for k in ("plan_q", "plan_qd", "plan_tau_ff")]
+    residual = control_residual(robot, q[cyc[:, None], samples], qd[cyc[:, None], samples],
+                                *plan, float(bounds["sample_time"]), window)
     z = np.abs(residual) / np.asarray(bounds["residual_threshold"])
-    gathered = z[:, interval_filter.index_]  # (C, N, L, n)
-    return np.where(interval_filter.valid_[None, :, :, None], gathered, 0.0).max(axis=2)
+    out[cyc, itv] = np.where(core[..., None], z, 0.0).max(axis=1)
+    return out
 
 
 def modelling_names(axes: tuple[str, ...]) -> list[str]:

@@ -43,7 +43,12 @@ def healthy_residuals(
     rec: Recording, bundle: dict[str, Any], robot: Any, settings: dict[str, Any]
 ) -> list[str]:
     """Add per-joint dynamic residual thresholds from the healthy reference cycles."""
-    from robodiag_fpde.dynamics import control_residual, has_dynamics, residual_threshold
+    from robodiag_fpde.dynamics import (
+        control_residual,
+        has_dynamics,
+        plan_feedforward,
+        residual_threshold,
+    )
 
     n = robot.n_joints
     names = [f"q_fb_{i}" for i in range(1, n + 1)] + [f"qd_fb_{i}" for i in range(1, n + 1)]
@@ -57,8 +62,11 @@ def healthy_residuals(
             f"{rec.meta.get('source', 'reference recording')}: NaN/inf in the joint feedback of "
             "the healthy reference cycles; re-acquire the reference"
         )
-    residual = control_residual(robot, data[..., :n], data[..., n:], bundle["plan_q"],
-                                bundle["plan_qd"], rec.sample_time, settings["residual_window"])
+    q, qd = bundle["plan_q"], bundle["plan_qd"]
+    bundle["plan_tau_ff"] = plan_feedforward(robot, q, qd, rec.sample_time)
+    residual = control_residual(robot, data[..., :n], data[..., n:], q, qd,
+                                bundle["plan_tau_ff"], rec.sample_time,
+                                settings["residual_window"])
     bundle["residual_threshold"] = residual_threshold(residual, settings["residual_margin"])
     return []
 
