@@ -216,3 +216,39 @@ def test_torque_ripple_is_part_of_the_motor_torque(delta) -> None:
             delta.spread,
             torque_noise=-1.0,
         )
+
+
+def test_accelerometer_matches_mujocos_own_sensor(delta) -> None:
+    """The sensor model differentiates the tool velocity instead of MuJoCo's accelerometer
+    (which costs ~40 % of the step); both read the same proper acceleration."""
+    import mujoco
+    from mujoco import rollout
+    from robodiag_sim.faults import TwinParams
+    from robodiag_sim.twin import _rotate_inverse
+
+    rng = np.random.default_rng(0)
+    variant, gains, fric = delta.cycle_robot(rng)
+    model = delta.model(variant, gains, fric, TwinParams(6))
+    xml = variant.mjcf(
+        twin=True,
+        timestep=delta.timestep,
+        kp=list(gains.kp),
+        kd=list(gains.kd),
+        coulomb_slope=delta.coulomb_slope,
+    )
+    xml = xml.replace("<sensor>", '<sensor>\n    <accelerometer name="acc_ref" site="tool"/>')
+    ref_model = mujoco.MjModel.from_xml_string(xml)
+    assert ref_model.nsensordata == model.nsensordata + 3
+    data = mujoco.MjData(ref_model)
+    state = delta.initial_state(ref_model, data, variant, TwinParams(6))
+    steps = 6000
+    ctrl = delta.controls([], gains)[None, :steps]
+    _, sens = rollout.rollout(ref_model, data, state[None], ctrl)
+    sens = sens[0]
+    acc_ref = sens[:, :3]
+    vel = sens[:, 3 + 5 * 6 + 3 : 3 + 5 * 6 + 6]
+    quat = sens[:, 3 + 5 * 6 + 6 :]
+    acc = _rotate_inverse(quat[:-1], (vel[1:] - vel[:-1]) / delta.timestep - delta.robot.gravity)
+    err = np.abs(acc - acc_ref[:-1])
+    assert err.max() < 0.01 * np.abs(acc_ref).max()
+    assert np.abs(acc_ref[:, 2]).mean() > 5.0  # gravity along the tool z axis, plus motion

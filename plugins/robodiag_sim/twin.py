@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from robodiag.errors import ConfigError, DataError
+from robodiag.errors import ConfigError
 from robodiag.robot.builders import TwinOptions, sensor_slices
 from robodiag.robot.control import Gains, feedforward
 from robodiag.robot.motion import Trajectory, plan
@@ -243,7 +243,7 @@ class Twin:
                 state = self.initial_state(m, data, variant, params)
             states, sens = rollout.rollout(m, data, state[None], ctrl[None, a:b])
             if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
-                raise DataError(
+                raise ConfigError(
                     f"the twin of '{self.robot.name}' went unstable (bad qacc); lower "
                     "robot.twin.timestep or the belt stiffness / servo gains"
                 )
