@@ -216,3 +216,11 @@ def test_config_typos_are_named(tmp_path: Path) -> None:
     cfg = compose(["+robot=beagle2", "sensors.channels.0.kind=q_cmdd"])
     with pytest.raises(ConfigError, match="kind 'q_cmdd' is not simulated"):
         acquire(cfg, tmp_path)
+
+
+def test_unstable_twin_is_reported_not_returned(tmp_path: Path) -> None:
+    cfg = compose(
+        ["+robot=delta_drv90l", "robot.joints.4.belt.stiffness=1e9", "acquire.reference_cycles=1"]
+    )
+    with pytest.raises(ConfigError, match="went unstable"):
+        acquire(cfg, tmp_path)
