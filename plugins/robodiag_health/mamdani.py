@@ -78,6 +78,7 @@ class RhiMamdani:
     # ----------------------------------------------------------------- fit
     def fit(self, X: Any = None, y: Any = None) -> RhiMamdani:
         """Validate the rule base and precompute the output membership grids."""
+        self._reference = None  # the scikit-fuzzy twin of the rule base is rebuilt on demand
         if not isinstance(self.resolution, int) or self.resolution < 11:
             raise ConfigError(f"{WHERE}.resolution must be an integer >= 11, got {self.resolution}")
         if not isinstance(self.inputs, Mapping) or set(self.inputs) != set(self.input_names):
