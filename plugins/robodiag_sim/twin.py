@@ -10,7 +10,12 @@ at the task's sample time. The servo is a MuJoCo ``general`` actuator per joint:
 
 which is the PD + feedforward law of `robodiag.robot.control` evaluated every 0.5 ms step.
 Belt joints have a rotor hinge (armature = reflected motor inertia) tied to the link joint by
-a fixed tendon spring-damper; the servo and the encoder sit on the rotor.
+a fixed tendon spring-damper (a loose belt: lower stiffness, two-value springlength dead band);
+the servo and the encoder sit on the rotor. Coulomb friction is a saturated steep damper
+(an actuator with ``forcerange``), viscous friction the joint damping, so the constraint solver
+is off. Explicit Euler (``eulerdamp`` off) at 0.5 ms: the belt mode (~65 Hz) keeps w dt << 2.
+The accelerometer is the tool velocity differentiated over one step, rotated into the tool
+frame, minus gravity (MuJoCo's own accelerometer forces mj_rnePostConstraint every step).
 """
 
 from __future__ import annotations
