@@ -3,6 +3,7 @@ gripper windows and bad input."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from robodiag_fpde.engine import run_fpde
 from robodiag_fpde.stages import bounds_bundle
@@ -123,3 +124,56 @@ def test_bad_input_is_a_clear_data_error(bounds):
     short.data = short.data[:, :4000]
     with pytest.raises(DataError, match="4000 samples per cycle but the planned motion"):
         diagnose(short, bounds)
+
+
+def test_implausible_camera_samples_are_replaced_by_joint_kinematics(bounds):
+    rec = recording([[JOINT1]])
+    rec.data[0, 500:700, rec.index("ee_x")] = np.nan
+    det = diagnose(rec, bounds)
+    assert "S:ee_x" in det["faults"][0][2] and np.isfinite(det["values"]).all()
+    assert {x for x in components(det) if not x.startswith(("M", "S"))} == {"J1"}
+
+
+def reasoner_inputs(bounds, faults):
+    """Filter result and judged values of one synthetic cycle, as the engine passes them."""
+    rec = recording([faults])
+    f = create("filter", "interval").fit(rec.n_samples)
+    det = diagnose(rec, bounds)
+    filtered = {k: det[k] for k in ("faulty", "ci", "cv", "deviation", "ratio")}
+    half = 0.5 * (bounds["upper"] - bounds["lower"])
+    return f, filtered, det["values"], half
+
+
+def test_dynamic_isolation_names_the_inconsistent_joint_and_carries_over_one_interval(bounds):
+    two = [{"kind": "joint", "joint": 1, "t": [2.0, 2.5], "size": 0.15},
+           {"kind": "joint", "joint": 2, "t": [2.0, 2.5], "size": 0.15}]
+    f, filtered, values, half = reasoner_inputs(bounds, two)
+    reasoner = create("reasoner", "component_based").fit(ARM, ("x", "y"))
+    ints = np.flatnonzero(filtered["faulty"][0, :, :4].any(axis=1))
+    assert ints.tolist() == [8, 9]
+    plain = reasoner.reason(filtered, f.index_, f.valid_, values, bounds["desired"], half)
+    assert plain["joint"][0, 8].tolist() == [True, True, False]
+
+    def named(z8, z9):
+        z = np.zeros((1, 20, 3))
+        z[0, 8], z[0, 9] = z8, z9
+        out = reasoner.reason(filtered, f.index_, f.valid_, values, bounds["desired"], half,
+                              consistency=z)
+        return out["joint"][0, 8].tolist(), out["joint"][0, 9].tolist()
+
+    # joint 2 only follows joint 1 (below root_ratio x the worst); in the next interval
+    # nothing is inconsistent any more: joint 1 carries over
+    assert named([50.0, 3.0, 0.0], [0.5, 0.2, 0.0]) == ([True, False, False],
+                                                         [True, False, False])
+    assert named([50.0, 30.0, 0.0], [0.0, 2.0, 0.0]) == ([True, True, False],
+                                                          [False, True, False])
+
+
+def test_dynamic_isolation_does_not_blame_an_in_bounds_joint_when_a_link_explains(bounds):
+    f, filtered, values, half = reasoner_inputs(bounds, [LINK2])
+    reasoner = create("reasoner", "component_based").fit(ARM, ("x", "y"))
+    z = np.zeros((1, 20, 3))
+    z[0, 16:, 1] = 5.0  # the longer link 2 also changes the dynamics of joint 2
+    out = reasoner.reason(filtered, f.index_, f.valid_, values, bounds["desired"], half,
+                          consistency=z)
+    assert out["link"][0, 16:, 1].all() and not out["joint"][0, 16:].any()

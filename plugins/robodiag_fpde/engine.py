@@ -164,6 +164,11 @@ def run_fpde(
         ignore[:, :, p], ignore[:, :, v] = ip, iv
     q, qd = clean[:, :, k0 : k0 + n], clean[:, :, k0 + n : k0 + 2 * n]
     if measured:
+        bad_ee = flags[:, :, : 2 * a]
+        if bad_ee.any():  # an implausible camera sample: the joint-sensor kinematics instead
+            cyc = np.flatnonzero(bad_ee.any(axis=(1, 2)))
+            fk = np.concatenate(ee_trajectory(robot, q[cyc], qd[cyc], axes), axis=2)
+            clean[cyc, :, : 2 * a] = np.where(bad_ee[cyc], fk, clean[cyc, :, : 2 * a])
         ee_pos, ee_vel = clean[:, :, :a], clean[:, :, a : 2 * a]
         values, ign = clean, ignore
     else:
