@@ -144,7 +144,7 @@ def test_component_params_checked(run_dir_args):
     with pytest.raises(ConfigError, match="unknown parameter 'kk'.*allowed: k, z, label"):
         robodiag.run([*base, "+rules.kk=3"])
     with pytest.raises(ConfigError, match="wrong type for 'k'"):
-        robodiag.run([*base, "+rules.k=abc"])
+        robodiag.run([*base, "rules.k=abc"])
     with pytest.raises(ConfigError, match="unknown rules 'nope'; registered rules plugins:"):
         robodiag.run([*base, "rules.name=nope"])
 

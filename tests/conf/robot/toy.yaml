@@ -1,11 +1,10 @@
 # @package _global_
 defaults:
   - override /pipeline: toy
+  - override /rules: toy_rules
   - _self_
 robot:
   name: toy
 acquire:
   n: 4
   limit: 100.0
-rules:
-  name: toy_rules
