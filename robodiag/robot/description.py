@@ -144,6 +144,7 @@ def _inertia_matrix(values: np.ndarray) -> np.ndarray:
 
 def _joint(raw: Mapping[str, Any], index: int, next_offset: np.ndarray) -> JointSpec:
     where = f"robot.joints[{index}]"
+    raw = {k: v for k, v in raw.items() if v is not None}  # null = default (schema-filled)
     known = {
         "name",
         "offset",
@@ -222,6 +223,7 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
     """ChainSpec from a plain `robot` mapping (joints list, or `file:` naming a URDF)."""
     if not isinstance(cfg, Mapping):
         raise ConfigError("robot must be a mapping with 'name' and 'joints' (or 'file')")
+    cfg = {k: v for k, v in cfg.items() if v is not None}  # null = default (schema-filled)
     name = str(cfg.get("name", "robot"))
     unknown = set(cfg) - ROBOT_KEYS
     if unknown:

@@ -42,13 +42,14 @@ class Trajectory:
 
 
 def _plain(cfg: Any) -> dict[str, Any]:
+    """The task as a plain dict without null entries (null = the key's default)."""
     from omegaconf import DictConfig, OmegaConf
 
     if isinstance(cfg, DictConfig):
-        return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
+        cfg = OmegaConf.to_container(cfg, resolve=True)
     if not isinstance(cfg, Mapping):
         raise ConfigError("task must be a mapping with 'type'; choose e.g. task=delta_pick_place")
-    return dict(cfg)
+    return {k: v for k, v in cfg.items() if v is not None}
 
 
 _COMMON = {"name", "type", "sample_time", "samples", "start_dwell", "move_times", "dwell"}
@@ -113,11 +114,11 @@ def plan(robot: Any, task_cfg: Any, sample_time: float | None = None) -> Traject
         raise ConfigError(f"task.sample_time {dt_task} is not a multiple of the step {dt}")
     t = np.arange(int(round(samples * ratio))) * dt
     kind = task.get("type")
-    allowed = TASK_KEYS.get(kind)
-    if allowed is not None and set(task) - allowed:
+    allowed = set().union(*TASK_KEYS.values())  # keys of other types are ignored
+    if set(task) - allowed:
         raise ConfigError(
-            f"unknown key(s) {sorted(set(task) - allowed)} in task '{task.get('name', kind)}' "
-            f"({kind}); allowed: {', '.join(sorted(allowed))}"
+            f"unknown key(s) {sorted(set(task) - allowed)} in task '{task.get('name', kind)}'; "
+            f"a {kind} task reads: {', '.join(sorted(TASK_KEYS.get(kind, allowed)))}"
         )
     if kind == "joint_waypoints":
         q, qd, qdd = _joint_waypoints(robot, task, t, duration)

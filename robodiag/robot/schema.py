@@ -1,0 +1,150 @@
+"""Structured-config schemas of the groups the robot model and the twin read.
+
+``robot``, ``task``, ``sensors``, ``fault`` and ``acquire`` nodes merged onto these dataclasses
+(`OmegaConf.structured`) get their key names and types checked at compose time; the parsing
+code (`description`, `motion`, the sim plugin) checks values and cross-references. Register
+them with `register_schemas()` (ConfigStore names ``<group>_schema``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class FrictionSchema:
+    coulomb: float = 0.0  # N·m
+    viscous: float = 0.0  # N·m·s/rad
+
+
+@dataclass
+class BeltSchema:
+    stiffness: float = 1000.0  # N·m/rad, link side
+    damping: float = 0.0  # N·m·s/rad
+
+
+@dataclass
+class JointSchema:
+    name: str | None = None
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy: list[float] | None = None
+    axis: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    mass: float = 0.0
+    com: list[float] | None = None
+    inertia: list[float] | None = None
+    radius: float | None = None
+    limits_deg: list[float] = field(default_factory=lambda: [-180.0, 180.0])
+    repeatability_deg: float = 0.0
+    gear_ratio: float = 1.0
+    motor_inertia: float = 0.0
+    friction: FrictionSchema = field(default_factory=FrictionSchema)
+    torque_limit: float | None = None
+    belt: BeltSchema | None = None
+
+
+@dataclass
+class ControllerSchema:
+    bandwidth_hz: Any = 5.0  # one value or one per joint
+    damping_ratio: float = 1.0
+    feedforward: str = "inverse_dynamics"  # inverse_dynamics | gravity | none
+    kp: list[float] | None = None
+    kd: list[float] | None = None
+
+
+@dataclass
+class SpreadSchema:
+    mass: float = 0.01
+    friction: float = 0.05
+    gains: float = 0.0
+
+
+@dataclass
+class TwinSchema:
+    timestep: float = 0.0005
+    spread: SpreadSchema = field(default_factory=SpreadSchema)
+    torque_noise: Any = 0.0  # one value or one per joint, N·m RMS
+
+
+@dataclass
+class RobotSchema:
+    name: str = "robot"
+    planar: bool = False
+    gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.81])
+    tool: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    payload: float = 0.0
+    joints: list[JointSchema] | None = None
+    links: list[Any] | None = None  # planar shorthand: [{length, mass, ...joint keys}]
+    base: list[float] | None = None
+    file: str | None = None  # URDF (.urdf) or MJCF (.xml)
+    base_dir: str | None = None
+    tool_link: str | None = None
+    tool_site: str | None = None
+    joint_properties: dict[str, Any] | None = None
+    controller: ControllerSchema = field(default_factory=ControllerSchema)
+    twin: TwinSchema = field(default_factory=TwinSchema)
+
+
+@dataclass
+class TaskSchema:
+    name: str = "task"
+    type: str = "joint_waypoints"  # joint_waypoints | cartesian_waypoints | joint_sweep
+    sample_time: float = 0.001
+    samples: int | None = None
+    start_dwell: float = 0.0
+    move_times: list[float] | None = None
+    dwell: float = 0.0
+    waypoints_deg: list[Any] | None = None  # rows of joint angles, deg
+    waypoints: list[Any] | None = None  # rows of [x, y, phi_deg]
+    elbow: str = "up"
+    joints: list[int] | None = None
+    home_deg: list[float] | None = None
+    amplitude_deg: float | None = None
+    speed_deg_s: float | None = None
+    ramp: float = 0.1
+    settle: float = 0.2
+
+
+@dataclass
+class SensorsSchema:
+    channels: list[Any] = field(default_factory=list)
+
+
+@dataclass
+class FaultSchema:
+    faults: list[Any] = field(default_factory=list)
+
+
+@dataclass
+class EvaluationSchema:
+    original: int = 30
+    current: int = 10
+    joints: list[int] | None = None
+    task: TaskSchema | None = None
+
+
+@dataclass
+class AcquireSchema:
+    cycles: int = 4
+    reference_cycles: int = 30
+    seed: int = 0
+    path: str | None = None
+    evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
+
+
+SCHEMAS = {
+    "robot": RobotSchema,
+    "task": TaskSchema,
+    "sensors": SensorsSchema,
+    "fault": FaultSchema,
+    "acquire": AcquireSchema,
+}
+
+
+def register_schemas() -> None:
+    """Store each schema in Hydra's ConfigStore as ``<group>_schema`` (group ``<group>``)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    for group, schema in SCHEMAS.items():
+        cs.store(group=group, name=f"{group}_schema", node=schema)
