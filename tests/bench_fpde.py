@@ -135,8 +135,8 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
     def once(isolation: str) -> dict:
         b = create("bounds", "kinematic", **params).fit(t, q, qd, robot)
         bun = {**bounds_bundle(b, ref.sample_time, robot.name),
-               "plan_q": q, "plan_qd": qd, "plan_tau_ff": bundle["plan_tau_ff"],
-               "residual_threshold": bundle["residual_threshold"]}
+               **{k: bundle[k] for k in ("plan_q", "plan_qd", "plan_tau_ff", "gains_kp",
+                                         "gains_kd", "residual_threshold")}}
         return run_fpde(rec, bun, robot, create("filter", "interval"),
                         create("reasoner", "component_based"),
                         create("sensor_check", "plausibility", tolerance={"q_fb": 0.01}),

@@ -33,7 +33,9 @@ def test_residual_names_the_joint_whose_own_dynamics_changed(beagle2):
     heavy_j3 = beagle2.with_parameters(friction=np.array([1.0, 1.0, 30.0]))
     sim = closed_loop(beagle2, traj, variants=[beagle2, heavy_j3])
     dt = t[1] - t[0]
-    res = control_residual(beagle2, sim.q, sim.qd, q, qd, plan_feedforward(beagle2, q, qd, dt), dt)
+    tau_ff, kp, kd = plan_feedforward(beagle2, q, qd, dt)
+    res = control_residual(beagle2, sim.q, sim.qd, q, qd, tau_ff, dt, gains=(kp, kd))
+    assert np.allclose(res, control_residual(beagle2, sim.q, sim.qd, q, qd, tau_ff, dt))
     inner = slice(50, -50)
     healthy, faulty = np.abs(res[0, inner]).max(axis=0), np.abs(res[1, inner]).max(axis=0)
     # the nominal loop satisfies every row of the model up to discretisation

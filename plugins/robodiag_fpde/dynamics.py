@@ -19,13 +19,16 @@ def has_dynamics(robot: Any) -> bool:
     return all(hasattr(robot, k) for k in ("rnea", "mass_matrix", "chain", "config"))
 
 
-def plan_feedforward(robot: Any, q_cmd: np.ndarray, qd_cmd: np.ndarray, dt: float) -> np.ndarray:
-    """Feedforward torque (S, n) of the nominal controller along the planned motion."""
+def plan_feedforward(
+    robot: Any, q_cmd: np.ndarray, qd_cmd: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nominal controller on the planned motion: feedforward torque (S, n), kp, kd (n,)."""
     from robodiag.robot.control import controller_gains, feedforward
 
     gains = controller_gains(robot)
     qdd_cmd = np.gradient(qd_cmd, dt, axis=0)
-    return feedforward(robot, q_cmd, qd_cmd, qdd_cmd, gains.feedforward)
+    tau_ff = feedforward(robot, q_cmd, qd_cmd, qdd_cmd, gains.feedforward)
+    return tau_ff, gains.kp, gains.kd
 
 
 def control_residual(
@@ -37,20 +40,25 @@ def control_residual(
     tau_ff: np.ndarray,
     dt: float,
     window: int = 25,
+    gains: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Smoothed closed-loop model residual per joint, (..., S, n) N*m.
 
     q, qd: (..., S, n) measured; q_cmd, qd_cmd, tau_ff: the planned motion and its feedforward
     (`plan_feedforward`), broadcastable to q. Time runs along axis -2. The acceleration is the
     central difference of qd and the residual is averaged over `window` samples, so that every
-    term of the model sees the same smoothing (the residual is linear in qdd).
+    term of the model sees the same smoothing (the residual is linear in qdd). `gains`:
+    (kp, kd) of the controller, default `robodiag.robot.control.controller_gains(robot)`.
     """
     from scipy.ndimage import uniform_filter1d
 
     from robodiag.robot.control import controller_gains
 
-    gains = controller_gains(robot)
-    tau = gains.kp * (q_cmd - q) + gains.kd * (qd_cmd - qd) + tau_ff
+    if gains is None:
+        found = controller_gains(robot)
+        gains = (found.kp, found.kd)
+    kp, kd = (np.asarray(g, dtype=float) for g in gains)
+    tau = kp * (q_cmd - q) + kd * (qd_cmd - qd) + tau_ff
     limit = np.array([j.torque_limit or np.inf for j in robot.chain.joints])
     tau = np.clip(tau, -limit, limit)
     coulomb = np.array([j.coulomb for j in robot.chain.joints])

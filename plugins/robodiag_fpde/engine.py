@@ -249,7 +249,8 @@ def _consistency(rec, bounds, robot, q, qd, filtered, interval_filter, window, a
     core[:, pad : pad + index.shape[1]] = valid[itv]
     plan = [np.asarray(bounds[k])[samples] for k in ("plan_q", "plan_qd", "plan_tau_ff")]
     residual = control_residual(robot, q[cyc[:, None], samples], qd[cyc[:, None], samples],
-                                *plan, float(bounds["sample_time"]), window)
+                                *plan, float(bounds["sample_time"]), window,
+                                (bounds["gains_kp"], bounds["gains_kd"]))
     z = np.abs(residual) / np.asarray(bounds["residual_threshold"])
     out[cyc, itv] = np.where(core[..., None], z, 0.0).max(axis=1)
     return out

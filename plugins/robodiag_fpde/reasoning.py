@@ -7,7 +7,13 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.registry import component
-from robodiag_fpde.variables import Kinematics, ee_trajectory, jacobian, link_bases
+from robodiag_fpde.variables import (
+    Kinematics,
+    axis_index,
+    ee_trajectory,
+    jacobian,
+    link_bases,
+)
 
 
 def _solve_masked(gram: np.ndarray, rhs: np.ndarray, member: np.ndarray) -> np.ndarray:
@@ -164,13 +170,16 @@ class ComponentReasoner:
         plan = desired[samples]
         mask = valid[itv][:, None, :, None]  # (M, 1, L, 1)
         obs, base = rows[..., : 2 * a][:, None], plan[..., : 2 * a][:, None]
-        one = np.eye(n, dtype=bool)[None, :, None, :]  # joint k alone as measured
         q_m, q_d = rows[..., 2 * a : 2 * a + n], plan[..., 2 * a : 2 * a + n]
         qd_m, qd_d = rows[..., 2 * a + n :], plan[..., 2 * a + n :]
-        q_one = np.where(one, q_m[:, None], q_d[:, None])  # (M, n, L, n)
-        qd_one = np.where(one, qd_m[:, None], qd_d[:, None])
+        cand = candidates[cyc, itv]  # (M, n)
+        pair_m, pair_k = np.nonzero(cand)  # only candidate joints get a contribution
+        one = np.arange(n)[None, None, :] == pair_k[:, None, None]  # joint k alone as measured
+        q_one = np.where(one, q_m[pair_m], q_d[pair_m])  # (P, L, n)
+        qd_one = np.where(one, qd_m[pair_m], qd_d[pair_m])
         pos, vel = ee_trajectory(robot, q_one, qd_one, axes)
-        contrib = np.concatenate([pos, vel], axis=-1) - base  # (M, n, L, 2A)
+        contrib = np.zeros((len(cyc), n) + obs.shape[2:])  # (M, n, L, 2A)
+        contrib[pair_m, pair_k] = np.concatenate([pos, vel], axis=-1) - base[pair_m, 0]
         shifted = np.flatnonzero(delta[cyc, itv].any(axis=-1))
         if shifted.size:
             dpos, dvel = link_bases(robot, q_m[shifted], qd_m[shifted], axes)  # (K, L, n, A)
@@ -179,7 +188,6 @@ class ComponentReasoner:
             base = base.copy()
             base[shifted, 0] += shift
         scale = np.maximum(half[samples][..., : 2 * a], 1e-12)[:, None]
-        cand = candidates[cyc, itv]  # (M, n)
 
         def residual(member):  # member (M, K, n) -> worst and summed squared error (M, K)
             pred = base + np.einsum("mkn,mnle->mkle", member.astype(float), contrib)
@@ -223,7 +231,8 @@ class ComponentReasoner:
         rows = (cyc[:, None], index[itv])  # (M, L) samples of each faulty interval
         mask = valid[itv][..., None]  # (M, L, 1)
         qg, qdg = q[rows], qd[rows]
-        pos_model, vel_model = ee_trajectory(robot, qg, qdg, axes)
+        cols = axis_index(axes)
+        pos_model = np.asarray(robot.ee_position(qg))[..., cols]
         r = np.where(mask, ee_pos[rows] - pos_model, 0.0)  # (M, L, A)
         # a link outside l(1 +- k) moves the tool point by at least k * l: intervals whose
         # observed end-effector stays within half of that of the joint-sensor kinematics
@@ -239,7 +248,8 @@ class ComponentReasoner:
         # the end-effector is off the joint-sensor kinematics, not on the whole interval
         mask = mask[keep] & off[keep]
         r = np.where(mask, r[keep], 0.0)
-        rv = np.where(mask, ee_vel[rows] - vel_model[keep], 0.0)
+        vel_model = np.asarray(robot.ee_velocity(qg, qdg))[..., cols]
+        rv = np.where(mask, ee_vel[rows] - vel_model, 0.0)
         dpos, dvel = link_bases(robot, qg, qdg, axes)  # (M, L, n, A)
         d = np.where(mask[..., None], dpos, 0.0)
         dv = np.where(mask[..., None], dvel, 0.0)

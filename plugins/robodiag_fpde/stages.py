@@ -63,10 +63,13 @@ def healthy_residuals(
             "the healthy reference cycles; re-acquire the reference"
         )
     q, qd = bundle["plan_q"], bundle["plan_qd"]
-    bundle["plan_tau_ff"] = plan_feedforward(robot, q, qd, rec.sample_time)
+    bundle["plan_tau_ff"], bundle["gains_kp"], bundle["gains_kd"] = plan_feedforward(
+        robot, q, qd, rec.sample_time
+    )
     residual = control_residual(robot, data[..., :n], data[..., n:], q, qd,
                                 bundle["plan_tau_ff"], rec.sample_time,
-                                settings["residual_window"])
+                                settings["residual_window"],
+                                (bundle["gains_kp"], bundle["gains_kd"]))
     bundle["residual_threshold"] = residual_threshold(residual, settings["residual_margin"])
     return []
 
