@@ -5,9 +5,10 @@
 #   along each segment, com at mid-segment; tool point 0.08 m past joint 6;
 # - gear ratios 100/100/80/60/50/50, rotor inertias 4e-5/4e-5/1.5e-5/5e-6/5e-6/5e-6 kg m^2;
 # - joints 5 and 6 are driven by timing belts (motor -> link spring-damper, belt mode of joint 5
-#   about 65 Hz); joints 1-4 are rigid (harmonic drives), friction Coulomb + viscous;
+#   about 71 Hz at home, 41 Hz with belt_looseness_j5); joints 1-4 rigid (harmonic drives);
 # - encoders on the motor side (q_fb is the motor angle in link units), 6 motor currents scaled
 #   to link torque, one single-axis accelerometer (tool z), 6 ms sampling.
+#   joint friction Coulomb + viscous; servo PD on the motor angle + inverse-dynamics feedforward.
 defaults:
   - /task: delta_pick_place
   - /task@acquire.evaluation.task: delta_evaluation
