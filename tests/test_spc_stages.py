@@ -142,6 +142,7 @@ def test_segments_are_alarmed_on_their_own(mixed, baseline, tmp_path) -> None:
     first = [a for a in alarms if a["segment"] == 0 and a["source"] == "rule1"]
     assert all(a["threshold"] == pytest.approx(50 * 800 / 2411, abs=1e-3) for a in first)
     assert all(a["sample"] < 800 for a in first)
+    assert all(a["time_s"] == pytest.approx(a["sample"] * 0.006) for a in alarms)
 
 
 def test_two_components_chart_each(mixed, reference, tmp_path) -> None:

@@ -130,6 +130,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
               "any": (xbar_alarms + t2_alarms, [])}
     alarms, other_alarms = judged[settings.judge]
     alarms = sorted(alarms, key=lambda a: (a["cycle"], a["sample"]))
+    for alarm in alarms + other_alarms:
+        alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
     contributions = model.t2_spe.contributions(z, t2_beyond, spe_beyond)
 
     result = report.build(
