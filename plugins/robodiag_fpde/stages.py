@@ -171,7 +171,8 @@ def detect_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     found = _components(det)
     detected = bool(det["fault_detected"].any())
     lines = [
-        f"cycle {c}: faulty intervals {', '.join(map(str, ints)) or 'none'}"
+        f"cycle {c}: faulty intervals "
+        + (", ".join(f"{j} ({', '.join(det['faults'][c][j - 1])})" for j in ints) or "none")
         + (f"; action {det['reactions'][c]['action']}" if ints else "")
         for c, ints in enumerate(per_cycle)
     ]

@@ -112,6 +112,6 @@ def jacobian(
     n = robot.n_joints
     cols = axis_index(axes)
     eye = np.eye(n) * step
-    plus = np.asarray(robot.ee_position(q[..., None, :] + eye))[..., cols]
-    minus = np.asarray(robot.ee_position(q[..., None, :] - eye))[..., cols]
-    return np.swapaxes((plus - minus) / (2 * step), -1, -2)
+    both = np.concatenate([q[..., None, :] + eye, q[..., None, :] - eye], axis=-2)
+    pos = np.asarray(robot.ee_position(both))[..., cols]  # one FK call: (..., 2n, A)
+    return np.swapaxes((pos[..., :n, :] - pos[..., n:, :]) / (2 * step), -1, -2)
