@@ -252,3 +252,20 @@ def test_accelerometer_matches_mujocos_own_sensor(delta) -> None:
     err = np.abs(acc - acc_ref[:-1])
     assert err.max() < 0.01 * np.abs(acc_ref).max()
     assert np.abs(acc_ref[:, 2]).mean() > 5.0  # gravity along the tool z axis, plus motion
+
+
+def test_motor_current_channel_is_torque_over_gear_and_kt(delta) -> None:
+    sensors = {
+        "channels": [
+            {"kind": "tau_fb", "joints": [2, 5]},
+            {"kind": "current", "joints": [2, 5], "torque_constant": 0.4},
+        ]
+    }
+    rec = simulate_recording(delta, sensors, [], 1, seed=0, stream=0)
+    for j, gear in ((2, 100.0), (5, 50.0)):
+        np.testing.assert_allclose(
+            rec.channel(f"current_{j}"), rec.channel(f"tau_fb_{j}") / (gear * 0.4), rtol=1e-12
+        )
+    assert rec.channels[2].unit == "A"
+    with pytest.raises(ConfigError, match="torque_constant"):
+        simulate_recording(delta, {"channels": [{"kind": "current"}]}, [], 1, seed=0, stream=0)

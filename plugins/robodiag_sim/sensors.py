@@ -12,7 +12,8 @@ The `sensors` config lists channel groups::
 quantisation step, both in the channel's unit; ``sample_time`` (a multiple of the task's) holds
 each value until the next update. Sources: ``q_cmd``/``qd_cmd`` the planned motion, ``q_fb``/
 ``qd_fb`` the encoder on the motor side (``source: link`` for a link-side encoder), ``q_motor``
-the rotor angle, ``tau_fb`` the servo torque (link side), ``tau_cmd`` the feedforward torque,
+the rotor angle, ``tau_fb`` the servo torque (link side), ``current`` the motor current (servo
+torque / (gear ratio * ``torque_constant`` N·m/A)), ``tau_cmd`` the feedforward torque,
 ``acc`` the tool accelerometer (proper acceleration in the tool frame), ``ee_pos``/``ee_vel``
 the tool point in world coordinates (a camera or tracker).
 """
@@ -27,9 +28,20 @@ import numpy as np
 from robodiag.errors import ConfigError
 from robodiag.recording import CHANNEL_KINDS, ChannelSpec
 
-JOINT_KINDS = ("q_cmd", "qd_cmd", "q_fb", "qd_fb", "tau_fb", "tau_cmd", "q_motor")
+JOINT_KINDS = ("q_cmd", "qd_cmd", "q_fb", "qd_fb", "tau_fb", "tau_cmd", "q_motor", "current")
 AXES = {"x": 0, "y": 1, "z": 2}
-KEYS = {"kind", "joints", "noise", "resolution", "sample_time", "source", "axis", "axes", "name"}
+KEYS = {
+    "kind",
+    "joints",
+    "noise",
+    "resolution",
+    "sample_time",
+    "source",
+    "axis",
+    "axes",
+    "name",
+    "torque_constant",
+}
 
 
 def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[str, Any]]:
@@ -64,8 +76,23 @@ def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[
             for joint in joints:
                 idx = robot.check_joint(joint, f"{where}.joints")
                 spec = ChannelSpec(f"{kind}_{joint}", kind, int(joint), CHANNEL_KINDS[kind])
+                scale = 1.0
+                if kind == "current":
+                    kt = group.get("torque_constant")
+                    if isinstance(kt, bool) or not isinstance(kt, (int, float)) or kt <= 0:
+                        raise ConfigError(
+                            f"{where}: a current channel needs torque_constant > 0 (N·m/A, "
+                            f"motor side), got {kt!r}"
+                        )
+                    scale = 1.0 / (robot.chain.joints[idx].gear_ratio * kt)
                 out.append(
-                    {"spec": spec, "signal": _joint_signal(kind, source), "col": idx, **common}
+                    {
+                        "spec": spec,
+                        "signal": _joint_signal(kind, source),
+                        "col": idx,
+                        "scale": scale,
+                        **common,
+                    }
                 )
         elif kind == "acc":
             axis = str(group.get("axis", "z"))
@@ -99,6 +126,7 @@ def _joint_signal(kind: str, source: str) -> str:
         "q_motor": "q_motor",
         "tau_fb": "tau",
         "tau_cmd": "tau_ff",
+        "current": "tau",
     }[kind]
 
 
@@ -137,7 +165,7 @@ def measure(
         base = sources.get(ch["signal"])
         if base is None:
             base = getattr(signals, ch["signal"])
-        values = np.array(base[:, :, ch["col"]], dtype=float)
+        values = np.array(base[:, :, ch["col"]], dtype=float) * ch.get("scale", 1.0)
         if ch["noise"] > 0:
             values = values + ch["noise"] * stacked[:, k]
         if ch["resolution"] > 0:
