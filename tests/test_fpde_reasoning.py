@@ -177,3 +177,20 @@ def test_dynamic_isolation_does_not_blame_an_in_bounds_joint_when_a_link_explain
     out = reasoner.reason(filtered, f.index_, f.valid_, values, bounds["desired"], half,
                           consistency=z)
     assert out["link"][0, 16:, 1].all() and not out["joint"][0, 16:].any()
+
+
+def test_chunked_run_equals_one_block(bounds):
+    from robodiag_fpde.engine import PER_CYCLE, run_fpde_chunked
+
+    rec = recording([[], [JOINT1], [LINK2], [{"kind": "bias", "joint": 2, "t0": 1.5,
+                                               "size": 0.05}], []])
+    parts = [create("filter", "interval"), create("reasoner", "component_based"),
+             create("sensor_check", "plausibility")]
+    whole = run_fpde(rec, bounds, ARM, *parts)
+    chunked = run_fpde_chunked(rec, bounds, ARM, *parts, chunk=2)
+    for key in PER_CYCLE:
+        if isinstance(whole[key], list):
+            assert chunked[key] == whole[key]
+        else:
+            np.testing.assert_array_equal(chunked[key], whole[key])
+    assert chunked["faults"][2][18] == ["L2"]

@@ -256,6 +256,35 @@ def _consistency(rec, bounds, robot, q, qd, filtered, interval_filter, window, a
     return out
 
 
+#: Keys of a run_fpde result that hold one entry per cycle.
+PER_CYCLE = (
+    "ratio", "faulty", "ci", "cv", "deviation", "ee_faulty", "joint", "joint_explains", "link",
+    "link_estimate", "link_explains", "modelling", "sensor", "sensor_reasons", "faults",
+    "fault_detected", "values",
+)
+
+
+def run_fpde_chunked(
+    rec: Recording, *args: Any, chunk: int = 32, progress: Any = None, **kwargs: Any
+) -> dict[str, Any]:
+    """`run_fpde` over blocks of `chunk` cycles (bounded memory), results joined per cycle.
+
+    `progress`: optional ``progress(items, total, description)`` wrapper (StageContext).
+    """
+    starts = range(0, max(rec.n_cycles, 1), chunk)
+    if progress is not None and len(starts) > 1:
+        starts = progress(starts, len(starts), "FPDE cycles")
+    parts = [run_fpde(rec.select_cycles(slice(i, i + chunk)), *args, **kwargs) for i in starts]
+    out = dict(parts[0])
+    for key in PER_CYCLE:
+        if isinstance(out[key], list):
+            out[key] = [x for part in parts for x in part[key]]
+        else:
+            out[key] = np.concatenate([part[key] for part in parts], axis=0)
+    out["notes"] = list(dict.fromkeys(n for part in parts for n in part["notes"]))
+    return out
+
+
 def modelling_names(axes: tuple[str, ...]) -> list[str]:
     """Names of modelling errors per end-effector variable: Mx, My, Mxv, Myv."""
     return [f"M{x}" for x in axes] + [f"M{x}v" for x in axes]

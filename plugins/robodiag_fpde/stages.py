@@ -10,7 +10,7 @@ from robodiag.context import StageContext
 from robodiag.errors import DataError
 from robodiag.recording import Recording
 from robodiag.registry import stage
-from robodiag_fpde.engine import run_fpde
+from robodiag_fpde.engine import run_fpde_chunked
 from robodiag_fpde.evaluation import score
 from robodiag_fpde.settings import build, fpde_settings
 
@@ -127,8 +127,14 @@ def bounds_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "summary": {"bounds": gen.registered_name}}
 
 
-def detect_recording(rec: Recording, bounds: dict[str, Any], cfg: Any) -> dict[str, Any]:
-    """Run the configured FPDE on a Recording; the detection bundle plus per-cycle reactions."""
+def detect_recording(
+    rec: Recording, bounds: dict[str, Any], cfg: Any, ctx: StageContext | None = None,
+    keep_values: bool = True,
+) -> dict[str, Any]:
+    """Run the configured FPDE on a Recording; the detection bundle plus per-cycle reactions.
+
+    `keep_values`: keep the judged values (C, S, V) for the report's figures.
+    """
     settings = fpde_settings(cfg)
     robot = _robot(cfg)
     filt = build("filter", cfg.get("filter"), "filter")
@@ -140,9 +146,13 @@ def detect_recording(rec: Recording, bounds: dict[str, Any], cfg: Any) -> dict[s
             f"fpde_bounds were built for axes {list(bounds['axes'])}, fpde.axes is "
             f"{settings['axes']}; rebuild the bounds (force=true) or set fpde.axes"
         )
-    det = run_fpde(rec, bounds, robot, filt, reasoner, sensor, settings["ee_source"],
-                   settings["gripper_windows"], settings["isolation"],
-                   settings["residual_window"])
+    det = run_fpde_chunked(
+        rec, bounds, robot, filt, reasoner, sensor, settings["ee_source"],
+        settings["gripper_windows"], settings["isolation"], settings["residual_window"],
+        progress=ctx.progress if ctx is not None else None,
+    )
+    if not keep_values:
+        det.pop("values")
     det["reactions"] = [policy.decide(cyc) for cyc in det["faults"]]
     return det
 
@@ -161,7 +171,7 @@ def _components(det: dict[str, Any]) -> list[str]:
 def detect_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Sensor check, interval filter and component-based reasoning on the recordings."""
     bounds = inputs["fpde_bounds"]
-    det = detect_recording(inputs["recordings"], bounds, cfg)
+    det = detect_recording(inputs["recordings"], bounds, cfg, ctx)
     for note in det["notes"]:
         ctx.log(note)
     det.update(t=np.asarray(bounds["t"]), lower=np.asarray(bounds["lower"]),
@@ -250,7 +260,7 @@ def evaluate_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     rec = inputs["scenarios"]
     if rec.n_cycles < 1:
         raise DataError("the scenarios recording has no cycle")
-    det = detect_recording(rec, inputs["fpde_bounds"], cfg)
+    det = detect_recording(rec, inputs["fpde_bounds"], cfg, ctx, keep_values=False)
     result = score(det["faults"], rec.truth, rec.truth_components, det["edges"],
                    rec.labels.get("fault"))
     keys = ("detection_precision", "detection_recall", "isolation_accuracy",
