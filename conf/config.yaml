@@ -23,6 +23,11 @@ defaults:
   - health: default
   - _self_
 
+# when health evaluation is due (pipeline follow_ups): the robot's operating-hours counter
+schedule:
+  work_hours: 0.0
+  health_every_work_hours: 500.0
+
 force: false          # recompute stage results even when a finished run has the same fingerprint
 fail_on_fault: false  # exit code 3 when a judging stage detects a fault
 quiet: false

@@ -8,3 +8,9 @@ stages:
   acquire_evaluation: sim.acquire_evaluation
   health_baseline: health.baseline
   health: health.evaluate
+# After detection (paper 001 Fig. 1): an alarm leads to diagnosis; otherwise health evaluation
+# runs once schedule.work_hours reaches schedule.health_every_work_hours (or on +stage=health).
+follow_ups:
+  detect:
+    - {when: fault_detected, run: diagnose}
+    - {when: schedule.health_due, run: health}

@@ -84,8 +84,12 @@ class Runner:
         pipeline = cfg.pipeline
         self.pipeline_name = str(pipeline.name)
         self.target = str(cfg.stage)
-        stages = stage_map(pipeline.get("stages") or {}, self.pipeline_name)
-        self.order: list[PlannedStage] = plan(stages, self.target, self.pipeline_name)
+        self.stages = stage_map(pipeline.get("stages") or {}, self.pipeline_name)
+        self.order: list[PlannedStage] = plan(self.stages, self.target, self.pipeline_name)
+        for rules in (pipeline.get("follow_ups") or {}).values():
+            for rule in rules:  # a follow-up that cannot be planned fails before anything runs
+                if rule.get("run") in self.stages:
+                    plan(self.stages, str(rule.get("run")), self.pipeline_name)
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
 
@@ -130,6 +134,8 @@ class Runner:
         fingerprints: dict[str, str] = {}
         try:
             for ps in self.order:
+                self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary)
+            for ps in self._follow_ups(summary):
                 self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary)
         except BaseException as exc:
             tracker.end(parent, "FAILED")
@@ -250,6 +256,32 @@ class Runner:
         if outputs.get("text") and not self.quiet:
             print(str(outputs["text"]))
         return outputs, stage_summary
+
+    def _condition(self, name: str, summary: dict[str, Any]) -> bool:
+        if name in summary:
+            return bool(summary[name])
+        value = OmegaConf.select(self.cfg, name, default=None)
+        return bool(value)
+
+    def _follow_ups(self, summary: dict[str, Any]) -> list[PlannedStage]:
+        """Stages a pipeline runs after the target when a condition holds (first match)."""
+        rules = (self.cfg.pipeline.get("follow_ups") or {}).get(self.target) or []
+        for rule in rules:
+            when, then = str(rule.get("when", "")), str(rule.get("run", ""))
+            if not self._condition(when, summary):
+                continue
+            summary["follow_up"] = {"when": when, "run": then}
+            if then not in self.stages:
+                summary["follow_up"]["status"] = "not in pipeline"
+                self._say(f"{when}: next step is '{then}', which pipeline "
+                          f"'{self.pipeline_name}' has no stage for yet; reported only")
+                return []
+            done = {ps.name for ps in self.order}
+            self._say(f"{when}: running follow-up stage '{then}'")
+            summary["follow_up"]["status"] = "run"
+            return [ps for ps in plan(self.stages, then, self.pipeline_name)
+                    if ps.name not in done]
+        return []
 
     # ----------------------------------------------------------------- output
     def _say(self, message: str) -> None:

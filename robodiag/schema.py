@@ -43,6 +43,15 @@ class PipelineSchema:
     name: str = MISSING
     description: str = ""
     stages: dict[str, str] = field(default_factory=dict)
+    # after stage X: [{when: <summary key or config path>, run: <stage>}, ...]; first true wins
+    follow_ups: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class ScheduleSchema:
+    work_hours: float = 0.0  # operating hours since the last health evaluation
+    health_every_work_hours: float = 500.0
+    health_due: Any = "${robodiag.at_least:${.work_hours},${.health_every_work_hours}}"
 
 
 @dataclass
@@ -61,6 +70,7 @@ class RobodiagSchema:
     pipeline: PipelineSchema = field(default_factory=PipelineSchema)
     tracking: TrackingSchema = field(default_factory=TrackingSchema)
     compare: CompareSchema = field(default_factory=CompareSchema)
+    schedule: ScheduleSchema = field(default_factory=ScheduleSchema)
     force: bool = False
     fail_on_fault: bool = False
     quiet: bool = False
@@ -94,6 +104,8 @@ def register_configs() -> None:
     """Store the schemas and every shipped pipeline (group `pipeline`) in the ConfigStore."""
     from hydra.core.config_store import ConfigStore
 
+    if not OmegaConf.has_resolver("robodiag.at_least"):
+        OmegaConf.register_new_resolver("robodiag.at_least", lambda a, b: float(a) >= float(b))
     cs = ConfigStore.instance()
     cs.store(name="robodiag_schema", node=RobodiagSchema)
     cs.store(group="tracking", name="tracking_schema", node=TrackingSchema)

@@ -6,10 +6,10 @@
 # increasing friction (0.08) alarm.
 alarm_level: 0.5
 
-# When health runs (paper 001 Fig. 1): after a detection alarm the spc pipeline goes to diagnosis;
-# otherwise health evaluation is due once this much work (robot operating hours) has passed since
-# the last evaluation, or when the user asks for it (+stage=health).
-due_after_work_hours: 500.0
+# When health runs (paper 001 Fig. 1) is the pipeline's follow-up rule (pipelines/spc.yaml) on
+# the root `schedule` group: after a detection alarm the spc pipeline goes to diagnosis;
+# otherwise health evaluation runs once schedule.work_hours reaches
+# schedule.health_every_work_hours, or when the user asks for it (+stage=health).
 
 # The paper's minimum numbers of evaluation operations: >= 30 original ones at start of life
 # (the baseline) and >= 10 current ones, averaged.

@@ -10,7 +10,6 @@ from robodiag.errors import ConfigError
 
 DEFAULTS: dict[str, Any] = {
     "alarm_level": 0.5,
-    "due_after_work_hours": 500.0,
     "min_original": 30,
     "min_current": 10,
     "index": {"name": "overlap"},
@@ -24,7 +23,6 @@ class HealthSettings:
     """Validated ``health`` settings (see conf/health/default.yaml)."""
 
     alarm_level: float
-    due_after_work_hours: float
     min_original: int
     min_current: int
     index: dict
@@ -67,7 +65,6 @@ def health_settings(cfg: Any) -> HealthSettings:
         raise ConfigError(f"health.plots must be true or false, got {values['plots']!r}")
     return HealthSettings(
         alarm_level=_number(values, "alarm_level", 0.0, 1.0),
-        due_after_work_hours=_number(values, "due_after_work_hours", 0.0, None),
         min_original=_integer(values, "min_original", 2),
         min_current=_integer(values, "min_current", 1),
         index=dict(values["index"]),
