@@ -59,8 +59,9 @@ def scenario_faults(rng: np.random.Generator) -> tuple[str, list[dict]]:
         kind = str(rng.choice(["encoder_bias", "encoder_drift", "encoder_stuck", "encoder_noise"]))
         severity = {"encoder_bias": rng.uniform(2, 5), "encoder_drift": rng.uniform(2, 5),
                     "encoder_stuck": 1.0, "encoder_noise": rng.uniform(1, 3)}[kind]
+        start = 0.0 if kind == "encoder_bias" and rng.random() < 0.4 else onset()  # power-up
         return {"name": kind, "joint": int(rng.integers(1, 4)), "severity": float(severity),
-                "onset": onset()}
+                "onset": start}
 
     draw = rng.random()
     if draw < 0.2:

@@ -194,3 +194,15 @@ def test_chunked_run_equals_one_block(bounds):
         else:
             np.testing.assert_array_equal(chunked[key], whole[key])
     assert chunked["faults"][2][18] == ["L2"]
+
+
+def test_power_up_encoder_bias_is_found_by_the_camera_not_blamed_on_the_joint(bounds):
+    from robodiag_fpde.sensors import REASONS
+
+    bias = {"kind": "bias", "joint": 2, "t0": 0.0, "size": 0.06}  # no jump to see: from t = 0
+    det = diagnose(recording([[bias], [LINK2]]), bounds)
+    named = components(det, 0)
+    assert named == ["S:q_fb_2"] and len(faulty(det, 0)) >= 15
+    assert det["sensor_reasons"][0, det["channels"].index("q_fb_2")] & (
+        1 << REASONS.index("camera"))
+    assert components(det, 1) == ["L2"]  # a link that changed length is not an encoder offset

@@ -149,6 +149,7 @@ def run_fpde(
     # (a link fault), so end-effector channels get the NaN, range and stuck checks alone
     pairs = [(k0 + i, k0 + n + i) for i in range(n)]
     sensor_check.fit(dt)
+    interval_filter.fit(rec.n_samples)
     flags, reasons = sensor_check.check(data, kinds, desired, scale, pairs)
 
     ignore = np.zeros_like(flags)
@@ -170,13 +171,14 @@ def run_fpde(
             fk = np.concatenate(ee_trajectory(robot, q[cyc], qd[cyc], axes), axis=2)
             clean[cyc, :, : 2 * a] = np.where(bad_ee[cyc], fk, clean[cyc, :, : 2 * a])
         ee_pos, ee_vel = clean[:, :, :a], clean[:, :, a : 2 * a]
+        _camera_vs_encoders(robot, clean, flags, reasons, k0, n, axes, interval_filter,
+                            reasoner.link_tolerance)
         values, ign = clean, ignore
     else:
         ee_pos, ee_vel = ee_trajectory(robot, q, qd, axes)
         values = np.concatenate([ee_pos, ee_vel, q, qd], axis=2)
         ign = np.concatenate([np.zeros_like(ignore[:, :, : 2 * a]), ignore], axis=2)
 
-    interval_filter.fit(rec.n_samples)
     lower, upper = np.asarray(bounds["lower"]), np.asarray(bounds["upper"])
     filtered = interval_filter.apply(values, lower, upper, ign)
     n_int = interval_filter.n_intervals
@@ -221,6 +223,27 @@ def run_fpde(
         "notes": notes,
         "values": values,
     }
+
+
+def _camera_vs_encoders(robot, clean, flags, reasons, k0, n, axes, interval_filter,
+                        link_tolerance):
+    """Flag and correct, in place, encoders the end-effector observation contradicts (the
+    corrected encoder stays judged)."""
+    from robodiag_fpde.redundancy import encoder_offsets
+    from robodiag_fpde.sensors import REASONS
+
+    a = len(axes)
+    lengths = np.asarray(robot.link_lengths, dtype=float)
+    index, valid = interval_filter.index_, interval_filter.valid_
+    gate = 0.5 * link_tolerance * lengths[lengths > 0].min()
+    q, qd = clean[:, :, k0 : k0 + n], clean[:, :, k0 + n : k0 + 2 * n]
+    suspect, offset = encoder_offsets(robot, q, qd, clean[:, :, :a], axes, index, valid, gate)
+    bit = 1 << REASONS.index("camera")
+    for c, j, i in np.argwhere(suspect):
+        samples = index[j][valid[j]]
+        flags[c, samples, k0 + i] = True
+        reasons[c, k0 + i] |= bit
+        clean[c, samples, k0 + i] += offset[c, j, i]
 
 
 def _consistency(rec, bounds, robot, q, qd, filtered, interval_filter, window, a, notes):

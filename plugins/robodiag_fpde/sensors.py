@@ -8,7 +8,7 @@ from robodiag.errors import ConfigError
 from robodiag.registry import component
 
 #: Reason bits of a sensor fault, in bit order.
-REASONS = ("nan", "range", "stuck", "inconsistent")
+REASONS = ("nan", "range", "stuck", "inconsistent", "camera")
 DEFAULT_RANGES = {
     "q_fb": [-6.3, 6.3],
     "qd_fb": [-20.0, 20.0],

@@ -84,25 +84,24 @@ def ee_trajectory(
 
 
 def link_bases(
-    robot: Kinematics, q: np.ndarray, qd: np.ndarray, axes: tuple[str, ...]
-) -> tuple[np.ndarray, np.ndarray]:
+    robot: Kinematics, q: np.ndarray, qd: np.ndarray, axes: tuple[str, ...],
+    velocity: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
     """End-effector position/velocity per metre of each link: shapes (..., n, axes).
 
     The tool point of a serial chain whose link offsets are scaled to `lengths` is affine in
     the lengths, so column i is FK with link i of unit length and the others of zero length,
-    minus FK with all links of zero length.
+    minus FK with all links of zero length. `velocity=False`: positions only (None).
     """
     n = robot.n_joints
-    zero = np.zeros(n)
-    p0, v0 = ee_trajectory(robot, q, qd, axes, lengths=zero)
-    pos, vel = [], []
-    for i in range(n):
-        unit = zero.copy()
-        unit[i] = 1.0
-        p, v = ee_trajectory(robot, q, qd, axes, lengths=unit)
-        pos.append(p - p0)
-        vel.append(v - v0)
-    return np.stack(pos, axis=-2), np.stack(vel, axis=-2)
+    cols = axis_index(axes)
+    units = np.vstack([np.zeros(n), np.eye(n)])  # all zero, then each link alone
+    pos = [np.asarray(robot.ee_position(q, lengths=u))[..., cols] for u in units]
+    dpos = np.stack([p - pos[0] for p in pos[1:]], axis=-2)
+    if not velocity:
+        return dpos, None
+    vel = [np.asarray(robot.ee_velocity(q, qd, lengths=u))[..., cols] for u in units]
+    return dpos, np.stack([v - vel[0] for v in vel[1:]], axis=-2)
 
 
 def jacobian(
