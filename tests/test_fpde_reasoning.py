@@ -206,3 +206,11 @@ def test_power_up_encoder_bias_is_found_by_the_camera_not_blamed_on_the_joint(bo
     assert det["sensor_reasons"][0, det["channels"].index("q_fb_2")] & (
         1 << REASONS.index("camera"))
     assert components(det, 1) == ["L2"]  # a link that changed length is not an encoder offset
+
+
+def test_bounds_of_another_robot_are_rejected(bounds):
+    other = dict(bounds, robot="delta_drv90l")
+    with pytest.raises(DataError, match="built for robot 'delta_drv90l', the robot is 'planar3r'"):
+        diagnose(recording([[]]), other)
+    det = diagnose(recording([[LINK2]]), bounds, ee_source="model")
+    assert det["notes"][0].startswith("fpde.ee_source=model") and "L2" not in components(det)

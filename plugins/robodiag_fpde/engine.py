@@ -120,6 +120,12 @@ def run_fpde(
     check_recording(rec, bounds)
     axes = tuple(bounds["axes"])
     n = int(len(bounds["link_lengths"]))
+    name = getattr(robot, "name", None)
+    if bounds.get("robot") not in (None, name):
+        raise DataError(
+            f"fpde_bounds were built for robot '{bounds['robot']}', the robot is '{name}'; "
+            "rebuild the bounds for this robot"
+        )
     if robot.n_joints != n:
         raise DataError(f"fpde_bounds are for {n} joints, the robot model has {robot.n_joints}")
     variables = list(bounds["variables"])
@@ -133,9 +139,11 @@ def run_fpde(
         _require(rec, ee_ch, "the end-effector observation (fpde.ee_source=measured)")
     measured = ee_source != "model" and all(rec.has(c) for c in ee_ch)
     if not measured:
+        why = ("fpde.ee_source=model" if ee_source == "model" else
+               "no end-effector observation channels (" + ", ".join(ee_ch) + ")")
         notes.append(
-            "no end-effector observation channels (" + ", ".join(ee_ch) + "): end-effector "
-            "from joint sensors and nominal kinematics; link (translational) reasoning skipped"
+            f"{why}: end-effector from joint sensors and nominal kinematics; link "
+            "(translational) reasoning skipped"
         )
     first = 0 if measured else 2 * a
     channels = (ee_ch if measured else []) + joint_ch
