@@ -53,6 +53,8 @@ class StageDef:
             hashed into the fingerprint.
         cache: reuse a finished result with the same fingerprint (``force=true`` recomputes).
         judges: the stage judges a robot (its summary has ``fault_detected``).
+        check: optional ``check(cfg)`` that raises ConfigError for bad settings; the runner
+            calls it for every planned stage before any stage runs.
     """
 
     name: str
@@ -63,6 +65,7 @@ class StageDef:
     cache: bool = True
     judges: bool = False
     doc: str = ""
+    check: Callable[[Any], None] | None = None
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,7 @@ def stage(
     config: tuple[str, ...] = (),
     cache: bool = True,
     judges: bool = False,
+    check: Callable[[Any], None] | None = None,
 ) -> Callable[[Callable[..., dict]], StageDef]:
     """Function decorator: register a stage plugin (see StageDef)."""
 
@@ -121,6 +125,7 @@ def stage(
             cache=cache,
             judges=judges,
             doc=(inspect.getdoc(fn) or "").split("\n")[0],
+            check=check,
         )
         _register("stage", name, definition)
         return definition

@@ -90,6 +90,9 @@ class Runner:
             for rule in rules:  # a follow-up that cannot be planned fails before anything runs
                 if rule.get("run") in self.stages:
                     plan(self.stages, str(rule.get("run")), self.pipeline_name)
+        for ps in self.order:  # settings a stage can judge alone are judged before any runs
+            if ps.definition.check is not None:
+                ps.definition.check(_stage_config(cfg, ps.definition.config))
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
 

@@ -76,6 +76,24 @@ def allowed_keys_hint(full_key: str) -> str:
     return "allowed: " + ", ".join(f.name for f in fields(schema))
 
 
+def check_group_schemas(cfg: DictConfig) -> None:
+    """Merge each plugin-owned group onto its dataclass schema: a typo or wrong type is named."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    from robodiag.robot.schema import SCHEMAS
+
+    for group, schema in SCHEMAS.items():
+        node = cfg.get(group)
+        if not isinstance(node, DictConfig):
+            continue
+        try:
+            OmegaConf.merge(OmegaConf.structured(schema), node)
+        except OmegaConfBaseException as exc:
+            key = f"{group}.{exc.full_key}" if getattr(exc, "full_key", None) else group
+            reason = str(exc).splitlines()[0]
+            raise ConfigError(f"bad config at '{key}': {reason}") from None
+
+
 def check_config(cfg: DictConfig) -> None:
     """Validate a composed config: robot and stage chosen, no forbidden keys, components known."""
     from dataclasses import fields
@@ -104,6 +122,7 @@ def check_config(cfg: DictConfig) -> None:
             f"pipeline '{cfg.pipeline.name}' has no stage '{stage}'; its stages: "
             f"{', '.join(stages) or 'none'} (choose another stage or pipeline=...)"
         )
+    check_group_schemas(cfg)
     for group, kind in COMPONENT_GROUPS.items():
         node = cfg.get(group)
         if node is None:

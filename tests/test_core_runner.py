@@ -28,7 +28,7 @@ def mlflow_client(store: Path):
 
 def test_ancestors_run_once_in_order(tracking_args, run_dir_args, tmp_path):
     calls.clear()
-    summary = run("+stage=detect", "force=true", "acquire.n=7", tracking=tracking_args,
+    summary = run("+stage=detect", "force=true", "ext.toy.n=7", tracking=tracking_args,
                   run_dir=run_dir_args)
     assert list(summary["stages"]) == ["acquire", "baseline", "detect"]
     assert calls == {"make": 1, "double": 1, "judge": 1}
@@ -42,28 +42,28 @@ def test_ancestors_run_once_in_order(tracking_args, run_dir_args, tmp_path):
 
 def test_reuse_and_force(tracking_args, run_dir_args, store_dir):
     calls.clear()
-    first = run("+stage=baseline", "acquire.n=11", tracking=tracking_args, run_dir=run_dir_args)
+    first = run("+stage=baseline", "ext.toy.n=11", tracking=tracking_args, run_dir=run_dir_args)
     computed = dict(calls)
-    second = run("+stage=baseline", "acquire.n=11", tracking=tracking_args, run_dir=run_dir_args)
+    second = run("+stage=baseline", "ext.toy.n=11", tracking=tracking_args, run_dir=run_dir_args)
     assert dict(calls) == computed, "a reused result must not be recomputed"
     assert second["stages"]["baseline"]["reused"] is True
     assert second["stages"]["baseline"]["reused_from"] == first["run_ids"]["baseline"]
     assert second["stages"]["baseline"]["fingerprint"] == first["stages"]["baseline"]["fingerprint"]
-    run("+stage=baseline", "acquire.n=11", "force=true", tracking=tracking_args,
+    run("+stage=baseline", "ext.toy.n=11", "force=true", tracking=tracking_args,
         run_dir=run_dir_args)
     assert calls["double"] == computed["double"] + 1 and calls["make"] == computed["make"] + 1
     # another config value is another fingerprint: computed again
-    third = run("+stage=baseline", "acquire.n=12", tracking=tracking_args, run_dir=run_dir_args)
+    third = run("+stage=baseline", "ext.toy.n=12", tracking=tracking_args, run_dir=run_dir_args)
     assert third["stages"]["baseline"]["reused"] is False
     # a reused stage downstream of a changed one is recomputed (input fingerprints)
-    fourth = run("+stage=baseline", "acquire.n=11", "seed=3", tracking=tracking_args,
+    fourth = run("+stage=baseline", "ext.toy.n=11", "seed=3", tracking=tracking_args,
                  run_dir=run_dir_args)
     assert fourth["stages"]["acquire"]["reused"] is True
     assert fourth["stages"]["baseline"]["reused"] is False
 
 
 def test_parent_nested_runs_and_tags(tracking_args, run_dir_args, store_dir):
-    summary = run("+stage=detect", "acquire.n=5", "force=true", tracking=tracking_args,
+    summary = run("+stage=detect", "ext.toy.n=5", "force=true", tracking=tracking_args,
                   run_dir=run_dir_args)
     client = mlflow_client(store_dir)
     parent = client.get_run(summary["run_ids"]["parent"])
@@ -71,7 +71,7 @@ def test_parent_nested_runs_and_tags(tracking_args, run_dir_args, store_dir):
     assert parent.data.tags["robot"] == "toy" and parent.data.tags["pipeline"] == "toy"
     assert parent.data.tags["component.rules"] == "toy_rules"
     assert "code_version" in parent.data.tags
-    assert parent.data.params["acquire.n"] == "5"
+    assert parent.data.params["ext.toy.n"] == "5"
     for name in ("acquire", "baseline", "detect"):
         child = client.get_run(summary["run_ids"][name])
         assert child.data.tags["mlflow.parentRunId"] == parent.info.run_id
@@ -87,7 +87,7 @@ def test_failing_stage_marks_runs_failed_and_leaves_nothing_trusted(
     tracking_args, run_dir_args, store_dir, tmp_path
 ):
     with pytest.raises(StageFailed, match="toy failure"):
-        run("+stage=train", "acquire.n=3", "force=true", tracking=tracking_args,
+        run("+stage=train", "ext.toy.n=3", "force=true", tracking=tracking_args,
             run_dir=run_dir_args)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["status"] == "failed"
@@ -104,16 +104,16 @@ def test_failing_stage_marks_runs_failed_and_leaves_nothing_trusted(
 
 
 def test_bad_data_in_stage_is_bad_input(tracking_args, run_dir_args):
-    with pytest.raises(DataError, match="acquire.n must be >= 0"):
-        run("+stage=acquire", "acquire.n=-1", tracking=tracking_args, run_dir=run_dir_args)
+    with pytest.raises(DataError, match="ext.toy.n must be >= 0"):
+        run("+stage=acquire", "ext.toy.n=-1", tracking=tracking_args, run_dir=run_dir_args)
 
 
 def test_fail_on_fault(tracking_args, run_dir_args):
-    summary = run("+stage=detect", "acquire.limit=1.0", tracking=tracking_args,
+    summary = run("+stage=detect", "ext.toy.limit=1.0", tracking=tracking_args,
                   run_dir=run_dir_args)
     assert summary["fault_detected"] is True
     with pytest.raises(FaultDetected):
-        run("+stage=detect", "acquire.limit=1.0", "fail_on_fault=true", tracking=tracking_args,
+        run("+stage=detect", "ext.toy.limit=1.0", "fail_on_fault=true", tracking=tracking_args,
             run_dir=run_dir_args)
 
 
@@ -158,3 +158,25 @@ def test_registry_create_checks_params():
         registry.create("rules", "toy_rules", z="x")
     with pytest.raises(ConfigError, match="unknown plugin kind"):
         registry.create("nokind", "x")
+
+
+def test_follow_ups_run_on_their_condition(run_dir_args):
+    base = ["--config-dir", CONF, "+robot=toy", "+stage=detect", "tracking=none", *run_dir_args]
+    calls.clear()
+    quiet = robodiag.run(base)
+    assert "follow_up" not in quiet and calls["after"] == 0
+    due = robodiag.run([*base, "schedule.work_hours=600"])
+    assert due["follow_up"] == {"when": "schedule.health_due", "run": "report", "status": "run"}
+    assert due["after_ran"] is True and calls["after"] == 1
+    assert list(due["stages"]) == ["acquire", "baseline", "detect", "report"]
+    alarm = robodiag.run([*base, "schedule.work_hours=600", "ext.toy.limit=1.0"])
+    assert alarm["follow_up"]["run"] == "diagnose"
+    assert alarm["follow_up"]["status"] == "not in pipeline" and calls["after"] == 1
+
+
+def test_stage_checks_run_before_anything(run_dir_args):
+    calls.clear()
+    with pytest.raises(ConfigError, match="ext.toy.limit must be >= 0"):
+        robodiag.run(["--config-dir", CONF, "+robot=toy", "+stage=report", "tracking=none",
+                      "ext.toy.limit=-1", *run_dir_args])
+    assert not calls

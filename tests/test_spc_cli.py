@@ -26,8 +26,9 @@ defaults:
   - _self_
 robot:
   name: delta_drv90l
-acquire:
-  defect: none
+ext:
+  spc_test:
+    defect: none
 """
 PIPELINE_YAML = """name: spc_defects
 stages:
@@ -38,11 +39,11 @@ stages:
 
 
 @stage("spc_test.acquire_defect", makes={"reference": "recording", "recordings": "recording"},
-       config=("acquire",))
+       config=("ext",))
 def acquire_defect(inputs: dict, cfg, ctx) -> dict:
     """Test only: normal reference and two recorded cycles with the configured defect."""
     ref = make_recording(4, seed=1)
-    defect = cfg.acquire.defect
+    defect = cfg.ext.spc_test.defect
     if defect == "other_length":
         rec = make_recording(2, seed=2, n_samples=2000)
     elif defect == "other_channels":
@@ -82,7 +83,7 @@ def conf_dir(tmp_path: Path) -> str:
 def test_bad_recordings_fail_with_one_clear_line(conf_dir, tracking_args, run_dir_args, store_dir,
                                                  tmp_path, defect, message) -> None:
     args = ["--config-dir", conf_dir, "+robot=spc_defects", "+stage=detect", "force=true",
-            f"acquire.defect={defect}", *tracking_args, *run_dir_args]
+            f"ext.spc_test.defect={defect}", *tracking_args, *run_dir_args]
     with pytest.raises(DataError, match=message) as err:
         robodiag.run(args)
     assert "\n" not in str(err.value) and err.value.exit_code == 2

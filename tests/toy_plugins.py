@@ -22,13 +22,13 @@ class ToyRules:
         self.label = label
 
 
-@stage("toy.make", makes={"numbers": "numbers"}, config=("acquire",))
+@stage("toy.make", makes={"numbers": "numbers"}, config=("ext",))
 def make(inputs, cfg, ctx):
     """Makes n numbers."""
     calls["make"] += 1
-    n = int(cfg.acquire.n)
+    n = int(cfg.ext.toy.n)
     if n < 0:
-        raise DataError(f"acquire.n must be >= 0, got {n}")
+        raise DataError(f"ext.toy.n must be >= 0, got {n}")
     return {"numbers": {"values": np.arange(n, dtype=float), "n": n},
             "metrics": {"n": float(n)}}
 
@@ -43,14 +43,29 @@ def double(inputs, cfg, ctx):
             "files": {"doubled.txt": " ".join(map(str, values))}}
 
 
-@stage("toy.judge", needs={"doubled": "numbers"}, config=("acquire",), judges=True,
+@stage("toy.judge", needs={"doubled": "numbers"}, config=("ext",), judges=True,
        cache=False)
 def judge(inputs, cfg, ctx):
-    """Faulty when the sum exceeds acquire.limit."""
+    """Faulty when the sum exceeds ext.toy.limit."""
     calls["judge"] += 1
     total = float(inputs["doubled"]["values"].sum())
-    return {"summary": {"fault_detected": total > cfg.acquire.limit, "total": total},
+    return {"summary": {"fault_detected": total > cfg.ext.toy.limit, "total": total},
             "text": f"total {total}"}
+
+
+def _check_limit(cfg):
+    if cfg.ext.toy.limit < 0:
+        from robodiag.errors import ConfigError
+
+        raise ConfigError(f"ext.toy.limit must be >= 0, got {cfg.ext.toy.limit}")
+
+
+@stage("toy.after", needs={"doubled": "numbers"}, config=("ext",), cache=False,
+       check=_check_limit)
+def after(inputs, cfg, ctx):
+    """A follow-up stage."""
+    calls["after"] += 1
+    return {"summary": {"after_ran": True}}
 
 
 @stage("toy.fail", needs={"numbers": "numbers"}, makes={"broken": "numbers"})

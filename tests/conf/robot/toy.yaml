@@ -5,6 +5,7 @@ defaults:
   - _self_
 robot:
   name: toy
-acquire:
-  n: 4
-  limit: 100.0
+ext:
+  toy:
+    n: 4
+    limit: 100.0
