@@ -138,7 +138,10 @@ class ComponentReasoner:
              np.repeat(joint_vel[:, :, None, :], a, axis=2)],
             axis=2,
         )
-        joint_explains = by_kind & sensitive & ee_var[..., None] & joint[:, :, None, :]
+        # a joint named by its dynamics while within its own bounds explains by sensitivity
+        in_bounds = ~(joint_pos | joint_vel)[:, :, None, :]
+        joint_explains = (by_kind | in_bounds) & sensitive & ee_var[..., None]
+        joint_explains &= joint[:, :, None, :]
 
         explained = joint_explains.any(axis=-1) | link_explains.any(axis=-1)
         return {
