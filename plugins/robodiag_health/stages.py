@@ -32,11 +32,17 @@ def _enough(rec: Recording, name: str, needed: int, key: str) -> None:
         )
 
 
+def _check_settings(cfg: Any) -> None:
+    """The health settings, judged before any stage runs."""
+    health_settings(cfg.get("health"))
+
+
 @stage(
     "health.baseline",
     needs={"eval_original": "recording"},
     makes={"health_baseline": "health_baseline"},
     config=("robot", "health"),
+    check=_check_settings,
 )
 def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Per-sample mean and sigma of joint angle error and torque of the original operations."""
@@ -113,6 +119,7 @@ def rhi_level(fuzzy: Any, rhi: float) -> str:
     makes={"health_result": "health_result"},
     config=("robot", "fuzzy", "health"),
     judges=True,
+    check=_check_settings,
 )
 def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """JAEI/JTI per joint, RAEI, RTI and the fuzzy robot health index RHI of the current robot."""

@@ -84,12 +84,18 @@ def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     }
 
 
+def _check_detect(cfg: Any) -> None:
+    """Settings spc.detect can judge before anything runs."""
+    parse_settings(cfg.get("spc"))
+
+
 @stage(
     "spc.detect",
     needs={"recordings": "recording", "spc_baseline": "spc_baseline"},
     makes={"spc_detection": "spc_detection"},
     config=("robot", "preprocess", "projection", "chart", "rules", "spc"),
     judges=True,
+    check=_check_detect,
 )
 def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Xbar-R chart values, Nelson-rule counts, T²/SPE and alarms per cycle (and sub-task)."""
