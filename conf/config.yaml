@@ -12,6 +12,7 @@ defaults:
   - filter: interval
   - fpde: default
   - reaction: default
+  - scenarios: default
   # SPC detection (pipeline spc)
   - preprocess: spc_channels
   - projection: pca

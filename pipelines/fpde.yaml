@@ -6,3 +6,5 @@ stages:
   baseline: fpde.bounds
   detect: fpde.detect
   report: fpde.report
+  scenarios: sim.scenarios
+  evaluate: fpde.evaluate
