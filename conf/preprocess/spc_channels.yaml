@@ -4,3 +4,4 @@ name: spc_channels
 joints: null            # null: every joint with a q_cmd_<i> channel
 velocity: from_angles   # qd_err = d(q_cmd - q_fb)/dt; `channels`: qd_cmd - qd_fb
 acc: true               # include the accelerometer channels (kind acc)
+vibration: null         # beyond the paper: {band_hz: [lo, hi], window: n} adds vib_<acc> (band RMS)

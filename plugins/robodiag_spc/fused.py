@@ -4,7 +4,8 @@ Every SPC channel is affine in the raw channels (q_err = q_cmd − q_fb, tau_err
 tau_fb, shift/scale) except qd_err from angles, which is the time derivative of an affine map;
 np.gradient is linear, so it commutes with the channel mix. The PCA scores are therefore
 y = X·A + d/dt(X·B) + c(T) for the raw data X: one matrix product over the samples instead of
-materialising the 19 normalised channels.
+materialising the 19 normalised channels. The vibration channels (band RMS, not affine) are
+computed on their own and added through their PCA weights: y += V·Aᵥ.
 """
 
 from __future__ import annotations
@@ -56,6 +57,10 @@ class FusedProjection:
         if not np.isfinite(y).all():  # NaN/inf in a channel the model does not use: skip it
             used = np.flatnonzero(np.abs(w).sum(axis=1) > 0)
             y = self._apply(rec.data[:, :, used], w[used], grad, rec.sample_time)
+        pre = self.pre
+        if pre.vibration_channels_:
+            first = 3 * len(pre.joints_) + len(pre.acc_channels_)
+            y += pre.vibration_of(rec) @ self._scaled[:, first:].T
         return y
 
     def _apply(self, data: np.ndarray, w: np.ndarray, grad: bool, dt: float) -> np.ndarray:

@@ -7,6 +7,7 @@ import numpy as np
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
+from robodiag_spc.vibration import band_rms, check_nyquist, check_vibration
 
 VELOCITY_SOURCES = ("from_angles", "channels")
 
@@ -18,21 +19,32 @@ class SpcChannels:
     q_err = q_cmd − q_fb; qd_err = d(q_err)/dt from the angles (``velocity: from_angles``) or
     qd_cmd − qd_fb (``velocity: channels``); tau_err = tau_ref − tau_fb with tau_ref the
     per-sample mean of tau_fb over the normal reference cycles; accelerometer channels as they
-    are. Shift and scale are the mean and standard deviation of each channel over all normal
-    samples.
+    are. With ``vibration`` set, one more channel per accelerometer, ``vib_<name>``: the
+    rolling RMS of its band-passed signal (see `robodiag_spc.vibration.band_rms`). Shift and
+    scale are the mean and standard deviation of each channel over all normal samples.
 
     Args:
         joints: 1-based joints to use; None: every joint with a q_cmd channel.
         velocity: ``from_angles`` or ``channels``.
         acc: include the accelerometer (kind ``acc``) channels.
+        vibration: None (paper 001's channels) or ``{band_hz: [low, high], window: samples,
+            order: 4}``: add the band RMS channel of every accelerometer (needs ``acc``).
     """
 
     def __init__(
-        self, joints: list | None = None, velocity: str = "from_angles", acc: bool = True
+        self, joints: list | None = None, velocity: str = "from_angles", acc: bool = True,
+        vibration: dict | None = None,
     ) -> None:
         self.joints = joints
         self.velocity = velocity
         self.acc = acc
+        self.vibration = vibration
+        self._vibration = check_vibration(vibration)
+        if self._vibration is not None and not acc:
+            raise ConfigError(
+                "preprocess.vibration is computed from the accelerometer channels; set "
+                "preprocess.acc=true or vibration=null"
+            )
         if velocity not in VELOCITY_SOURCES:
             raise ConfigError(
                 f"preprocess.velocity: '{velocity}' is not one of {', '.join(VELOCITY_SOURCES)}"
@@ -86,7 +98,9 @@ class SpcChannels:
         col = {n: i for i, n in enumerate(rec.channel_names)}
         data = rec.data
         nj = len(joints)
-        out = np.empty((rec.n_cycles, rec.n_samples, 3 * nj + len(self.acc_channels_)))
+        na = len(self.acc_channels_)
+        nv = na if self._vibration is not None else 0
+        out = np.empty((rec.n_cycles, rec.n_samples, 3 * nj + na + nv))
         q_cmd = data[:, :, [col[f"q_cmd_{j}"] for j in joints]]
         q_fb = data[:, :, [col[f"q_fb_{j}"] for j in joints]]
         np.subtract(q_cmd, q_fb, out=out[:, :, :nj])
@@ -102,13 +116,32 @@ class SpcChannels:
         ref = tau_fb.mean(axis=0) if tau_ref is None else tau_ref
         np.subtract(ref[None], tau_fb, out=out[:, :, 2 * nj : 3 * nj])
         if self.acc_channels_:
-            out[:, :, 3 * nj :] = data[:, :, [col[n] for n in self.acc_channels_]]
+            out[:, :, 3 * nj : 3 * nj + na] = data[:, :, [col[n] for n in self.acc_channels_]]
+        if nv:
+            out[:, :, 3 * nj + na :] = self.vibration_of(rec)
         return out
+
+    def vibration_of(self, rec: Recording) -> np.ndarray:
+        """Unscaled ``vib_<acc>`` channels (cycles, samples, accelerometers) of `rec`."""
+        v = self._vibration
+        if v is None:
+            return np.empty((rec.n_cycles, rec.n_samples, 0))
+        if rec.n_samples < 2:
+            raise DataError("preprocess.vibration: needs >= 2 samples per cycle")
+        acc = rec.data[:, :, [rec.index(n) for n in self.acc_channels_]]
+        return band_rms(acc, rec.sample_time, v["band_hz"], v["window"], v["order"])
+
+    @property
+    def vibration_channels_(self) -> list[str]:
+        """Names of the vibration channels (empty when ``vibration`` is off)."""
+        return [f"vib_{n}" for n in self.acc_channels_] if self._vibration is not None else []
 
     # ------------------------------------------------------------------ fit/transform
     def fit(self, reference: Recording) -> SpcChannels:
         """Learn tau_ref (per-sample mean torque) and shift/scale from normal cycles."""
         joints = self._joints(reference)
+        if self._vibration is not None:
+            check_nyquist(self._vibration["band_hz"], reference.sample_time)
         self.acc_channels_ = [c.name for c in reference.of_kind("acc")] if self.acc else []
         names = self._input_names(joints, self.acc_channels_)
         self._check_inputs(reference, names)
@@ -119,8 +152,9 @@ class SpcChannels:
             + [f"qd_err_{j}" for j in joints]
             + [f"tau_err_{j}" for j in joints]
             + list(self.acc_channels_)
+            + self.vibration_channels_
         )
-        self.channel_joints_ = joints * 3 + [0] * len(self.acc_channels_)
+        self.channel_joints_ = joints * 3 + [0] * (len(self.channel_names_) - 3 * len(joints))
         self.tau_ref_ = reference.data[:, :, [reference.index(f"tau_fb_{j}") for j in joints]].mean(
             axis=0
         )
