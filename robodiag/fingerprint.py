@@ -42,3 +42,15 @@ def fingerprint(plugin: str, config: Mapping[str, Any], inputs: Mapping[str, str
     }
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def file_digest(path: str) -> str:
+    """SHA-256 of a file's content ('missing' if it does not exist: the stage reports that)."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(block)
+    except OSError:
+        return "missing"
+    return digest.hexdigest()

@@ -55,6 +55,8 @@ class StageDef:
         judges: the stage judges a robot (its summary has ``fault_detected``).
         check: optional ``check(cfg)`` that raises ConfigError for bad settings; the runner
             calls it for every planned stage before any stage runs.
+        sources: optional ``sources(cfg) -> [path, ...]``: files the stage reads; their content
+            hashes join the fingerprint, so a changed log file is never served from cache.
     """
 
     name: str
@@ -66,6 +68,7 @@ class StageDef:
     judges: bool = False
     doc: str = ""
     check: Callable[[Any], None] | None = None
+    sources: Callable[[Any], list[str]] | None = None
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,7 @@ def stage(
     cache: bool = True,
     judges: bool = False,
     check: Callable[[Any], None] | None = None,
+    sources: Callable[[Any], list[str]] | None = None,
 ) -> Callable[[Callable[..., dict]], StageDef]:
     """Function decorator: register a stage plugin (see StageDef)."""
 
@@ -126,6 +130,7 @@ def stage(
             judges=judges,
             doc=(inspect.getdoc(fn) or "").split("\n")[0],
             check=check,
+            sources=sources,
         )
         _register("stage", name, definition)
         return definition

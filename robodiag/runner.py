@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from robodiag import artifacts
 from robodiag.context import StageContext
 from robodiag.errors import BadInput, RobodiagError
-from robodiag.fingerprint import code_version, fingerprint
+from robodiag.fingerprint import code_version, file_digest, fingerprint
 from robodiag.pipeline import PlannedStage, plan, stage_map
 
 RESERVED_OUTPUTS = {"metrics", "summary", "files", "text"}
@@ -161,11 +161,10 @@ class Runner:
         sd = ps.definition
         stage_cfg = _stage_config(self.cfg, sd.config)
         inputs = {name: produced[name] for name in sd.needs}
-        fp = fingerprint(
-            sd.name,
-            OmegaConf.to_container(stage_cfg, resolve=True),
-            {name: fingerprints[name] for name in sd.needs},
-        )
+        input_fps = {name: fingerprints[name] for name in sd.needs}
+        for path in sd.sources(stage_cfg) if sd.sources else []:
+            input_fps[f"file:{path}"] = file_digest(str(path))
+        fp = fingerprint(sd.name, OmegaConf.to_container(stage_cfg, resolve=True), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
         tags = {**base_tags, "stage": ps.name, "plugin": sd.name, "fingerprint": fp,
                 "robodiag.kind": "stage"}

@@ -180,3 +180,18 @@ def test_stage_checks_run_before_anything(run_dir_args):
         robodiag.run(["--config-dir", CONF, "+robot=toy", "+stage=report", "tracking=none",
                       "ext.toy.limit=-1", *run_dir_args])
     assert not calls
+
+
+def test_a_changed_source_file_is_recomputed(tracking_args, run_dir_args, tmp_path):
+    source = tmp_path / "log.txt"
+    source.write_text("first")
+    args = ("+stage=baseline", f"+ext.toy.file={source}", "ext.toy.n=21")
+    first = run(*args, tracking=tracking_args, run_dir=run_dir_args)
+    again = run(*args, tracking=tracking_args, run_dir=run_dir_args)
+    assert again["stages"]["baseline"]["reused"] is True
+    source.write_text("second")
+    changed = run(*args, tracking=tracking_args, run_dir=run_dir_args)
+    assert changed["stages"]["baseline"]["reused"] is False
+    fingerprints = (changed["stages"]["baseline"]["fingerprint"],
+                    first["stages"]["baseline"]["fingerprint"])
+    assert fingerprints[0] != fingerprints[1]

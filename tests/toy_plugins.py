@@ -33,8 +33,13 @@ def make(inputs, cfg, ctx):
             "metrics": {"n": float(n)}}
 
 
+def _toy_file(cfg):
+    path = cfg.ext.toy.get("file")
+    return [path] if path else []
+
+
 @stage("toy.double", needs={"numbers": "numbers"}, makes={"doubled": "numbers"},
-       config=("seed",))
+       config=("seed", "ext"), sources=_toy_file)
 def double(inputs, cfg, ctx):
     """Doubles the numbers."""
     calls["double"] += 1

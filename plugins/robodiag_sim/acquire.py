@@ -177,10 +177,17 @@ def load_recording(
     return rec.select_channels(wanted).validate()
 
 
+def _sources(cfg: Any) -> list[str]:
+    """The recording file sim.acquire loads instead of simulating, if any."""
+    path = (cfg.get("acquire") or {}).get("path")
+    return [str(path)] if path else []
+
+
 @stage(
     "sim.acquire",
     makes={"reference": "recording", "recordings": "recording"},
     config=("robot", "task", "sensors", "fault", "acquire"),
+    sources=_sources,
 )
 def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate (or load) normal reference cycles and cycles under the configured fault."""
