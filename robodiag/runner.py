@@ -37,9 +37,11 @@ class FaultDetected(RobodiagError):
     exit_code = 3
 
 
-def _component_tags(cfg: DictConfig) -> dict[str, str]:
+def _component_tags(cfg: DictConfig, keys: set[str]) -> dict[str, str]:
+    """``component.<group>: <name>`` for the named config groups among `keys`."""
     tags = {}
-    for key, node in cfg.items():
+    for key in sorted(keys):
+        node = cfg.get(key)
         if isinstance(node, DictConfig) and isinstance(node.get("name"), str) and key not in (
             "robot", "pipeline", "tracking"
         ):
@@ -119,7 +121,7 @@ class Runner:
             "pipeline": self.pipeline_name,
             "stage": self.target,
             "code_version": code_version(),
-            **_component_tags(self.cfg),
+            **_component_tags(self.cfg, {k for ps in self.order for k in ps.definition.config}),
         }
         parent = tracker.start_parent(
             f"{self.robot}/{self.pipeline_name}/{self.target}",
@@ -166,8 +168,10 @@ class Runner:
             input_fps[f"file:{path}"] = file_digest(str(path))
         fp = fingerprint(sd.name, OmegaConf.to_container(stage_cfg, resolve=True), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
-        tags = {**base_tags, "stage": ps.name, "plugin": sd.name, "fingerprint": fp,
-                "robodiag.kind": "stage"}
+        tags = {k: v for k, v in base_tags.items() if not k.startswith("component.")}
+        tags.update(_component_tags(self.cfg, set(sd.config)))
+        tags.update({"stage": ps.name, "plugin": sd.name, "fingerprint": fp,
+                     "robodiag.kind": "stage"})
         started = time.perf_counter()
         reuse = None
         if sd.cache and not self.cfg.get("force", False):

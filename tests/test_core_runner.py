@@ -70,6 +70,7 @@ def test_parent_nested_runs_and_tags(tracking_args, run_dir_args, store_dir):
     assert parent.info.status == "FINISHED"
     assert parent.data.tags["robot"] == "toy" and parent.data.tags["pipeline"] == "toy"
     assert parent.data.tags["component.rules"] == "toy_rules"
+    assert "component.bounds" not in parent.data.tags  # no planned stage reads bounds
     assert "code_version" in parent.data.tags
     assert parent.data.params["ext.toy.n"] == "5"
     for name in ("acquire", "baseline", "detect"):
@@ -79,6 +80,8 @@ def test_parent_nested_runs_and_tags(tracking_args, run_dir_args, store_dir):
         assert child.data.tags["fingerprint"] == summary["stages"][name]["fingerprint"]
         assert child.info.status == "FINISHED"
     assert client.get_run(summary["run_ids"]["acquire"]).data.metrics["n"] == 5.0
+    assert client.get_run(summary["run_ids"]["detect"]).data.tags["component.rules"] == "toy_rules"
+    assert "component.rules" not in client.get_run(summary["run_ids"]["acquire"]).data.tags
     arts = [a.path for a in client.list_artifacts(summary["run_ids"]["baseline"], "artifacts")]
     assert "artifacts/doubled.npz" in arts
 

@@ -48,7 +48,7 @@ def double(inputs, cfg, ctx):
             "files": {"doubled.txt": " ".join(map(str, values))}}
 
 
-@stage("toy.judge", needs={"doubled": "numbers"}, config=("ext",), judges=True,
+@stage("toy.judge", needs={"doubled": "numbers"}, config=("ext", "rules"), judges=True,
        cache=False)
 def judge(inputs, cfg, ctx):
     """Faulty when the sum exceeds ext.toy.limit."""
