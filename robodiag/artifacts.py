@@ -7,14 +7,13 @@ arrays under their '/'-joined key paths and the JSON part under ``__json__``.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robodiag.atomic import atomic_path
 from robodiag.errors import DataError
 from robodiag.recording import Recording
 
@@ -75,15 +74,8 @@ def _join(value: Any, arrays: dict[str, np.ndarray]) -> Any:
 
 
 def _atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
 
 
 def save(value: Any, type_name: str, directory: Path, name: str) -> Path:
@@ -121,29 +113,22 @@ def load(path: Path, type_name: str) -> Any:
 def write_file(directory: Path, filename: str, value: Any) -> Path:
     """Write a stage's report file atomically: Figure -> PNG, str, bytes, or JSON-able."""
     path = directory / filename
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         if hasattr(value, "savefig"):
             value.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=110)
             import matplotlib.pyplot as plt
 
             plt.close(value)
         elif isinstance(value, bytes):
-            Path(tmp).write_bytes(value)
+            tmp.write_bytes(value)
         elif isinstance(value, str):
-            Path(tmp).write_text(value)
+            tmp.write_text(value)
         else:
-            Path(tmp).write_text(json.dumps(value, indent=2, default=_json_default))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+            tmp.write_text(json.dumps(value, indent=2, default=json_default))
     return path
 
 
-def _json_default(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):

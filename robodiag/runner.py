@@ -17,6 +17,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from robodiag import artifacts
+from robodiag.atomic import write_text
 from robodiag.context import StageContext
 from robodiag.errors import BadInput, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint
@@ -65,9 +66,7 @@ def _flat_params(cfg: DictConfig) -> dict[str, str]:
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=artifacts._json_default))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(data, indent=2, default=artifacts.json_default))
 
 
 def _stage_config(cfg: DictConfig, keys: tuple[str, ...]) -> DictConfig:
@@ -131,10 +130,7 @@ class Runner:
         )
         summary["run_ids"]["parent"] = parent
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        resolved = self.run_dir / "resolved_config.yaml"
-        tmp = resolved.with_name(f".{resolved.name}.tmp")
-        tmp.write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
-        os.replace(tmp, resolved)
+        write_text(self.run_dir / "resolved_config.yaml", OmegaConf.to_yaml(self.cfg, resolve=True))
         produced: dict[str, Any] = {}
         fingerprints: dict[str, str] = {}
         try:
