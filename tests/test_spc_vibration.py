@@ -13,6 +13,7 @@ from robodiag_spc.fused import FusedProjection
 from robodiag_spc.model import fit_model, from_bundle, to_bundle
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
+from robodiag_spc.settings import parse_settings
 from robodiag_spc.vibration import band_rms, centred_mean
 from test_spc_synth import DT, make_recording
 
@@ -92,6 +93,17 @@ def test_fused_projection_adds_the_vibration_channel(reference) -> None:
                                pca.transform(pre.transform(rec)), rtol=1e-9, atol=1e-9)
 
 
+def test_accelerometer_only_chart(reference) -> None:
+    pre = SpcChannels(joints=[], vibration=VIB).fit(reference)
+    assert pre.channel_names_ == ["acc_z", "vib_acc_z"] and pre.channel_joints_ == [0, 0]
+    pca = PcaProjection(n_components=1).fit(pre.transform(reference))
+    rec = make_recording(2, "belt", seed=14, n_samples=600)
+    np.testing.assert_allclose(FusedProjection(pre, pca).transform(rec),
+                               pca.transform(pre.transform(rec)), rtol=1e-9, atol=1e-9)
+    with pytest.raises(ConfigError, match="leave no channel"):
+        SpcChannels(joints=[], acc=False)
+
+
 def test_baseline_bundle_keeps_the_vibration_channel(reference) -> None:
     configs = {"preprocess": {"name": "spc_channels", "vibration": VIB},
                "projection": {"name": "pca", "n_components": 1},
@@ -103,9 +115,16 @@ def test_baseline_bundle_keeps_the_vibration_channel(reference) -> None:
     np.testing.assert_allclose(model.preprocess.transform(rec), fitted.transform(rec))
 
 
-def test_vibration_option_file_adds_one_channel() -> None:
+def test_vibration_option_files() -> None:
     node = OmegaConf.load(CONF / "spc_vibration.yaml")
     assert list(node["defaults"]) == ["spc_channels", "_self_"]
+    acc_only = OmegaConf.load(CONF / "spc_acc_vibration.yaml")
+    assert list(acc_only["defaults"]) == ["spc_vibration", "_self_"] and acc_only["joints"] == []
+    spc = OmegaConf.load(CONF.parent / "spc" / "vibration.yaml")
+    merged = OmegaConf.merge(OmegaConf.load(CONF.parent / "spc" / "default.yaml"), spc)
+    del merged["defaults"]
+    settings = parse_settings(merged)
+    assert (settings.judge, settings.t2_threshold, settings.spe_threshold) == ("t2_spe", 40, 40)
     vib = OmegaConf.to_container(node["vibration"])
     assert SpcChannels(vibration=vib)._vibration == {"band_hz": [20.0, 50.0], "window": 25,
                                                      "order": 4}

@@ -24,7 +24,8 @@ class SpcChannels:
     scale are the mean and standard deviation of each channel over all normal samples.
 
     Args:
-        joints: 1-based joints to use; None: every joint with a q_cmd channel.
+        joints: 1-based joints to use; None: every joint with a q_cmd channel; []: none
+            (an accelerometer-only chart).
         velocity: ``from_angles`` or ``channels``.
         acc: include the accelerometer (kind ``acc``) channels.
         vibration: None (paper 001's channels) or ``{band_hz: [low, high], window: samples,
@@ -53,6 +54,8 @@ class SpcChannels:
             isinstance(j, int) and not isinstance(j, bool) and j >= 1 for j in joints
         ):
             raise ConfigError(f"preprocess.joints: {joints!r} must be 1-based joint numbers")
+        if joints == [] and not acc:
+            raise ConfigError("preprocess: joints [] and acc false leave no channel; select some")
 
     # ------------------------------------------------------------------ channels
     def _joints(self, rec: Recording) -> list[int]:
