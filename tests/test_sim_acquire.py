@@ -218,7 +218,8 @@ def test_config_typos_are_named(tmp_path: Path) -> None:
         acquire(cfg, tmp_path)
 
 
-def test_unstable_twin_is_reported_not_returned(tmp_path: Path) -> None:
+def test_unstable_twin_is_reported_not_returned(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     cfg = compose(
         ["+robot=delta_drv90l", "robot.joints.4.belt.stiffness=1e9", "acquire.reference_cycles=1"]
     )
