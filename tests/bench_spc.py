@@ -84,3 +84,29 @@ def test_spc_throughput_vs_loop() -> None:
     print(f"  8 Nelson rules, per-point loop: {rate_loop / 1e3:8.1f} k points/s "
           f"({LOOP_CYCLES} cycles)")
     print(f"  speed-up of the rules: {rate_rules / rate_loop:.0f}x")
+
+
+@pytest.mark.benchmark
+def test_spc_vibration_channel_throughput() -> None:
+    """Fused end to end with the vibration channel (preprocess=spc_vibration) vs without."""
+    from threadpoolctl import threadpool_limits
+
+    vib = {"band_hz": [20.0, 50.0], "window": 25}
+    plain_cfg = {"preprocess": {"name": "spc_channels"}, "projection": {"name": "pca"},
+                 "chart": {"name": "xbar_r", "n": 5}}
+    vib_cfg = {**plain_cfg, "preprocess": {"name": "spc_channels", "vibration": vib}}
+    ref = make_recording(30, seed=1)
+    rec = make_recording(CYCLES, "belt", seed=2)
+    samples = rec.n_cycles * rec.n_samples
+    rates = {}
+    with threadpool_limits(1):
+        for label, cfg in (("19 channels", plain_cfg), ("19 + vib_acc_z", vib_cfg)):
+            model = fit_model(ref, cfg, "delta_drv90l")
+            fused = FusedProjection(model.preprocess, model.projection)
+            expected = model.projection.transform(model.preprocess.transform(rec))
+            np.testing.assert_allclose(fused.transform(rec), expected, rtol=1e-9, atol=1e-9)
+            rates[label] = samples / best_time(lambda f=fused: f.transform(rec))
+    print(f"\nSPC vibration channel, one core, {CYCLES} cycles x {rec.n_samples} samples, "
+          "fused preprocessing+PCA")
+    for label, rate in rates.items():
+        print(f"  {label:16s}: {rate / 1e6:6.2f} M samples/s")
