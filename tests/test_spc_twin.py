@@ -17,3 +17,17 @@ def test_default_pipeline_alarms_on_joint5_friction_and_not_on_normal(tracking_a
     assert all(t["channel"].endswith("_5") for t in faulty["top_channels"])
     normal = robodiag.run([*base, "fault=none", "force=true"])
     assert normal["fault_detected"] is False and normal["n_alarmed"] == 0
+
+
+@pytest.mark.slow
+def test_accelerometer_vibration_chart_sees_the_loose_belt(tracking_args, run_dir_args) -> None:
+    """README figures: the 19-channel chart misses the belt; the acc_z + vib_acc_z chart
+    (spc=vibration, 40 samples) alarms on 2 of the 4 seed-0 belt cycles and no normal one."""
+    base = ["+robot=delta_drv90l", "+stage=detect", *tracking_args, *run_dir_args]
+    paper = robodiag.run([*base, "fault=belt_looseness_j5"])
+    assert paper["n_alarmed"] == 0
+    acc = [*base, "preprocess=spc_acc_vibration", "spc=vibration", "force=true"]
+    belt = robodiag.run([*acc, "fault=belt_looseness_j5"])
+    normal = robodiag.run([*acc, "fault=none"])
+    assert belt["n_alarmed"] == 2 and normal["n_alarmed"] == 0
+    assert belt["t2_beyond_mean"] > 4 * normal["t2_beyond_mean"]

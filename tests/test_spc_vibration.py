@@ -156,3 +156,15 @@ def test_band_beyond_nyquist_or_without_accelerometer(reference) -> None:
     slower = replace(reference, sample_time=0.05)  # Nyquist 10 Hz < 13 Hz
     with pytest.raises(ConfigError, match="Nyquist"):
         SpcChannels(vibration=VIB).fit(slower)
+
+
+def test_spe_is_zero_when_the_components_span_every_channel(reference) -> None:
+    from robodiag_spc.charts import T2SpeChart
+
+    pre = SpcChannels(joints=[], vibration=VIB).fit(reference)  # 2 channels
+    z = pre.transform(reference)
+    pca = PcaProjection(n_components=2).fit(z)
+    chart = T2SpeChart().fit(z, pca.components_)
+    t2, spe = chart.statistics(pre.transform(make_recording(2, "belt", seed=15, n_samples=600)))
+    assert chart.spe_limit_ == 0.0 and not (spe > chart.spe_limit_).any()
+    assert (t2 > chart.t2_limit_).any()  # the belt's 11 Hz tone still shows in T2

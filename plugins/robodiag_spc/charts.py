@@ -160,6 +160,8 @@ class T2SpeChart:
 
     def _stats(self, dev: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t2 = (scores**2 / self.score_var_).sum(axis=-1)
+        if self.components_.shape[0] >= self.components_.shape[1]:  # no residual space:
+            return t2, np.zeros(t2.shape)  # SPE is 0, not rounding noise against a 0 limit
         resid = dev - scores @ self.components_
         return t2, (resid**2).sum(axis=-1)
 
