@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import hydra
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from robodiag.paths import conf_dir
 from robodiag.schema import register_configs
@@ -67,7 +67,3 @@ def run_overrides(overrides: list[str]) -> dict[str, Any]:
     if _last_summary is None:
         raise RuntimeError("robodiag.run: the run produced no summary")
     return _last_summary
-
-
-def config_to_yaml(cfg: DictConfig) -> str:
-    return OmegaConf.to_yaml(cfg, resolve=True)
