@@ -6,6 +6,7 @@ arrays under their '/'-joined key paths and the JSON part under ``__json__``.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import zipfile
 from pathlib import Path
@@ -108,6 +109,40 @@ def load(path: Path, type_name: str) -> Any:
             f"artifact '{path}' is a '{header.get('type')}', expected '{type_name}'"
         )
     return _join(header["body"], arrays)
+
+
+def digest(value: Any, type_name: str) -> str:
+    """Content hash of an artifact: equal content gives an equal digest, however it was made.
+
+    Downstream fingerprints use it, so a stage whose inputs did not change is reused even when
+    the config of the stage that made them did (e.g. the same normal reference cycles under
+    another fault scenario).
+    """
+    h = hashlib.sha256(type_name.encode())
+    if isinstance(value, Recording):
+        rec = value
+        header = {
+            "channels": [c.to_dict() for c in rec.channels],
+            "sample_time": rec.sample_time,
+            "truth_components": list(rec.truth_components),
+            "meta": rec.meta,
+        }
+        h.update(json.dumps(header, sort_keys=True, default=str).encode())
+        arrays = {"data": rec.data, **{f"label__{k}": np.asarray(v) for k, v in
+                                        sorted(rec.labels.items())}}
+        if rec.truth is not None:
+            arrays["truth"] = rec.truth
+    else:
+        arrays = {}
+        body = _split(value, "", arrays)
+        h.update(json.dumps(body, sort_keys=True).encode())
+    for key in sorted(arrays):
+        arr = np.ascontiguousarray(arrays[key])
+        if arr.dtype.kind == "O":
+            arr = arr.astype(str)
+        h.update(f"{key}|{arr.dtype.str}|{arr.shape}".encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()[:20]
 
 
 def write_file(directory: Path, filename: str, value: Any) -> Path:

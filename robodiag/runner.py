@@ -203,9 +203,9 @@ class Runner:
         summary["stages"][ps.name] = info
         summary["run_ids"][ps.name] = run_id
         summary.update(stage_summary)
-        for name in sd.makes:
+        for name, type_name in sd.makes.items():
             produced[name] = outputs[name]
-            fingerprints[name] = fp
+            fingerprints[name] = artifacts.digest(outputs[name], type_name)
 
     def _compute(self, ps: PlannedStage, inputs: dict[str, Any], stage_cfg: DictConfig,
                  stage_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:

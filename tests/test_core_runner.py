@@ -198,3 +198,15 @@ def test_a_changed_source_file_is_recomputed(tracking_args, run_dir_args, tmp_pa
     fingerprints = (changed["stages"]["baseline"]["fingerprint"],
                     first["stages"]["baseline"]["fingerprint"])
     assert fingerprints[0] != fingerprints[1]
+
+
+def test_unchanged_inputs_are_reused_downstream(tracking_args, run_dir_args):
+    """toy.make reads `compare`, but its output does not depend on compare.max_runs."""
+    first = run("+stage=baseline", "ext.toy.n=17", "compare.max_runs=5",
+                tracking=tracking_args, run_dir=run_dir_args)
+    calls.clear()
+    second = run("+stage=baseline", "ext.toy.n=17", "compare.max_runs=6",
+                 tracking=tracking_args, run_dir=run_dir_args)
+    assert second["stages"]["acquire"]["reused"] is False and calls["make"] == 1
+    assert second["stages"]["baseline"]["reused"] is True and calls["double"] == 0
+    assert second["stages"]["baseline"]["reused_from"] == first["run_ids"]["baseline"]

@@ -22,7 +22,7 @@ class ToyRules:
         self.label = label
 
 
-@stage("toy.make", makes={"numbers": "numbers"}, config=("ext",))
+@stage("toy.make", makes={"numbers": "numbers"}, config=("ext", "compare"))
 def make(inputs, cfg, ctx):
     """Makes n numbers."""
     calls["make"] += 1
