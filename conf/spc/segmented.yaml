@@ -2,4 +2,6 @@
 defaults:
   - default
   - _self_
+# Per-sample T2/SPE judge: segments apply to it (the batch-level mpca judge sees whole cycles).
+judge: t2_spe
 segments: 3

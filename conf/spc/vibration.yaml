@@ -5,5 +5,6 @@
 defaults:
   - default
   - _self_
+judge: t2_spe
 t2_threshold: 40
 spe_threshold: 40

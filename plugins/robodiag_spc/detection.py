@@ -98,3 +98,19 @@ def segment_alarms(
                     "sample": int(lo + crossed[cyc].argmax() + offset),
                 })
     return alarms
+
+
+def batch_alarms(t2: np.ndarray, spe: np.ndarray, t2_limit: float, spe_limit: float,
+                 n_samples: int) -> list[dict[str, Any]]:
+    """Alarms of the batch-level chart: one per cycle and statistic beyond its limit.
+
+    A batch statistic is known once the cycle is complete, so the alarm's sample is the last
+    one; it covers the whole cycle (segment 0) whatever ``spc.segments`` says.
+    """
+    alarms: list[dict[str, Any]] = []
+    for source, values, limit in (("mpca_t2", t2, t2_limit), ("mpca_spe", spe, spe_limit)):
+        for cyc in np.flatnonzero(values > limit):
+            alarms.append({"cycle": int(cyc), "segment": 0, "source": source, "count": 1,
+                           "value": round(float(values[cyc]), 4),
+                           "threshold": round(float(limit), 4), "sample": n_samples - 1})
+    return alarms

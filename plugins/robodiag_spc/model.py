@@ -1,4 +1,4 @@
-"""The fitted SPC model: preprocessing, PCA, Xbar-R limits and T²/SPE, as one baseline bundle.
+"""The fitted SPC model: preprocessing, PCA, Xbar-R, T²/SPE and MPCA limits, one baseline bundle.
 
 `fit_model` learns it from normal reference cycles; `to_bundle` / `from_bundle` turn it into the
 ``spc_baseline`` artifact (arrays + JSON, no pickles) and back, checking what it was learned on.
@@ -15,10 +15,11 @@ from robodiag.errors import DataError
 from robodiag.recording import Recording
 from robodiag.registry import create_from_config
 from robodiag_spc.charts import T2SpeChart, XbarRChart
+from robodiag_spc.mpca import MpcaChart
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
 
-BASELINE_SCHEMA = "spc_baseline/1"
+BASELINE_SCHEMA = "spc_baseline/2"
 MIN_REFERENCE_CYCLES = 2
 
 #: Learned attributes stored in the bundle, per component slot.
@@ -30,6 +31,8 @@ STATE = {
     "chart": ("a2_", "d3_", "d4_", "center_", "rbar_", "sigma_", "ucl_", "lcl_", "r_ucl_",
               "r_lcl_"),
     "t2_spe": ("mean_trajectory_", "components_", "score_var_", "t2_stats_", "spe_stats_"),
+    "mpca": ("edges_", "n_channels_", "n_reference_", "mean_", "scale_", "loadings_",
+             "eigenvalues_", "loo_spe_"),
 }
 
 
@@ -41,6 +44,7 @@ class SpcModel:
     projection: PcaProjection
     chart: XbarRChart
     t2_spe: T2SpeChart
+    mpca: MpcaChart
     configs: dict[str, dict[str, Any]]
     robot: str
     n_samples: int
@@ -57,7 +61,7 @@ def _plain(node: Any) -> dict[str, Any]:
 
 
 def fit_model(reference: Recording, configs: dict[str, Any], robot: str) -> SpcModel:
-    """Fit preprocessing, PCA, Xbar-R limits and T²/SPE on normal `reference` cycles."""
+    """Fit preprocessing, PCA, Xbar-R limits, T²/SPE and the batch model on normal cycles."""
     if reference.n_cycles < MIN_REFERENCE_CYCLES:
         raise DataError(
             f"spc baseline: {reference.n_cycles} reference cycle(s); at least "
@@ -74,7 +78,8 @@ def fit_model(reference: Recording, configs: dict[str, Any], robot: str) -> SpcM
         raise DataError(f"spc baseline: chart '{name}' is not an Xbar-R chart; use chart=xbar_r")
     chart.fit(proj.transform(z))
     t2 = T2SpeChart().fit(z, proj.components_)
-    return SpcModel(pre, proj, chart, t2, plain, robot, reference.n_samples,
+    mpca = MpcaChart().fit(z)
+    return SpcModel(pre, proj, chart, t2, mpca, plain, robot, reference.n_samples,
                     float(reference.sample_time), reference.n_cycles)
 
 
@@ -117,6 +122,7 @@ def to_bundle(model: SpcModel) -> dict[str, Any]:
             )
         bundle[slot] = state
     bundle["t2_spe"]["alpha"] = model.t2_spe.alpha
+    bundle["mpca"]["blocks"] = model.mpca.blocks
     return bundle
 
 
@@ -134,6 +140,7 @@ def from_bundle(bundle: dict[str, Any]) -> SpcModel:
         for slot in ("preprocess", "projection", "chart"):
             parts[slot] = create_from_config(slot, dict(configs[slot]), f"spc baseline {slot}")
         parts["t2_spe"] = T2SpeChart(alpha=float(bundle["t2_spe"]["alpha"]))
+        parts["mpca"] = MpcaChart(blocks=int(bundle["mpca"]["blocks"]))
         for slot, keys in STATE.items():
             for key in keys:
                 value = bundle[slot][key.rstrip("_")]
@@ -146,6 +153,9 @@ def from_bundle(bundle: dict[str, Any]) -> SpcModel:
             setattr(parts["preprocess"], key, [str(v) for v in getattr(parts["preprocess"], key)])
         parts["projection"].n_components_ = int(parts["projection"].n_components_)
         parts["t2_spe"].set_alpha(parts["t2_spe"].alpha)
+        mpca = parts["mpca"]
+        mpca.n_channels_, mpca.n_reference_ = int(mpca.n_channels_), int(mpca.n_reference_)
+        mpca.set_limits(mpca.explained_variance, mpca.alpha_t2, mpca.alpha_spe)
         return SpcModel(
             configs=configs,
             robot=str(bundle["robot"]),

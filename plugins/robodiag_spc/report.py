@@ -20,7 +20,8 @@ def _labels(rec: Any, key: str, default: Any) -> list[Any]:
 
 def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond: np.ndarray,
                alarms: list[dict], shares: np.ndarray, channels: list[str],
-               joints: list[int], sample_time: float) -> list[dict[str, Any]]:
+               joints: list[int], sample_time: float,
+               batch: dict[str, np.ndarray] | None = None) -> list[dict[str, Any]]:
     """One row per cycle: points beyond 3 sigma in Xbar and R, violations per rule, alarms."""
     k = mon.xbar.shape[1]
     conditions = _labels(rec, "condition", "")
@@ -45,6 +46,9 @@ def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond
                 row[f"{pre}rule{r}"] = int(counts[r][c, p])
         row["t2_beyond"] = int(t2_beyond[c].sum())
         row["spe_beyond"] = int(spe_beyond[c].sum())
+        if batch is not None:
+            row["mpca_t2"] = round(float(batch["t2"][c]), 2)
+            row["mpca_spe"] = round(float(batch["spe"][c]), 1)
         alarm = first.get(c)
         row["alarm"] = "" if alarm is None else (
             f"{alarm['source']}@{alarm['sample'] * sample_time:.2f}s"
@@ -134,13 +138,14 @@ def figures(rec: Any, model: Any, mon: Any, rules: Any, t2: np.ndarray, spe: np.
 def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, np.ndarray],
           t2: np.ndarray, spe: np.ndarray, t2_beyond: np.ndarray, spe_beyond: np.ndarray,
           alarms: list[dict], other_alarms: list[dict], contributions: np.ndarray,
-          settings: Any, segments: list[tuple[int, int]]) -> dict[str, Any]:
+          settings: Any, segments: list[tuple[int, int]],
+          batch: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
     """The detect stage's return value: artifact, metrics, summary, files and text."""
     channels = list(model.preprocess.channel_names_)
     joints = list(model.preprocess.channel_joints_)
     dt = rec.sample_time
     rows = table_rows(rec, mon, rules, t2_beyond, spe_beyond, alarms, contributions, channels,
-                      joints, dt)
+                      joints, dt, batch)
     alarmed = np.zeros(rec.n_cycles, dtype=bool)
     alarmed[[a["cycle"] for a in alarms]] = True
     cycles = np.flatnonzero(alarmed)
@@ -171,6 +176,19 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
         "top_channels": top,
         "segments": [list(s) for s in segments],
     }
+    if batch is not None:
+        mpca = model.mpca
+        summary["mpca"] = {
+            "n_components": int(mpca.n_components_),
+            "explained_variance_ratio": round(float(mpca.explained_variance_ratio_), 4),
+            "blocks": int(mpca.blocks),
+            "t2_limit": round(float(mpca.t2_limit_), 4),
+            "spe_limit": round(float(mpca.spe_limit_), 4),
+            "t2_alarmed": int(batch["t2_alarm"].sum()),
+            "spe_alarmed": int(batch["spe_alarm"].sum()),
+            "t2_max": round(float(batch["t2"].max(initial=0.0)), 4),
+            "spe_max": round(float(batch["spe"].max(initial=0.0)), 4),
+        }
     metrics = {
         "alarm_cycles": float(cycles.size),
         "alarm_rate": summary["alarm_rate"],
@@ -190,6 +208,11 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
         "t2": t2, "spe": spe,
         "t2_limit": float(model.t2_spe.t2_limit_), "spe_limit": float(model.t2_spe.spe_limit_),
         "contributions": contributions,
+        **({} if batch is None else {
+            "mpca_t2": batch["t2"], "mpca_spe": batch["spe"],
+            "mpca_t2_limit": float(model.mpca.t2_limit_),
+            "mpca_spe_limit": float(model.mpca.spe_limit_),
+            "mpca_contributions": batch["contributions"]}),
         "alarmed": alarmed,
         "alarms": alarms,
         "other_alarms": other_alarms,

@@ -6,8 +6,9 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag_spc.mpca import check_share
 
-JUDGES = ("xbar_r", "t2_spe", "any")
+JUDGES = ("xbar_r", "t2_spe", "mpca", "any")
 
 
 @dataclass(frozen=True)
@@ -16,7 +17,8 @@ class SpcSettings:
 
     Attributes:
         judge: chart family that decides an alarm: ``t2_spe`` (Hotelling T² / SPE, default),
-            ``xbar_r`` (paper 001: Xbar chart with the rule set's warning thresholds) or ``any``.
+            ``xbar_r`` (paper 001: Xbar chart with the rule set's warning thresholds), ``mpca``
+            (batch-level T² / SPE of whole cycles, multiway PCA) or ``any`` (any of the three).
         segments: sub-tasks alarmed on their own: null (whole cycle), a number of equal
             segments, or a list of [start, stop) sample ranges.
         scale_thresholds: scale warning thresholds by a segment's share of the cycle.
@@ -24,6 +26,8 @@ class SpcSettings:
         t2_threshold, spe_threshold: samples beyond the T² / SPE limit in a segment that raise
             an alarm.
         plot_cycles: at most this many cycles drawn in each chart.
+        mpca_explained_variance: variance share of the batch components kept (judge mpca).
+        mpca_alpha_t2, mpca_alpha_spe: confidence of the batch-level T² (F) and SPE limits.
     """
 
     judge: str = "t2_spe"
@@ -33,6 +37,9 @@ class SpcSettings:
     t2_threshold: int = 300
     spe_threshold: int = 300
     plot_cycles: int = 12
+    mpca_explained_variance: float = 0.9
+    mpca_alpha_t2: float = 0.999
+    mpca_alpha_spe: float = 0.999
 
 
 def parse_settings(node: Any) -> SpcSettings:
@@ -57,6 +64,9 @@ def parse_settings(node: Any) -> SpcSettings:
         0.5 <= settings.alpha < 1
     ):
         raise ConfigError(f"spc.alpha: must be in [0.5, 1), got {settings.alpha!r}")
+    check_share("spc.mpca_explained_variance", settings.mpca_explained_variance, 0.0, 1.0, True)
+    check_share("spc.mpca_alpha_t2", settings.mpca_alpha_t2, 0.5, 1.0, False)
+    check_share("spc.mpca_alpha_spe", settings.mpca_alpha_spe, 0.5, 1.0, False)
     for key in ("t2_threshold", "spe_threshold", "plot_cycles"):
         value = getattr(settings, key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:

@@ -10,7 +10,7 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create_from_config, stage
 from robodiag_spc import report
-from robodiag_spc.detection import monitor, parse_segments, segment_alarms
+from robodiag_spc.detection import batch_alarms, monitor, parse_segments, segment_alarms
 from robodiag_spc.model import _plain, check_compatible, fit_model, from_bundle, to_bundle
 from robodiag_spc.settings import parse_settings
 
@@ -98,7 +98,7 @@ def _check_detect(cfg: Any) -> None:
     check=_check_detect,
 )
 def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
-    """Xbar-R chart values, Nelson-rule counts, T²/SPE and alarms per cycle (and sub-task)."""
+    """Xbar-R values, Nelson-rule counts, T²/SPE, batch T²/SPE and alarms per cycle (sub-task)."""
     model = from_bundle(inputs["spc_baseline"])
     nodes = _component_nodes(cfg, "spc.detect", ("preprocess", "projection", "chart", "rules"))
     for slot in ("preprocess", "projection", "chart"):
@@ -132,19 +132,39 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         {"t2": float(settings.t2_threshold), "spe": float(settings.spe_threshold)},
         segments, 0, rec.n_samples, settings.scale_thresholds,
     )
-    judged = {"xbar_r": (xbar_alarms, t2_alarms), "t2_spe": (t2_alarms, xbar_alarms),
-              "any": (xbar_alarms + t2_alarms, [])}
+    mpca = model.mpca
+    mpca.set_limits(settings.mpca_explained_variance, settings.mpca_alpha_t2,
+                    settings.mpca_alpha_spe)
+    batch_t2, batch_spe = mpca.statistics(z)
+    batch_t2_alarm, batch_spe_alarm = batch_t2 > mpca.t2_limit_, batch_spe > mpca.spe_limit_
+    mpca_alarms = batch_alarms(batch_t2, batch_spe, mpca.t2_limit_, mpca.spe_limit_,
+                               rec.n_samples)
+    judged = {"xbar_r": (xbar_alarms, t2_alarms + mpca_alarms),
+              "t2_spe": (t2_alarms, xbar_alarms + mpca_alarms),
+              "mpca": (mpca_alarms, xbar_alarms + t2_alarms),
+              "any": (xbar_alarms + t2_alarms + mpca_alarms, [])}
     alarms, other_alarms = judged[settings.judge]
     alarms = sorted(alarms, key=lambda a: (a["cycle"], a["sample"]))
     for alarm in alarms + other_alarms:
         alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
     contributions = model.t2_spe.contributions(z, t2_beyond, spe_beyond)
+    batch_contributions = mpca.contributions(z, batch_t2_alarm, batch_spe_alarm)
+    by_batch = batch_t2_alarm | batch_spe_alarm
+    if settings.judge == "any":  # cycles only the batch chart alarmed: its contributions
+        by_batch &= ~(t2_beyond.sum(axis=1) > settings.t2_threshold)
+        by_batch &= ~(spe_beyond.sum(axis=1) > settings.spe_threshold)
+    if settings.judge == "mpca":
+        contributions = batch_contributions
+    elif settings.judge == "any":
+        contributions = np.where(by_batch[:, None], batch_contributions, contributions)
+    batch = {"t2": batch_t2, "spe": batch_spe, "t2_alarm": batch_t2_alarm,
+             "spe_alarm": batch_spe_alarm, "contributions": batch_contributions}
 
     result = report.build(
         rec=rec, model=model, mon=mon, rules=rules, rule_flags=rule_flags, t2=t2, spe=spe,
         t2_beyond=t2_beyond, spe_beyond=spe_beyond, alarms=alarms,
         other_alarms=other_alarms,
-        contributions=contributions, settings=settings, segments=segments,
+        contributions=contributions, settings=settings, segments=segments, batch=batch,
     )
     ctx.log(result["text"].splitlines()[0])
     return result
