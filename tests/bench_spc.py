@@ -110,3 +110,25 @@ def test_spc_vibration_channel_throughput() -> None:
           "fused preprocessing+PCA")
     for label, rate in rates.items():
         print(f"  {label:16s}: {rate / 1e6:6.2f} M samples/s")
+
+
+@pytest.mark.benchmark
+def test_spc_mpca_batch_chart_throughput() -> None:
+    """Batch-level MPCA: fit on 30 reference cycles (30 leave-one-out SVDs), then T²/SPE and
+    contributions of CYCLES cycles of 19 normalised channels, one core."""
+    from robodiag_spc.mpca import MpcaChart
+    from threadpoolctl import threadpool_limits
+
+    rng = np.random.default_rng(0)
+    ref = rng.standard_normal((30, 2411, 19))
+    new = rng.standard_normal((CYCLES, 2411, 19))
+    none = np.zeros(CYCLES, dtype=bool)
+    with threadpool_limits(1):
+        chart = MpcaChart().fit(ref)
+        fit = best_time(lambda: MpcaChart().fit(ref), 3)
+        stats = best_time(lambda: chart.statistics(new))
+        contrib = best_time(lambda: chart.contributions(new, none, none))
+    n = CYCLES * 2411
+    print(f"\nMPCA benchmark, one core: fit on 30 cycles {fit:.3f} s; T²/SPE of {CYCLES} cycles "
+          f"{stats:.3f} s ({n / stats / 1e6:.1f} M samples/s); contributions {contrib:.3f} s")
+    assert stats < 5.0 and fit < 30.0
