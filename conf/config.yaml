@@ -32,7 +32,6 @@ schedule:
 force: false          # recompute stage results even when a finished run has the same fingerprint
 fail_on_fault: false  # exit code 3 when a judging stage detects a fault
 quiet: false
-seed: 0
 
 hydra:
   run:

@@ -24,15 +24,19 @@ def _task(cfg: DictConfig) -> dict[str, Any]:
     """Hydra task function: one pipeline execution for one composed config."""
     global _last_summary
     from hydra.core.hydra_config import HydraConfig
+    from omegaconf.errors import OmegaConfBaseException
 
-    from robodiag.errors import RobodiagError
+    from robodiag.errors import ConfigError, RobodiagError
     from robodiag.runner import Runner
     from robodiag.validate import check_config
 
     try:
-        check_config(cfg)
-        run_dir = Path(HydraConfig.get().runtime.output_dir)
-        summary = Runner(cfg, run_dir).execute()
+        try:
+            check_config(cfg)
+            runner = Runner(cfg, Path(HydraConfig.get().runtime.output_dir))
+        except OmegaConfBaseException as exc:  # e.g. a broken interpolation in the config
+            raise ConfigError(" ".join(str(exc).split())) from None
+        summary = runner.execute()
     except RobodiagError as exc:
         if not cli_mode:
             raise

@@ -104,6 +104,8 @@ def load(path: Path, type_name: str) -> Any:
         raise DataError(f"artifact '{path}' does not exist") from None
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
         raise DataError(f"artifact '{path}' is corrupt ({exc}); rerun with force=true") from None
+    if not isinstance(header, dict) or "body" not in header:
+        raise DataError(f"artifact '{path}' has no valid header; rerun with force=true")
     if header.get("type") != type_name:
         raise DataError(
             f"artifact '{path}' is a '{header.get('type')}', expected '{type_name}'"

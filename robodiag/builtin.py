@@ -46,7 +46,23 @@ def _leaderboard_rows(runs: Any, metric: str | None) -> tuple[list[str], list[li
     return header, rows
 
 
-@stage("core.compare", config=("tracking", "compare"), cache=False)
+def _check_compare(node: DictConfig) -> None:
+    """compare.* values go into an MLflow query: plain names only, a positive run count."""
+    import re
+
+    from robodiag.errors import ConfigError
+
+    for key in ("robot", "stage", "pipeline", "metric"):
+        value = node.get(key)
+        if value is not None and not re.fullmatch(r"[A-Za-z0-9_.\-]+", str(value)):
+            raise ConfigError(f"compare.{key}={value!r}: use a plain name (letters, digits, "
+                              "'_', '.', '-')")
+    if int(node.max_runs) < 1:
+        raise ConfigError(f"compare.max_runs must be >= 1, got {node.max_runs}")
+
+
+@stage("core.compare", config=("tracking", "compare"), cache=False,
+       check=lambda cfg: _check_compare(cfg.compare))
 def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
     """Leaderboard of tracked stage runs, filterable by robot, stage and pipeline."""
     from robodiag.tracking import _retry, prepare_store
@@ -57,6 +73,7 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
         raise ConfigError("+stage=compare reads the tracking store: use tracking=sqlite or server")
     from mlflow.tracking import MlflowClient
 
+    _check_compare(cfg.compare)
     uri, exp_id = prepare_store(cfg.tracking)
     client = MlflowClient(tracking_uri=uri)
     filters = ["tags.`robodiag.kind` = 'stage'", "tags.`robodiag.computed` = 'true'",
@@ -66,9 +83,17 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
         if value:
             filters.append(f"tags.{key} = '{value}'")
     order = [f"metrics.{cfg.compare.metric} DESC"] if cfg.compare.metric else []
-    runs = _retry(client.search_runs, [exp_id], " and ".join(filters),
-                  max_results=int(cfg.compare.max_runs),
-                  order_by=order + ["attributes.start_time DESC"])
+    from mlflow.exceptions import MlflowException
+
+    try:
+        runs = _retry(client.search_runs, [exp_id], " and ".join(filters),
+                      max_results=int(cfg.compare.max_runs),
+                      order_by=order + ["attributes.start_time DESC"])
+    except MlflowException as exc:
+        from robodiag.errors import ConfigError
+
+        raise ConfigError(f"+stage=compare: the store refused the query ({exc.message}); "
+                          "check compare.metric") from None
     header, rows = _leaderboard_rows(runs, cfg.compare.metric)
     columns = zip(header, *rows, strict=True)
     widths = [max(len(str(x)) for x in col) for col in columns] if rows else []

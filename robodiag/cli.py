@@ -85,6 +85,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"robodiag: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. a run dir that cannot be created (after Hydra's errors:
+        # its MissingConfigException is an OSError too)
+        print(f"robodiag: error: {exc.strerror or exc}: {exc.filename or ''}; choose a writable "
+              "place (hydra.run.dir=...)", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("robodiag: interrupted", file=sys.stderr)
         return 130

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 from collections.abc import Mapping
 from functools import lru_cache
@@ -12,23 +13,28 @@ from typing import Any
 
 @lru_cache(maxsize=1)
 def code_version() -> str:
-    """robodiag's version, plus the git commit of a source checkout when there is one."""
-    from robodiag import __version__
+    """robodiag's version plus a hash of the source of the core and of every plugin package.
 
-    git = Path(__file__).resolve().parent.parent / ".git"
-    try:
-        head = (git / "HEAD").read_text().strip()
-        if head.startswith("ref: "):
-            ref = head[5:]
-            ref_file = git / ref
-            if ref_file.is_file():
-                head = ref_file.read_text().strip()
-            else:
-                packed = (git / "packed-refs").read_text().splitlines()
-                head = next(line.split()[0] for line in packed if line.endswith(" " + ref))
-        return f"{__version__}+g{head[:12]}"
-    except (OSError, StopIteration):
-        return __version__
+    Any edit to the code of robodiag or of a plugin (committed or not, in a checkout or an
+    installed wheel) changes it, so no result computed by other code is reused.
+    """
+    from importlib.metadata import entry_points
+
+    from robodiag import __version__
+    from robodiag.registry import ENTRY_POINT_GROUP
+
+    packages = {"robodiag"} | {ep.value.split(".")[0].split(":")[0]
+                               for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    digest = hashlib.sha256()
+    for name in sorted(packages):
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.submodule_search_locations:
+            continue
+        for root in spec.submodule_search_locations:
+            for path in sorted(Path(root).rglob("*.py")):
+                digest.update(str(path.relative_to(root)).encode())
+                digest.update(path.read_bytes())
+    return f"{__version__}+src{digest.hexdigest()[:12]}"
 
 
 def fingerprint(plugin: str, config: Mapping[str, Any], inputs: Mapping[str, str]) -> str:

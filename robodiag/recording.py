@@ -257,24 +257,31 @@ class Recording:
             raise DataError(
                 f"recording file '{path}' is corrupt or not a recording ({exc})"
             ) from None
+        if not isinstance(header, dict):
+            raise DataError(f"recording file '{path}' has no valid header; re-save it")
         version = header.get("schema_version")
         if version != SCHEMA_VERSION:
             raise DataError(
                 f"recording '{path}' has schema version {version}, this robodiag reads "
                 f"{SCHEMA_VERSION}; re-acquire or convert it"
             )
-        labels = {k[len("label__") :]: v for k, v in arrays.items() if k.startswith("label__")}
-        meta = dict(header.get("meta", {}))
-        meta.setdefault("source", str(path))
-        rec = cls(
-            data=arrays["data"],
-            channels=tuple(ChannelSpec(**c) for c in header["channels"]),
-            sample_time=float(header["sample_time"]),
-            labels=labels,
-            truth=arrays.get("truth"),
-            truth_components=tuple(header.get("truth_components", ())),
-            meta=meta,
-        )
+        try:
+            labels = {k[len("label__") :]: v for k, v in arrays.items() if k.startswith("label__")}
+            meta = dict(header.get("meta") or {})
+            meta.setdefault("source", str(path))
+            rec = cls(
+                data=arrays["data"],
+                channels=tuple(ChannelSpec(**c) for c in header["channels"]),
+                sample_time=float(header["sample_time"]),
+                labels=labels,
+                truth=arrays.get("truth"),
+                truth_components=tuple(header.get("truth_components") or ()),
+                meta=meta,
+            )
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise DataError(
+                f"recording file '{path}' is incomplete ({type(exc).__name__}: {exc}); re-save it"
+            ) from None
         return rec.validate(allow_nonfinite=True)
 
 

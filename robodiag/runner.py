@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from robodiag import artifacts
 from robodiag.atomic import write_text
 from robodiag.context import StageContext
-from robodiag.errors import BadInput, RobodiagError
+from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint
 from robodiag.pipeline import PlannedStage, plan, stage_map
 
@@ -69,10 +69,9 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     write_text(path, json.dumps(data, indent=2, default=artifacts.json_default))
 
 
-def _stage_config(cfg: DictConfig, keys: tuple[str, ...]) -> DictConfig:
-    node = OmegaConf.masked_copy(cfg, [k for k in keys if k in cfg])
-    OmegaConf.resolve(node)
-    return node
+def _stage_config(resolved: DictConfig, keys: tuple[str, ...]) -> DictConfig:
+    """The keys a stage reads, from the already resolved config (interpolations keep working)."""
+    return OmegaConf.masked_copy(resolved, [k for k in keys if k in resolved])
 
 
 class Runner:
@@ -80,6 +79,7 @@ class Runner:
 
     def __init__(self, cfg: DictConfig, run_dir: Path) -> None:
         self.cfg = cfg
+        self.resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         self.run_dir = run_dir
         self.quiet = bool(cfg.get("quiet", False))
         pipeline = cfg.pipeline
@@ -87,13 +87,20 @@ class Runner:
         self.target = str(cfg.stage)
         self.stages = stage_map(pipeline.get("stages") or {}, self.pipeline_name)
         self.order: list[PlannedStage] = plan(self.stages, self.target, self.pipeline_name)
-        for rules in (pipeline.get("follow_ups") or {}).values():
+        for after, rules in (pipeline.get("follow_ups") or {}).items():
+            ok = OmegaConf.is_list(rules) and all(
+                OmegaConf.is_dict(r) and set(r.keys()) == {"when", "run"} for r in rules)
+            if not ok:
+                raise PipelineError(
+                    f"pipeline '{self.pipeline_name}': follow_ups.{after} must be a list of "
+                    "{when: <summary key or config path>, run: <stage>}"
+                )
             for rule in rules:  # a follow-up that cannot be planned fails before anything runs
                 if rule.get("run") in self.stages:
                     plan(self.stages, str(rule.get("run")), self.pipeline_name)
         for ps in self.order:  # settings a stage can judge alone are judged before any runs
             if ps.definition.check is not None:
-                ps.definition.check(_stage_config(cfg, ps.definition.config))
+                ps.definition.check(_stage_config(self.resolved, ps.definition.config))
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
 
@@ -157,10 +164,14 @@ class Runner:
                    produced: dict[str, Any], fingerprints: dict[str, str],
                    summary: dict[str, Any]) -> None:
         sd = ps.definition
-        stage_cfg = _stage_config(self.cfg, sd.config)
+        stage_cfg = _stage_config(self.resolved, sd.config)
         inputs = {name: produced[name] for name in sd.needs}
         input_fps = {name: fingerprints[name] for name in sd.needs}
-        for path in sd.sources(stage_cfg) if sd.sources else []:
+        sources = list(sd.sources(stage_cfg)) if sd.sources else []
+        robot = stage_cfg.get("robot")
+        if isinstance(robot, DictConfig) and robot.get("file"):  # a URDF/MJCF description
+            sources.append(str(robot.file))
+        for path in sources:
             input_fps[f"file:{path}"] = file_digest(str(path))
         fp = fingerprint(sd.name, OmegaConf.to_container(stage_cfg, resolve=True), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
@@ -172,17 +183,26 @@ class Runner:
         reuse = None
         if sd.cache and not self.cfg.get("force", False):
             reuse = tracker.find_result(fp, stage_dir / ".reused")
+        outputs: dict[str, Any] = {}
+        stage_summary: dict[str, Any] = {}
+        if reuse is not None:
+            try:
+                outputs = {
+                    name: artifacts.load(reuse[1] / f"{name}{artifacts.suffix(t)}", t)
+                    for name, t in sd.makes.items()
+                }
+                summary_file = reuse[1] / "summary.json"
+                if summary_file.is_file():
+                    stage_summary = json.loads(summary_file.read_text())
+            except (BadInput, OSError, ValueError) as exc:
+                self._say(f"{ps.name}: cached result of run {reuse[0]} is unreadable ({exc}); "
+                          "recomputing")
+                reuse = None
         run_id = tracker.start_stage(ps.name, tags)
         info: dict[str, Any] = {"plugin": sd.name, "fingerprint": fp, "run_id": run_id}
         try:
             if reuse is not None:
                 source_run, local = reuse
-                outputs = {
-                    name: artifacts.load(local / f"{name}{artifacts.suffix(t)}", t)
-                    for name, t in sd.makes.items()
-                }
-                stage_summary = json.loads((local / "summary.json").read_text()) if (
-                    local / "summary.json").is_file() else {}
                 info["reused_from"] = source_run
                 tracker.log_stage(run_id, {}, None, {"reused_from": source_run})
                 self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")

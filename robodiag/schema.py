@@ -74,7 +74,6 @@ class RobodiagSchema:
     force: bool = False
     fail_on_fault: bool = False
     quiet: bool = False
-    seed: int = 0
     # groups owned by plugins; their content is validated by the plugin's schema or registry
     task: Any = None
     sensors: Any = None

@@ -74,8 +74,9 @@ def store_uri(cfg: Mapping[str, Any]) -> tuple[str, str | None]:
         return f"sqlite:///{db}", artifacts.as_uri()
     if backend == "server":
         uri = cfg.get("uri")
-        if not uri:
-            raise ConfigError("tracking=server needs tracking.uri=http://host:port")
+        if not uri or not str(uri).startswith(("http://", "https://")):
+            raise ConfigError(f"tracking=server needs tracking.uri=http(s)://host:port, got "
+                              f"{uri!r} (the MLflow file store is not supported)")
         return str(uri), None
     raise ConfigError(f"tracking.backend '{backend}' is unknown; choose sqlite, server or none")
 
@@ -89,37 +90,45 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     experiment = str(cfg.get("experiment") or "robodiag")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
-    from filelock import FileLock
-
-    if uri.startswith("sqlite:///"):
-        db = sqlite_path(cfg)
-        db.parent.mkdir(parents=True, exist_ok=True)
-        lock = FileLock(str(db) + ".lock", timeout=300)
-    else:
-        lock = FileLock(str(Path(tempfile.gettempdir()) / "robodiag-tracking.lock"), timeout=300)
     import logging
+
+    from filelock import FileLock, Timeout
 
     logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)
     logging.getLogger("mlflow").setLevel(logging.WARNING)
     logging.getLogger("alembic").setLevel(logging.WARNING)
-    with lock:
-        from mlflow.tracking import MlflowClient
+    sqlite = uri.startswith("sqlite:///")
+    try:
+        if sqlite:
+            db = sqlite_path(cfg)
+            db.parent.mkdir(parents=True, exist_ok=True)
+            lock = FileLock(str(db) + ".lock", timeout=300)
+        else:
+            lock = FileLock(str(Path(tempfile.gettempdir()) / "robodiag-tracking.lock"),
+                            timeout=300)
+        with lock:
+            from mlflow.tracking import MlflowClient
 
-        client = MlflowClient(tracking_uri=uri)
-        try:
+            client = MlflowClient(tracking_uri=uri)
             found = _retry(client.get_experiment_by_name, experiment)
             if found is None:
                 exp_id = _retry(client.create_experiment, experiment,
                                 artifact_location=artifact_location)
             else:
                 exp_id = found.experiment_id
-        except Exception as exc:
-            if uri.startswith("sqlite:"):
-                raise
-            raise BadInput(
-                f"tracking server {uri} is unreachable ({type(exc).__name__}); start it "
-                "(mlflow server ...) or use tracking=sqlite"
-            ) from None
+    except (OSError, Timeout) as exc:
+        raise BadInput(f"cannot open the tracking store {uri} ({exc}); set tracking.path to a "
+                       "writable place or use tracking=none") from None
+    except Exception as exc:  # noqa: BLE001 - any store failure is the user's store or server
+        reason = " ".join(str(exc).split())[:200]
+        if sqlite:
+            raise BadInput(f"tracking store {uri} is not a usable MLflow database ({reason}); "
+                           "point tracking.path at a new file or remove the broken one") from None
+        raise BadInput(
+            f"tracking server {uri} is unreachable or refused the request "
+            f"({type(exc).__name__}: {reason}); start it (mlflow server ...) or use "
+            "tracking=sqlite"
+        ) from None
     return uri, exp_id
 
 

@@ -18,18 +18,38 @@ FORBIDDEN_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_")
 ROBOTLESS_STAGES = ("plugins", "compare")
 
 
+#: The only Hydra settings the command line may change; the rest (callbacks, logging handlers,
+#: search path) can make Hydra import and call code.
+HYDRA_ALLOWED = (
+    "hydra.run.dir", "hydra.sweep.dir", "hydra.sweep.subdir", "hydra.launcher.n_jobs",
+    "hydra.job.chdir", "hydra.verbose", "hydra/launcher",
+)
+#: Launchers `hydra/launcher=` may select.
+LAUNCHERS = ("basic", "joblib")
+
+
+def _refuse(arg: str, why: str) -> ConfigError:
+    return ConfigError(f"override '{arg}' is refused: {why}")
+
+
 def check_argv(argv: Sequence[str]) -> None:
-    """Refuse overrides that could make Hydra import a callable (`_target_`, callbacks)."""
+    """Refuse overrides that could make Hydra import a callable (`_target_`, callbacks, ...)."""
     for arg in argv:
-        key = arg.split("=", 1)[0].lstrip("+~")
-        parts = key.split(".")
-        if any(p in FORBIDDEN_KEYS for p in parts) or key.startswith("hydra.callbacks") or (
-            key.startswith("hydra/callbacks")
-        ):
-            raise ConfigError(
-                f"override '{arg}' is refused: components are chosen by registered name "
-                "(e.g. classifier=svm_ovo), never by _target_ or hydra.callbacks"
-            )
+        if arg.startswith("-") and not arg.startswith("--"):
+            continue  # -m, -c ...: Hydra's own flags
+        key, _, value = arg.partition("=")
+        key = key.lstrip("+~")
+        group, _, package = key.partition("@")
+        if any(p in FORBIDDEN_KEYS for p in key.replace("@", ".").replace("/", ".").split(".")):
+            raise _refuse(arg, "components are chosen by registered name (e.g. rules=nelson), "
+                               "never by _target_")
+        for name in (group, package):
+            if name == "hydra" or name.startswith(("hydra.", "hydra/")):
+                if name not in HYDRA_ALLOWED:
+                    raise _refuse(arg, "the command line may set only "
+                                       f"{', '.join(HYDRA_ALLOWED)} of Hydra's settings")
+                if name == "hydra/launcher" and value not in LAUNCHERS:
+                    raise _refuse(arg, f"hydra/launcher must be one of {', '.join(LAUNCHERS)}")
 
 
 def scan_forbidden(node: Any, path: str = "") -> None:

@@ -47,12 +47,24 @@ def test_no_robot_names_the_choices(tmp_path):
         (["+robot=toy", "+stage=detect", "+hydra.callbacks.x._target_=os.getcwd"],
          ["hydra.callbacks", "refused"]),
         (["+robot=toy", "+stage=detect", "pipeline=nope"], ["unknown pipeline 'nope'"]),
+        (["+stage=plugins", "+hydra/launcher@hydra.callbacks.x=joblib"], ["refused"]),
+        (["+stage=plugins", "++hydra.job_logging.handlers.x.class=fractions.Fraction"],
+         ["refused", "hydra.run.dir"]),
+        (["+stage=plugins", "hydra.searchpath=[file:///tmp]"], ["refused"]),
+        (["+stage=plugins", "hydra/launcher=submitit_local"], ["hydra/launcher must be one of"]),
+        (["+stage=compare", "compare.max_runs=0"], ["compare.max_runs must be >= 1"]),
+        (["+stage=compare", "compare.robot=\"x' or 1=1\""], ["use a plain name"]),
+        (["+robot=beagle2", "+stage=acquire", "tracking.path=/proc/x/mlflow.db"],
+         ["cannot open the tracking store"]),
+        (["+stage=plugins", "hydra.run.dir=/proc/x"], ["choose a writable place"]),
+        (["+robot=beagle2", "+stage=acquire", "acquire.cycles=${nokey}"],
+         ["Interpolation key 'nokey'"]),
         (["+stage=compare", "tracking=server", "tracking.uri=http://127.0.0.1:9"],
          ["tracking server http://127.0.0.1:9 is unreachable"]),
     ],
 )
 def test_bad_input_is_one_line_exit_2(args, fragments, tmp_path):
-    tracking = [] if any(a.startswith("tracking=") for a in args) else ["tracking=none"]
+    tracking = [] if any(a.startswith("tracking") for a in args) else ["tracking=none"]
     assert_one_line(cli("--config-dir", CONF, *tracking, *args, cwd=tmp_path), *fragments)
 
 

@@ -56,7 +56,7 @@ def test_reuse_and_force(tracking_args, run_dir_args, store_dir):
     third = run("+stage=baseline", "ext.toy.n=12", tracking=tracking_args, run_dir=run_dir_args)
     assert third["stages"]["baseline"]["reused"] is False
     # a reused stage downstream of a changed one is recomputed (input fingerprints)
-    fourth = run("+stage=baseline", "ext.toy.n=11", "seed=3", tracking=tracking_args,
+    fourth = run("+stage=baseline", "ext.toy.n=11", "schedule.work_hours=3", tracking=tracking_args,
                  run_dir=run_dir_args)
     assert fourth["stages"]["acquire"]["reused"] is True
     assert fourth["stages"]["baseline"]["reused"] is False
@@ -168,7 +168,7 @@ def test_follow_ups_run_on_their_condition(run_dir_args):
     calls.clear()
     quiet = robodiag.run(base)
     assert "follow_up" not in quiet and calls["after"] == 0
-    due = robodiag.run([*base, "schedule.work_hours=600"])
+    due = robodiag.run([*base, "schedule.work_hours=600", "ext.toy.limit=1e9"])
     assert due["follow_up"] == {"when": "schedule.health_due", "run": "report", "status": "run"}
     assert due["after_ran"] is True and calls["after"] == 1
     assert list(due["stages"]) == ["acquire", "baseline", "detect", "report"]

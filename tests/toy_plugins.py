@@ -39,11 +39,11 @@ def _toy_file(cfg):
 
 
 @stage("toy.double", needs={"numbers": "numbers"}, makes={"doubled": "numbers"},
-       config=("seed", "ext"), sources=_toy_file)
+       config=("ext", "schedule"), sources=_toy_file)
 def double(inputs, cfg, ctx):
     """Doubles the numbers."""
     calls["double"] += 1
-    values = inputs["numbers"]["values"] * 2 + cfg.seed
+    values = inputs["numbers"]["values"] * 2 + cfg.schedule.work_hours
     return {"doubled": {"values": values, "n": int(values.size)},
             "files": {"doubled.txt": " ".join(map(str, values))}}
 
