@@ -80,6 +80,7 @@ class _RuleSet:
     """Shared counting and alarm logic of a rule set (subclasses define ``flags``)."""
 
     rule_numbers: range = range(1, 1)
+    default_thresholds: dict[int, int] = {}
     thresholds: dict[int, int]
 
     def flags(self, values: Any, center: Any, sigma: Any) -> Flags:  # pragma: no cover
@@ -93,10 +94,28 @@ class _RuleSet:
         """Warning threshold per alarmed rule (rules absent here are counted, not alarmed)."""
         return dict(self.thresholds)
 
+    def _check_params(self, lows: dict[str, int], windows: tuple[tuple[str, str], ...],
+                      thresholds: Mapping[Any, Any] | None) -> None:
+        """Validate integer parameters (name -> minimum), `k <= m` window pairs, thresholds."""
+        for name, low in lows.items():
+            _positive_int(name, getattr(self, name), low)
+        for k, m in windows:
+            if getattr(self, m) < getattr(self, k):
+                raise ConfigError(
+                    f"rules: need {k} <= {m}, got {k}={getattr(self, k)}, {m}={getattr(self, m)}"
+                )
+        self.thresholds = _parse_thresholds(thresholds, self.default_thresholds, self.rule_numbers)
+
 
 def _beyond(dev: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(deviation above +limit, deviation below −limit), strict."""
     return dev > limit, dev < -limit
+
+
+def _zones(values: Any, center: Any, sigma: Any) -> tuple[np.ndarray, ...]:
+    """(deviation, sigma, |deviation|, beyond ±2 sigma pair, beyond ±1 sigma pair)."""
+    dev, s = _prepare(values, center, sigma)
+    return dev, s, np.abs(dev), _beyond(dev, 2.0 * s), _beyond(dev, s)
 
 
 def _m_of_n(up: np.ndarray, down: np.ndarray, k: int, m: int) -> np.ndarray:
@@ -156,22 +175,17 @@ class NelsonRules(_RuleSet):
     ) -> None:
         self.k2, self.k3, self.k4, self.k5, self.m5 = k2, k3, k4, k5, m5
         self.k6, self.m6, self.k7, self.k8 = k6, m6, k7, k8
-        for name, low in (("k2", 1), ("k3", 2), ("k4", 3), ("k5", 1), ("k6", 1), ("k7", 1),
-                          ("k8", 1)):
-            _positive_int(name, getattr(self, name), low)
-        if _positive_int("m5", m5, 1) < k5 or _positive_int("m6", m6, 1) < k6:
-            raise ConfigError(f"rules: need k5 <= m5 and k6 <= m6, got {k5}/{m5}, {k6}/{m6}")
-        self.thresholds = _parse_thresholds(thresholds, self.default_thresholds, self.rule_numbers)
+        self._check_params(
+            {"k2": 1, "k3": 2, "k4": 3, "k5": 1, "m5": 1, "k6": 1, "m6": 1, "k7": 1, "k8": 1},
+            (("k5", "m5"), ("k6", "m6")), thresholds,
+        )
 
     def flags(self, values: Any, center: Any, sigma: Any) -> Flags:
         """Per-rule boolean flags, same shape as `values` (rules run along the last axis).
 
         `center` and `sigma` are scalars or arrays broadcastable to `values` (per-sample limits).
         """
-        dev, s = _prepare(values, center, sigma)
-        adev = np.abs(dev)
-        up2, dn2 = _beyond(dev, 2.0 * s)
-        up1, dn1 = _beyond(dev, s)
+        dev, s, adev, (up2, dn2), (up1, dn1) = _zones(values, center, sigma)
         return {
             1: adev > 3.0 * s,
             2: _same_side(dev, self.k2),
@@ -209,19 +223,14 @@ class WesternElectricRules(_RuleSet):
         thresholds: dict | None = None,
     ) -> None:
         self.k2, self.m2, self.k3, self.m3, self.k4 = k2, m2, k3, m3, k4
-        for name in ("k2", "m2", "k3", "m3", "k4"):
-            _positive_int(name, getattr(self, name), 1)
-        if m2 < k2 or m3 < k3:
-            raise ConfigError(f"rules: need k2 <= m2 and k3 <= m3, got {k2}/{m2}, {k3}/{m3}")
-        self.thresholds = _parse_thresholds(thresholds, self.default_thresholds, self.rule_numbers)
+        self._check_params(dict.fromkeys(("k2", "m2", "k3", "m3", "k4"), 1),
+                           (("k2", "m2"), ("k3", "m3")), thresholds)
 
     def flags(self, values: Any, center: Any, sigma: Any) -> Flags:
         """Per-rule boolean flags, same shape as `values` (rules run along the last axis)."""
-        dev, s = _prepare(values, center, sigma)
-        up2, dn2 = _beyond(dev, 2.0 * s)
-        up1, dn1 = _beyond(dev, s)
+        dev, s, adev, (up2, dn2), (up1, dn1) = _zones(values, center, sigma)
         return {
-            1: np.abs(dev) > 3.0 * s,
+            1: adev > 3.0 * s,
             2: _m_of_n(up2, dn2, self.k2, self.m2),
             3: _m_of_n(up1, dn1, self.k3, self.m3),
             4: _same_side(dev, self.k4),
