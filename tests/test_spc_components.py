@@ -141,9 +141,9 @@ def test_fused_projection_equals_preprocess_then_pca(reference, velocity) -> Non
 
 
 def test_xbar_sigma_from_the_spread_of_reference_cycles() -> None:
-    from robodiag_spc.charts import moving_mean
+    from robodiag_spc.vibration import centred_mean  # the groups' variance is smoothed by it
 
-    np.testing.assert_allclose(moving_mean(np.arange(6.0)[:, None], 3)[:, 0],
+    np.testing.assert_allclose(centred_mean(np.arange(6.0)[None, :, None], 3)[0, :, 0],
                                [1.0, 1.0, 2.0, 3.0, 4.0, 4.0])
     rng = np.random.default_rng(5)
     # cycles differ by a constant offset of sd 0.5; within a cycle only tiny noise

@@ -7,6 +7,7 @@ import numpy as np
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import component
 from robodiag_spc.constants import xbar_r_constants
+from robodiag_spc.vibration import centred_mean
 
 
 def sliding_groups(y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -31,16 +32,6 @@ def sliding_groups(y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 SIGMA_SOURCES = ("range", "cycles")
-
-
-def moving_mean(x: np.ndarray, width: int) -> np.ndarray:
-    """Centred moving mean along axis 0 over `width` rows (shorter windows at the ends)."""
-    width = min(width, x.shape[0])
-    csum = np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(x, axis=0)])
-    lo = np.clip(np.arange(x.shape[0]) - width // 2, 0, None)
-    hi = np.clip(lo + width, None, x.shape[0])
-    lo = hi - width
-    return (csum[hi] - csum[lo]) / width
 
 
 @component("chart", "xbar_r")
@@ -86,7 +77,7 @@ class XbarRChart:
             if y.shape[0] < 2:
                 raise DataError("chart 'xbar_r': sigma 'cycles' needs >= 2 reference cycles")
             var = xbar.var(axis=0, ddof=1)
-            self.sigma_ = np.sqrt(moving_mean(var, self.smooth))
+            self.sigma_ = np.sqrt(centred_mean(var[None], self.smooth)[0])
         self.ucl_ = self.center_ + 3.0 * self.sigma_
         self.lcl_ = self.center_ - 3.0 * self.sigma_
         self.r_ucl_ = self.d4_ * self.rbar_
