@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 from robodiag_fpde.bounds_dynamic import parameter_box
-from test_fpde_synthetic import REPEATABILITY, PlanarArm, motion
+from test_fpde_synthetic import REPEATABILITY, PlanarArm, beagle2_model, motion
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create
@@ -69,10 +66,7 @@ def test_parameter_box_has_nominal_corners_and_seeded_samples():
 
 @pytest.fixture(scope="module")
 def beagle2():
-    from robodiag.robot.model import load_robot
-
-    conf = Path(__file__).resolve().parents[1] / "conf" / "robot" / "beagle2.yaml"
-    return load_robot(OmegaConf.load(conf).robot)
+    return beagle2_model()
 
 
 def test_dynamic_bounds_envelope_contains_the_nominal_response_and_grows_with_tolerance(beagle2):

@@ -2,26 +2,20 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 from robodiag_fpde.dynamics import (
     control_residual,
     has_dynamics,
     plan_feedforward,
     residual_threshold,
 )
-from test_fpde_synthetic import motion
+from test_fpde_synthetic import beagle2_model, motion
 
 
 @pytest.fixture(scope="module")
 def beagle2():
-    from robodiag.robot.model import load_robot
-
-    conf = Path(__file__).resolve().parents[1] / "conf" / "robot" / "beagle2.yaml"
-    return load_robot(OmegaConf.load(conf).robot)
+    return beagle2_model()
 
 
 def test_residual_names_the_joint_whose_own_dynamics_changed(beagle2):

@@ -6,6 +6,8 @@ The other test_fpde_* modules import these helpers; the tests here check the hel
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from robodiag.recording import ChannelSpec, Recording, make_labels
@@ -41,6 +43,16 @@ class PlanarArm:
         vx = -(lengths * w * np.sin(theta)).sum(axis=-1)
         vy = (lengths * w * np.cos(theta)).sum(axis=-1)
         return np.stack([vx, vy, np.zeros_like(vx)], axis=-1)
+
+
+def beagle2_model():
+    """The Beagle 2 RobotModel of conf/robot/beagle2.yaml (with dynamics)."""
+    from omegaconf import OmegaConf
+
+    from robodiag.robot.model import load_robot
+
+    conf = Path(__file__).resolve().parents[1] / "conf" / "robot" / "beagle2.yaml"
+    return load_robot(OmegaConf.load(conf).robot)
 
 
 def motion(samples: int = SAMPLES, dt: float = DT) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -11,7 +11,7 @@ from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag_fpde.interval_filter import IntervalFilter
 from robodiag_fpde.reasoning import ComponentReasoner
-from robodiag_fpde.sensors import PlausibilityCheck
+from robodiag_fpde.sensors import PlausibilityCheck, cumulative_trapezoid
 from robodiag_fpde.variables import Kinematics, channel_of, ee_trajectory
 
 EE_SOURCES = ("auto", "measured", "model")
@@ -50,11 +50,6 @@ def _last_good(good: np.ndarray) -> np.ndarray:
     return np.maximum.accumulate(idx, axis=1)
 
 
-def _integrate(vel: np.ndarray, dt: float) -> np.ndarray:
-    inc = 0.5 * (vel[:, 1:] + vel[:, :-1]) * dt
-    return np.concatenate([np.zeros_like(vel[:, :1]), np.cumsum(inc, axis=1)], axis=1)
-
-
 def _smooth_derivative(x: np.ndarray, dt: float, half: int = 10) -> np.ndarray:
     pad = np.pad(x, ((0, 0), (half, half)), mode="edge")
     return (pad[:, 2 * half :] - pad[:, : -2 * half]) / (2 * half * dt)
@@ -73,7 +68,7 @@ def repair(
     pos_f = np.where(np.isfinite(pos), pos, des_pos)
     vel_f = np.where(np.isfinite(vel), vel, des_vel)
     last = _last_good(~bad_pos)
-    integral = _integrate(vel_f, dt)
+    integral = cumulative_trapezoid(vel_f, dt)
     anchor = np.take_along_axis(pos_f, np.maximum(last, 0), axis=1)
     anchored = anchor + integral - np.take_along_axis(integral, np.maximum(last, 0), axis=1)
     pos_rep = np.where(last >= 0, anchored, des_pos)
@@ -189,8 +184,7 @@ def run_fpde(
 
     lower, upper = np.asarray(bounds["lower"]), np.asarray(bounds["upper"])
     filtered = interval_filter.apply(values, lower, upper, ign)
-    n_int = interval_filter.n_intervals
-    edges = (np.arange(n_int + 1) * rec.n_samples) // n_int
+    edges = interval_filter.edges_
     windows = list(gripper_windows or []) + list(rec.meta.get("gripper_windows", []) or [])
     quiet = suppressed_intervals(edges, dt, windows)
     if quiet.any():

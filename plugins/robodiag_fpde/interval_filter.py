@@ -9,13 +9,18 @@ from robodiag.errors import ConfigError, DataError
 from robodiag.registry import component
 
 
+def interval_edges(n_samples: int, n_intervals: int) -> np.ndarray:
+    """(N + 1,) sample edges: interval j holds samples ``[j*S//N, (j+1)*S//N)``."""
+    return (np.arange(n_intervals + 1) * n_samples) // n_intervals
+
+
 def interval_index(n_samples: int, n_intervals: int) -> tuple[np.ndarray, np.ndarray]:
     """Sample indices of each interval padded to equal length, and the padding mask.
 
-    Returns (index (N, L), valid (N, L)); interval j holds samples
-    ``[j*S//N, (j+1)*S//N)``, so equal-length intervals when N divides S.
+    Returns (index (N, L), valid (N, L)) over the intervals of `interval_edges`, so
+    equal-length intervals when N divides S.
     """
-    edges = (np.arange(n_intervals + 1) * n_samples) // n_intervals
+    edges = interval_edges(n_samples, n_intervals)
     sizes = np.diff(edges)
     width = int(sizes.max())
     offsets = np.arange(width)
@@ -44,6 +49,7 @@ class IntervalFilter:
                 f"{self.n_intervals}; lower filter.n_intervals"
             )
         self.n_samples_ = int(n_samples)
+        self.edges_ = interval_edges(n_samples, self.n_intervals)
         self.index_, self.valid_ = interval_index(n_samples, self.n_intervals)
         return self
 

@@ -22,10 +22,9 @@ def _panel(ax: Any, det: dict[str, Any], cycle: int, var: int, marks: list[tuple
     ax.plot(t, np.asarray(det["upper"])[:, var], "--", color="0.4", lw=0.8)
     for source, marker, label in marks:
         _mark(ax, t, values, np.asarray(det["ci"])[cycle, :, source], marker, label)
-    for j, quiet in enumerate(np.asarray(det["suppressed"])):
-        if quiet:
-            edges = np.asarray(det["edges"]) * float(det["sample_time"])
-            ax.axvspan(edges[j], edges[j + 1], color="gold", alpha=0.25, lw=0)
+    edges = np.asarray(det["edges"]) * float(det["sample_time"])
+    for j in np.flatnonzero(np.asarray(det["suppressed"])):
+        ax.axvspan(edges[j], edges[j + 1], color="gold", alpha=0.25, lw=0)
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
 

@@ -23,7 +23,8 @@ def reason_text(mask: int) -> str:
     return ", ".join(r for b, r in enumerate(REASONS) if mask & (1 << b))
 
 
-def _cumtrapz(vel: np.ndarray, dt: float) -> np.ndarray:
+def cumulative_trapezoid(vel: np.ndarray, dt: float) -> np.ndarray:
+    """Trapezoidal integral of (C, S) samples along axis 1, starting at 0."""
     inc = 0.5 * (vel[:, 1:] + vel[:, :-1]) * dt
     return np.concatenate([np.zeros_like(vel[:, :1]), np.cumsum(inc, axis=1)], axis=1)
 
@@ -102,7 +103,7 @@ class PlausibilityCheck:
         bits |= stuck.astype(np.int64) << 2
         for p, v in pairs:
             tol = float(self.tolerance_.get(kinds[p], np.inf))
-            integral = _cumtrapz(filled[:, :, v], self.sample_time_)
+            integral = cumulative_trapezoid(filled[:, :, v], self.sample_time_)
             drift = filled[:, :, p] - filled[:, :1, p] - integral
             bad = np.abs(drift) > tol
             off_p = np.abs(filled[:, :, p] - desired[None, :, p]) / scale[None, :, p]

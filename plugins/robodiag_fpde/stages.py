@@ -50,10 +50,10 @@ def healthy_residuals(
         residual_threshold,
     )
 
-    n = robot.n_joints
-    names = [f"q_fb_{i}" for i in range(1, n + 1)] + [f"qd_fb_{i}" for i in range(1, n + 1)]
     if settings["isolation"] != "dynamic":
         return []
+    n = robot.n_joints
+    names = [f"q_fb_{i}" for i in range(1, n + 1)] + [f"qd_fb_{i}" for i in range(1, n + 1)]
     if not has_dynamics(robot) or not all(rec.has(c) for c in names):
         return ["no robot dynamics or no q_fb/qd_fb in the reference: dynamic isolation off"]
     data = rec.select_channels(names).data
