@@ -27,19 +27,12 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import stage
+from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
 from robodiag_sim.twin import Spread, Twin
 
 STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3}
-
-
-def _plain(node: Any) -> Any:
-    from omegaconf import DictConfig, ListConfig, OmegaConf
-
-    if isinstance(node, (DictConfig, ListConfig)):
-        return OmegaConf.to_container(node, resolve=True)
-    return node
 
 
 ACQUIRE_KEYS = {"cycles", "reference_cycles", "seed", "path", "evaluation"}
@@ -191,7 +184,7 @@ def _sources(cfg: Any) -> list[str]:
 )
 def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate (or load) normal reference cycles and cycles under the configured fault."""
-    acq = _plain(cfg.get("acquire")) or {}
+    acq = plain(cfg.get("acquire")) or {}
     _check_keys(acq, ACQUIRE_KEYS, "acquire")
     if acq.get("path"):
         from robodiag.robot.motion import task_samples
@@ -209,7 +202,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         twin = build_twin(cfg.robot, cfg.task)
         faults = build_faults(cfg.get("fault"), twin.robot)
         seed = int(acq.get("seed", 0))
-        task_name = str(_plain(cfg.task).get("name", "task"))
+        task_name = str(cfg.task.get("name", "task"))
         meta = {"task": task_name}
         reference = simulate_recording(
             twin,
@@ -262,7 +255,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
 )
 def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate the evaluation operation: healthy originals and current ones under the fault."""
-    acq = _plain(cfg.get("acquire")) or {}
+    acq = plain(cfg.get("acquire")) or {}
     _check_keys(acq, ACQUIRE_KEYS, "acquire")
     ev = acq.get("evaluation")
     if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):

@@ -24,6 +24,7 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.registry import component, create_from_config
+from robodiag_sim.config import plain
 
 
 @dataclass
@@ -329,15 +330,10 @@ class EncoderNoise(EncoderFault):
 
 def build_faults(cfg: Mapping[str, Any] | None, robot: Any) -> list[Fault]:
     """Fault objects of the `fault` config node (``faults: [{name: ..., ...}]``), checked."""
-    from omegaconf import DictConfig, ListConfig, OmegaConf
-
     if cfg is None:
         return []
-    if isinstance(cfg, DictConfig):
-        cfg = OmegaConf.to_container(cfg, resolve=True)
-    items = cfg.get("faults", []) if isinstance(cfg, Mapping) else None
-    if isinstance(items, ListConfig):
-        items = OmegaConf.to_container(items, resolve=True)
+    cfg = plain(cfg)
+    items = plain(cfg.get("faults", [])) if isinstance(cfg, Mapping) else None
     if not isinstance(items, list):
         raise ConfigError(
             "fault.faults must be a list of {name: <fault>, ...}; use fault=none for none"

@@ -28,7 +28,8 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import stage
-from robodiag_sim.acquire import _plain, build_twin, simulate_recording
+from robodiag_sim.acquire import build_twin, simulate_recording
+from robodiag_sim.config import plain
 from robodiag_sim.faults import build_faults, describe
 
 KINDS = ("healthy", "joint", "link", "sensor", "multiple", "simultaneous")
@@ -95,7 +96,7 @@ class ScenarioDraw:
 
 def scenario_settings(node: Any) -> dict[str, Any]:
     """Checked ``scenarios`` settings: count, seed, onset range and the mix of kinds."""
-    values = dict(_plain(node) or {})
+    values = dict(plain(node) or {})
     unknown = set(values) - SETTINGS
     if unknown:
         raise ConfigError(f"unknown key(s) {sorted(unknown)} in scenarios; allowed: "

@@ -27,6 +27,7 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.recording import CHANNEL_KINDS, ChannelSpec
+from robodiag_sim.config import plain
 
 JOINT_KINDS = ("q_cmd", "qd_cmd", "q_fb", "qd_fb", "tau_fb", "tau_cmd", "q_motor", "current")
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -46,13 +47,7 @@ KEYS = {
 
 def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[str, Any]]:
     """One dict per recorded channel: spec, source signal, column, noise, resolution, hold."""
-    from omegaconf import DictConfig, OmegaConf
-
-    cfg = (
-        OmegaConf.to_container(sensors_cfg, resolve=True)
-        if isinstance(sensors_cfg, DictConfig)
-        else sensors_cfg
-    )
+    cfg = plain(sensors_cfg)
     groups = (cfg or {}).get("channels") if isinstance(cfg, Mapping) else None
     if not groups:
         raise ConfigError(
