@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -151,7 +152,11 @@ def test_files_are_table_7_and_the_figures(baseline, tmp_path):
     assert lines[1].startswith("JAEI,") and lines[2].startswith("JTI,")
     assert float(lines[2].split(",")[5]) == pytest.approx(out["summary"]["rti"], rel=1e-5)
     assert files["health_indices.json"]["RHI"] == out["summary"]["rhi"]
+    table = files["health_indices.json"]
+    assert json.loads(json.dumps(table)) == table  # plain JSON types only
     assert isinstance(files["rhi_surface.png"], Figure)
+    legend = files["rhi_surface.png"].axes[0].get_legend().get_texts()
+    assert [t.get_text() for t in legend] == [f"this robot: RHI {out['summary']['rhi']:.3f}"]
     assert len(files["membership_functions.png"].axes) == 3
     for name in ("rhi_surface.png", "membership_functions.png"):
         artifacts.write_file(tmp_path, name, files[name])

@@ -19,6 +19,11 @@ def _where(rec: Recording, name: str) -> str:
     return f"{name} ({rec.meta.get('source', 'recording')})"
 
 
+def _joint_number(key: object) -> int:
+    """Joint of a ``meta["segments"]`` key: 5, "5" or "J5" -> 5 (ValueError otherwise)."""
+    return int(str(key).lstrip("Jj"))
+
+
 def evaluated_joints(rec: Recording, name: str) -> list[int]:
     """Joints to judge: those of ``meta["segments"]``, else every joint with a ``q_cmd_i``."""
     segments = rec.meta.get("segments")
@@ -29,7 +34,7 @@ def evaluated_joints(rec: Recording, name: str) -> list[int]:
                 f"got {type(segments).__name__}"
             )
         try:
-            joints = sorted(int(str(j).lstrip("Jj")) for j in segments)
+            joints = sorted(_joint_number(j) for j in segments)
         except ValueError:
             raise DataError(
                 f"{_where(rec, name)}: meta['segments'] keys must be joint numbers, "
@@ -49,7 +54,7 @@ def segment_mask(rec: Recording, joints: list[int], name: str) -> np.ndarray:
     if not segments:
         mask[:] = True
         return mask
-    by_joint = {int(str(j).lstrip("Jj")): v for j, v in segments.items()}
+    by_joint = {_joint_number(j): v for j, v in segments.items()}
     for col, joint in enumerate(joints):
         span = by_joint[joint]
         ok = isinstance(span, (list, tuple)) and len(span) == 2

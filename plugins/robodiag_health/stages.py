@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -79,8 +78,9 @@ def _check_baseline(base: dict) -> None:
         )
 
 
-def _current_means(rec: Recording, base: dict) -> tuple[np.ndarray, np.ndarray]:
-    joints = [int(j) for j in np.asarray(base["joints"])]
+def _current_means(
+    rec: Recording, base: dict, joints: list[int]
+) -> tuple[np.ndarray, np.ndarray]:
     found = evaluated_joints(rec, "eval_current")
     if found != joints or rec.n_samples != int(base["n_samples"]):
         raise DataError(
@@ -128,7 +128,8 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     _check_baseline(base)
     rec: Recording = inputs["eval_current"]
     _enough(rec, "eval_current", settings.min_current, "min_current")
-    angle_now, torque_now = _current_means(rec, base)
+    joints = [int(j) for j in np.asarray(base["joints"])]
+    angle_now, torque_now = _current_means(rec, base, joints)
     mask = np.asarray(base["mask"], bool)
     angle_index = create_from_config("index", settings.index, "health.index")
     torque_index = create_from_config("index", settings.index, "health.index")
@@ -136,7 +137,6 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     torque_index.fit(base["torque_mean"], base["torque_sigma"])
     jaei = angle_index.index(angle_now, mask)
     jti = torque_index.index(torque_now, mask)
-    joints = [int(j) for j in np.asarray(base["joints"])]
     fuzzy = create_from_config("fuzzy", cfg.fuzzy, "fuzzy").fit()
     raei, rti = float(jaei.min()), float(jti.min())
     rhi = float(fuzzy.evaluate(raei, rti))
@@ -172,10 +172,8 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         "RHI_level": level,
         "weakest_joint": weakest,
     }
-    files: dict[str, Any] = {
-        "health_indices.csv": index_table(joints, jaei, jti),
-        "health_indices.json": json.loads(json.dumps(table)),
-    }
+    csv = index_table(joints, jaei, jti)
+    files: dict[str, Any] = {"health_indices.csv": csv, "health_indices.json": table}
     if settings.plots:
         from robodiag_health.plots import membership_functions, rhi_surface
 
@@ -186,7 +184,7 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     metrics.update({f"jti_j{j}": float(v) for j, v in zip(joints, jti, strict=True)})
     verdict = "below" if fault else "at or above"
     text = (
-        index_table(joints, jaei, jti).replace(",", "\t")
+        csv.replace(",", "\t")
         + f"RAEI {raei:.4f} (joint {result['raei_joint']})  RTI {rti:.4g} (joint "
         f"{result['rti_joint']})  RHI {rhi:.3f} ({level.replace('_', ' ')}), "
         f"{verdict} the alarm level {settings.alarm_level}; weakest joint {weakest}"
