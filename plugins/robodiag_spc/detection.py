@@ -8,8 +8,6 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
-from robodiag.recording import Recording
-from robodiag_spc.fused import FusedProjection
 from robodiag_spc.model import SpcModel
 
 
@@ -25,12 +23,13 @@ class Monitored:
     flags: dict[int, np.ndarray]  # rule -> (cycles, k, G)
 
 
-def monitor(model: SpcModel, rec: Recording, rules: Any) -> Monitored:
-    """Preprocess, project, chart and apply the rule set to every cycle of `rec`.
+def monitor(model: SpcModel, z: np.ndarray, rules: Any) -> Monitored:
+    """Project, chart and apply the rule set to normalised channels `z` (cycles, samples, ch).
 
-    Preprocessing and projection run as one affine map of the raw channels (FusedProjection).
+    The detect stage materialises `z` for T²/SPE and MPCA anyway, so the scores are its
+    projection (FusedProjection, the same scores from raw channels, is for callers without `z`).
     """
-    y = FusedProjection(model.preprocess, model.projection).transform(rec)
+    y = model.projection.transform(z)
     xbar, r = model.chart.groups(y)
     out_x, out_r = model.chart.beyond(xbar, r)
     xbar_t = np.moveaxis(xbar, 2, 1)

@@ -114,8 +114,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     segments = parse_segments(settings.segments, rec.n_samples)
     model.t2_spe.set_alpha(settings.alpha)
 
-    mon = monitor(model, rec, rules)
     z = model.preprocess.transform(rec)
+    mon = monitor(model, z, rules)
     t2, spe = model.t2_spe.statistics(z)
     t2_beyond = t2 > model.t2_spe.t2_limit_
     spe_beyond = spe > model.t2_spe.spe_limit_
