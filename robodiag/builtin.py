@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 from omegaconf import DictConfig
 
 from robodiag.context import StageContext
+from robodiag.errors import ConfigError
 from robodiag.registry import KINDS, describe, stage
 
 
@@ -46,12 +48,9 @@ def _leaderboard_rows(runs: Any, metric: str | None) -> tuple[list[str], list[li
     return header, rows
 
 
-def _check_compare(node: DictConfig) -> None:
-    """compare.* values go into an MLflow query: plain names only, a positive run count."""
-    import re
-
-    from robodiag.errors import ConfigError
-
+def _check_compare(cfg: DictConfig) -> None:
+    """compare reads the store; its values go into an MLflow query: plain names only."""
+    node = cfg.compare
     for key in ("robot", "stage", "pipeline", "metric"):
         value = node.get(key)
         if value is not None and not re.fullmatch(r"[A-Za-z0-9_.\-]+", str(value)):
@@ -59,21 +58,18 @@ def _check_compare(node: DictConfig) -> None:
                               "'_', '.', '-')")
     if int(node.max_runs) < 1:
         raise ConfigError(f"compare.max_runs must be >= 1, got {node.max_runs}")
+    if cfg.tracking.backend == "none":
+        raise ConfigError("+stage=compare reads the tracking store: use tracking=sqlite or server")
 
 
-@stage("core.compare", config=("tracking", "compare"), cache=False,
-       check=lambda cfg: _check_compare(cfg.compare))
+@stage("core.compare", config=("tracking", "compare"), cache=False, check=_check_compare)
 def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
     """Leaderboard of tracked stage runs, filterable by robot, stage and pipeline."""
-    from robodiag.tracking import _retry, prepare_store
-
-    if cfg.tracking.backend == "none":
-        from robodiag.errors import ConfigError
-
-        raise ConfigError("+stage=compare reads the tracking store: use tracking=sqlite or server")
+    from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
-    _check_compare(cfg.compare)
+    from robodiag.tracking import _retry, prepare_store
+
     uri, exp_id = prepare_store(cfg.tracking)
     client = MlflowClient(tracking_uri=uri)
     filters = ["tags.`robodiag.kind` = 'stage'", "tags.`robodiag.computed` = 'true'",
@@ -83,15 +79,11 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
         if value:
             filters.append(f"tags.{key} = '{value}'")
     order = [f"metrics.{cfg.compare.metric} DESC"] if cfg.compare.metric else []
-    from mlflow.exceptions import MlflowException
-
     try:
         runs = _retry(client.search_runs, [exp_id], " and ".join(filters),
                       max_results=int(cfg.compare.max_runs),
                       order_by=order + ["attributes.start_time DESC"])
     except MlflowException as exc:
-        from robodiag.errors import ConfigError
-
         raise ConfigError(f"+stage=compare: the store refused the query ({exc.message}); "
                           "check compare.metric") from None
     header, rows = _leaderboard_rows(runs, cfg.compare.metric)

@@ -50,8 +50,8 @@ def _component_tags(cfg: DictConfig, keys: set[str]) -> dict[str, str]:
     return tags
 
 
-def _flat_params(cfg: DictConfig) -> dict[str, str]:
-    container = OmegaConf.to_container(cfg, resolve=True)
+def _flat_params(resolved: DictConfig) -> dict[str, str]:
+    container = OmegaConf.to_container(resolved)
     flat: dict[str, str] = {}
 
     def walk(prefix: str, value: Any) -> None:
@@ -87,17 +87,7 @@ class Runner:
         self.target = str(cfg.stage)
         self.stages = stage_map(pipeline.get("stages") or {}, self.pipeline_name)
         self.order: list[PlannedStage] = plan(self.stages, self.target, self.pipeline_name)
-        for after, rules in (pipeline.get("follow_ups") or {}).items():
-            ok = OmegaConf.is_list(rules) and all(
-                OmegaConf.is_dict(r) and set(r.keys()) == {"when", "run"} for r in rules)
-            if not ok:
-                raise PipelineError(
-                    f"pipeline '{self.pipeline_name}': follow_ups.{after} must be a list of "
-                    "{when: <summary key or config path>, run: <stage>}"
-                )
-            for rule in rules:  # a follow-up that cannot be planned fails before anything runs
-                if rule.get("run") in self.stages:
-                    plan(self.stages, str(rule.get("run")), self.pipeline_name)
+        self._check_follow_ups(pipeline.get("follow_ups") or {})
         for ps in self.order:  # settings a stage can judge alone are judged before any runs
             if ps.definition.check is not None:
                 ps.definition.check(_stage_config(self.resolved, ps.definition.config))
@@ -129,15 +119,16 @@ class Runner:
             "code_version": code_version(),
             **_component_tags(self.cfg, {k for ps in self.order for k in ps.definition.config}),
         }
+        config_yaml = OmegaConf.to_yaml(self.resolved)
         parent = tracker.start_parent(
             f"{self.robot}/{self.pipeline_name}/{self.target}",
             {**base_tags, "robodiag.kind": "pipeline"},
-            _flat_params(self.cfg),
-            OmegaConf.to_yaml(self.cfg, resolve=True),
+            _flat_params(self.resolved),
+            config_yaml,
         )
         summary["run_ids"]["parent"] = parent
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        write_text(self.run_dir / "resolved_config.yaml", OmegaConf.to_yaml(self.cfg, resolve=True))
+        write_text(self.run_dir / "resolved_config.yaml", config_yaml)
         produced: dict[str, Any] = {}
         fingerprints: dict[str, str] = {}
         try:
@@ -279,11 +270,24 @@ class Runner:
             print(str(outputs["text"]))
         return outputs, stage_summary
 
+    def _check_follow_ups(self, follow_ups: DictConfig) -> None:
+        """Malformed or unplannable follow-up rules fail before anything runs."""
+        for after, rules in follow_ups.items():
+            ok = OmegaConf.is_list(rules) and all(
+                OmegaConf.is_dict(r) and set(r.keys()) == {"when", "run"} for r in rules)
+            if not ok:
+                raise PipelineError(
+                    f"pipeline '{self.pipeline_name}': follow_ups.{after} must be a list of "
+                    "{when: <summary key or config path>, run: <stage>}"
+                )
+            for rule in rules:
+                if rule.run in self.stages:
+                    plan(self.stages, str(rule.run), self.pipeline_name)
+
     def _condition(self, name: str, summary: dict[str, Any]) -> bool:
         if name in summary:
             return bool(summary[name])
-        value = OmegaConf.select(self.cfg, name, default=None)
-        return bool(value)
+        return bool(OmegaConf.select(self.resolved, name, default=None))
 
     def _follow_ups(self, summary: dict[str, Any]) -> list[PlannedStage]:
         """Stages a pipeline runs after the target when a condition holds (first match)."""

@@ -81,7 +81,18 @@ def test_target_in_a_config_file_is_refused(tmp_path):
 def test_plugin_listing_shows_kinds_and_names(tmp_path):
     proc = cli("+stage=plugins", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    out = proc.stdout
-    for kind in ("stage (", "fault (", "bounds (", "rules (", "fuzzy (", "classifier ("):
-        assert kind in out
-    assert "core.compare" in out and "core.plugins" in out
+    sections = {}
+    for line in proc.stdout.splitlines():
+        if not line.startswith(" "):
+            kind = line.split(" (", 1)[0]
+            sections[kind] = []
+        elif not line.startswith("    "):
+            sections[kind].append(line.split()[0])
+    assert {"stage", "fault", "bounds", "rules", "fuzzy", "classifier"} <= set(sections)
+    # each kind lists the names registered under it, and only there
+    assert {"core.compare", "core.plugins", "sim.acquire", "fpde.detect", "spc.detect",
+            "health.evaluate"} <= set(sections["stage"])
+    assert {"friction", "belt_looseness", "encoder_bias"} <= set(sections["fault"])
+    assert {"kinematic", "dynamic"} == set(sections["bounds"])
+    assert {"nelson", "western_electric"} == set(sections["rules"])
+    assert sections["fuzzy"] == ["rhi_mamdani"]
