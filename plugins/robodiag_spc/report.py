@@ -29,7 +29,7 @@ def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond
     seeds = _labels(rec, "seed", -1)
     xb = mon.xbar_beyond.sum(axis=-1)
     rb = mon.r_beyond.sum(axis=-1)
-    counts = {r: f.sum(axis=-1) for r, f in mon.flags.items()}
+    counts = rules.counts(mon.flags)
     first = {}
     for a in alarms:
         first.setdefault(a["cycle"], a)
