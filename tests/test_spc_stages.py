@@ -126,10 +126,21 @@ def test_no_alarm_on_held_out_normal_cycles(baseline, tmp_path) -> None:
     assert res["summary"]["most_responsible_joint"] is None
 
 
-def test_files_are_charts_and_tables(result) -> None:
+def test_files_are_charts_and_tables(result, mixed) -> None:
+    from robodiag_spc.plots import pick_cycles
+
     files = result["files"]
     for name in ("xbar_chart.png", "r_chart.png", "t2_chart.png", "spe_chart.png"):
         assert hasattr(files[name], "savefig")
+    # the Xbar chart draws the picked cycles' series (plot_cycles 6), then UCL, LCL and CL
+    det = result["spc_detection"]
+    picked = pick_cycles([str(c) for c in mixed.labels["condition"]], 6)
+    lines = files["xbar_chart.png"].axes[0].lines
+    assert len(picked) == 6 and len(lines) == len(picked) + 3
+    for line, c in zip(lines, picked, strict=False):
+        np.testing.assert_array_equal(line.get_ydata(), det["xbar"][c, 0])
+    t2_lines = files["t2_chart.png"].axes[0].lines
+    np.testing.assert_allclose(t2_lines[len(picked)].get_ydata(), det["t2_limit"])
     assert set(result["metrics"]) >= {"alarm_cycles", "rule1_mean", "xbar_beyond_mean"}
     assert "cycles alarmed" in result["text"]
 
