@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -158,10 +159,13 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
 
 
 def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
+    """Scenario seed from FPDE_BENCH_SEED (default 7; the README's held-out figures: 11)."""
+    from robodiag_fpde.evaluation import score
+    from robodiag_fpde.stages import detect_recording
     from test_fpde_stages import run
 
     start = time.perf_counter()
-    reference, scenarios = simulate_scenarios()
+    reference, scenarios = simulate_scenarios(seed=int(os.environ.get("FPDE_BENCH_SEED", "7")))
     took = time.perf_counter() - start
     results = {}
     for bounds in ("kinematic", "dynamic"):
@@ -174,6 +178,16 @@ def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
         print("  scenario kinds:", {k: int((kinds == k).sum()) for k in sorted(set(kinds))})
         for miss in out["fpde_evaluation"]["isolation_misses"][:8]:
             print("  miss:", miss, scenarios.labels["fault"][miss["cycle"]])
+        # strict scoring: a report in the interval after a fault ends counts as a false detection
+        det = detect_recording(scenarios, b, cfg, keep_values=False)
+        strict = score(det["faults"], scenarios.truth, scenarios.truth_components, det["edges"],
+                       settle=0)
+        print(f"  strict (settle=0): precision {strict['detection_precision']:.3f}, isolation "
+              f"accuracy {strict['isolation_accuracy']:.3f}, false alarms on healthy runs "
+              f"{strict['false_alarm_intervals']} intervals")
+        m = out["metrics"]
+        assert strict["false_alarm_intervals"] == m["false_alarm_intervals"]
+        assert strict["detection_precision"] <= m["detection_precision"]
     print(f"  ({scenarios.n_cycles} scenarios simulated in {took:.1f} s)")
     assert scenarios.n_cycles >= 200
     for out in results.values():
