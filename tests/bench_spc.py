@@ -2,8 +2,10 @@
 
 Run: python -m pytest tests/bench_spc.py -m benchmark -s
 End to end = preprocessing (19 channels) + PCA projection + Xbar-R groups and limits + all 8
-Nelson rules + per-rule counts, over many 2411-sample cycles. The loop is `loop_nelson` from
-tests/test_spc_rules.py (the oracle of the equivalence test), run in the same command.
+Nelson rules + per-rule counts, over many 2411-sample cycles, through the functions the
+``spc.detect`` stage calls (`SpcChannels.transform`, `detection.monitor`). The loop is
+`loop_nelson` from tests/test_spc_rules.py (the oracle of the equivalence test), run in the
+same command.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import time
 import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
-from robodiag_spc.fused import FusedProjection
+from robodiag_spc.detection import monitor
 from robodiag_spc.model import fit_model
 from robodiag_spc.rules import NelsonRules
 from test_spc_rules import loop_nelson
@@ -47,20 +49,20 @@ def test_spc_throughput_vs_loop() -> None:
     centre, sigma = chart.center_.T, chart.sigma_.T
     samples = rec.n_cycles * rec.n_samples
 
-    def end_to_end(fused: bool = True):
-        if fused:
-            y = FusedProjection(model.preprocess, model.projection).transform(rec)
-        else:
-            y = model.projection.transform(model.preprocess.transform(rec))
-        xbar, r = chart.groups(y)
-        chart.beyond(xbar, r)
-        return rules.counts(rules.flags(np.moveaxis(xbar, 2, 1), centre, sigma))
+    def end_to_end():
+        mon = monitor(model, model.preprocess.transform(rec), rules)
+        return rules.counts(mon.flags)
+
+    def other_charts():  # what else spc.detect computes: per-sample T²/SPE, batch MPCA
+        z = model.preprocess.transform(rec)
+        model.t2_spe.statistics(z)
+        model.mpca.statistics(z)
 
     with threadpool_limits(1):
-        t_fused = best_time(end_to_end)
-        t_plain = best_time(lambda: end_to_end(False))
-        y = FusedProjection(model.preprocess, model.projection).transform(rec)
-        xbar = np.moveaxis(chart.groups(y)[0], 2, 1)  # (cycles, 1, groups)
+        t_stage = best_time(end_to_end)
+        t_pre = best_time(lambda: model.preprocess.transform(rec))
+        t_other = best_time(other_charts)
+        xbar = monitor(model, model.preprocess.transform(rec), rules).xbar  # (cycles, 1, G)
         t_rules = best_time(lambda: rules.flags(xbar, centre, sigma))
         series = [(xbar[c, 0], centre[0], sigma[0]) for c in range(LOOP_CYCLES)]
         start = time.perf_counter()
@@ -76,10 +78,12 @@ def test_spc_throughput_vs_loop() -> None:
     rate_rules = points / t_rules
     rate_loop = loop_points / t_loop
     print(f"\nSPC benchmark, one core, {CYCLES} cycles x {rec.n_samples} samples x 19 channels")
-    print(f"  end to end (fused preprocessing+PCA, Xbar-R, 8 rules): "
-          f"{samples / t_fused / 1e6:6.2f} M samples/s ({t_fused * 1e3:.0f} ms)")
-    print(f"  end to end (19 channels materialised):               "
-          f"{samples / t_plain / 1e6:6.2f} M samples/s ({t_plain * 1e3:.0f} ms)")
+    print(f"  end to end (19 channels, PCA, Xbar-R, 8 rules, counts):   "
+          f"{samples / t_stage / 1e6:6.2f} M samples/s ({t_stage * 1e3:.0f} ms)")
+    print(f"    of which the 19 channels (preprocessing):             "
+          f"{samples / t_pre / 1e6:6.2f} M samples/s ({t_pre * 1e3:.0f} ms)")
+    print(f"  19 channels + per-sample T2/SPE + batch MPCA (rest of detect): "
+          f"{samples / t_other / 1e6:6.2f} M samples/s ({t_other * 1e3:.0f} ms)")
     print(f"  8 Nelson rules, vectorised: {rate_rules / 1e6:8.2f} M points/s")
     print(f"  8 Nelson rules, per-point loop: {rate_loop / 1e3:8.1f} k points/s "
           f"({LOOP_CYCLES} cycles)")
@@ -88,7 +92,7 @@ def test_spc_throughput_vs_loop() -> None:
 
 @pytest.mark.benchmark
 def test_spc_vibration_channel_throughput() -> None:
-    """Fused end to end with the vibration channel (preprocess=spc_vibration) vs without."""
+    """Preprocessing + PCA with the vibration channel (preprocess=spc_vibration) vs without."""
     from threadpoolctl import threadpool_limits
 
     vib = {"band_hz": [20.0, 50.0], "window": 25}
@@ -102,12 +106,10 @@ def test_spc_vibration_channel_throughput() -> None:
     with threadpool_limits(1):
         for label, cfg in (("19 channels", plain_cfg), ("19 + vib_acc_z", vib_cfg)):
             model = fit_model(ref, cfg, "delta_drv90l")
-            fused = FusedProjection(model.preprocess, model.projection)
-            expected = model.projection.transform(model.preprocess.transform(rec))
-            np.testing.assert_allclose(fused.transform(rec), expected, rtol=1e-9, atol=1e-9)
-            rates[label] = samples / best_time(lambda f=fused: f.transform(rec))
+            rates[label] = samples / best_time(
+                lambda m=model: m.projection.transform(m.preprocess.transform(rec)))
     print(f"\nSPC vibration channel, one core, {CYCLES} cycles x {rec.n_samples} samples, "
-          "fused preprocessing+PCA")
+          "preprocessing + PCA")
     for label, rate in rates.items():
         print(f"  {label:16s}: {rate / 1e6:6.2f} M samples/s")
 

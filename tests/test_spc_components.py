@@ -119,25 +119,46 @@ def test_t2_spe_limits_and_contributions_name_the_deviating_channel() -> None:
     assert (spe[1, 100:200] > chart.spe_limit_).mean() > 0.9
 
 
+def explicit_channels(pre: SpcChannels, rec) -> np.ndarray:
+    """The normalised channels written out one by one (the oracle of the fast transform)."""
+    cols = []
+    for j in pre.joints_:
+        cols.append(rec.channel(f"q_cmd_{j}") - rec.channel(f"q_fb_{j}"))
+    for j, q_err in zip(pre.joints_, list(cols), strict=True):
+        cols.append(np.gradient(q_err, rec.sample_time, axis=1) if pre.velocity == "from_angles"
+                    else rec.channel(f"qd_cmd_{j}") - rec.channel(f"qd_fb_{j}"))
+    for a, j in enumerate(pre.joints_):
+        cols.append(pre.tau_ref_[:, a] - rec.channel(f"tau_fb_{j}"))
+    cols += [rec.channel(n) for n in pre.acc_channels_]
+    raw = np.stack(cols, axis=-1)
+    if pre.vibration_channels_:
+        raw = np.concatenate([raw, pre.vibration_of(rec)], axis=-1)
+    return (raw - pre.shift_) / pre.scale_
+
+
 @pytest.mark.parametrize("velocity", ["from_angles", "channels"])
-def test_fused_projection_equals_preprocess_then_pca(reference, velocity) -> None:
+def test_transform_equals_the_channels_written_out(reference, velocity) -> None:
     from dataclasses import replace
 
-    from robodiag_spc.fused import FusedProjection
-
     pre = SpcChannels(velocity=velocity).fit(reference)
-    pca = PcaProjection(n_components=2).fit(pre.transform(reference))
     rec = make_recording(3, "belt", seed=12, n_samples=600)
-    expected = pca.transform(pre.transform(rec))
-    fused = FusedProjection(pre, pca)
-    np.testing.assert_allclose(fused.transform(rec), expected, rtol=1e-9, atol=1e-9)
-    # NaN in a channel the model does not read does not leak into the scores
+    expected = explicit_channels(pre, rec)
+    np.testing.assert_allclose(pre.transform(rec), expected, rtol=1e-9, atol=1e-9)
+    pca = PcaProjection(n_components=2).fit(pre.transform(reference))
+    np.testing.assert_allclose(pca.transform(pre.transform(rec)),
+                               (expected - pca.mean_) @ pca.components_.T, atol=1e-9)
+    # NaN in a channel the model does not read does not leak into the channels
     data = rec.data.copy()
-    unused = "qd_fb_3" if velocity == "from_angles" else None
-    if unused:
+    unused = "qd_fb_3" if velocity == "from_angles" else "q_cmd_9"
+    if rec.has(unused):
         data[:, 10, rec.index(unused)] = np.nan
-        np.testing.assert_allclose(fused.transform(replace(rec, data=data)), expected,
+        np.testing.assert_allclose(pre.transform(replace(rec, data=data)), expected,
                                    rtol=1e-9, atol=1e-9)
+    data = rec.data.copy()
+    data[1, 7, rec.index("tau_fb_2")] = np.inf
+    with pytest.raises(DataError, match="channel 'tau_fb_2' has 1 NaN/inf values \\(first at "
+                       "cycle 1, sample 7\\)"):
+        pre.transform(replace(rec, data=data))
 
 
 def test_xbar_sigma_from_the_spread_of_reference_cycles() -> None:

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
 from omegaconf import OmegaConf
-from robodiag_spc.fused import FusedProjection
 from robodiag_spc.model import fit_model, from_bundle, to_bundle
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
 from robodiag_spc.settings import parse_settings
 from robodiag_spc.vibration import band_rms, centred_mean
+from test_spc_components import explicit_channels
 from test_spc_synth import DT, make_recording
 
 from robodiag.errors import ConfigError
@@ -85,21 +85,19 @@ def test_vibration_channel_is_the_band_rms_of_the_accelerometer(reference) -> No
     assert z.mean() > 10.0
 
 
-def test_fused_projection_adds_the_vibration_channel(reference) -> None:
+def test_transform_adds_the_vibration_channel(reference) -> None:
     pre = SpcChannels(vibration=VIB).fit(reference)
-    pca = PcaProjection(n_components=2).fit(pre.transform(reference))
     rec = make_recording(3, "belt", seed=12, n_samples=600)
-    np.testing.assert_allclose(FusedProjection(pre, pca).transform(rec),
-                               pca.transform(pre.transform(rec)), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(pre.transform(rec), explicit_channels(pre, rec), rtol=1e-9,
+                               atol=1e-9)
 
 
 def test_accelerometer_only_chart(reference) -> None:
     pre = SpcChannels(joints=[], vibration=VIB).fit(reference)
     assert pre.channel_names_ == ["acc_z", "vib_acc_z"] and pre.channel_joints_ == [0, 0]
-    pca = PcaProjection(n_components=1).fit(pre.transform(reference))
     rec = make_recording(2, "belt", seed=14, n_samples=600)
-    np.testing.assert_allclose(FusedProjection(pre, pca).transform(rec),
-                               pca.transform(pre.transform(rec)), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(pre.transform(rec), explicit_channels(pre, rec), rtol=1e-9,
+                               atol=1e-9)
     with pytest.raises(ConfigError, match="leave no channel"):
         SpcChannels(joints=[], acc=False)
 

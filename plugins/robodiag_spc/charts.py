@@ -154,14 +154,19 @@ class T2SpeChart:
         if self.components_.shape[0] >= self.components_.shape[1]:  # no residual space:
             return t2, np.zeros(t2.shape)  # SPE is 0, not rounding noise against a 0 limit
         resid = dev - scores @ self.components_
-        return t2, (resid**2).sum(axis=-1)
+        return t2, np.einsum("...j,...j->...", resid, resid)
 
     def statistics(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T², SPE) per sample of `x` (cycles, samples, channels), each (cycles, samples)."""
         if not hasattr(self, "mean_trajectory_"):
             raise DataError("chart 't2_spe' is not fitted; run the spc baseline first")
-        dev = x - self.mean_trajectory_
-        return self._stats(dev, dev @ self.components_.T)
+        x = np.asarray(x, dtype=np.float64)
+        t2 = np.empty(x.shape[:2])
+        spe = np.empty(x.shape[:2])
+        for cyc in range(x.shape[0]):  # one cycle at a time: its deviations stay in cache
+            dev = x[cyc] - self.mean_trajectory_
+            t2[cyc], spe[cyc] = self._stats(dev, dev @ self.components_.T)
+        return t2, spe
 
     def contributions(self, x: np.ndarray, mask_t2: np.ndarray, mask_spe: np.ndarray) -> np.ndarray:
         """Per-channel contribution shares (cycles, channels), rows summing to 1.

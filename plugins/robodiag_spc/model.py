@@ -16,7 +16,7 @@ from robodiag.recording import Recording
 from robodiag.registry import create_from_config
 from robodiag_spc.charts import T2SpeChart, XbarRChart
 from robodiag_spc.mpca import MpcaChart
-from robodiag_spc.preprocess import SpcChannels
+from robodiag_spc.preprocess import SpcChannels, check_finite
 from robodiag_spc.projection import PcaProjection
 
 BASELINE_SCHEMA = "spc_baseline/2"
@@ -81,23 +81,6 @@ def fit_model(reference: Recording, configs: dict[str, Any], robot: str) -> SpcM
     mpca = MpcaChart().fit(z)
     return SpcModel(pre, proj, chart, t2, mpca, plain, robot, reference.n_samples,
                     float(reference.sample_time), reference.n_cycles)
-
-
-def check_finite(rec: Recording, names: list[str]) -> None:
-    """DataError naming the first channel of `names` with NaN/inf values."""
-    cols = [rec.index(n) for n in names]
-    finite = np.isfinite(rec.data[:, :, cols])
-    if finite.all():
-        return
-    bad = ~finite
-    per_channel = bad.sum(axis=(0, 1))
-    col = int(np.argmax(per_channel > 0))
-    cyc, smp = np.argwhere(bad[:, :, col])[0]
-    raise DataError(
-        f"{rec.meta.get('source', 'recording')}: channel '{names[col]}' has "
-        f"{int(per_channel[col])} NaN/inf values (first at cycle {cyc}, sample {smp}); "
-        "clean the data or drop those cycles"
-    )
 
 
 def to_bundle(model: SpcModel) -> dict[str, Any]:

@@ -12,6 +12,39 @@ from robodiag_spc.vibration import band_rms, check_nyquist, check_vibration
 VELOCITY_SOURCES = ("from_angles", "channels")
 
 
+def _difference(part: np.ndarray, cols: slice, buffer: np.ndarray) -> None:
+    """Replace columns `cols` of one cycle (samples, channels) by their difference over t±1.
+
+    Interior: H(t+1) − H(t−1), computed on the flat cycle (contiguous) into `buffer`; ends:
+    2·(H(1) − H(0)) and 2·(H(−1) − H(−2)).
+    """
+    n, width = part.shape
+    first = 2.0 * (part[1, cols] - part[0, cols])
+    last = 2.0 * (part[n - 1, cols] - part[n - 2, cols])
+    flat = part.reshape(-1)
+    inner = np.subtract(flat[2 * width :], flat[: -2 * width], out=buffer)
+    part[1 : n - 1, cols] = inner.reshape(n - 2, width)[:, cols]
+    part[0, cols] = first
+    part[n - 1, cols] = last
+
+
+def check_finite(rec: Recording, names: list[str]) -> None:
+    """DataError naming the first channel of `names` with NaN/inf values."""
+    cols = [rec.index(n) for n in names]
+    finite = np.isfinite(rec.data[:, :, cols])
+    if finite.all():
+        return
+    bad = ~finite
+    per_channel = bad.sum(axis=(0, 1))
+    col = int(np.argmax(per_channel > 0))
+    cyc, smp = np.argwhere(bad[:, :, col])[0]
+    raise DataError(
+        f"{rec.meta.get('source', 'recording')}: channel '{names[col]}' has "
+        f"{int(per_channel[col])} NaN/inf values (first at cycle {cyc}, sample {smp}); "
+        "clean the data or drop those cycles"
+    )
+
+
 @component("preprocess", "spc_channels")
 class SpcChannels:
     """q_err, qd_err, tau_err per joint plus accelerometers, shifted and scaled on normal data.
@@ -90,38 +123,86 @@ class SpcChannels:
         """Unscaled channels (cycles, samples, channels) in `channel_names_` order."""
         self._check_fitted()
         self._check_inputs(rec, self.input_channels_)
+        self._check_length(rec)
+        return self._errors(rec, self.joints_, self.tau_ref_)
+
+    def _check_length(self, rec: Recording) -> None:
         if rec.n_samples != self.tau_ref_.shape[0]:
             raise DataError(
                 f"{rec.meta.get('source', 'recording')} has {rec.n_samples} samples per cycle, "
                 f"the normal reference {self.tau_ref_.shape[0]}; use cycles of the same task"
             )
-        return self._errors(rec, self.joints_, self.tau_ref_)
 
-    def _errors(self, rec: Recording, joints: list[int], tau_ref: np.ndarray | None) -> np.ndarray:
-        col = {n: i for i, n in enumerate(rec.channel_names)}
-        data = rec.data
+    def mixing(self, names: list[str] | tuple[str, ...], joints: list[int]) -> np.ndarray:
+        """W (len(names), channels): the affine part of every channel is ``raw @ W``.
+
+        q_err = q_cmd − q_fb, qd_err = qd_cmd − qd_fb (``velocity: channels``; from angles its
+        columns are 0, the derivative is taken afterwards), tau_err's −tau_fb, accelerometers
+        as they are. Vibration columns are 0 (band RMS is not affine).
+        """
+        col = {n: i for i, n in enumerate(names)}
+        nj, na = len(joints), len(self.acc_channels_)
+        w = np.zeros((len(names), 3 * nj + na + len(self.vibration_channels_)))
+        for a, j in enumerate(joints):
+            w[col[f"q_cmd_{j}"], a], w[col[f"q_fb_{j}"], a] = 1.0, -1.0
+            if self.velocity == "channels":
+                w[col[f"qd_cmd_{j}"], nj + a], w[col[f"qd_fb_{j}"], nj + a] = 1.0, -1.0
+            w[col[f"tau_fb_{j}"], 2 * nj + a] = -1.0
+        for b, name in enumerate(self.acc_channels_):
+            w[col[name], 3 * nj + b] = 1.0
+        return w
+
+    def _errors(self, rec: Recording, joints: list[int], tau_ref: np.ndarray,
+                scale: np.ndarray | None = None, shift: np.ndarray | None = None) -> np.ndarray:
+        """Channels (cycles, samples, channels), as (x − shift)/scale when those are given.
+
+        Per cycle (so the passes stay in cache): one product of the raw samples with the scaled
+        mixing matrix and one per-sample offset (tau_ref, shift). Velocity from angles: the qd
+        columns first hold H = q_err/(2·dt·scale) plus a ramp t·κ, κ = −shift/(2·scale), so
+        that H(t+1) − H(t−1) is the scaled central difference and 2·(H(1) − H(0)) the one-sided
+        edge, as np.gradient. Then the vibration channels. DataError on non-finite inputs.
+        """
         nj = len(joints)
-        na = len(self.acc_channels_)
-        nv = na if self._vibration is not None else 0
-        out = np.empty((rec.n_cycles, rec.n_samples, 3 * nj + na + nv))
-        q_cmd = data[:, :, [col[f"q_cmd_{j}"] for j in joints]]
-        q_fb = data[:, :, [col[f"q_fb_{j}"] for j in joints]]
-        np.subtract(q_cmd, q_fb, out=out[:, :, :nj])
-        if self.velocity == "from_angles":
-            if rec.n_samples < 2:
-                raise DataError("preprocess: velocity from angles needs >= 2 samples per cycle")
-            out[:, :, nj : 2 * nj] = np.gradient(out[:, :, :nj], rec.sample_time, axis=1)
-        else:
-            qd_cmd = data[:, :, [col[f"qd_cmd_{j}"] for j in joints]]
-            qd_fb = data[:, :, [col[f"qd_fb_{j}"] for j in joints]]
-            np.subtract(qd_cmd, qd_fb, out=out[:, :, nj : 2 * nj])
-        tau_fb = data[:, :, [col[f"tau_fb_{j}"] for j in joints]]
-        ref = tau_fb.mean(axis=0) if tau_ref is None else tau_ref
-        np.subtract(ref[None], tau_fb, out=out[:, :, 2 * nj : 3 * nj])
-        if self.acc_channels_:
-            out[:, :, 3 * nj : 3 * nj + na] = data[:, :, [col[n] for n in self.acc_channels_]]
-        if nv:
-            out[:, :, 3 * nj + na :] = self.vibration_of(rec)
+        grad = self.velocity == "from_angles" and nj > 0
+        if self.velocity == "from_angles" and rec.n_samples < 2:
+            raise DataError("preprocess: velocity from angles needs >= 2 samples per cycle")
+        w = self.mixing(rec.channel_names, joints)
+        n_ch = w.shape[1]
+        scale = np.ones(n_ch) if scale is None else np.asarray(scale, dtype=np.float64)
+        shift = np.zeros(n_ch) if shift is None else np.asarray(shift, dtype=np.float64)
+        qd = slice(nj, 2 * nj)
+        offset = np.broadcast_to(-shift / scale, (rec.n_samples, n_ch)).copy()
+        offset[:, 2 * nj : 3 * nj] += tau_ref / scale[2 * nj : 3 * nj]
+        if grad:
+            w[:, qd] = w[:, :nj] / (2.0 * rec.sample_time)
+            offset[:, qd] = np.arange(rec.n_samples)[:, None] * (-shift[qd] / (2.0 * scale[qd]))
+        w /= scale
+        used = np.flatnonzero(np.abs(w).sum(axis=1) > 0)
+        data = np.asarray(rec.data, dtype=np.float64)
+        out = np.empty((rec.n_cycles, rec.n_samples, n_ch))
+        diff = np.empty(max(rec.n_samples - 2, 0) * n_ch) if grad else None
+        for cyc in range(rec.n_cycles):
+            part = out[cyc]
+            with np.errstate(invalid="ignore", over="ignore"):
+                np.matmul(data[cyc], w, out=part)
+            if not np.isfinite(part).all():  # NaN/inf in a channel the mix may not use
+                with np.errstate(invalid="ignore", over="ignore"):
+                    np.matmul(data[cyc][:, used], w[used], out=part)
+                if not np.isfinite(part).all():
+                    check_finite(rec, [rec.channel_names[i] for i in used])
+                    raise DataError(
+                        f"{rec.meta.get('source', 'recording')}: cycle {cyc} overflows in the "
+                        "SPC channels (values near the float64 limit); check the units"
+                    )
+            part += offset
+            if diff is not None:
+                _difference(part, qd, diff)
+        if self.vibration_channels_:
+            first = 3 * nj + len(self.acc_channels_)
+            vib = self.vibration_of(rec)
+            vib -= shift[first:]
+            vib /= scale[first:]
+            out[:, :, first:] = vib
         return out
 
     def vibration_of(self, rec: Recording) -> np.ndarray:
@@ -170,10 +251,10 @@ class SpcChannels:
 
     def transform(self, rec: Recording) -> np.ndarray:
         """Normalised channels, shape (cycles, samples, channels_)."""
-        out = self.errors(rec)
-        out -= self.shift_
-        out /= self.scale_
-        return out
+        self._check_fitted()
+        self._check_inputs(rec, self.input_channels_)
+        self._check_length(rec)
+        return self._errors(rec, self.joints_, self.tau_ref_, self.scale_, self.shift_)
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "scale_"):

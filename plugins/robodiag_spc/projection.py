@@ -68,4 +68,6 @@ class PcaProjection:
         """Scores of `x` (..., channels) on the kept components, shape (..., n_components_)."""
         if not hasattr(self, "components_"):
             raise DataError("projection 'pca' is not fitted; run the spc baseline first")
-        return (x - self.mean_) @ self.components_.T
+        scores = np.asarray(x, dtype=np.float64) @ self.components_.T  # no centred copy of x
+        scores -= self.mean_ @ self.components_.T
+        return scores
