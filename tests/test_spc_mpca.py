@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
+from robodiag_spc.detection import batch_alarms, run_lengths
 from robodiag_spc.mpca import MpcaChart, block_means, f_limit
 from robodiag_spc.settings import parse_settings
 from test_spc_stages import config, run_baseline, run_detect
@@ -80,6 +81,29 @@ def test_leave_one_out_spe_limit_holds_its_confidence_on_new_cycles() -> None:
     assert spe_in.mean() < 0.8 * spe_new.mean()  # why in-sample limits would be too tight
 
 
+def test_run_lengths_count_consecutive_true_values() -> None:
+    beyond = np.array([0, 1, 1, 0, 1, 1, 1, 0, 0, 1], dtype=bool)
+    np.testing.assert_array_equal(run_lengths(beyond), [0, 1, 2, 0, 1, 2, 3, 0, 0, 1])
+
+
+def test_batch_run_rule_needs_consecutive_cycles_unless_far_beyond() -> None:
+    # ratios to the limits (both 1): a lone outlier at 1.5x (cycle 1), a pair of T2 then SPE
+    # cycles (3, 4), a lone cycle at 5x (6), a run of three (8-10)
+    t2 = np.array([0.2, 0.3, 0.1, 1.2, 0.4, 0.1, 0.2, 0.1, 1.1, 1.1, 1.1])
+    spe = np.array([0.5, 1.5, 0.9, 0.8, 1.3, 0.7, 5.0, 0.6, 0.2, 1.4, 0.3])
+    alarms = batch_alarms(t2, spe, 1.0, 1.0, 100, consecutive=2, immediate_factor=3.0)
+    assert sorted({a["cycle"] for a in alarms}) == [4, 6, 9, 10]
+    by_cycle = {a["cycle"]: a for a in alarms if a["source"] == "mpca_spe"}
+    assert by_cycle[4]["reason"] == "2 consecutive cycle(s) beyond"  # T2 at 3, SPE at 4
+    assert by_cycle[6]["reason"] == "5.0x its limit" and by_cycle[6]["sample"] == 99
+    assert {a["source"] for a in alarms if a["cycle"] == 9} == {"mpca_t2", "mpca_spe"}
+    assert [a["count"] for a in alarms if a["cycle"] == 10] == [3]
+    alone = batch_alarms(t2, spe, 1.0, 1.0, 100, consecutive=1, immediate_factor=None)
+    assert sorted({a["cycle"] for a in alone}) == [1, 3, 4, 6, 8, 9, 10]
+    never_alone = batch_alarms(t2, spe, 1.0, 1.0, 100, consecutive=2, immediate_factor=None)
+    assert sorted({a["cycle"] for a in never_alone}) == [4, 9, 10]
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"blocks": 0}, "mpca.blocks"),
     ({"blocks": 2.5}, "mpca.blocks"),
@@ -102,6 +126,8 @@ def test_more_blocks_than_samples_is_a_config_error() -> None:
 @pytest.mark.parametrize(("key", "value"), [
     ("mpca_explained_variance", 0), ("mpca_explained_variance", 2.0),
     ("mpca_alpha_t2", 1.5), ("mpca_alpha_spe", True),
+    ("mpca_consecutive", 0), ("mpca_consecutive", 1.5), ("mpca_immediate_factor", 1.0),
+    ("mpca_immediate_factor", "big"),
 ])
 def test_bad_spc_settings_are_one_line_config_errors(key, value) -> None:
     with pytest.raises(ConfigError, match=f"spc.{key}") as err:
@@ -134,11 +160,16 @@ def test_judge_mpca_alarms_friction_names_joint_5_and_passes_normal(baseline, tm
     det = res["spc_detection"]
     assert (det["mpca_spe"][4:] > det["mpca_spe_limit"]).all()
     assert (det["mpca_spe"][:4] <= det["mpca_spe_limit"]).all()
+    spe_axes = res["files"]["mpca_chart.png"].axes[1]  # the batch chart: one point per cycle
+    limit_line = [ln for ln in spe_axes.lines if ln.get_label().startswith("limit")][0]
+    assert limit_line.get_ydata()[0] == pytest.approx(det["mpca_spe_limit"])
+    marked = [c for c in spe_axes.collections if c.get_label().startswith("alarmed")][0]
+    np.testing.assert_allclose(marked.get_offsets()[:, 0], [4, 5, 6, 7])
 
 
 def test_held_out_normal_cycles_raise_no_batch_alarm(baseline, tmp_path) -> None:
     res = run_detect(make_recording(20, seed=7), baseline, mpca_config(), tmp_path)
-    assert res["summary"]["n_alarmed"] == 0 and res["summary"]["mpca"]["spe_alarmed"] == 0
+    assert res["summary"]["n_alarmed"] == 0 and res["summary"]["mpca"]["spe_beyond_cycles"] == 0
 
 
 def test_spc_settings_change_the_batch_limits_without_a_new_baseline(baseline, tmp_path) -> None:

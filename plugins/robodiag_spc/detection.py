@@ -99,17 +99,39 @@ def segment_alarms(
     return alarms
 
 
-def batch_alarms(t2: np.ndarray, spe: np.ndarray, t2_limit: float, spe_limit: float,
-                 n_samples: int) -> list[dict[str, Any]]:
-    """Alarms of the batch-level chart: one per cycle and statistic beyond its limit.
+def run_lengths(beyond: np.ndarray) -> np.ndarray:
+    """Length of the run of consecutive True values ending at each position (0 where False)."""
+    idx = np.arange(beyond.size)
+    last_false = np.maximum.accumulate(np.where(beyond, -1, idx))
+    return np.where(beyond, idx - last_false, 0)
 
-    A batch statistic is known once the cycle is complete, so the alarm's sample is the last
-    one; it covers the whole cycle (segment 0) whatever ``spc.segments`` says.
+
+def batch_alarms(t2: np.ndarray, spe: np.ndarray, t2_limit: float, spe_limit: float,
+                 n_samples: int, consecutive: int = 1,
+                 immediate_factor: float | None = None) -> list[dict[str, Any]]:
+    """Alarms of the batch-level chart, one per alarmed cycle and statistic beyond its limit.
+
+    A cycle is beyond when its T² or SPE is over its limit. It alarms when it ends a run of
+    `consecutive` cycles beyond (a run rule: a lone normal outlier does not alarm, a persistent
+    fault does), or at once when a statistic exceeds `immediate_factor` times its limit. A
+    batch statistic is known once the cycle is complete, so the alarm's sample is the last one;
+    it covers the whole cycle (segment 0) whatever ``spc.segments`` says.
     """
+    ratios = {"mpca_t2": t2 / t2_limit, "mpca_spe": spe / spe_limit}
+    beyond = (ratios["mpca_t2"] > 1) | (ratios["mpca_spe"] > 1)
+    runs = run_lengths(beyond)
+    worst = np.maximum(ratios["mpca_t2"], ratios["mpca_spe"])
+    at_once = worst > immediate_factor if immediate_factor is not None else np.zeros_like(beyond)
+    alarmed = (runs >= consecutive) | at_once
     alarms: list[dict[str, Any]] = []
-    for source, values, limit in (("mpca_t2", t2, t2_limit), ("mpca_spe", spe, spe_limit)):
-        for cyc in np.flatnonzero(values > limit):
-            alarms.append({"cycle": int(cyc), "segment": 0, "source": source, "count": 1,
-                           "value": round(float(values[cyc]), 4),
-                           "threshold": round(float(limit), 4), "sample": n_samples - 1})
+    values = {"mpca_t2": (t2, t2_limit), "mpca_spe": (spe, spe_limit)}
+    for cyc in np.flatnonzero(alarmed):
+        why = (f"{worst[cyc]:.1f}x its limit" if at_once[cyc] and runs[cyc] < consecutive
+               else f"{runs[cyc]} consecutive cycle(s) beyond")
+        for source, (stat, limit) in values.items():
+            if ratios[source][cyc] > 1:
+                alarms.append({"cycle": int(cyc), "segment": 0, "source": source,
+                               "count": int(runs[cyc]), "value": round(float(stat[cyc]), 4),
+                               "threshold": round(float(limit), 4), "reason": why,
+                               "sample": n_samples - 1})
     return alarms

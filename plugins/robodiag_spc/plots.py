@@ -77,3 +77,42 @@ def pick_cycles(conditions: list[str], limit: int) -> list[int]:
                 picked.append(members[depth])
         depth += 1
     return sorted(picked)
+
+
+def batch_figure(
+    t2: np.ndarray,
+    spe: np.ndarray,
+    limits: tuple[float, float],
+    immediate_factor: float | None,
+    alarmed: np.ndarray,
+    conditions: list[str],
+) -> Any:
+    """The batch-level chart: T² and SPE of every cycle (log scale), limits, alarmed cycles."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 5.6))
+    axes = fig.subplots(2, 1, sharex=True)
+    cycles = np.arange(t2.size)
+    colours = _colour_map(conditions)
+    for ax, values, limit, name in zip(axes, (t2, spe), limits, ("T²", "SPE"), strict=True):
+        values = np.maximum(values, 1e-12)
+        for cond, colour in colours.items():
+            mine = np.array([c == cond for c in conditions], dtype=bool)
+            ax.plot(cycles[mine], values[mine], "o", ms=3.5, color=colour, label=cond)
+        ax.plot(cycles, values, lw=0.4, color="grey", zorder=0)
+        beyond = values > limit
+        ax.scatter(cycles[beyond & ~alarmed], values[beyond & ~alarmed], s=40,
+                   facecolors="none", edgecolors="darkorange", label="beyond, not alarmed")
+        ax.scatter(cycles[alarmed & beyond], values[alarmed & beyond], s=40, marker="x",
+                   color="red", label=f"alarmed ({int(alarmed.sum())} cycles)", zorder=3)
+        ax.axhline(limit, color="red", lw=1.0, label=f"limit {limit:.4g}")
+        if immediate_factor is not None:
+            ax.axhline(immediate_factor * limit, color="red", lw=0.8, ls="--",
+                       label=f"{immediate_factor:g}x limit (alarms at once)")
+        ax.set_yscale("log")
+        ax.set_ylabel(f"batch {name}")
+        ax.legend(loc="upper left", fontsize=7, ncol=3)
+    axes[0].set_title("Batch-level MPCA chart: one point per cycle")
+    axes[1].set_xlabel("cycle")
+    fig.tight_layout()
+    return fig

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from robodiag_spc.plots import chart_figure, pick_cycles
+from robodiag_spc.plots import batch_figure, chart_figure, pick_cycles
 
 
 def _labels(rec: Any, key: str, default: Any) -> list[Any]:
@@ -184,8 +184,11 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
             "blocks": int(mpca.blocks),
             "t2_limit": round(float(mpca.t2_limit_), 4),
             "spe_limit": round(float(mpca.spe_limit_), 4),
-            "t2_alarmed": int(batch["t2_alarm"].sum()),
-            "spe_alarmed": int(batch["spe_alarm"].sum()),
+            "t2_beyond_cycles": int(batch["t2_beyond"].sum()),
+            "spe_beyond_cycles": int(batch["spe_beyond"].sum()),
+            "beyond_cycles": int((batch["t2_beyond"] | batch["spe_beyond"]).sum()),
+            "consecutive": int(settings.mpca_consecutive),
+            "immediate_factor": settings.mpca_immediate_factor,
             "t2_max": round(float(batch["t2"].max(initial=0.0)), 4),
             "spe_max": round(float(batch["spe"].max(initial=0.0)), 4),
         }
@@ -226,5 +229,13 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
     files = {"spc_table.csv": to_csv(rows), "spc_table.json": {"rows": rows, "summary": summary}}
     files.update(figures(rec, model, mon, rules, t2, spe, t2_beyond, spe_beyond,
                          settings.plot_cycles))
+    if batch is not None and settings.plot_cycles and rec.n_cycles:
+        batch_alarmed = np.zeros(rec.n_cycles, dtype=bool)
+        batch_alarmed[[a["cycle"] for a in alarms + other_alarms
+                       if a["source"].startswith("mpca_")]] = True
+        files["mpca_chart.png"] = batch_figure(
+            batch["t2"], batch["spe"], (model.mpca.t2_limit_, model.mpca.spe_limit_),
+            settings.mpca_immediate_factor, batch_alarmed,
+            [str(c) for c in _labels(rec, "condition", "cycles")])
     return {"spc_detection": detection, "metrics": metrics, "summary": summary, "files": files,
             "text": verdict + "\n" + to_text(rows)}

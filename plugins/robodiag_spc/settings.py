@@ -16,9 +16,10 @@ class SpcSettings:
     """Detect-stage settings (``conf/spc/*.yaml``).
 
     Attributes:
-        judge: chart family that decides an alarm: ``t2_spe`` (Hotelling T² / SPE, default),
-            ``xbar_r`` (paper 001: Xbar chart with the rule set's warning thresholds), ``mpca``
-            (batch-level T² / SPE of whole cycles, multiway PCA) or ``any`` (any of the three).
+        judge: chart family that decides an alarm: ``mpca`` (batch-level T² / SPE of whole
+            cycles, multiway PCA, default), ``t2_spe`` (per-sample Hotelling T² / SPE),
+            ``xbar_r`` (paper 001: Xbar chart with the rule set's warning thresholds) or
+            ``any`` (any of the three).
         segments: sub-tasks alarmed on their own: null (whole cycle), a number of equal
             segments, or a list of [start, stop) sample ranges.
         scale_thresholds: scale warning thresholds by a segment's share of the cycle.
@@ -28,9 +29,12 @@ class SpcSettings:
         plot_cycles: at most this many cycles drawn in each chart.
         mpca_explained_variance: variance share of the batch components kept (judge mpca).
         mpca_alpha_t2, mpca_alpha_spe: confidence of the batch-level T² (F) and SPE limits.
+        mpca_consecutive: consecutive cycles beyond a batch limit that raise an alarm.
+        mpca_immediate_factor: a cycle beyond this multiple of a batch limit alarms at once
+            (null: only runs of `mpca_consecutive` alarm).
     """
 
-    judge: str = "t2_spe"
+    judge: str = "mpca"
     segments: Any = None
     scale_thresholds: bool = True
     alpha: float = 0.999
@@ -40,6 +44,8 @@ class SpcSettings:
     mpca_explained_variance: float = 0.9
     mpca_alpha_t2: float = 0.999
     mpca_alpha_spe: float = 0.999
+    mpca_consecutive: int = 2
+    mpca_immediate_factor: float | None = 3.0
 
 
 def parse_settings(node: Any) -> SpcSettings:
@@ -67,6 +73,19 @@ def parse_settings(node: Any) -> SpcSettings:
     check_share("spc.mpca_explained_variance", settings.mpca_explained_variance, 0.0, 1.0, True)
     check_share("spc.mpca_alpha_t2", settings.mpca_alpha_t2, 0.5, 1.0, False)
     check_share("spc.mpca_alpha_spe", settings.mpca_alpha_spe, 0.5, 1.0, False)
+    if isinstance(settings.mpca_consecutive, bool) or not isinstance(
+        settings.mpca_consecutive, int
+    ) or settings.mpca_consecutive < 1:
+        raise ConfigError(
+            f"spc.mpca_consecutive: must be an integer >= 1, got {settings.mpca_consecutive!r}"
+        )
+    factor = settings.mpca_immediate_factor
+    if factor is not None and (
+        isinstance(factor, bool) or not isinstance(factor, (int, float)) or not factor > 1
+    ):
+        raise ConfigError(
+            f"spc.mpca_immediate_factor: must be a number > 1 or null, got {factor!r}"
+        )
     for key in ("t2_threshold", "spe_threshold", "plot_cycles"):
         value = getattr(settings, key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:

@@ -136,9 +136,10 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     mpca.set_limits(settings.mpca_explained_variance, settings.mpca_alpha_t2,
                     settings.mpca_alpha_spe)
     batch_t2, batch_spe = mpca.statistics(z)
-    batch_t2_alarm, batch_spe_alarm = batch_t2 > mpca.t2_limit_, batch_spe > mpca.spe_limit_
+    batch_t2_beyond, batch_spe_beyond = batch_t2 > mpca.t2_limit_, batch_spe > mpca.spe_limit_
     mpca_alarms = batch_alarms(batch_t2, batch_spe, mpca.t2_limit_, mpca.spe_limit_,
-                               rec.n_samples)
+                               rec.n_samples, settings.mpca_consecutive,
+                               settings.mpca_immediate_factor)
     judged = {"xbar_r": (xbar_alarms, t2_alarms + mpca_alarms),
               "t2_spe": (t2_alarms, xbar_alarms + mpca_alarms),
               "mpca": (mpca_alarms, xbar_alarms + t2_alarms),
@@ -148,8 +149,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     for alarm in alarms + other_alarms:
         alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
     contributions = model.t2_spe.contributions(z, t2_beyond, spe_beyond)
-    batch_contributions = mpca.contributions(z, batch_t2_alarm, batch_spe_alarm)
-    by_batch = batch_t2_alarm | batch_spe_alarm
+    batch_contributions = mpca.contributions(z, batch_t2_beyond, batch_spe_beyond)
+    by_batch = batch_t2_beyond | batch_spe_beyond
     if settings.judge == "any":  # cycles only the batch chart alarmed: its contributions
         by_batch &= ~(t2_beyond.sum(axis=1) > settings.t2_threshold)
         by_batch &= ~(spe_beyond.sum(axis=1) > settings.spe_threshold)
@@ -157,8 +158,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         contributions = batch_contributions
     elif settings.judge == "any":
         contributions = np.where(by_batch[:, None], batch_contributions, contributions)
-    batch = {"t2": batch_t2, "spe": batch_spe, "t2_alarm": batch_t2_alarm,
-             "spe_alarm": batch_spe_alarm, "contributions": batch_contributions}
+    batch = {"t2": batch_t2, "spe": batch_spe, "t2_beyond": batch_t2_beyond,
+             "spe_beyond": batch_spe_beyond, "contributions": batch_contributions}
 
     result = report.build(
         rec=rec, model=model, mon=mon, rules=rules, rule_flags=rule_flags, t2=t2, spe=spe,

@@ -1,0 +1,49 @@
+"""Study: false alarms of the default SPC detection on held-out normal cycles of the twin.
+
+Run: python -m pytest tests/bench_spc_false_alarms.py -m benchmark -s
+Seeds: SPC_SEEDS="21-30" (default, the README's held-out seeds) or e.g. "31-60". Each seed runs
+what a user would (`+robot=delta_drv90l +stage=detect fault=none acquire.cycles=100
+acquire.seed=S`, and the default friction fault with the same seed): its own 30 reference
+cycles and baseline, then 100 normal and 4 friction cycles. About 25 s per seed on one core.
+"""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+import robodiag
+
+
+def seeds() -> list[int]:
+    text = os.environ.get("SPC_SEEDS", "21-30")
+    first, _, last = text.partition("-")
+    return list(range(int(first), int(last or first) + 1))
+
+
+@pytest.mark.benchmark
+@pytest.mark.slow
+def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
+    base = ["+robot=delta_drv90l", "+stage=detect", "tracking=none", "quiet=true"]
+    lines, alarmed, beyond, cycles = [], 0, 0, 0
+    for seed in seeds():
+        run = [*base, f"acquire.seed={seed}", f"hydra.run.dir={tmp_path / str(seed)}"]
+        normal = robodiag.run([*run, "fault=none", "acquire.cycles=100"])
+        friction = robodiag.run(run)
+        mpca = normal["mpca"]
+        lines.append(
+            f"  seed {seed:3d}: normal {normal['n_alarmed']:3d}/100 alarmed, "
+            f"{mpca['beyond_cycles']:2d} beyond a limit "
+            f"(SPE limit {mpca['spe_limit']:7.1f}, max {mpca['spe_max']:7.1f}) | friction "
+            f"{friction['n_alarmed']}/4, joint {friction['most_responsible_joint']}")
+        alarmed += normal["n_alarmed"]
+        beyond += mpca["beyond_cycles"]
+        cycles += normal["n_cycles"]
+        assert friction["n_alarmed"] == 4 and friction["most_responsible_joint"] == 5
+        assert normal["n_alarmed"] <= normal["n_cycles"]
+    print(f"\nSPC false alarms, default settings (judge {normal['judge']}, "
+          f"{mpca['consecutive']} consecutive or {mpca['immediate_factor']}x a limit):")
+    print("\n".join(lines))
+    print(f"  total: {alarmed}/{cycles} normal cycles alarmed; {beyond} single cycles beyond a "
+          "limit")
