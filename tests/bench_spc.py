@@ -3,7 +3,8 @@
 Run: python -m pytest tests/bench_spc.py -m benchmark -s
 End to end = preprocessing (19 channels) + PCA projection + Xbar-R groups and limits + all 8
 Nelson rules + per-rule counts, over many 2411-sample cycles, through the functions the
-``spc.detect`` stage calls (`SpcChannels.transform`, `detection.monitor`). The loop is
+``spc.detect`` stage calls (`detection.scan`: the channels a few cycles at a time, then
+`detection.monitor`). The loop is
 `loop_nelson` from tests/test_spc_rules.py (the oracle of the equivalence test), run in the
 same command.
 """
@@ -15,7 +16,7 @@ import time
 import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
-from robodiag_spc.detection import monitor
+from robodiag_spc.detection import monitor, scan
 from robodiag_spc.model import fit_model
 from robodiag_spc.rules import NelsonRules
 from test_spc_rules import loop_nelson
@@ -50,19 +51,14 @@ def test_spc_throughput_vs_loop() -> None:
     samples = rec.n_cycles * rec.n_samples
 
     def end_to_end():
-        mon = monitor(model, model.preprocess.transform(rec), rules)
+        mon = monitor(model, scan(model, rec, charts=False).y, rules)
         return rules.counts(mon.flags)
-
-    def other_charts():  # what else spc.detect computes: per-sample T²/SPE, batch MPCA
-        z = model.preprocess.transform(rec)
-        model.t2_spe.statistics(z)
-        model.mpca.statistics(z)
 
     with threadpool_limits(1):
         t_stage = best_time(end_to_end)
-        t_pre = best_time(lambda: model.preprocess.transform(rec))
-        t_other = best_time(other_charts)
-        xbar = monitor(model, model.preprocess.transform(rec), rules).xbar  # (cycles, 1, G)
+        t_pre = best_time(lambda: scan(model, rec, charts=False))
+        t_all = best_time(lambda: monitor(model, scan(model, rec).y, rules))
+        xbar = monitor(model, scan(model, rec, charts=False).y, rules).xbar  # (cycles, 1, G)
         t_rules = best_time(lambda: rules.flags(xbar, centre, sigma))
         series = [(xbar[c, 0], centre[0], sigma[0]) for c in range(LOOP_CYCLES)]
         start = time.perf_counter()
@@ -80,10 +76,10 @@ def test_spc_throughput_vs_loop() -> None:
     print(f"\nSPC benchmark, one core, {CYCLES} cycles x {rec.n_samples} samples x 19 channels")
     print(f"  end to end (19 channels, PCA, Xbar-R, 8 rules, counts):   "
           f"{samples / t_stage / 1e6:6.2f} M samples/s ({t_stage * 1e3:.0f} ms)")
-    print(f"    of which the 19 channels (preprocessing):             "
+    print(f"    of which the 19 channels and their PCA scores:        "
           f"{samples / t_pre / 1e6:6.2f} M samples/s ({t_pre * 1e3:.0f} ms)")
-    print(f"  19 channels + per-sample T2/SPE + batch MPCA (rest of detect): "
-          f"{samples / t_other / 1e6:6.2f} M samples/s ({t_other * 1e3:.0f} ms)")
+    print(f"  with every chart of spc.detect (+ T2/SPE, MPCA, contributions): "
+          f"{samples / t_all / 1e6:6.2f} M samples/s ({t_all * 1e3:.0f} ms)")
     print(f"  8 Nelson rules, vectorised: {rate_rules / 1e6:8.2f} M points/s")
     print(f"  8 Nelson rules, per-point loop: {rate_loop / 1e3:8.1f} k points/s "
           f"({LOOP_CYCLES} cycles)")

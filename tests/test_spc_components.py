@@ -176,3 +176,36 @@ def test_xbar_sigma_from_the_spread_of_reference_cycles() -> None:
     np.testing.assert_allclose(by_cycles.ucl_ - by_cycles.center_, 3 * by_cycles.sigma_)
     with pytest.raises(ConfigError, match="chart.sigma"):
         create("chart", "xbar_r", sigma="pooled")
+
+
+@pytest.mark.parametrize("vibration", [None, {"band_hz": [9.0, 13.0], "window": 25}])
+def test_scan_in_chunks_equals_the_whole_recording_at_once(vibration) -> None:
+    """scan() builds the channels CHUNK_CYCLES cycles at a time; 19 cycles = 8 + 8 + 3."""
+    from robodiag_spc.detection import scan
+    from robodiag_spc.model import fit_model
+    from robodiag_spc.preprocess import CHUNK_CYCLES
+
+    configs = {"preprocess": {"name": "spc_channels", "vibration": vibration},
+               "projection": {"name": "pca", "n_components": 2},
+               "chart": {"name": "xbar_r", "n": 5}}
+    model = fit_model(make_recording(10, seed=11, n_samples=600), configs, "delta_drv90l")
+    rec = make_recording(19, "friction", severity=0.3, seed=13, n_samples=600)
+    assert CHUNK_CYCLES < rec.n_cycles and rec.n_cycles % CHUNK_CYCLES
+    got = scan(model, rec)
+    z = model.preprocess.transform(rec)
+    np.testing.assert_allclose(got.y, model.projection.transform(z), rtol=1e-12, atol=1e-12)
+    t2_chart, mpca = model.t2_spe, model.mpca
+    t2, spe = t2_chart.statistics(z)
+    np.testing.assert_allclose(got.t2, t2, rtol=1e-12)
+    np.testing.assert_allclose(got.spe, spe, rtol=1e-12)
+    np.testing.assert_allclose(got.contributions, t2_chart.contributions(
+        z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_), rtol=1e-10, atol=1e-12)
+    b_t2, b_spe = mpca.statistics(z)
+    np.testing.assert_allclose(got.batch_t2, b_t2, rtol=1e-12)
+    np.testing.assert_allclose(got.batch_spe, b_spe, rtol=1e-12)
+    np.testing.assert_allclose(got.batch_contributions, mpca.contributions(
+        z, b_t2 > mpca.t2_limit_, b_spe > mpca.spe_limit_), rtol=1e-10, atol=1e-12)
+    assert (got.batch_spe[10:] > mpca.spe_limit_).any()  # the comparison covers alarmed cycles
+    scores_only = scan(model, rec, charts=False)
+    np.testing.assert_array_equal(scores_only.y, got.y)
+    assert scores_only.t2 is None and scores_only.batch_spe is None

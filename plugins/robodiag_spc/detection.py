@@ -23,13 +23,52 @@ class Monitored:
     flags: dict[int, np.ndarray]  # rule -> (cycles, k, G)
 
 
-def monitor(model: SpcModel, z: np.ndarray, rules: Any) -> Monitored:
-    """Project, chart and apply the rule set to normalised channels `z` (cycles, samples, ch).
+@dataclass
+class Scanned:
+    """Everything `spc.detect` computes per sample and per cycle from the 19 channels."""
 
-    The detect stage materialises `z` for T²/SPE and MPCA anyway, so the scores are its
-    projection (FusedProjection, the same scores from raw channels, is for callers without `z`).
+    y: np.ndarray  # (cycles, samples, k) PCA scores
+    t2: np.ndarray | None = None  # (cycles, samples) per-sample Hotelling T²
+    spe: np.ndarray | None = None  # (cycles, samples) per-sample SPE
+    contributions: np.ndarray | None = None  # (cycles, channels) per-sample T²/SPE shares
+    batch_t2: np.ndarray | None = None  # (cycles,) batch-level (MPCA) T²
+    batch_spe: np.ndarray | None = None  # (cycles,) batch-level SPE
+    batch_contributions: np.ndarray | None = None  # (cycles, channels) MPCA shares
+
+
+def scan(model: SpcModel, rec: Any, charts: bool = True) -> Scanned:
+    """PCA scores and (with `charts`) T²/SPE, MPCA statistics and contributions of `rec`.
+
+    The normalised channels are built a few cycles at a time (`SpcChannels.chunks`) and every
+    statistic is taken while they are in cache, so no full-size copy of them is ever made.
+    Limits must be set first (`T2SpeChart.set_alpha`, `MpcaChart.set_limits`): the
+    contributions depend on which samples and cycles are beyond them.
     """
-    y = model.projection.transform(z)
+    n, s = rec.n_cycles, rec.n_samples
+    k, n_ch = model.projection.n_components_, len(model.preprocess.channel_names_)
+    out = Scanned(y=np.empty((n, s, k)))
+    if charts:
+        out.t2, out.spe = np.empty((n, s)), np.empty((n, s))
+        out.contributions, out.batch_contributions = np.empty((n, n_ch)), np.empty((n, n_ch))
+        out.batch_t2, out.batch_spe = np.empty(n), np.empty(n)
+    t2_chart, mpca = model.t2_spe, model.mpca
+    for cycles, z in model.preprocess.chunks(rec):
+        out.y[cycles] = model.projection.transform(z)
+        if not charts:
+            continue
+        t2, spe = t2_chart.statistics(z)
+        out.t2[cycles], out.spe[cycles] = t2, spe
+        out.contributions[cycles] = t2_chart.contributions(
+            z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_)
+        b_t2, b_spe = mpca.statistics(z)
+        out.batch_t2[cycles], out.batch_spe[cycles] = b_t2, b_spe
+        out.batch_contributions[cycles] = mpca.contributions(
+            z, b_t2 > mpca.t2_limit_, b_spe > mpca.spe_limit_)
+    return out
+
+
+def monitor(model: SpcModel, y: np.ndarray, rules: Any) -> Monitored:
+    """Chart the PCA scores `y` (cycles, samples, k): Xbar-R groups, limits, rule flags."""
     xbar, r = model.chart.groups(y)
     out_x, out_r = model.chart.beyond(xbar, r)
     xbar_t = np.moveaxis(xbar, 2, 1)

@@ -155,7 +155,11 @@ def from_bundle(bundle: dict[str, Any]) -> SpcModel:
 
 
 def check_compatible(model: SpcModel, rec: Recording, robot: str | None) -> None:
-    """DataError if `rec` (or the configured `robot`) does not match what the baseline learned."""
+    """DataError if `rec` (or the configured `robot`) does not match what the baseline learned.
+
+    NaN/inf in a channel the baseline uses is found while the channels are built
+    (`SpcChannels.transform`), with the same one-line DataError.
+    """
     where = rec.meta.get("source", "recording")
     rec_robot = rec.meta.get("robot")
     for name, origin in ((robot, "the configured robot"), (rec_robot, f"{where}")):
@@ -181,4 +185,3 @@ def check_compatible(model: SpcModel, rec: Recording, robot: str | None) -> None
             f"{where} is sampled every {rec.sample_time} s, the spc baseline every "
             f"{model.sample_time} s; resample or rebuild the baseline"
         )
-    check_finite(rec, model.preprocess.input_channels_)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from robodiag.errors import ConfigError, DataError
@@ -10,6 +12,8 @@ from robodiag.registry import component
 from robodiag_spc.vibration import band_rms, check_nyquist, check_vibration
 
 VELOCITY_SOURCES = ("from_angles", "channels")
+#: Cycles per chunk in `SpcChannels.chunks` (8 x 2411 samples x 19 channels: 2.9 MB).
+CHUNK_CYCLES = 8
 
 
 def _difference(part: np.ndarray, cols: slice, buffer: np.ndarray) -> None:
@@ -153,14 +157,16 @@ class SpcChannels:
         return w
 
     def _errors(self, rec: Recording, joints: list[int], tau_ref: np.ndarray,
-                scale: np.ndarray | None = None, shift: np.ndarray | None = None) -> np.ndarray:
-        """Channels (cycles, samples, channels), as (x − shift)/scale when those are given.
+                scale: np.ndarray | None = None, shift: np.ndarray | None = None,
+                cycles: slice = slice(None), out: np.ndarray | None = None) -> np.ndarray:
+        """Channels (cycles, samples, channels) of `cycles`, as (x − shift)/scale when given.
 
         Per cycle (so the passes stay in cache): one product of the raw samples with the scaled
         mixing matrix and one per-sample offset (tau_ref, shift). Velocity from angles: the qd
         columns first hold H = q_err/(2·dt·scale) plus a ramp t·κ, κ = −shift/(2·scale), so
         that H(t+1) − H(t−1) is the scaled central difference and 2·(H(1) − H(0)) the one-sided
-        edge, as np.gradient. Then the vibration channels. DataError on non-finite inputs.
+        edge, as np.gradient. Then the vibration channels. Written into `out` when given (its
+        first len(cycles) rows). DataError on non-finite inputs.
         """
         nj = len(joints)
         grad = self.velocity == "from_angles" and nj > 0
@@ -179,14 +185,17 @@ class SpcChannels:
         w /= scale
         used = np.flatnonzero(np.abs(w).sum(axis=1) > 0)
         data = np.asarray(rec.data, dtype=np.float64)
-        out = np.empty((rec.n_cycles, rec.n_samples, n_ch))
+        picked = range(rec.n_cycles)[cycles]
+        if out is None:
+            out = np.empty((len(picked), rec.n_samples, n_ch))
+        out = out[: len(picked)]
         diff = np.empty(max(rec.n_samples - 2, 0) * n_ch) if grad else None
-        for cyc in range(rec.n_cycles):
-            part = out[cyc]
+        for part, cyc in zip(out, picked, strict=True):
             with np.errstate(invalid="ignore", over="ignore"):
                 np.matmul(data[cyc], w, out=part)
-            if not np.isfinite(part).all():  # NaN/inf in a channel the mix may not use
-                with np.errstate(invalid="ignore", over="ignore"):
+                finite = np.isfinite(part.sum())  # False on NaN/inf anywhere (or overflow)
+            if not finite:
+                with np.errstate(invalid="ignore", over="ignore"):  # unused channels aside
                     np.matmul(data[cyc][:, used], w[used], out=part)
                 if not np.isfinite(part).all():
                     check_finite(rec, [rec.channel_names[i] for i in used])
@@ -199,20 +208,20 @@ class SpcChannels:
                 _difference(part, qd, diff)
         if self.vibration_channels_:
             first = 3 * nj + len(self.acc_channels_)
-            vib = self.vibration_of(rec)
+            vib = self.vibration_of(rec, cycles)
             vib -= shift[first:]
             vib /= scale[first:]
             out[:, :, first:] = vib
         return out
 
-    def vibration_of(self, rec: Recording) -> np.ndarray:
+    def vibration_of(self, rec: Recording, cycles: slice = slice(None)) -> np.ndarray:
         """Unscaled ``vib_<acc>`` channels (cycles, samples, accelerometers) of `rec`."""
         v = self._vibration
         if v is None:
-            return np.empty((rec.n_cycles, rec.n_samples, 0))
+            return np.empty((len(range(rec.n_cycles)[cycles]), rec.n_samples, 0))
         if rec.n_samples < 2:
             raise DataError("preprocess.vibration: needs >= 2 samples per cycle")
-        acc = rec.data[:, :, [rec.index(n) for n in self.acc_channels_]]
+        acc = rec.data[cycles][:, :, [rec.index(n) for n in self.acc_channels_]]
         return band_rms(acc, rec.sample_time, v["band_hz"], v["window"], v["order"])
 
     @property
@@ -249,12 +258,33 @@ class SpcChannels:
         self.scale_ = np.where(std > 1e-12 * max(float(np.abs(flat).max()), 1e-300), std, 1.0)
         return self
 
-    def transform(self, rec: Recording) -> np.ndarray:
-        """Normalised channels, shape (cycles, samples, channels_)."""
+    def transform(self, rec: Recording, cycles: slice = slice(None),
+                  out: np.ndarray | None = None) -> np.ndarray:
+        """Normalised channels of `cycles` (all by default), shape (cycles, samples, channels_).
+
+        With `out` (at least that many cycles, same samples and channels) they are written into
+        it and its leading part is returned.
+        """
         self._check_fitted()
         self._check_inputs(rec, self.input_channels_)
         self._check_length(rec)
-        return self._errors(rec, self.joints_, self.tau_ref_, self.scale_, self.shift_)
+        return self._errors(rec, self.joints_, self.tau_ref_, self.scale_, self.shift_, cycles, out)
+
+    def chunks(self, rec: Recording,
+               size: int = CHUNK_CYCLES) -> Iterator[tuple[slice, np.ndarray]]:
+        """(cycle slice, normalised channels) for `size` cycles at a time, in one reused buffer.
+
+        Each chunk overwrites the previous one: use it before asking for the next. Keeps the
+        work in cache and the memory bounded whatever the number of cycles.
+        """
+        self._check_fitted()
+        self._check_inputs(rec, self.input_channels_)
+        self._check_length(rec)
+        buffer = np.empty((min(size, rec.n_cycles), rec.n_samples, len(self.channel_names_)))
+        for start in range(0, rec.n_cycles, size):
+            cycles = slice(start, min(start + size, rec.n_cycles))
+            yield cycles, self._errors(rec, self.joints_, self.tau_ref_, self.scale_,
+                                       self.shift_, cycles, buffer)
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "scale_"):

@@ -10,7 +10,13 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create_from_config, stage
 from robodiag_spc import report
-from robodiag_spc.detection import batch_alarms, monitor, parse_segments, segment_alarms
+from robodiag_spc.detection import (
+    batch_alarms,
+    monitor,
+    parse_segments,
+    scan,
+    segment_alarms,
+)
 from robodiag_spc.model import _plain, check_compatible, fit_model, from_bundle, to_bundle
 from robodiag_spc.settings import parse_settings
 
@@ -113,10 +119,13 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     check_compatible(model, rec, robot_name(cfg))
     segments = parse_segments(settings.segments, rec.n_samples)
     model.t2_spe.set_alpha(settings.alpha)
+    mpca = model.mpca
+    mpca.set_limits(settings.mpca_explained_variance, settings.mpca_alpha_t2,
+                    settings.mpca_alpha_spe)
 
-    z = model.preprocess.transform(rec)
-    mon = monitor(model, z, rules)
-    t2, spe = model.t2_spe.statistics(z)
+    scanned = scan(model, rec)
+    mon = monitor(model, scanned.y, rules)
+    t2, spe = scanned.t2, scanned.spe
     t2_beyond = t2 > model.t2_spe.t2_limit_
     spe_beyond = spe > model.t2_spe.spe_limit_
     k = mon.xbar.shape[1]
@@ -132,10 +141,7 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         {"t2": float(settings.t2_threshold), "spe": float(settings.spe_threshold)},
         segments, 0, rec.n_samples, settings.scale_thresholds,
     )
-    mpca = model.mpca
-    mpca.set_limits(settings.mpca_explained_variance, settings.mpca_alpha_t2,
-                    settings.mpca_alpha_spe)
-    batch_t2, batch_spe = mpca.statistics(z)
+    batch_t2, batch_spe = scanned.batch_t2, scanned.batch_spe
     batch_t2_beyond, batch_spe_beyond = batch_t2 > mpca.t2_limit_, batch_spe > mpca.spe_limit_
     mpca_alarms = batch_alarms(batch_t2, batch_spe, mpca.t2_limit_, mpca.spe_limit_,
                                rec.n_samples, settings.mpca_consecutive,
@@ -148,8 +154,7 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     alarms = sorted(alarms, key=lambda a: (a["cycle"], a["sample"]))
     for alarm in alarms + other_alarms:
         alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
-    contributions = model.t2_spe.contributions(z, t2_beyond, spe_beyond)
-    batch_contributions = mpca.contributions(z, batch_t2_beyond, batch_spe_beyond)
+    contributions, batch_contributions = scanned.contributions, scanned.batch_contributions
     by_batch = batch_t2_beyond | batch_spe_beyond
     if settings.judge == "any":  # cycles only the batch chart alarmed: its contributions
         by_batch &= ~(t2_beyond.sum(axis=1) > settings.t2_threshold)
