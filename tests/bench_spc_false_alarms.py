@@ -45,5 +45,5 @@ def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
     print(f"\nSPC false alarms, default settings (judge {normal['judge']}, "
           f"{mpca['consecutive']} consecutive or {mpca['immediate_factor']}x a limit):")
     print("\n".join(lines))
-    print(f"  total: {alarmed}/{cycles} normal cycles alarmed; {beyond} single cycles beyond a "
+    print(f"  total: {alarmed}/{cycles} normal cycles alarmed; {beyond} normal cycles beyond a "
           "limit")

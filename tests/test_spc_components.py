@@ -140,20 +140,26 @@ def explicit_channels(pre: SpcChannels, rec) -> np.ndarray:
 def test_transform_equals_the_channels_written_out(reference, velocity) -> None:
     from dataclasses import replace
 
-    pre = SpcChannels(velocity=velocity).fit(reference)
+    pre = SpcChannels(joints=[1, 2, 3, 4, 5], velocity=velocity).fit(reference)
     rec = make_recording(3, "belt", seed=12, n_samples=600)
     expected = explicit_channels(pre, rec)
     np.testing.assert_allclose(pre.transform(rec), expected, rtol=1e-9, atol=1e-9)
     pca = PcaProjection(n_components=2).fit(pre.transform(reference))
     np.testing.assert_allclose(pca.transform(pre.transform(rec)),
                                (expected - pca.mean_) @ pca.components_.T, atol=1e-9)
-    # NaN in a channel the model does not read does not leak into the channels
+    # NaN/inf in a channel the model does not read (joint 6; qd_fb from angles) does not leak
     data = rec.data.copy()
-    unused = "qd_fb_3" if velocity == "from_angles" else "q_cmd_9"
-    if rec.has(unused):
-        data[:, 10, rec.index(unused)] = np.nan
-        np.testing.assert_allclose(pre.transform(replace(rec, data=data)), expected,
-                                   rtol=1e-9, atol=1e-9)
+    data[:, 10, rec.index("q_cmd_6")] = np.nan
+    data[1, 20, rec.index("tau_fb_6")] = np.inf
+    if velocity == "from_angles":
+        data[2, 30, rec.index("qd_fb_3")] = np.nan
+    np.testing.assert_allclose(pre.transform(replace(rec, data=data)), expected,
+                               rtol=1e-9, atol=1e-9)
+    # a float32 recording gives the channels of its float64 values (converted cycle by cycle)
+    as32 = replace(rec, data=rec.data.astype(np.float32))
+    up = replace(rec, data=as32.data.astype(np.float64))
+    np.testing.assert_allclose(pre.transform(as32), explicit_channels(pre, up), rtol=1e-9,
+                               atol=1e-9)
     data = rec.data.copy()
     data[1, 7, rec.index("tau_fb_2")] = np.inf
     with pytest.raises(DataError, match="channel 'tau_fb_2' has 1 NaN/inf values \\(first at "
@@ -209,3 +215,36 @@ def test_scan_in_chunks_equals_the_whole_recording_at_once(vibration) -> None:
     scores_only = scan(model, rec, charts=False)
     np.testing.assert_array_equal(scores_only.y, got.y)
     assert scores_only.t2 is None and scores_only.batch_spe is None
+
+
+@pytest.mark.parametrize("n_samples", [2, 3])
+def test_shortest_cycles_match_np_gradient(n_samples) -> None:
+    ref = make_recording(6, seed=21, n_samples=n_samples)
+    pre = SpcChannels().fit(ref)
+    rec = make_recording(2, seed=22, n_samples=n_samples)
+    np.testing.assert_allclose(pre.transform(rec), explicit_channels(pre, rec), rtol=1e-9,
+                               atol=1e-9)
+
+
+def test_scan_of_few_cycles_and_a_bad_value_in_a_later_chunk() -> None:
+    from dataclasses import replace
+
+    from robodiag_spc.detection import scan
+    from robodiag_spc.model import fit_model
+    from robodiag_spc.preprocess import CHUNK_CYCLES
+
+    configs = {"preprocess": {"name": "spc_channels"}, "projection": {"name": "pca"},
+               "chart": {"name": "xbar_r", "n": 5}}
+    model = fit_model(make_recording(10, seed=11, n_samples=600), configs, "delta_drv90l")
+    for n in (1, 3):  # fewer cycles than a chunk
+        rec = make_recording(n, seed=30 + n, n_samples=600)
+        got = scan(model, rec)
+        np.testing.assert_allclose(got.y, model.projection.transform(
+            model.preprocess.transform(rec)), rtol=1e-12, atol=1e-12)
+        assert got.batch_spe.shape == (n,)
+    rec = make_recording(CHUNK_CYCLES + 2, seed=40, n_samples=600)
+    data = rec.data.copy()
+    data[CHUNK_CYCLES + 1, 17, rec.index("q_fb_4")] = np.nan
+    with pytest.raises(DataError, match=f"channel 'q_fb_4' has 1 NaN/inf values \\(first at "
+                       f"cycle {CHUNK_CYCLES + 1}, sample 17\\)"):
+        scan(model, replace(rec, data=data))

@@ -102,6 +102,11 @@ def test_batch_run_rule_needs_consecutive_cycles_unless_far_beyond() -> None:
     assert sorted({a["cycle"] for a in alone}) == [1, 3, 4, 6, 8, 9, 10]
     never_alone = batch_alarms(t2, spe, 1.0, 1.0, 100, consecutive=2, immediate_factor=None)
     assert sorted({a["cycle"] for a in never_alone}) == [4, 9, 10]
+    # each statistic's record says why: T2 barely beyond rides on SPE far beyond
+    both = batch_alarms(np.array([1.2]), np.array([5.0]), 1.0, 1.0, 10, 2, 3.0)
+    assert {a["source"]: a["reason"] for a in both} == {
+        "mpca_spe": "5.0x its limit", "mpca_t2": "the other statistic is far beyond its limit"}
+    assert batch_alarms(np.empty(0), np.empty(0), 1.0, 1.0, 10, 2, 3.0) == []
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [

@@ -15,10 +15,10 @@ mpca_alpha_spe: 0.999  # confidence of the batch SPE limit (Box, leave-one-out r
 # Run rule of the batch chart. The twin's normal batch SPE has a heavier tail than Box's limit
 # assumes (skewness ~1: the per-cycle friction/mass spread leaves some residual outside a
 # subspace learned from 30 cycles), so single normal cycles cross the 99.9 % limit about 0.7 %
-# of the time, up to 1.6x the limit. A cycle therefore alarms when it is the 2nd of consecutive
-# cycles beyond a limit, or at once beyond 3x a limit (friction_j5 is 25x-90x). Chosen on
-# development seeds 0-20 (21 references x 100 normal cycles: 0 alarms; friction 100 %), then
-# judged once on held-out seeds 21-30 (README, "False alarms").
+# of the time, up to 1.6x the limit. A cycle therefore alarms when it is the 2nd or later of
+# consecutive cycles beyond a limit, or at once beyond 3x a limit (friction_j5 is 27x-90x).
+# Chosen on development seeds 0-20 (21 references x 100 normal cycles: 0 alarms; friction
+# 100 %), then judged once on held-out seeds 21-50 (README, "False alarms").
 mpca_consecutive: 2        # consecutive cycles beyond a batch limit that raise an alarm
 mpca_immediate_factor: 3.0 # a cycle beyond this multiple of a batch limit alarms at once (null: never)
 plot_cycles: 12        # cycles drawn per chart

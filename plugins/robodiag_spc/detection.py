@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
+from robodiag.recording import Recording
 from robodiag_spc.model import SpcModel
 
 
@@ -36,7 +37,7 @@ class Scanned:
     batch_contributions: np.ndarray | None = None  # (cycles, channels) MPCA shares
 
 
-def scan(model: SpcModel, rec: Any, charts: bool = True) -> Scanned:
+def scan(model: SpcModel, rec: Recording, charts: bool = True) -> Scanned:
     """PCA scores and (with `charts`) T²/SPE, MPCA statistics and contributions of `rec`.
 
     The normalised channels are built a few cycles at a time (`SpcChannels.chunks`) and every
@@ -139,7 +140,7 @@ def segment_alarms(
 
 
 def run_lengths(beyond: np.ndarray) -> np.ndarray:
-    """Length of the run of consecutive True values ending at each position (0 where False)."""
+    """Length of the run of consecutive True values ending at each position of a 1-D array."""
     idx = np.arange(beyond.size)
     last_false = np.maximum.accumulate(np.where(beyond, -1, idx))
     return np.where(beyond, idx - last_false, 0)
@@ -156,21 +157,29 @@ def batch_alarms(t2: np.ndarray, spe: np.ndarray, t2_limit: float, spe_limit: fl
     batch statistic is known once the cycle is complete, so the alarm's sample is the last one;
     it covers the whole cycle (segment 0) whatever ``spc.segments`` says.
     """
-    ratios = {"mpca_t2": t2 / t2_limit, "mpca_spe": spe / spe_limit}
-    beyond = (ratios["mpca_t2"] > 1) | (ratios["mpca_spe"] > 1)
-    runs = run_lengths(beyond)
-    worst = np.maximum(ratios["mpca_t2"], ratios["mpca_spe"])
-    at_once = worst > immediate_factor if immediate_factor is not None else np.zeros_like(beyond)
-    alarmed = (runs >= consecutive) | at_once
+    values = {"mpca_t2": (np.asarray(t2, dtype=np.float64), t2_limit),
+              "mpca_spe": (np.asarray(spe, dtype=np.float64), spe_limit)}
+    beyond = {src: stat > limit for src, (stat, limit) in values.items()}
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero limit: beyond by any amount
+        ratios = {src: np.where(beyond[src], stat / limit, 0.0)
+                  for src, (stat, limit) in values.items()}
+    runs = run_lengths(beyond["mpca_t2"] | beyond["mpca_spe"])
+    far = {src: r > immediate_factor if immediate_factor is not None else np.zeros(r.shape, bool)
+           for src, r in ratios.items()}
+    alarmed = (runs >= consecutive) | far["mpca_t2"] | far["mpca_spe"]
     alarms: list[dict[str, Any]] = []
-    values = {"mpca_t2": (t2, t2_limit), "mpca_spe": (spe, spe_limit)}
     for cyc in np.flatnonzero(alarmed):
-        why = (f"{worst[cyc]:.1f}x its limit" if at_once[cyc] and runs[cyc] < consecutive
-               else f"{runs[cyc]} consecutive cycle(s) beyond")
         for source, (stat, limit) in values.items():
-            if ratios[source][cyc] > 1:
-                alarms.append({"cycle": int(cyc), "segment": 0, "source": source,
-                               "count": int(runs[cyc]), "value": round(float(stat[cyc]), 4),
-                               "threshold": round(float(limit), 4), "reason": why,
-                               "sample": n_samples - 1})
+            if not beyond[source][cyc]:
+                continue
+            if runs[cyc] >= consecutive:
+                why = f"{runs[cyc]} consecutive cycle(s) beyond"
+            elif far[source][cyc]:
+                why = f"{ratios[source][cyc]:.1f}x its limit"
+            else:
+                why = "the other statistic is far beyond its limit"
+            alarms.append({"cycle": int(cyc), "segment": 0, "source": source,
+                           "count": int(runs[cyc]), "value": round(float(stat[cyc]), 4),
+                           "threshold": round(float(limit), 4), "reason": why,
+                           "sample": n_samples - 1})
     return alarms

@@ -16,7 +16,7 @@ from robodiag.recording import Recording
 from robodiag.registry import create_from_config
 from robodiag_spc.charts import T2SpeChart, XbarRChart
 from robodiag_spc.mpca import MpcaChart
-from robodiag_spc.preprocess import SpcChannels, check_finite
+from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
 
 BASELINE_SCHEMA = "spc_baseline/2"
@@ -69,7 +69,6 @@ def fit_model(reference: Recording, configs: dict[str, Any], robot: str) -> SpcM
         )
     plain = {slot: _plain(configs[slot]) for slot in ("preprocess", "projection", "chart")}
     pre = create_from_config("preprocess", plain["preprocess"], "preprocess").fit(reference)
-    check_finite(reference, pre.input_channels_)
     z = pre.transform(reference)
     proj = create_from_config("projection", plain["projection"], "projection").fit(z)
     chart = create_from_config("chart", plain["chart"], "chart")

@@ -170,7 +170,7 @@ class SpcChannels:
         """
         nj = len(joints)
         grad = self.velocity == "from_angles" and nj > 0
-        if self.velocity == "from_angles" and rec.n_samples < 2:
+        if grad and rec.n_samples < 2:
             raise DataError("preprocess: velocity from angles needs >= 2 samples per cycle")
         w = self.mixing(rec.channel_names, joints)
         n_ch = w.shape[1]
@@ -184,19 +184,22 @@ class SpcChannels:
             offset[:, qd] = np.arange(rec.n_samples)[:, None] * (-shift[qd] / (2.0 * scale[qd]))
         w /= scale
         used = np.flatnonzero(np.abs(w).sum(axis=1) > 0)
-        data = np.asarray(rec.data, dtype=np.float64)
         picked = range(rec.n_cycles)[cycles]
         if out is None:
             out = np.empty((len(picked), rec.n_samples, n_ch))
+        if out.shape[0] < len(picked) or out.shape[1:] != (rec.n_samples, n_ch):
+            raise ValueError(f"out {out.shape} cannot hold {len(picked)} cycles of "
+                             f"({rec.n_samples}, {n_ch})")
         out = out[: len(picked)]
         diff = np.empty(max(rec.n_samples - 2, 0) * n_ch) if grad else None
         for part, cyc in zip(out, picked, strict=True):
+            cycle = np.asarray(rec.data[cyc], dtype=np.float64)  # one cycle at a time
             with np.errstate(invalid="ignore", over="ignore"):
-                np.matmul(data[cyc], w, out=part)
+                np.matmul(cycle, w, out=part)
                 finite = np.isfinite(part.sum())  # False on NaN/inf anywhere (or overflow)
             if not finite:
                 with np.errstate(invalid="ignore", over="ignore"):  # unused channels aside
-                    np.matmul(data[cyc][:, used], w[used], out=part)
+                    np.matmul(cycle[:, used], w[used], out=part)
                 if not np.isfinite(part).all():
                     check_finite(rec, [rec.channel_names[i] for i in used])
                     raise DataError(

@@ -155,7 +155,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     for alarm in alarms + other_alarms:
         alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
     contributions, batch_contributions = scanned.contributions, scanned.batch_contributions
-    by_batch = batch_t2_beyond | batch_spe_beyond
+    by_batch = np.zeros(rec.n_cycles, dtype=bool)
+    by_batch[[a["cycle"] for a in mpca_alarms]] = True
     if settings.judge == "any":  # cycles only the batch chart alarmed: its contributions
         by_batch &= ~(t2_beyond.sum(axis=1) > settings.t2_threshold)
         by_batch &= ~(spe_beyond.sum(axis=1) > settings.spe_threshold)
