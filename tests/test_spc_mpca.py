@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
-from robodiag_spc.detection import batch_alarms, run_lengths
+from robodiag_spc.detection import batch_alarms, cusum, cusum_alarms, run_lengths
 from robodiag_spc.mpca import MpcaChart, block_means, f_limit
 from robodiag_spc.settings import parse_settings
 from test_spc_stages import config, run_baseline, run_detect
@@ -109,6 +109,23 @@ def test_batch_run_rule_needs_consecutive_cycles_unless_far_beyond() -> None:
     assert batch_alarms(np.empty(0), np.empty(0), 1.0, 1.0, 10, 2, 3.0) == []
 
 
+def test_capped_cusum_accumulates_a_shift_not_a_lone_outlier() -> None:
+    z = np.array([0.0, 9.0, 0.0, 0.5, 2.5, 2.5, 2.5, 2.5, 2.5, 2.5, -3.0, 0.0])
+    sums = cusum(z, k=1.0, cap=3.0)
+    # the outlier adds only the cap (3), then k drains it; the shift adds 1.5 per cycle
+    np.testing.assert_allclose(sums, [0, 3, 2, 1.5, 3, 4.5, 6, 7.5, 9, 10.5, 6.5, 5.5])
+    alarms = cusum_alarms(sums, 8.0, 100)
+    assert [a["cycle"] for a in alarms] == [8, 9]
+    assert alarms[0]["source"] == "mpca_cusum" and alarms[0]["sample"] == 99
+    assert cusum(np.empty(0), 1.0, 3.0).size == 0
+
+
+def test_cusum_scores_are_standardised_on_the_leave_one_out_spe(chart) -> None:
+    loo = np.log(chart.loo_spe_[:, chart.n_components_ - 1])
+    z = chart.spe_scores(np.exp(loo))
+    np.testing.assert_allclose([z.mean(), z.std(ddof=1)], [0.0, 1.0], atol=1e-12)
+
+
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"blocks": 0}, "mpca.blocks"),
     ({"blocks": 2.5}, "mpca.blocks"),
@@ -132,7 +149,8 @@ def test_more_blocks_than_samples_is_a_config_error() -> None:
     ("mpca_explained_variance", 0), ("mpca_explained_variance", 2.0),
     ("mpca_alpha_t2", 1.5), ("mpca_alpha_spe", True),
     ("mpca_consecutive", 0), ("mpca_consecutive", 1.5), ("mpca_immediate_factor", 1.0),
-    ("mpca_immediate_factor", "big"),
+    ("mpca_immediate_factor", "big"), ("mpca_cusum_h", 0), ("mpca_cusum_k", -1.0),
+    ("mpca_cusum_cap", float("inf")), ("mpca_cusum_k", None),
 ])
 def test_bad_spc_settings_are_one_line_config_errors(key, value) -> None:
     with pytest.raises(ConfigError, match=f"spc.{key}") as err:
@@ -156,7 +174,7 @@ def test_judge_mpca_alarms_friction_names_joint_5_and_passes_normal(baseline, tm
     res = run_detect(mixed, baseline, mpca_config(), tmp_path)
     summary = res["summary"]
     assert summary["alarmed_cycles"] == [4, 5, 6, 7]
-    assert set(summary["alarm_sources"]) <= {"mpca_t2", "mpca_spe"}
+    assert set(summary["alarm_sources"]) <= {"mpca_t2", "mpca_spe", "mpca_cusum"}
     assert summary["most_responsible_joint"] == 5
     assert summary["mpca"]["spe_limit"] > 0 and summary["mpca"]["n_components"] >= 1
     rows = res["files"]["spc_table.json"]["rows"]
@@ -165,6 +183,12 @@ def test_judge_mpca_alarms_friction_names_joint_5_and_passes_normal(baseline, tm
     det = res["spc_detection"]
     assert (det["mpca_spe"][4:] > det["mpca_spe_limit"]).all()
     assert (det["mpca_spe"][:4] <= det["mpca_spe_limit"]).all()
+    # the CUSUM stays low on normal cycles, gains the cap (3) per friction cycle, passes h = 8
+    assert (det["mpca_cusum"][:4] < 1.0).all()
+    np.testing.assert_allclose(np.diff(det["mpca_cusum"][3:]), 3.0)
+    assert (det["mpca_cusum"][6:] > 8.0).all()
+    assert all(r["mpca_cusum"] == round(float(v), 2) for r, v in zip(rows, det["mpca_cusum"],
+                                                                     strict=True))
     spe_axes = res["files"]["mpca_chart.png"].axes[1]  # the batch chart: one point per cycle
     limit_line = [ln for ln in spe_axes.lines if ln.get_label().startswith("limit")][0]
     assert limit_line.get_ydata()[0] == pytest.approx(det["mpca_spe_limit"])

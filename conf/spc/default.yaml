@@ -21,4 +21,13 @@ mpca_alpha_spe: 0.999  # confidence of the batch SPE limit (Box, leave-one-out r
 # 100 %), then judged once on held-out seeds 21-50 (README, "False alarms").
 mpca_consecutive: 2        # consecutive cycles beyond a batch limit that raise an alarm
 mpca_immediate_factor: 3.0 # a cycle beyond this multiple of a batch limit alarms at once (null: never)
+# Upper CUSUM of the batch SPE over the cycles of a recording, on the log scale standardised by
+# the reference's leave-one-out SPE: S = max(0, S + min(z - k, cap)), alarm while S > h. For a
+# weak persistent fault that keeps cycles just under the limit (the loose belt: z ~ 2.5). The
+# cap keeps a lone outlier (normal z up to 6.9) from reaching h. Chosen on development seeds
+# 0-20 (normal: S <= 3.5, no alarm; belt: alarmed within 11 cycles in 105 of 105 runs), then
+# judged once on held-out seeds 51-70 (README).
+mpca_cusum_h: 8.0          # decision interval (null: no CUSUM)
+mpca_cusum_k: 1.0          # reference value (standard deviations of log SPE)
+mpca_cusum_cap: 3.0        # most one cycle can add
 plot_cycles: 12        # cycles drawn per chart

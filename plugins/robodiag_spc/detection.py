@@ -183,3 +183,24 @@ def batch_alarms(t2: np.ndarray, spe: np.ndarray, t2_limit: float, spe_limit: fl
                            "threshold": round(float(limit), 4), "reason": why,
                            "sample": n_samples - 1})
     return alarms
+
+
+def cusum(scores: np.ndarray, k: float, cap: float) -> np.ndarray:
+    """Upper CUSUM over cycles, S_i = max(0, S_{i-1} + min(z_i − k, cap)), S_{-1} = 0.
+
+    The cap bounds what one cycle adds, so a lone outlier cannot carry S over the decision
+    interval, while a persistent shift of the scores adds about (shift − k) per cycle.
+    """
+    s, out = 0.0, np.empty(len(scores))
+    for i, step in enumerate(np.minimum(np.asarray(scores, dtype=np.float64) - k, cap)):
+        s = max(0.0, s + float(step))  # one step per cycle (not per sample)
+        out[i] = s
+    return out
+
+
+def cusum_alarms(sums: np.ndarray, h: float, n_samples: int) -> list[dict[str, Any]]:
+    """Alarms of the batch SPE CUSUM: every cycle whose sum exceeds the decision interval h."""
+    return [{"cycle": int(cyc), "segment": 0, "source": "mpca_cusum", "count": 1,
+             "value": round(float(sums[cyc]), 4), "threshold": float(h),
+             "reason": f"CUSUM of the batch SPE {sums[cyc]:.1f} > {h:g}",
+             "sample": n_samples - 1} for cyc in np.flatnonzero(sums > h)]

@@ -142,6 +142,14 @@ class MpcaChart:
         self.t2_limit_ = f_limit(self.n_components_, n_ref, alpha_t2)
         spe = self.loo_spe_[:, self.n_components_ - 1]
         self.spe_limit_ = box_limit(float(spe.mean()), float(spe.var(ddof=1)), alpha_spe)
+        log_spe = np.log(np.maximum(spe, 1e-300))
+        self.log_spe_mean_ = float(log_spe.mean())
+        self.log_spe_sd_ = float(log_spe.std(ddof=1)) or 1.0
+
+    def spe_scores(self, spe: np.ndarray) -> np.ndarray:
+        """Batch SPE standardised on the log scale of the reference's leave-one-out SPE."""
+        log_spe = np.log(np.maximum(np.asarray(spe, dtype=np.float64), 1e-300))
+        return (log_spe - self.log_spe_mean_) / self.log_spe_sd_
 
     # ------------------------------------------------------------------ monitor
     def _scaled_rows(self, x: np.ndarray) -> np.ndarray:

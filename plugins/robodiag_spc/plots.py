@@ -85,16 +85,19 @@ def batch_figure(
     limits: tuple[float, float],
     immediate_factor: float | None,
     alarmed: np.ndarray,
+    cusum: np.ndarray,
+    cusum_h: float | None,
     conditions: list[str],
 ) -> Any:
-    """The batch-level chart: T² and SPE of every cycle (log scale), limits, alarmed cycles."""
+    """The batch-level chart: T² and SPE of every cycle (log scale), limits, alarmed cycles,
+    and the CUSUM of the batch SPE with its decision interval."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11, 5.6))
-    axes = fig.subplots(2, 1, sharex=True)
+    fig = Figure(figsize=(11, 7.6))
+    axes = fig.subplots(3, 1, sharex=True)
     cycles = np.arange(t2.size)
     colours = _colour_map(conditions)
-    for ax, values, limit, name in zip(axes, (t2, spe), limits, ("T²", "SPE"), strict=True):
+    for ax, values, limit, name in zip(axes[:2], (t2, spe), limits, ("T²", "SPE"), strict=True):
         values = np.maximum(values, 1e-12)
         for cond, colour in colours.items():
             mine = np.array([c == cond for c in conditions], dtype=bool)
@@ -112,7 +115,16 @@ def batch_figure(
         ax.set_yscale("log")
         ax.set_ylabel(f"batch {name}")
         ax.legend(loc="upper left", fontsize=7, ncol=3)
+    ax = axes[2]
+    ax.plot(cycles, cusum, "o-", ms=3, lw=0.8, color="tab:blue", label="CUSUM of batch SPE")
+    if cusum_h is not None:
+        over = cusum > cusum_h
+        ax.axhline(cusum_h, color="red", lw=1.0, label=f"decision interval h = {cusum_h:g}")
+        ax.scatter(cycles[over], cusum[over], s=40, marker="x", color="red",
+                   label=f"beyond h ({int(over.sum())} cycles)", zorder=3)
+    ax.set_ylabel("CUSUM")
+    ax.legend(loc="upper left", fontsize=7, ncol=3)
     axes[0].set_title("Batch-level MPCA chart: one point per cycle")
-    axes[1].set_xlabel("cycle")
+    axes[2].set_xlabel("cycle")
     fig.tight_layout()
     return fig

@@ -49,6 +49,7 @@ def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond
         if batch is not None:
             row["mpca_t2"] = round(float(batch["t2"][c]), 2)
             row["mpca_spe"] = round(float(batch["spe"][c]), 1)
+            row["mpca_cusum"] = round(float(batch["cusum"][c]), 2)
         alarm = first.get(c)
         row["alarm"] = "" if alarm is None else (
             f"{alarm['source']}@{alarm['sample'] * sample_time:.2f}s"
@@ -189,6 +190,8 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
             "beyond_cycles": int((batch["t2_beyond"] | batch["spe_beyond"]).sum()),
             "consecutive": int(settings.mpca_consecutive),
             "immediate_factor": settings.mpca_immediate_factor,
+            "cusum_h": settings.mpca_cusum_h,
+            "cusum_max": round(float(batch["cusum"].max(initial=0.0)), 4),
             "t2_max": round(float(batch["t2"].max(initial=0.0)), 4),
             "spe_max": round(float(batch["spe"].max(initial=0.0)), 4),
         }
@@ -215,6 +218,7 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
             "mpca_t2": batch["t2"], "mpca_spe": batch["spe"],
             "mpca_t2_limit": float(model.mpca.t2_limit_),
             "mpca_spe_limit": float(model.mpca.spe_limit_),
+            "mpca_cusum": batch["cusum"],
             "mpca_contributions": batch["contributions"]}),
         "alarmed": alarmed,
         "alarms": alarms,
@@ -235,7 +239,7 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
                        if a["source"].startswith("mpca_")]] = True
         files["mpca_chart.png"] = batch_figure(
             batch["t2"], batch["spe"], (model.mpca.t2_limit_, model.mpca.spe_limit_),
-            settings.mpca_immediate_factor, batch_alarmed,
+            settings.mpca_immediate_factor, batch_alarmed, batch["cusum"], settings.mpca_cusum_h,
             [str(c) for c in _labels(rec, "condition", "cycles")])
     return {"spc_detection": detection, "metrics": metrics, "summary": summary, "files": files,
             "text": verdict + "\n" + to_text(rows)}

@@ -32,6 +32,9 @@ class SpcSettings:
         mpca_consecutive: consecutive cycles beyond a batch limit that raise an alarm.
         mpca_immediate_factor: a cycle beyond this multiple of a batch limit alarms at once
             (null: only runs of `mpca_consecutive` alarm).
+        mpca_cusum_h: decision interval of the upper CUSUM of the batch SPE over cycles
+            (log scale, standardised on the reference); null: no CUSUM.
+        mpca_cusum_k, mpca_cusum_cap: its reference value and the most one cycle adds.
     """
 
     judge: str = "mpca"
@@ -46,6 +49,9 @@ class SpcSettings:
     mpca_alpha_spe: float = 0.999
     mpca_consecutive: int = 2
     mpca_immediate_factor: float | None = 3.0
+    mpca_cusum_h: float | None = 8.0
+    mpca_cusum_k: float = 1.0
+    mpca_cusum_cap: float = 3.0
 
 
 def parse_settings(node: Any) -> SpcSettings:
@@ -86,6 +92,15 @@ def parse_settings(node: Any) -> SpcSettings:
         raise ConfigError(
             f"spc.mpca_immediate_factor: must be a number > 1 or null, got {factor!r}"
         )
+    for key, lo in (("mpca_cusum_h", 0.0), ("mpca_cusum_k", 0.0), ("mpca_cusum_cap", 0.0)):
+        value = getattr(settings, key)
+        if value is None and key == "mpca_cusum_h":
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+            lo < value < float("inf")
+        ):
+            raise ConfigError(f"spc.{key}: must be a finite number > {lo:g}, got {value!r}"
+                              + (" (null turns the CUSUM off)" if key == "mpca_cusum_h" else ""))
     for key in ("t2_threshold", "spe_threshold", "plot_cycles"):
         value = getattr(settings, key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:

@@ -12,6 +12,8 @@ from robodiag.registry import create_from_config, stage
 from robodiag_spc import report
 from robodiag_spc.detection import (
     batch_alarms,
+    cusum,
+    cusum_alarms,
     monitor,
     parse_segments,
     scan,
@@ -146,6 +148,9 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     mpca_alarms = batch_alarms(batch_t2, batch_spe, mpca.t2_limit_, mpca.spe_limit_,
                                rec.n_samples, settings.mpca_consecutive,
                                settings.mpca_immediate_factor)
+    sums = cusum(mpca.spe_scores(batch_spe), settings.mpca_cusum_k, settings.mpca_cusum_cap)
+    if settings.mpca_cusum_h is not None:
+        mpca_alarms += cusum_alarms(sums, settings.mpca_cusum_h, rec.n_samples)
     judged = {"xbar_r": (xbar_alarms, t2_alarms + mpca_alarms),
               "t2_spe": (t2_alarms, xbar_alarms + mpca_alarms),
               "mpca": (mpca_alarms, xbar_alarms + t2_alarms),
@@ -165,7 +170,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     elif settings.judge == "any":
         contributions = np.where(by_batch[:, None], batch_contributions, contributions)
     batch = {"t2": batch_t2, "spe": batch_spe, "t2_beyond": batch_t2_beyond,
-             "spe_beyond": batch_spe_beyond, "contributions": batch_contributions}
+             "spe_beyond": batch_spe_beyond, "contributions": batch_contributions,
+             "cusum": sums}
 
     result = report.build(
         rec=rec, model=model, mon=mon, rules=rules, rule_flags=rule_flags, t2=t2, spe=spe,
