@@ -192,8 +192,10 @@ def test_judge_mpca_alarms_friction_names_joint_5_and_passes_normal(baseline, tm
     spe_axes = res["files"]["mpca_chart.png"].axes[1]  # the batch chart: one point per cycle
     limit_line = [ln for ln in spe_axes.lines if ln.get_label().startswith("limit")][0]
     assert limit_line.get_ydata()[0] == pytest.approx(det["mpca_spe_limit"])
-    marked = [c for c in spe_axes.collections if c.get_label().startswith("alarmed")][0]
+    marked = [c for c in spe_axes.collections if c.get_label().startswith("beyond, alarmed")][0]
     np.testing.assert_allclose(marked.get_offsets()[:, 0], [4, 5, 6, 7])
+    cusum_axes = res["files"]["mpca_chart.png"].axes[2]
+    np.testing.assert_allclose(cusum_axes.lines[0].get_ydata(), det["mpca_cusum"])
 
 
 def test_held_out_normal_cycles_raise_no_batch_alarm(baseline, tmp_path) -> None:

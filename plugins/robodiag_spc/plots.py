@@ -107,7 +107,8 @@ def batch_figure(
         ax.scatter(cycles[beyond & ~alarmed], values[beyond & ~alarmed], s=40,
                    facecolors="none", edgecolors="darkorange", label="beyond, not alarmed")
         ax.scatter(cycles[alarmed & beyond], values[alarmed & beyond], s=40, marker="x",
-                   color="red", label=f"alarmed ({int(alarmed.sum())} cycles)", zorder=3)
+                   color="red", label=f"beyond, alarmed ({int((alarmed & beyond).sum())})",
+                   zorder=3)
         ax.axhline(limit, color="red", lw=1.0, label=f"limit {limit:.4g}")
         if immediate_factor is not None:
             ax.axhline(immediate_factor * limit, color="red", lw=0.8, ls="--",
@@ -124,7 +125,11 @@ def batch_figure(
                    label=f"beyond h ({int(over.sum())} cycles)", zorder=3)
     ax.set_ylabel("CUSUM")
     ax.legend(loc="upper left", fontsize=7, ncol=3)
-    axes[0].set_title("Batch-level MPCA chart: one point per cycle")
+    from matplotlib.ticker import MaxNLocator
+
+    axes[0].set_title(f"Batch-level MPCA chart: one point per cycle, {int(alarmed.sum())} "
+                      "cycles alarmed")
     axes[2].set_xlabel("cycle")
+    axes[2].xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.tight_layout()
     return fig
