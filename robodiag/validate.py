@@ -32,9 +32,108 @@ def _refuse(arg: str, why: str) -> ConfigError:
     return ConfigError(f"override '{arg}' is refused: {why}")
 
 
+#: Hydra flags that add or replace config directories, and whether robodiag allows them.
+CONFIG_DIR_FLAGS = {"--config-dir": True, "-cd": True, "--config-path": False, "-cp": False}
+
+
+def _config_dirs(argv: Sequence[str]) -> list[str]:
+    """Directories given with --config-dir/-cd; ConfigError for --config-path/-cp."""
+    dirs = []
+    for i, arg in enumerate(argv):
+        flag, eq, value = arg.partition("=")
+        if flag not in CONFIG_DIR_FLAGS:
+            continue
+        if not CONFIG_DIR_FLAGS[flag]:
+            raise _refuse(arg, "robodiag's primary config is fixed; add your own config "
+                               "files with --config-dir DIR")
+        value = value if eq else (argv[i + 1] if i + 1 < len(argv) else "")
+        if not value:
+            raise ConfigError(f"{flag} needs a directory, e.g. {flag} my_conf")
+        dirs.append(value)
+    return dirs
+
+
+def _hydra_reference(entry: Any) -> bool:
+    """Whether a defaults-list entry selects a group of Hydra's own (``hydra/...``)."""
+    keys = entry.keys() if isinstance(entry, dict) else [entry]
+    for key in keys:
+        name = str(key).split()[-1] if str(key).split() else ""  # drop override / optional
+        group, _, package = name.lstrip("/").partition("@")
+        if group == "hydra" or group.startswith("hydra/") or package == "hydra" or (
+            package.startswith("hydra.")
+        ):
+            return True
+    return False
+
+
+def check_config_dir(directory: str) -> None:
+    """Refuse a user config directory whose files could set Hydra's own config or `_target_`.
+
+    Hydra reads --config-dir files before robodiag sees the composed config, and a file that
+    reaches ``hydra.callbacks`` makes Hydra import and call what it names. So, up front: no
+    ``hydra/`` folder, no ``@package hydra...`` header, no top-level ``hydra`` key, no defaults
+    entry pointing into hydra's groups, no `_target_`-like key anywhere.
+    """
+    from pathlib import Path
+
+    import yaml
+
+    root = Path(directory)
+    if not root.is_dir():
+        raise ConfigError(f"--config-dir {directory}: no such directory")
+    for path in sorted(root.rglob("*.y*ml")):
+        rel = path.relative_to(root)
+        where = f"--config-dir file {path}"
+        if "hydra" in rel.parts[:-1]:
+            raise ConfigError(f"{where} is refused: a user config dir may not hold Hydra's "
+                              "own groups (hydra/...)")
+        text = path.read_text(encoding="utf-8", errors="replace")
+        for line in text.splitlines():
+            if line.replace(" ", "").startswith("#@package") and "hydra" in line:
+                raise ConfigError(f"{where} is refused: '{line.strip()}' would set Hydra's "
+                                  "own config; use a robodiag package")
+        try:
+            node = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{where} is not valid YAML ({' '.join(str(exc).split())})"
+                              ) from None
+        if isinstance(node, dict):
+            if "hydra" in node:
+                raise ConfigError(f"{where} is refused: its top-level key 'hydra' would set "
+                                  "Hydra's own config")
+            defaults = node.get("defaults") or []
+            for entry in defaults if isinstance(defaults, list) else [defaults]:
+                if _hydra_reference(entry):
+                    raise ConfigError(f"{where} is refused: defaults entry {entry!r} selects "
+                                      "one of Hydra's own groups")
+        _scan_plain(node, where, "")
+
+
+def _scan_plain(node: Any, where: str, path: str) -> None:
+    if isinstance(node, dict):
+        for key, value in node.items():
+            at = f"{path}.{key}" if path else str(key)
+            if key in FORBIDDEN_KEYS:
+                raise ConfigError(f"{where}: key '{at}' is refused: components are chosen by "
+                                  "registered name, never by _target_")
+            _scan_plain(value, where, at)
+    elif isinstance(node, list):
+        for i, item in enumerate(node):
+            _scan_plain(item, where, f"{path}[{i}]")
+
+
 def check_argv(argv: Sequence[str]) -> None:
     """Refuse overrides that could make Hydra import a callable (`_target_`, callbacks, ...)."""
+    for directory in _config_dirs(argv):
+        check_config_dir(directory)
+    skip_next = False
     for arg in argv:
+        if skip_next:
+            skip_next = False
+            continue
+        if arg in CONFIG_DIR_FLAGS:
+            skip_next = True  # its directory was checked above
+            continue
         if arg.startswith("-") and not arg.startswith("--"):
             continue  # -m, -c ...: Hydra's own flags
         key, _, value = arg.partition("=")

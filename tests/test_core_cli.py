@@ -78,6 +78,48 @@ def test_target_in_a_config_file_is_refused(tmp_path):
     assert_one_line(proc, "robot.arm._target_", "refused")
 
 
+CALLBACK = "evil:\n  _target_: pathlib.Path.touch\n  self: {marker}\n"
+
+
+@pytest.mark.parametrize(("files", "fragments"), [
+    ({"hydra/callbacks/evil.yaml": "# @package hydra.callbacks\n" + CALLBACK,
+      "robot/evil.yaml": "# @package _global_\ndefaults:\n  - /robot/beagle2@_here_\n"
+                         "  - override /hydra/callbacks: evil\n"},
+     ["hydra/callbacks/evil.yaml", "Hydra's own groups"]),
+    ({"misc/cb.yaml": "# @package hydra.callbacks\n" + CALLBACK,
+      "robot/evil.yaml": "# @package _global_\ndefaults:\n  - /robot/beagle2@_here_\n"
+                         "  - /misc/cb\n"},
+     ["misc/cb.yaml", "@package hydra.callbacks"]),
+    ({"robot/evil.yaml": "# @package _global_\nhydra:\n  callbacks:\n    "
+      + CALLBACK.replace("\n  ", "\n        ")},
+     ["robot/evil.yaml", "top-level key 'hydra'"]),
+    ({"robot/evil.yaml": "# @package _global_\ndefaults:\n  - override /hydra/callbacks: x\n"},
+     ["robot/evil.yaml", "Hydra's own groups"]),
+])
+def test_user_config_dirs_cannot_reach_hydra_callbacks(files, fragments, tmp_path):
+    """Hydra builds its callbacks before robodiag sees the config: the dir is checked first."""
+    marker = tmp_path / "called"
+    conf = tmp_path / "conf"
+    for name, text in files.items():
+        (conf / name).parent.mkdir(parents=True, exist_ok=True)
+        (conf / name).write_text(text.format(marker=marker))
+    proc = cli("--config-dir", str(conf), "+robot=evil", "+stage=plugins", cwd=tmp_path)
+    assert_one_line(proc, "refused", *fragments)
+    assert not marker.exists()
+
+
+def test_config_path_flag_is_refused_and_a_user_robot_dir_works(tmp_path):
+    assert_one_line(cli("-cp", str(tmp_path), "+stage=plugins", cwd=tmp_path),
+                    "-cp", "--config-dir")
+    robot = tmp_path / "conf" / "robot"
+    robot.mkdir(parents=True)
+    (robot / "mine.yaml").write_text("# @package _global_\ndefaults:\n"
+                                     "  - /robot/beagle2@_here_\n")
+    proc = cli("--config-dir", str(tmp_path / "conf"), "+robot=mine", "+stage=plugins",
+               cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+
+
 def test_plugin_listing_shows_kinds_and_names(tmp_path):
     proc = cli("+stage=plugins", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
