@@ -58,6 +58,8 @@ def test_spc_throughput_vs_loop() -> None:
         t_stage = best_time(end_to_end)
         t_pre = best_time(lambda: scan(model, rec, charts=False))
         t_all = best_time(lambda: monitor(model, scan(model, rec).y, rules))
+        t_default = best_time(lambda: monitor(
+            model, scan(model, rec, sample_contributions=False).y, rules))
         xbar = monitor(model, scan(model, rec, charts=False).y, rules).xbar  # (cycles, 1, G)
         t_rules = best_time(lambda: rules.flags(xbar, centre, sigma))
         series = [(xbar[c, 0], centre[0], sigma[0]) for c in range(LOOP_CYCLES)]
@@ -78,7 +80,9 @@ def test_spc_throughput_vs_loop() -> None:
           f"{samples / t_stage / 1e6:6.2f} M samples/s ({t_stage * 1e3:.0f} ms)")
     print(f"    of which the 19 channels and their PCA scores:        "
           f"{samples / t_pre / 1e6:6.2f} M samples/s ({t_pre * 1e3:.0f} ms)")
-    print(f"  with every chart of spc.detect (+ T2/SPE, MPCA, contributions): "
+    print(f"  all of spc.detect's charts, default judge (+ T2/SPE, MPCA, its contributions): "
+          f"{samples / t_default / 1e6:6.2f} M samples/s ({t_default * 1e3:.0f} ms)")
+    print(f"  the same + per-sample contributions (judges t2_spe, xbar_r, any): "
           f"{samples / t_all / 1e6:6.2f} M samples/s ({t_all * 1e3:.0f} ms)")
     print(f"  8 Nelson rules, vectorised: {rate_rules / 1e6:8.2f} M points/s")
     print(f"  8 Nelson rules, per-point loop: {rate_loop / 1e3:8.1f} k points/s "

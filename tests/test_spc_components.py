@@ -212,6 +212,9 @@ def test_scan_in_chunks_equals_the_whole_recording_at_once(vibration) -> None:
     np.testing.assert_allclose(got.batch_contributions, mpca.contributions(
         z, b_t2 > mpca.t2_limit_, b_spe > mpca.spe_limit_), rtol=1e-10, atol=1e-12)
     assert (got.batch_spe[10:] > mpca.spe_limit_).any()  # the comparison covers alarmed cycles
+    batch_only = scan(model, rec, sample_contributions=False)
+    assert batch_only.contributions is None
+    np.testing.assert_array_equal(batch_only.batch_contributions, got.batch_contributions)
     scores_only = scan(model, rec, charts=False)
     np.testing.assert_array_equal(scores_only.y, got.y)
     assert scores_only.t2 is None and scores_only.batch_spe is None

@@ -37,8 +37,12 @@ class Scanned:
     batch_contributions: np.ndarray | None = None  # (cycles, channels) MPCA shares
 
 
-def scan(model: SpcModel, rec: Recording, charts: bool = True) -> Scanned:
+def scan(model: SpcModel, rec: Recording, charts: bool = True,
+         sample_contributions: bool = True) -> Scanned:
     """PCA scores and (with `charts`) T²/SPE, MPCA statistics and contributions of `rec`.
+
+    `sample_contributions=False` skips the per-sample T²/SPE contributions (left None), which
+    the batch-level judge does not use.
 
     The normalised channels are built a few cycles at a time (`SpcChannels.chunks`) and every
     statistic is taken while they are in cache, so no full-size copy of them is ever made.
@@ -50,7 +54,9 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True) -> Scanned:
     out = Scanned(y=np.empty((n, s, k)))
     if charts:
         out.t2, out.spe = np.empty((n, s)), np.empty((n, s))
-        out.contributions, out.batch_contributions = np.empty((n, n_ch)), np.empty((n, n_ch))
+        out.batch_contributions = np.empty((n, n_ch))
+        if sample_contributions:
+            out.contributions = np.empty((n, n_ch))
         out.batch_t2, out.batch_spe = np.empty(n), np.empty(n)
     t2_chart, mpca = model.t2_spe, model.mpca
     for cycles, z in model.preprocess.chunks(rec):
@@ -59,8 +65,9 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True) -> Scanned:
             continue
         t2, spe = t2_chart.statistics(z)
         out.t2[cycles], out.spe[cycles] = t2, spe
-        out.contributions[cycles] = t2_chart.contributions(
-            z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_)
+        if out.contributions is not None:
+            out.contributions[cycles] = t2_chart.contributions(
+                z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_)
         b_t2, b_spe = mpca.statistics(z)
         out.batch_t2[cycles], out.batch_spe[cycles] = b_t2, b_spe
         out.batch_contributions[cycles] = mpca.contributions(

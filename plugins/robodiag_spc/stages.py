@@ -125,7 +125,7 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     mpca.set_limits(settings.mpca_explained_variance, settings.mpca_alpha_t2,
                     settings.mpca_alpha_spe)
 
-    scanned = scan(model, rec)
+    scanned = scan(model, rec, sample_contributions=settings.judge != "mpca")
     mon = monitor(model, scanned.y, rules)
     t2, spe = scanned.t2, scanned.spe
     t2_beyond = t2 > model.t2_spe.t2_limit_
