@@ -251,3 +251,14 @@ def test_scan_of_few_cycles_and_a_bad_value_in_a_later_chunk() -> None:
     with pytest.raises(DataError, match=f"channel 'q_fb_4' has 1 NaN/inf values \\(first at "
                        f"cycle {CHUNK_CYCLES + 1}, sample 17\\)"):
         scan(model, replace(rec, data=data))
+
+
+def test_channels_that_overflow_are_a_data_error(reference) -> None:
+    from dataclasses import replace
+
+    pre = SpcChannels().fit(reference)
+    rec = make_recording(2, seed=12, n_samples=600)
+    data = rec.data.copy()
+    data[1, 5, rec.index("q_cmd_2")], data[1, 5, rec.index("q_fb_2")] = 1e308, -1e308
+    with pytest.raises(DataError, match="cycle 1 overflows in the SPC channels"):
+        pre.transform(replace(rec, data=data))

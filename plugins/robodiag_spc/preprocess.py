@@ -32,6 +32,25 @@ def _difference(part: np.ndarray, cols: slice, buffer: np.ndarray) -> None:
     part[n - 1, cols] = last
 
 
+def _mix_cycle(rec: Recording, cyc: int, w: np.ndarray, used: np.ndarray,
+               part: np.ndarray) -> None:
+    """``part = cycle @ w`` for one cycle; NaN/inf in unused channels ignored, else DataError."""
+    cycle = np.asarray(rec.data[cyc], dtype=np.float64)  # one cycle at a time
+    with np.errstate(invalid="ignore", over="ignore"):
+        np.matmul(cycle, w, out=part)
+        finite = np.isfinite(part.sum())  # False on NaN/inf anywhere (or overflow)
+    if finite:
+        return
+    with np.errstate(invalid="ignore", over="ignore"):  # unused channels aside
+        np.matmul(cycle[:, used], w[used], out=part)
+    if not np.isfinite(part).all():
+        check_finite(rec, [rec.channel_names[i] for i in used])
+        raise DataError(
+            f"{rec.meta.get('source', 'recording')}: cycle {cyc} overflows in the SPC "
+            "channels (values near the float64 limit); check the units"
+        )
+
+
 def check_finite(rec: Recording, names: list[str]) -> None:
     """DataError naming the first channel of `names` with NaN/inf values."""
     cols = [rec.index(n) for n in names]
@@ -193,19 +212,7 @@ class SpcChannels:
         out = out[: len(picked)]
         diff = np.empty(max(rec.n_samples - 2, 0) * n_ch) if grad else None
         for part, cyc in zip(out, picked, strict=True):
-            cycle = np.asarray(rec.data[cyc], dtype=np.float64)  # one cycle at a time
-            with np.errstate(invalid="ignore", over="ignore"):
-                np.matmul(cycle, w, out=part)
-                finite = np.isfinite(part.sum())  # False on NaN/inf anywhere (or overflow)
-            if not finite:
-                with np.errstate(invalid="ignore", over="ignore"):  # unused channels aside
-                    np.matmul(cycle[:, used], w[used], out=part)
-                if not np.isfinite(part).all():
-                    check_finite(rec, [rec.channel_names[i] for i in used])
-                    raise DataError(
-                        f"{rec.meta.get('source', 'recording')}: cycle {cyc} overflows in the "
-                        "SPC channels (values near the float64 limit); check the units"
-                    )
+            _mix_cycle(rec, cyc, w, used, part)
             part += offset
             if diff is not None:
                 _difference(part, qd, diff)
