@@ -51,7 +51,7 @@ def test_stage_simulates_each_scenario_with_its_truth(tmp_path):
         "robot": robot,
         "task": OmegaConf.load(conf_dir() / "task" / "beagle2_deploy.yaml"),
         "sensors": OmegaConf.load(conf_dir() / "sensors" / "beagle2.yaml"),
-        "scenarios": {"count": 4, "seed": 1, "mix": {"healthy": 1, "link": 1}},
+        "scenarios": {"count": 4, "seed": 3, "mix": {"healthy": 1, "link": 1}},
     })
     ctx = StageContext(stage="scenarios", plugin="sim.scenarios", run_dir=tmp_path, quiet=True)
     rec = scenarios.fn({}, cfg, ctx)["scenarios"]
@@ -60,6 +60,7 @@ def test_stage_simulates_each_scenario_with_its_truth(tmp_path):
         faulty = rec.truth[c].any()
         assert faulty == (rec.labels["kind"][c] == "link")
         assert (rec.labels["fault"][c] == "none") == (not faulty)
+    assert {str(f) for f in rec.labels["fault"]} == {"none", "link_deflection"}
     healthy = np.flatnonzero(rec.labels["kind"] == "healthy")
-    if healthy.size >= 2:  # each scenario has its own seed
-        assert not np.array_equal(rec.data[healthy[0]], rec.data[healthy[1]])
+    assert healthy.size == 2  # seed 3 draws two of each kind; each scenario has its own seed
+    assert not np.array_equal(rec.data[healthy[0]], rec.data[healthy[1]])

@@ -30,7 +30,7 @@ from robodiag.recording import Recording
 from robodiag.registry import stage
 from robodiag_sim.acquire import build_twin, simulate_recording
 from robodiag_sim.config import plain
-from robodiag_sim.faults import build_faults, describe
+from robodiag_sim.faults import build_faults
 
 KINDS = ("healthy", "joint", "link", "sensor", "multiple", "simultaneous")
 SETTINGS = {"count", "seed", "onset_min", "onset_max", "mix"}
@@ -148,7 +148,6 @@ def scenarios(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         built = build_faults({"faults": faults}, twin.robot)
         cycles.append(simulate_recording(twin, cfg.sensors, built, 1, settings["seed"] + 1 + k,
                                          STREAM))
-        cycles[-1].labels["fault"] = np.array([describe(built)])
     rec = Recording.concat(cycles)
     rec.labels["kind"] = np.array([kind for kind, _ in drawn])
     counts = {kind: int((rec.labels["kind"] == kind).sum()) for kind in KINDS}
