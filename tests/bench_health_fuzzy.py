@@ -18,8 +18,7 @@ from omegaconf import OmegaConf
 from robodiag.paths import conf_dir
 from robodiag.registry import create_from_config
 
-POINTS = 10_000
-REFERENCE_POINTS = POINTS  # all the same points (skfuzzy: ~75 s)
+POINTS = 10_000  # skfuzzy computes all of them too (~75 s)
 REPEATS = 5
 
 
@@ -40,15 +39,15 @@ def test_rhi_vectorised_vs_skfuzzy() -> None:
             fast = min(fast, time.perf_counter() - start)
         rhi.reference_evaluate(raei[:10], rti[:10])  # builds the ControlSystem, warm-up
         start = time.perf_counter()
-        reference = rhi.reference_evaluate(raei[:REFERENCE_POINTS], rti[:REFERENCE_POINTS])
+        reference = rhi.reference_evaluate(raei, rti)
         slow = time.perf_counter() - start
     per_fast = fast / POINTS
-    per_slow = slow / REFERENCE_POINTS
-    diff = float(np.abs(values[:REFERENCE_POINTS] - reference).max())
+    per_slow = slow / POINTS
+    diff = float(np.abs(values - reference).max())
     print(
         f"\nRHI on {POINTS} points: vectorised {fast * 1e3:.1f} ms ({per_fast * 1e6:.2f} us/point);"
-        f" skfuzzy ControlSystemSimulation {per_slow * 1e3:.2f} ms/point on {REFERENCE_POINTS} "
-        f"of them; speed-up {per_slow / per_fast:.0f}x; max |difference| {diff:.2e}"
+        f" skfuzzy ControlSystemSimulation {per_slow * 1e3:.2f} ms/point on the same points; "
+        f"speed-up {per_slow / per_fast:.0f}x; max |difference| {diff:.2e}"
     )
     assert diff <= 1e-3
     assert per_slow / per_fast >= 100
