@@ -84,8 +84,11 @@ def test_broadcasting_and_shapes(rhi):
     out = rhi.evaluate(np.full((2, 3), 0.9), 0.95)
     assert out.shape == (2, 3)
     np.testing.assert_allclose(out, rhi.evaluate(0.9, 0.95))
-    many = rhi.evaluate(np.linspace(0, 1, 5000), np.linspace(1, 0, 5000))  # spans blocks
-    assert many.shape == (5000,) and np.isfinite(many).all()
+    raei, rti = np.linspace(0, 1, 5000), np.linspace(1, 0, 5000)
+    many = rhi.evaluate(raei, rti)  # spans blocks
+    assert many.shape == (5000,)
+    picks = np.r_[0, 255, 256, 257, 511, 512, 2500, 4863, 4864, 4999]  # around block edges
+    np.testing.assert_allclose(many[picks], [rhi.evaluate(raei[k], rti[k]) for k in picks])
 
 
 def test_vectorised_equals_skfuzzy_on_random_points(rhi):
