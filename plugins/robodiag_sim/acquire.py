@@ -27,6 +27,8 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import stage
+from robodiag.robot import controller_gains, load_robot
+from robodiag.robot.motion import task_samples
 from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
@@ -66,8 +68,6 @@ def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Gener
 
 def build_twin(robot_cfg: Any, task_cfg: Any) -> Twin:
     """Twin of the composed robot and task config nodes."""
-    from robodiag.robot import controller_gains, load_robot
-
     robot = load_robot(robot_cfg)
     if task_cfg is None:
         raise ConfigError(
@@ -150,8 +150,6 @@ def load_recording(
     path: str, sensors_cfg: Any, robot_cfg: Any, sample_time: float | None
 ) -> Recording:
     """A Recording file checked against the configured sensors (every channel present)."""
-    from robodiag.robot import load_robot
-
     rec = Recording.load(path)
     robot = load_robot(robot_cfg)
     wanted = [
@@ -187,8 +185,6 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     acq = plain(cfg.get("acquire")) or {}
     _check_keys(acq, ACQUIRE_KEYS, "acquire")
     if acq.get("path"):
-        from robodiag.robot.motion import task_samples
-
         dt = task_samples(cfg.task)[1] if cfg.get("task") is not None else None
         rec = load_recording(str(acq["path"]), cfg.sensors, cfg.robot, dt)
         normal = np.asarray(rec.labels["condition"]) == "normal"

@@ -30,7 +30,7 @@ import numpy as np
 from robodiag.errors import ConfigError
 from robodiag.robot.builders import TwinOptions, sensor_slices
 from robodiag.robot.control import Gains, feedforward
-from robodiag.robot.motion import Trajectory, plan
+from robodiag.robot.motion import Trajectory, plan, task_samples
 from robodiag_sim.faults import Fault, TwinParams
 
 
@@ -92,8 +92,6 @@ class Twin:
         spread: Spread,
         torque_noise: float | list[float] = 0.0,
     ) -> None:
-        from robodiag.robot.motion import task_samples
-
         self.robot = robot
         self.gains = gains
         self.spread = spread
