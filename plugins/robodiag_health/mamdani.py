@@ -32,6 +32,12 @@ def _universe(spec: Any, where: str) -> tuple[float, float]:
     return low, high
 
 
+def _probe_grid(universe: tuple[float, float], sets: list, n: int) -> np.ndarray:
+    """`n` even points over `universe` plus every set breakpoint inside it (sorted, unique)."""
+    breakpoints = [p for mf in sets for p in mf.points if universe[0] <= p <= universe[1]]
+    return np.union1d(np.linspace(*universe, n), breakpoints)
+
+
 def _variable(spec: Any, where: str, grid_size: int) -> tuple[tuple[float, float], list]:
     """Universe and sets of one variable, checked for full coverage of the universe."""
     if not isinstance(spec, Mapping) or "universe" not in spec or "sets" not in spec:
@@ -44,9 +50,7 @@ def _variable(spec: Any, where: str, grid_size: int) -> tuple[tuple[float, float
     if not isinstance(sets_spec, Mapping) or not sets_spec:
         raise ConfigError(f"{where}.sets: give at least one named set, got {sets_spec!r}")
     sets = [parse_set(str(label), s, f"{where}.sets") for label, s in sets_spec.items()]
-    breakpoints = [p for mf in sets for p in mf.points if universe[0] <= p <= universe[1]]
-    grid = np.union1d(np.linspace(*universe, grid_size), breakpoints)
-    hole = uncovered(sets, grid)
+    hole = uncovered(sets, _probe_grid(universe, sets, grid_size))
     if hole is not None:
         raise ConfigError(
             f"{where}.sets: the membership functions leave [{hole[0]:.4g}, {hole[1]:.4g}] of the "
@@ -140,11 +144,10 @@ class RhiMamdani:
 
     def _check_every_point_fires(self) -> None:
         """ConfigError if some input combination fires no rule (its RHI would be undefined)."""
-        axes = []
-        for name in self.input_names:
-            universe = self.input_universes_[name]
-            pts = [p for mf in self.input_sets_[name] for p in mf.points]
-            axes.append(np.union1d(np.linspace(*universe, 201), np.clip(pts, *universe)))
+        axes = [
+            _probe_grid(self.input_universes_[name], self.input_sets_[name], 201)
+            for name in self.input_names
+        ]
         mesh = np.meshgrid(*axes, indexing="ij")
         strength = self._rule_strengths([m.ravel() for m in mesh]).max(axis=1)
         dead = np.flatnonzero(strength <= 0.0)
