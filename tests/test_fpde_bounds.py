@@ -92,3 +92,5 @@ def test_dynamic_bounds_reject_bad_tolerance(beagle2):
     t, q, qd = motion(samples=200)
     with pytest.raises(ConfigError, match="must be < 1"):
         create("bounds", "dynamic", mass_tolerance=1.5).fit(t, q, qd, beagle2)
+    with pytest.raises(ConfigError, match="bounds.torque_floor must be >= 0, got -0.1"):
+        create("bounds", "dynamic", torque_floor=-0.1).fit(t, q, qd, beagle2)

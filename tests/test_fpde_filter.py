@@ -59,6 +59,8 @@ def test_uneven_intervals_nan_and_ignored_samples():
 def test_filter_config_and_length_errors():
     with pytest.raises(ConfigError, match="threshold"):
         create("filter", "interval", threshold=1.5).fit(100)
+    with pytest.raises(ConfigError, match=r"filter.n_intervals must be >= 1, got 0"):
+        create("filter", "interval", n_intervals=0).fit(100)
     with pytest.raises(DataError, match="fewer than filter.n_intervals"):
         create("filter", "interval", n_intervals=20).fit(10)
     values, lower, upper = flat(samples=50)

@@ -9,7 +9,7 @@ from robodiag_fpde.engine import run_fpde
 from robodiag_fpde.stages import bounds_bundle
 from test_fpde_synthetic import DT, PlanarArm, motion, recording
 
-from robodiag.errors import DataError
+from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create
 
 ARM = PlanarArm()
@@ -214,3 +214,11 @@ def test_bounds_of_another_robot_are_rejected(bounds):
         diagnose(recording([[]]), other)
     det = diagnose(recording([[LINK2]]), bounds, ee_source="model")
     assert det["notes"][0].startswith("fpde.ee_source=model") and "L2" not in components(det)
+
+
+def test_reasoner_shares_out_of_unit_range_are_config_errors():
+    with pytest.raises(ConfigError, match=r"fpde.reasoner.root_ratio must be in \[0, 1\], got 1.5"):
+        create("reasoner", "component_based", root_ratio=1.5).fit(ARM, ("x", "y"))
+    with pytest.raises(ConfigError, match="fpde.reasoner.link_tolerance must be in"):
+        create("reasoner", "component_based", link_tolerance=-0.1).fit(ARM, ("x", "y"))
+    assert create("reasoner", "component_based", joint_gain=1.0).fit(ARM, ("x",)).axes_ == ("x",)

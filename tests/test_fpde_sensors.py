@@ -77,5 +77,5 @@ def test_position_bias_blames_the_position_and_velocity_bias_the_velocity():
 def test_bad_ranges_are_config_errors():
     with pytest.raises(ConfigError, match="sensor_check.ranges.q_fb"):
         create("sensor_check", "plausibility", ranges={"q_fb": [1.0, -1.0]}).fit(DT)
-    with pytest.raises(ConfigError, match="stuck_window"):
+    with pytest.raises(ConfigError, match="sensor_check.stuck_window must be >= 2, got 1"):
         create("sensor_check", "plausibility", stuck_window=1).fit(DT)

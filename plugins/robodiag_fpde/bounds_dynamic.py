@@ -9,7 +9,8 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.registry import component
-from robodiag_fpde.bounds_kinematic import check_nonnegative, check_trajectory
+from robodiag_fpde.bounds_kinematic import check_trajectory
+from robodiag_fpde.checks import check_range
 from robodiag_fpde.variables import check_axes, ee_trajectory, variable_names
 
 
@@ -67,9 +68,9 @@ class DynamicBounds:
         from robodiag.robot.control import closed_loop
         from robodiag.robot.motion import Trajectory
 
-        check_nonnegative(self, ("mass_tolerance", "length_tolerance", "friction_tolerance",
-                                 "samples", "repeatability_factor", "ee_floor",
-                                 "ee_velocity_floor", "joint_velocity_floor", "torque_floor"))
+        check_range(self, ("mass_tolerance", "length_tolerance", "friction_tolerance", "samples",
+                           "repeatability_factor", "ee_floor", "ee_velocity_floor",
+                           "joint_velocity_floor", "torque_floor"), "bounds")
         if self.mass_tolerance >= 1 or self.length_tolerance >= 1:
             raise ConfigError("bounds.mass_tolerance and bounds.length_tolerance must be < 1")
         axes = check_axes(axes)

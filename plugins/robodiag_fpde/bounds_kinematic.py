@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from robodiag.errors import ConfigError, DataError
+from robodiag.errors import DataError
 from robodiag.registry import component
+from robodiag_fpde.checks import check_range
 from robodiag_fpde.variables import Kinematics, check_axes, ee_trajectory, variable_names
 
 
@@ -22,13 +23,6 @@ def check_trajectory(t: np.ndarray, q: np.ndarray, qd: np.ndarray, n_joints: int
         )
     if not (np.isfinite(q).all() and np.isfinite(qd).all()):
         raise DataError("planned motion (q_cmd/qd_cmd) contains NaN/inf; re-plan the reference")
-
-
-def check_nonnegative(obj: object, keys: tuple[str, ...]) -> None:
-    """ConfigError naming the first negative parameter among `keys`."""
-    for key in keys:
-        if getattr(obj, key) < 0:
-            raise ConfigError(f"bounds.{key} must be >= 0, got {getattr(obj, key)}")
 
 
 @component("bounds", "kinematic")
@@ -54,8 +48,8 @@ class KinematicBounds:
         axes: tuple[str, ...] = ("x", "y"),
     ) -> KinematicBounds:
         """Bounds of the planned motion t (S,), q, qd (S, n) of `robot` along `axes`."""
-        check_nonnegative(self, ("k", "repeatability_factor", "ee_floor", "ee_velocity_floor",
-                                 "joint_velocity_floor"))
+        check_range(self, ("k", "repeatability_factor", "ee_floor", "ee_velocity_floor",
+                           "joint_velocity_floor"), "bounds")
         axes = check_axes(axes)
         t, q, qd = (np.asarray(a, dtype=float) for a in (t, q, qd))
         check_trajectory(t, q, qd, robot.n_joints)

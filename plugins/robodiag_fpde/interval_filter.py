@@ -7,6 +7,7 @@ import numpy as np
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import component
+from robodiag_fpde.checks import check_range
 
 
 def interval_edges(n_samples: int, n_intervals: int) -> np.ndarray:
@@ -39,8 +40,7 @@ class IntervalFilter:
 
     def fit(self, n_samples: int) -> IntervalFilter:
         """Fix the interval layout for motions of `n_samples` samples."""
-        if self.n_intervals < 1:
-            raise ConfigError(f"filter.n_intervals must be >= 1, got {self.n_intervals}")
+        check_range(self, ("n_intervals",), "filter", low=1)
         if not 0.0 < self.threshold <= 1.0:
             raise ConfigError(f"filter.threshold (lambda) must be in (0, 1], got {self.threshold}")
         if n_samples < self.n_intervals:

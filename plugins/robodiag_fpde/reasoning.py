@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from robodiag.errors import ConfigError
 from robodiag.registry import component
+from robodiag_fpde.checks import check_range
 from robodiag_fpde.variables import (
     Kinematics,
     axis_index,
@@ -47,11 +47,8 @@ class ComponentReasoner:
 
     def fit(self, robot: Kinematics, axes: tuple[str, ...]) -> ComponentReasoner:
         """Bind the reasoner to a robot's kinematics and the end-effector axes judged."""
-        for key in ("link_tolerance", "sensitivity_min", "explain_fraction", "root_ratio",
-                    "joint_gain"):
-            value = getattr(self, key)
-            if not 0.0 <= value <= 1.0:
-                raise ConfigError(f"fpde.reasoner.{key} must be in [0, 1], got {value}")
+        check_range(self, ("link_tolerance", "sensitivity_min", "explain_fraction", "root_ratio",
+                           "joint_gain"), "fpde.reasoner", high=1.0)
         self.robot_ = robot
         self.axes_ = tuple(axes)
         self.link_lengths_ = np.asarray(robot.link_lengths, dtype=float).copy()

@@ -6,6 +6,7 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.registry import component
+from robodiag_fpde.checks import check_range
 
 #: Reason bits of a sensor fault, in bit order.
 REASONS = ("nan", "range", "stuck", "inconsistent", "camera")
@@ -51,8 +52,7 @@ class PlausibilityCheck:
 
     def fit(self, sample_time: float) -> PlausibilityCheck:
         """Validate the parameters for recordings sampled every `sample_time` s."""
-        if self.stuck_window < 2:
-            raise ConfigError(f"sensor_check.stuck_window must be >= 2, got {self.stuck_window}")
+        check_range(self, ("stuck_window",), "sensor_check", low=2)
         ranges = {**DEFAULT_RANGES, **(self.ranges or {})}
         for key, value in ranges.items():
             if len(value) != 2 or not value[0] < value[1]:
