@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from robodiag.robot.description import ChainSpec, rpy_matrix
+from robodiag.robot.description import ChainSpec, inertia_values, rpy_matrix
 
 
 def pinocchio_model(chain: ChainSpec, armature: bool = True) -> tuple[Any, Any]:
@@ -147,17 +147,9 @@ def mjcf(chain: ChainSpec, options: TwinOptions | None = None) -> str:
         mass, com, inertia = joint.mass, joint.com, joint.inertia
         if i == n - 1 and chain.payload > 0:
             mass, com, inertia = _merge_point_mass(mass, com, inertia, chain.payload, chain.tool)
-        full = [
-            inertia[0, 0],
-            inertia[1, 1],
-            inertia[2, 2],
-            inertia[0, 1],
-            inertia[0, 2],
-            inertia[1, 2],
-        ]
         lines.append(
             f'{indent}  <inertial pos="{_f(com)}" mass="{max(mass, 1e-9):.17g}" '
-            f'fullinertia="{_f(full)}"/>'
+            f'fullinertia="{_f(inertia_values(inertia))}"/>'
         )
         nxt = chain.joints[i + 1].offset if i + 1 < n else chain.tool
         if np.linalg.norm(nxt) > 1e-9:

@@ -142,6 +142,11 @@ def _inertia_matrix(values: np.ndarray) -> np.ndarray:
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
+def inertia_values(matrix: np.ndarray) -> list[float]:
+    """``[ixx, iyy, izz, ixy, ixz, iyz]`` of a symmetric (3, 3) inertia (inverse of the above)."""
+    return [float(matrix[i, j]) for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))]
+
+
 def _joint(raw: Mapping[str, Any], index: int, next_offset: np.ndarray) -> JointSpec:
     where = f"robot.joints[{index}]"
     raw = {k: v for k, v in raw.items() if v is not None}  # null = default (schema-filled)
@@ -388,5 +393,5 @@ def _urdf_inertial(inertial: ET.Element) -> dict[str, Any]:
     return {
         "mass": mass,
         "com": xyz.tolist(),
-        "inertia": [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]],
+        "inertia": inertia_values(full),
     }

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
-from robodiag.robot.description import rpy_of
+from robodiag.robot.description import inertia_values, rpy_of
 
 
 def _mat(quat: np.ndarray) -> np.ndarray:
@@ -74,7 +74,7 @@ def mjcf_chain(path: Path, cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]]
                 "axis": m.jnt_axis[jnt].tolist(),
                 "mass": float(m.body_mass[body]),
                 "com": (m.body_ipos[body] - m.jnt_pos[jnt]).tolist(),
-                "inertia": [full[0, 0], full[1, 1], full[2, 2], full[0, 1], full[0, 2], full[1, 2]],
+                "inertia": inertia_values(full),
                 "limits_deg": limits,
                 "motor_inertia": float(m.dof_armature[dof]),
                 "friction": {
