@@ -28,8 +28,9 @@ def test_default_case_study_is_detected_in_its_intervals_and_isolated(tmp_path):
     report = json.loads((tmp_path / "run" / "stages" / "report" / "files" / "fpde_report.json")
                         .read_text())
     faults = {i["interval"]: i["faults"] for i in report["cycles"][0]["faulty_intervals"]}
-    assert faults[2] == ["J2"] and faults[7] == ["L2"] and faults[12] == ["J1"]
-    assert faults[16] == ["J3"] and faults[17] == ["J3"]
+    # the README's case-study line: settling carries J1 into 13 and J3 (with Myv) into 18
+    assert faults == {2: ["J2"], 7: ["L2"], 12: ["J1"], 13: ["J1"], 16: ["J3"], 17: ["J3"],
+                      18: ["J3", "Myv"]}
     text = (tmp_path / "run" / "stages" / "report" / "files" / "output.txt").read_text()
     assert "CIx" in text and "reaction: emergency_stop" in text
 
