@@ -106,20 +106,7 @@ def check_config_dir(directory: str) -> None:
                 if _hydra_reference(entry):
                     raise ConfigError(f"{where} is refused: defaults entry {entry!r} selects "
                                       "one of Hydra's own groups")
-        _scan_plain(node, where, "")
-
-
-def _scan_plain(node: Any, where: str, path: str) -> None:
-    if isinstance(node, dict):
-        for key, value in node.items():
-            at = f"{path}.{key}" if path else str(key)
-            if key in FORBIDDEN_KEYS:
-                raise ConfigError(f"{where}: key '{at}' is refused: components are chosen by "
-                                  "registered name, never by _target_")
-            _scan_plain(value, where, at)
-    elif isinstance(node, list):
-        for i, item in enumerate(node):
-            _scan_plain(item, where, f"{path}[{i}]")
+        scan_forbidden(node, prefix=f"{where}: ")
 
 
 def check_argv(argv: Sequence[str]) -> None:
@@ -151,20 +138,27 @@ def check_argv(argv: Sequence[str]) -> None:
                     raise _refuse(arg, f"hydra/launcher must be one of {', '.join(LAUNCHERS)}")
 
 
-def scan_forbidden(node: Any, path: str = "") -> None:
-    """Raise if any key of the composed config is `_target_`-like."""
+def scan_forbidden(node: Any, path: str = "", prefix: str = "") -> None:
+    """Raise if any key of a config (composed, or plain YAML data) is `_target_`-like."""
     if isinstance(node, DictConfig):
-        for key in node.keys():
-            where = f"{path}.{key}" if path else str(key)
-            if key in FORBIDDEN_KEYS:
-                raise ConfigError(
-                    f"config key '{where}' is refused: components are chosen by registered "
-                    "name, never by _target_"
-                )
-            scan_forbidden(node._get_node(key), where)
+        items = ((key, node._get_node(key)) for key in node.keys())
+    elif isinstance(node, dict):
+        items = iter(node.items())
     elif isinstance(node, ListConfig):
-        for i, item in enumerate(node._iter_ex(resolve=False)):
-            scan_forbidden(item, f"{path}[{i}]")
+        items = ((f"[{i}]", v) for i, v in enumerate(node._iter_ex(resolve=False)))
+    elif isinstance(node, list):
+        items = ((f"[{i}]", v) for i, v in enumerate(node))
+    else:
+        return
+    for key, value in items:
+        where = f"{path}{key}" if str(key).startswith("[") else (
+            f"{path}.{key}" if path else str(key))
+        if key in FORBIDDEN_KEYS:
+            raise ConfigError(
+                f"{prefix}config key '{where}' is refused: components are chosen by "
+                "registered name, never by _target_"
+            )
+        scan_forbidden(value, where, prefix)
 
 
 def group_options(group: str) -> list[str]:
