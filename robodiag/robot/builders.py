@@ -99,13 +99,24 @@ def _quat(rpy: np.ndarray) -> str:
     return _f([w, x, y, z])
 
 
+def _friction(chain: ChainSpec, opt: TwinOptions) -> list[tuple[float, float]]:
+    """(coulomb, viscous) of each joint in the twin: scaled by ``friction_scale``, plus
+    ``friction_add``."""
+    n = chain.n
+    scale = opt.friction_scale or [(1.0, 1.0)] * n
+    add = opt.friction_add or [(0.0, 0.0)] * n
+    return [
+        (j.coulomb * scale[i][0] + add[i][0], j.viscous * scale[i][1] + add[i][1])
+        for i, j in enumerate(chain.joints)
+    ]
+
+
 def mjcf(chain: ChainSpec, options: TwinOptions | None = None) -> str:
     """MJCF text of the chain; with ``options.twin`` also rotors, belts, servos and sensors."""
     opt = options or TwinOptions(twin=False)
     n = chain.n
     belts = [opt.twin and j.belt is not None for j in chain.joints]
-    fscale = opt.friction_scale or [(1.0, 1.0)] * n
-    fadd = opt.friction_add or [(0.0, 0.0)] * n
+    friction = _friction(chain, opt)
     smooth = opt.twin and bool(opt.coulomb_slope)
     flags = 'eulerdamp="disable" contact="disable" island="disable"'
     if smooth:
@@ -138,8 +149,7 @@ def mjcf(chain: ChainSpec, options: TwinOptions | None = None) -> str:
         if not belts[i]:
             attrs += f' armature="{joint.armature:.17g}"'
         if opt.twin:
-            coulomb = joint.coulomb * fscale[i][0] + fadd[i][0]
-            viscous = joint.viscous * fscale[i][1] + fadd[i][1]
+            coulomb, viscous = friction[i]
             attrs += f' damping="{viscous:.17g}"'
             if not smooth:
                 attrs += f' frictionloss="{coulomb:.17g}"'
@@ -211,10 +221,8 @@ def _twin_sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> lis
     for i in range(n):
         lines.append(f'    <motor name="disturb{i + 1}" joint="j{i + 1}" gear="1"/>')
     if opt.coulomb_slope:
-        fscale = opt.friction_scale or [(1.0, 1.0)] * n
-        fadd = opt.friction_add or [(0.0, 0.0)] * n
-        for i, joint in enumerate(chain.joints):
-            coulomb = max(joint.coulomb * fscale[i][0] + fadd[i][0], 1e-12)
+        for i, (coulomb, _) in enumerate(_friction(chain, opt)):
+            coulomb = max(coulomb, 1e-12)
             slope = opt.coulomb_slope[i]
             lines.append(
                 f'    <general name="friction{i + 1}" joint="j{i + 1}" gainprm="0" '
