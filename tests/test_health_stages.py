@@ -210,6 +210,8 @@ def test_missing_or_nan_channel_is_a_data_error(original, tmp_path):
 def test_bad_health_config_is_a_config_error(original, baseline, tmp_path):
     with pytest.raises(ConfigError, match=r"health.alarm_level = 1.5 is outside \[0.0, 1.0\]"):
         run_evaluate(operations(10, seed=2), baseline, config(alarm_level=1.5), tmp_path)
+    with pytest.raises(ConfigError, match=r"health.alarm_level = nan is outside"):
+        run_evaluate(operations(10, seed=2), baseline, config(alarm_level=float("nan")), tmp_path)
     cfg = config()
     cfg.health.alarm = 0.3
     with pytest.raises(ConfigError, match=r"unknown key\(s\) \['alarm'\] in health"):

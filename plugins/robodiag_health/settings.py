@@ -30,13 +30,14 @@ class HealthSettings:
     surface_points: int
 
 
-def _number(values: Mapping[str, Any], key: str, low: float, high: float | None) -> float:
+def _number(values: Mapping[str, Any], key: str, low: float, high: float) -> float:
     value = values[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"health.{key} must be a number, got {value!r}")
-    if value < low or (high is not None and value > high):
-        span = f"[{low}, {high}]" if high is not None else f">= {low}"
-        raise ConfigError(f"health.{key} = {value} is outside {span}; fix it in conf/health/")
+    if not low <= value <= high:
+        raise ConfigError(
+            f"health.{key} = {value} is outside [{low}, {high}]; fix it in conf/health/"
+        )
     return float(value)
 
 
