@@ -69,5 +69,8 @@ def test_bad_shapes_and_values_are_data_errors():
         index.index(np.zeros((5, 2)), np.array([[True, False]] * 5))
     with pytest.raises(DataError, match="sigma < 0"):
         create("index", "overlap").fit(np.zeros((5, 2)), -np.ones((5, 2)))
+    for floor in (-1.0, np.nan, np.inf):
+        with pytest.raises(DataError, match="sigma_floor must be finite and >= 0"):
+            create("index", "overlap", sigma_floor=floor).fit(np.zeros((5, 2)), np.ones((5, 2)))
     with pytest.raises(ConfigError, match="wrong type for 'sigma_floor'"):
         create("index", "overlap", sigma_floor="big")

@@ -48,8 +48,10 @@ class OverlapIndex:
             )
         if not (np.isfinite(mean).all() and np.isfinite(sigma).all()) or (sigma < 0).any():
             raise DataError("overlap index: original mean/sigma contain NaN, inf or sigma < 0")
-        if self.sigma_floor < 0:
-            raise DataError(f"overlap index: sigma_floor must be >= 0, got {self.sigma_floor}")
+        if not 0 <= self.sigma_floor < np.inf:
+            raise DataError(
+                f"overlap index: sigma_floor must be finite and >= 0, got {self.sigma_floor}"
+            )
         self.mean_ = mean
         self.sigma_ = np.maximum(sigma, self.sigma_floor)
         return self
