@@ -144,10 +144,14 @@ class SpcChannels:
 
     def errors(self, rec: Recording) -> np.ndarray:
         """Unscaled channels (cycles, samples, channels) in `channel_names_` order."""
+        self._check_usable(rec)
+        return self._errors(rec, self.joints_, self.tau_ref_)
+
+    def _check_usable(self, rec: Recording) -> None:
+        """DataError unless fitted and `rec` has the inputs and cycle length it was fitted on."""
         self._check_fitted()
         self._check_inputs(rec, self.input_channels_)
         self._check_length(rec)
-        return self._errors(rec, self.joints_, self.tau_ref_)
 
     def _check_length(self, rec: Recording) -> None:
         if rec.n_samples != self.tau_ref_.shape[0]:
@@ -275,9 +279,7 @@ class SpcChannels:
         With `out` (at least that many cycles, same samples and channels) they are written into
         it and its leading part is returned.
         """
-        self._check_fitted()
-        self._check_inputs(rec, self.input_channels_)
-        self._check_length(rec)
+        self._check_usable(rec)
         return self._errors(rec, self.joints_, self.tau_ref_, self.scale_, self.shift_, cycles, out)
 
     def chunks(self, rec: Recording,
@@ -287,9 +289,7 @@ class SpcChannels:
         Each chunk overwrites the previous one: use it before asking for the next. Keeps the
         work in cache and the memory bounded whatever the number of cycles.
         """
-        self._check_fitted()
-        self._check_inputs(rec, self.input_channels_)
-        self._check_length(rec)
+        self._check_usable(rec)
         buffer = np.empty((min(size, rec.n_cycles), rec.n_samples, len(self.channel_names_)))
         for start in range(0, rec.n_cycles, size):
             cycles = slice(start, min(start + size, rec.n_cycles))
