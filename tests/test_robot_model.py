@@ -53,6 +53,23 @@ def test_inverse_dynamics_pinocchio_mujoco_numpy_agree(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", ROBOTS)
+def test_mass_matrix_equals_pinocchio_crba(name: str) -> None:
+    """The joint-space inertia the controller gains and the twin's friction slope use."""
+    import pinocchio as pin
+
+    robot = load_robot(robot_cfg(name))
+    q = random_states(robot.n_joints, count=50)[0]
+    for armature in (True, False):
+        model, data = robot.pinocchio(armature=armature)
+        ref = np.stack([pin.crba(model, data, row) for row in q])
+        ref = np.triu(ref) + np.swapaxes(np.triu(ref, 1), -1, -2)  # crba fills the upper half
+        mass = robot.mass_matrix(q, armature=armature)
+        assert np.abs(mass - ref).max() < 1e-9 * np.abs(ref).max()
+    armature = np.broadcast_to(np.diag(robot.armature), mass.shape)
+    np.testing.assert_allclose(robot.mass_matrix(q) - mass, armature, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
 def test_forward_kinematics_agree(name: str) -> None:
     import mujoco
     import pinocchio as pin
