@@ -202,15 +202,7 @@ class LinkDeflection(Fault):
 
     def check(self, robot: Any, where: str) -> None:
         super().check(robot, where)
-        if (
-            isinstance(self.link, bool)
-            or not isinstance(self.link, int)
-            or not 1 <= self.link <= robot.n_joints
-        ):
-            raise ConfigError(
-                f"{where}: link {self.link!r} does not exist on robot '{robot.name}' "
-                f"(links 1..{robot.n_joints})"
-            )
+        robot.check_joint(self.link, where, what="link")
         if self.shorten and self.severity >= 1:
             raise ConfigError(f"{where}: a shortening link deflection must have severity < 1")
 

@@ -70,12 +70,12 @@ class RobotModel:
         """Which joints have an elastic motor-to-link transmission in the twin."""
         return [j.belt is not None for j in self.chain.joints]
 
-    def check_joint(self, joint: int, where: str) -> int:
-        """0-based index of 1-based `joint`; ConfigError if the robot lacks it."""
+    def check_joint(self, joint: int, where: str, what: str = "joint") -> int:
+        """0-based index of 1-based `joint` (or link: `what`); ConfigError if the robot lacks it."""
         if isinstance(joint, bool) or not isinstance(joint, int) or not 1 <= joint <= self.n_joints:
             raise ConfigError(
-                f"{where}: joint {joint!r} does not exist on robot '{self.name}' "
-                f"(joints 1..{self.n_joints})"
+                f"{where}: {what} {joint!r} does not exist on robot '{self.name}' "
+                f"({what}s 1..{self.n_joints})"
             )
         return joint - 1
 
