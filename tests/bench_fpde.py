@@ -4,7 +4,7 @@
   motion of the Beagle 2 twin (Must show 5: < 50 ms);
 - evaluation: >= 200 seeded random fault scenarios simulated by the MuJoCo twin (joint, link,
   sensor, several at once, healthy), FPDE reports scored per interval against the twin's truth
-  (Must show 3). `scenario_faults` is the scenario mix the `scenarios` artifact should carry.
+  (Must show 3); the scenarios are those of stage `sim.scenarios` (conf/scenarios/default.yaml).
 """
 
 from __future__ import annotations
@@ -34,79 +34,20 @@ def fpde_config(bounds: str = "kinematic"):
     })
 
 
-def scenario_faults(rng: np.random.Generator) -> tuple[str, list[dict]]:
-    """One random scenario: (kind, fault configs) for the Beagle 2 twin (5 s motion)."""
-
-    def onset(lo=0.3, hi=4.2):
-        return float(np.round(rng.uniform(lo, hi), 3))
-
-    def duration():
-        return None if rng.random() < 0.5 else float(np.round(rng.uniform(0.3, 1.0), 3))
-
-    def joint_fault(j=None):
-        j = int(j or rng.integers(1, 4))
-        if rng.random() < 0.7:
-            return {"name": "servo_offset", "joint": j, "severity": float(rng.uniform(3, 8)),
-                    "onset": onset(), "duration": duration()}
-        return {"name": "friction", "joint": 3, "severity": 2.0,
-                "coulomb": float(rng.uniform(1.0, 2.0)), "onset": onset(), "duration": duration()}
-
-    def link_fault():
-        return {"name": "link_deflection", "link": int(rng.integers(1, 4)),
-                "severity": float(rng.uniform(0.08, 0.2)), "shorten": bool(rng.random() < 0.3),
-                "onset": onset(), "duration": duration()}
-
-    def sensor_fault():
-        kind = str(rng.choice(["encoder_bias", "encoder_drift", "encoder_stuck", "encoder_noise"]))
-        severity = {"encoder_bias": rng.uniform(2, 5), "encoder_drift": rng.uniform(2, 5),
-                    "encoder_stuck": 1.0, "encoder_noise": rng.uniform(1, 3)}[kind]
-        start = 0.0 if kind == "encoder_bias" and rng.random() < 0.4 else onset()  # power-up
-        return {"name": kind, "joint": int(rng.integers(1, 4)), "severity": float(severity),
-                "onset": start}
-
-    draw = rng.random()
-    if draw < 0.2:
-        return "healthy", []
-    if draw < 0.4:
-        return "joint", [joint_fault()]
-    if draw < 0.55:
-        return "link", [link_fault()]
-    if draw < 0.7:
-        return "sensor", [sensor_fault()]
-    if draw < 0.85:  # several faults of different kinds at different times
-        first, second = link_fault(), joint_fault()
-        first["onset"], first["duration"] = onset(0.3, 1.8), 0.6
-        second["onset"], second["duration"] = onset(2.8, 4.2), None
-        return "multiple", [first, second]
-    a, b = rng.choice([1, 2, 3], size=2, replace=False)  # two joints at once
-    t0 = onset(0.5, 4.0)
-    fa = {"name": "servo_offset", "joint": int(a), "severity": float(rng.uniform(3, 8)),
-          "onset": t0, "duration": 0.5}
-    fb = {"name": "servo_offset", "joint": int(b), "severity": float(rng.uniform(3, 8)),
-          "onset": t0, "duration": 0.5}
-    return "simultaneous", [fa, fb]
-
-
-def simulate_scenarios(count: int = 240, seed: int = 7):
-    """A Recording of `count` twin cycles, each with its own random faults and truth."""
+def simulate_scenarios(tmp_path: Path, seed: int = 7):
+    """The healthy reference and the `sim.scenarios` Recording of conf/scenarios/default.yaml
+    (the scenarios `+stage=evaluate` judges) with scenario seed `seed`."""
     from robodiag_sim.acquire import build_twin, simulate_recording
-    from robodiag_sim.faults import build_faults
+    from test_fpde_stages import run
 
-    from robodiag.recording import Recording
-
-    rng = np.random.default_rng(seed)
-    twin = build_twin(node("robot", "beagle2"), node("task", "beagle2_deploy"))
-    sensors = node("sensors", "beagle2")
-    reference = simulate_recording(twin, sensors, [], 10, seed, 0)
-    cycles, kinds = [], []
-    for k in range(count):
-        kind, faults = scenario_faults(rng)
-        built = build_faults({"faults": faults}, twin.robot)
-        cycles.append(simulate_recording(twin, sensors, built, 1, seed + 1 + k, 5))
-        kinds.append(kind)
-    rec = Recording.concat(cycles)
-    rec.labels["kind"] = np.array(kinds)
-    return reference, rec
+    cfg = OmegaConf.create({
+        "robot": node("robot", "beagle2"), "task": node("task", "beagle2_deploy"),
+        "sensors": node("sensors", "beagle2"), "scenarios": node("scenarios", "default"),
+    })
+    cfg.scenarios.seed = seed
+    twin = build_twin(cfg.robot, cfg.task)
+    reference = simulate_recording(twin, cfg.sensors, [], 10, seed, 0)
+    return reference, run("sim.scenarios", {}, cfg, tmp_path)["scenarios"]
 
 
 def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
@@ -165,7 +106,8 @@ def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
     from test_fpde_stages import run
 
     start = time.perf_counter()
-    reference, scenarios = simulate_scenarios(seed=int(os.environ.get("FPDE_BENCH_SEED", "7")))
+    seed = int(os.environ.get("FPDE_BENCH_SEED", "7"))
+    reference, scenarios = simulate_scenarios(tmp_path, seed)
     took = time.perf_counter() - start
     results = {}
     for bounds in ("kinematic", "dynamic"):
