@@ -56,6 +56,20 @@ def test_uneven_intervals_nan_and_ignored_samples():
     assert not out["faulty"][0, :, 1].any()
 
 
+def test_skipped_intervals_keep_their_ratio_but_are_never_faulty():
+    values, lower, upper = flat(cycles=1)
+    values[0, 12, 0] = 2.0  # interval 2
+    values[0, 55, 1] = 2.0  # interval 6
+    skip = np.zeros(10, dtype=bool)
+    skip[1] = True
+    out = create("filter", "interval", n_intervals=10).fit(100).apply(values, lower, upper,
+                                                                      skip=skip)
+    assert out["ratio"][0, 1, 0] == pytest.approx(0.9)
+    assert not out["faulty"][0, 1].any() and out["ci"][0, 1, 0] == -1
+    assert np.isnan(out["cv"][0, 1, 0]) and out["deviation"][0, 1, 0] == 0.0
+    assert out["faulty"][0, 5, 1] and out["ci"][0, 5, 1] == 55
+
+
 def test_filter_config_and_length_errors():
     with pytest.raises(ConfigError, match="threshold"):
         create("filter", "interval", threshold=1.5).fit(100)

@@ -183,7 +183,6 @@ def run_fpde(
         ign = np.concatenate([np.zeros_like(ignore[:, :, : 2 * a]), ignore], axis=2)
 
     lower, upper = np.asarray(bounds["lower"]), np.asarray(bounds["upper"])
-    filtered = interval_filter.apply(values, lower, upper, ign)
     edges = interval_filter.edges_
     windows = list(gripper_windows or []) + list(rec.meta.get("gripper_windows", []) or [])
     quiet = suppressed_intervals(edges, dt, windows)
@@ -192,10 +191,7 @@ def run_fpde(
             "gripper action: intervals " + ", ".join(str(j + 1) for j in np.flatnonzero(quiet))
             + " not judged"
         )
-        filtered["faulty"] = filtered["faulty"] & ~quiet[None, :, None]
-        filtered["ci"] = np.where(filtered["faulty"], filtered["ci"], -1)
-        filtered["cv"] = np.where(filtered["faulty"], filtered["cv"], np.nan)
-        filtered["deviation"] = np.where(filtered["faulty"], filtered["deviation"], 0.0)
+    filtered = interval_filter.apply(values, lower, upper, ign, skip=quiet)
     consistency = None
     if isolation == "dynamic":
         consistency = _consistency(rec, bounds, robot, q, qd, filtered, interval_filter,

@@ -59,10 +59,12 @@ class IntervalFilter:
         lower: np.ndarray,
         upper: np.ndarray,
         ignore: np.ndarray | None = None,
+        skip: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """Filter values (C, S, V) against bounds (S, V).
 
-        `ignore` (C, S, V) bool marks samples not judged (counted as within bounds).
+        `ignore` (C, S, V) bool marks samples not judged (counted as within bounds); `skip`
+        (N,) bool marks intervals not judged (their ratio is kept, they are never faulty).
         Returns arrays (C, N, V): ``ratio`` Pr_j, ``faulty`` (Pr_j < lambda), ``ci`` sample
         index of the characteristic value (-1 where not faulty), ``cv`` its value (NaN where not
         faulty) and ``deviation`` its distance outside the bound (0 where not faulty).
@@ -81,6 +83,8 @@ class IntervalFilter:
         counts = self.valid_.sum(axis=1)[None, :, None]
         ratio = 1.0 - outside.sum(axis=2) / counts
         faulty = ratio < self.threshold
+        if skip is not None:
+            faulty &= ~np.asarray(skip, dtype=bool)[None, :, None]
         masked = np.where(valid, gathered, -np.inf)
         pos = masked.argmax(axis=2)  # (C, N, V)
         ci = self.index_[np.arange(self.n_intervals)[None, :, None], pos]
