@@ -194,7 +194,7 @@ def run_fpde(
     filtered = interval_filter.apply(values, lower, upper, ign, skip=quiet)
     consistency = None
     if isolation == "dynamic":
-        consistency = _consistency(rec, bounds, robot, q, qd, filtered, interval_filter,
+        consistency = _consistency(bounds, robot, q, qd, filtered, interval_filter,
                                    residual_window, a, notes)
     reasoner.fit(robot, axes)
     found = reasoner.reason(
@@ -223,8 +223,10 @@ def run_fpde(
     }
 
 
-def _camera_vs_encoders(robot, clean, flags, reasons, k0, n, axes, interval_filter,
-                        link_tolerance):
+def _camera_vs_encoders(
+    robot: Kinematics, clean: np.ndarray, flags: np.ndarray, reasons: np.ndarray, k0: int,
+    n: int, axes: tuple[str, ...], interval_filter: IntervalFilter, link_tolerance: float,
+) -> None:
     """Flag and correct, in place, encoders the end-effector observation contradicts (the
     corrected encoder stays judged)."""
     from robodiag_fpde.redundancy import encoder_offsets
@@ -244,7 +246,11 @@ def _camera_vs_encoders(robot, clean, flags, reasons, k0, n, axes, interval_filt
         clean[c, samples, k0 + i] += offset[c, j, i]
 
 
-def _consistency(rec, bounds, robot, q, qd, filtered, interval_filter, window, a, notes):
+def _consistency(
+    bounds: dict[str, Any], robot: Any, q: np.ndarray, qd: np.ndarray,
+    filtered: dict[str, np.ndarray], interval_filter: IntervalFilter, window: int, a: int,
+    notes: list[str],
+) -> np.ndarray | None:
     """Per interval, each joint's largest dynamic residual over its threshold (C, N, n).
 
     Computed only for the intervals whose end-effector is faulty (the others stay 0), on their
