@@ -13,8 +13,8 @@ mpca_explained_variance: 0.9  # batch components kept: fewest explaining 90 % (<
 mpca_alpha_t2: 0.999   # confidence of the batch T2 limit (F distribution)
 mpca_alpha_spe: 0.999  # confidence of the batch SPE limit (Box, leave-one-out reference SPE)
 # Run rule of the batch chart. The twin's normal batch SPE has a heavier tail than Box's limit
-# assumes (skewness ~1: the per-cycle friction/mass spread leaves some residual outside a
-# subspace learned from 30 cycles), so single normal cycles cross the 99.9 % limit about 0.7 %
+# assumes (skewness 1.4: the per-cycle friction/mass spread leaves some residual outside a
+# subspace learned from 30 cycles), so single normal cycles cross the 99.9 % limit about 0.8 %
 # of the time, up to 1.6x the limit. A cycle therefore alarms when it is the 2nd or later of
 # consecutive cycles beyond a limit, or at once beyond 3x a limit (friction_j5 is 27x-90x).
 # Chosen on development seeds 0-20 (21 references x 100 normal cycles: 0 alarms; friction
