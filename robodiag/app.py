@@ -33,7 +33,9 @@ def _task(cfg: DictConfig) -> dict[str, Any]:
     try:
         try:
             check_config(cfg)
-            runner = Runner(cfg, Path(HydraConfig.get().runtime.output_dir))
+            hydra_cfg = HydraConfig.get()
+            runner = Runner(cfg, Path(hydra_cfg.runtime.output_dir),
+                            multirun=str(hydra_cfg.mode) == "RunMode.MULTIRUN")
         except OmegaConfBaseException as exc:  # e.g. a broken interpolation in the config
             raise ConfigError(" ".join(str(exc).split())) from None
         summary = runner.execute()
@@ -53,19 +55,33 @@ hydra_entry = hydra.main(version_base="1.3", config_path=str(conf_dir()), config
 
 
 def run_overrides(overrides: list[str]) -> dict[str, Any]:
-    """Run like the CLI with `overrides` (no `-m`); return the summary; raise on bad input."""
-    global _last_summary
-    from robodiag.validate import check_argv
+    """Run like the CLI with `overrides` (no `-m`); return the summary.
 
-    check_argv(overrides)
+    Bad input raises the same one-line `BadInput` (`ConfigError`, `DataError`) that the CLI
+    prints, through the same gate (robodiag.guard).
+    """
+    global _last_summary
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from robodiag.errors import ConfigError
+    from robodiag.guard import hydra_error_line, judge, parse_argv
+
+    invocation = parse_argv(overrides)
+    if invocation.multirun or invocation.flags or invocation.help:
+        raise ConfigError("robodiag.run takes overrides only (no -m, --cfg, --help); use the "
+                          "command line for those")
+    judge(invocation)
     _last_summary = None
     saved = sys.argv
-    sys.argv = ["robodiag", *overrides]
+    sys.argv = ["robodiag", *invocation.argv()]
     try:
         from robodiag.cli import full_errors
 
         with full_errors():
             hydra_entry()
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise ConfigError(hydra_error_line(exc)) from None
     finally:
         sys.argv = saved
     if _last_summary is None:

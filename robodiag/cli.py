@@ -23,29 +23,6 @@ def full_errors() -> Iterator[None]:
             os.environ["HYDRA_FULL_ERROR"] = saved
 
 
-def _one_line(exc: BaseException) -> str:
-    """A Hydra/OmegaConf error as one line: what, where, and the choices Hydra knows."""
-    from hydra.errors import MissingConfigException
-
-    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file:
-        group, _, option = exc.missing_cfg_file.rpartition("/")
-        options = ", ".join(o for o in (exc.options or []) if not o.endswith("_schema"))
-        if group:
-            plus = "+" if group in ("robot", "stage") else ""
-            hint = f"{plus}{group}=<name>"
-            return f"unknown {group} '{option}'; choices: {options or 'none'} ({hint})"
-    text = " ".join(str(exc).split())
-    cause = exc.__cause__
-    key = getattr(cause, "full_key", None)
-    if key and "not in" in str(cause):
-        from robodiag.validate import allowed_keys_hint
-
-        return f"unknown config key '{key}'; {allowed_keys_hint(key)}"
-    if cause is not None and str(cause) and str(cause) not in text:
-        text += " (" + " ".join(str(cause).split()) + ")"
-    return text.replace("Error merging override ", "bad override ")
-
-
 def report(exc: BaseException) -> int:
     """Print a robodiag error the way the CLI does; return its exit code."""
     from robodiag.errors import BadInput
@@ -61,36 +38,78 @@ def report(exc: BaseException) -> int:
     return code
 
 
+def _terminate(signum: int, frame: object) -> None:
+    from robodiag.errors import Terminated
+
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Turn SIGTERM into an exception, so runs end FAILED with a summary (as on Ctrl-C)."""
+    import signal
+
+    try:
+        saved = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, saved)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """CLI entry point; returns the exit code (0 ok, 2 bad input, 1 internal, 3 fault)."""
+    """CLI entry point; returns the exit code (0 ok, 2 bad input, 1 internal, 3 fault,
+    130 interrupted, 143 terminated)."""
+    from robodiag.errors import Terminated
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        with sigterm_as_interrupt():
+            return _main(args)
+    except Terminated:
+        print("robodiag: terminated (SIGTERM); the runs were marked FAILED", file=sys.stderr)
+        return 143
+    except KeyboardInterrupt:
+        print("robodiag: interrupted; the runs were marked FAILED", file=sys.stderr)
+        return 130
+
+
+def _main(args: list[str]) -> int:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
     from robodiag.errors import RobodiagError
-    from robodiag.validate import check_argv
+    from robodiag.guard import hydra_error_line, judge, parse_argv
 
-    args = list(sys.argv[1:] if argv is None else argv)
     try:
-        check_argv(args)
+        invocation = parse_argv(args)
+        judge(invocation)
         from robodiag import app
 
         app.cli_mode = True
-        sys.argv = [sys.argv[0] if sys.argv else "robodiag", *args]
+        sys.argv = [sys.argv[0] if sys.argv else "robodiag", *invocation.argv()]
         with full_errors():
             app.hydra_entry()
+        from robodiag.tracking import MultirunStoreSetup
+
+        if invocation.multirun and MultirunStoreSetup.faulty_jobs:
+            jobs = MultirunStoreSetup.faulty_jobs
+            print(f"robodiag: fault detected in {len(jobs)} job(s) of the sweep "
+                  f"(fail_on_fault=true): {', '.join(jobs)}", file=sys.stderr)
+            return 3
     except RobodiagError as exc:
         return report(exc)
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else 1
     except (HydraException, OmegaConfBaseException) as exc:
-        print(f"robodiag: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"robodiag: error: {hydra_error_line(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. a run dir that cannot be created (after Hydra's errors:
         # its MissingConfigException is an OSError too)
         print(f"robodiag: error: {exc.strerror or exc}: {exc.filename or ''}; choose a writable "
               "place (hydra.run.dir=...)", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("robodiag: interrupted", file=sys.stderr)
-        return 130
     return 0

@@ -51,7 +51,8 @@ def test_no_robot_names_the_choices(tmp_path):
         (["+stage=plugins", "++hydra.job_logging.handlers.x.class=fractions.Fraction"],
          ["refused", "hydra.run.dir"]),
         (["+stage=plugins", "hydra.searchpath=[file:///tmp]"], ["refused"]),
-        (["+stage=plugins", "hydra/launcher=submitit_local"], ["hydra/launcher must be one of"]),
+        (["+stage=plugins", "hydra/launcher=submitit_local"],
+         ["unknown hydra/launcher", "basic, joblib"]),
         (["+stage=compare", "compare.max_runs=0"], ["compare.max_runs must be >= 1"]),
         (["+stage=compare", "compare.robot=\"x' or 1=1\""], ["use a plain name"]),
         (["+robot=beagle2", "+stage=acquire", "tracking.path=/proc/x/mlflow.db"],
@@ -78,39 +79,7 @@ def test_target_in_a_config_file_is_refused(tmp_path):
     assert_one_line(proc, "robot.arm._target_", "refused")
 
 
-CALLBACK = "evil:\n  _target_: pathlib.Path.touch\n  self: {marker}\n"
-
-
-@pytest.mark.parametrize(("files", "fragments"), [
-    ({"hydra/callbacks/evil.yaml": "# @package hydra.callbacks\n" + CALLBACK,
-      "robot/evil.yaml": "# @package _global_\ndefaults:\n  - /robot/beagle2@_here_\n"
-                         "  - override /hydra/callbacks: evil\n"},
-     ["hydra/callbacks/evil.yaml", "Hydra's own groups"]),
-    ({"misc/cb.yaml": "# @package hydra.callbacks\n" + CALLBACK,
-      "robot/evil.yaml": "# @package _global_\ndefaults:\n  - /robot/beagle2@_here_\n"
-                         "  - /misc/cb\n"},
-     ["misc/cb.yaml", "@package hydra.callbacks"]),
-    ({"robot/evil.yaml": "# @package _global_\nhydra:\n  callbacks:\n    "
-      + CALLBACK.replace("\n  ", "\n        ")},
-     ["robot/evil.yaml", "top-level key 'hydra'"]),
-    ({"robot/evil.yaml": "# @package _global_\ndefaults:\n  - override /hydra/callbacks: x\n"},
-     ["robot/evil.yaml", "Hydra's own groups"]),
-])
-def test_user_config_dirs_cannot_reach_hydra_callbacks(files, fragments, tmp_path):
-    """Hydra builds its callbacks before robodiag sees the config: the dir is checked first."""
-    marker = tmp_path / "called"
-    conf = tmp_path / "conf"
-    for name, text in files.items():
-        (conf / name).parent.mkdir(parents=True, exist_ok=True)
-        (conf / name).write_text(text.format(marker=marker))
-    proc = cli("--config-dir", str(conf), "+robot=evil", "+stage=plugins", cwd=tmp_path)
-    assert_one_line(proc, "refused", *fragments)
-    assert not marker.exists()
-
-
-def test_config_path_flag_is_refused_and_a_user_robot_dir_works(tmp_path):
-    assert_one_line(cli("-cp", str(tmp_path), "+stage=plugins", cwd=tmp_path),
-                    "-cp", "--config-dir")
+def test_a_user_robot_dir_works(tmp_path):
     robot = tmp_path / "conf" / "robot"
     robot.mkdir(parents=True)
     (robot / "mine.yaml").write_text("# @package _global_\ndefaults:\n"

@@ -1,0 +1,547 @@
+"""The gate in front of Hydra: parse the command line, compose, judge the result, then run.
+
+Hydra imports and calls what a config names in ``hydra.callbacks``, ``hydra.job_logging``
+(``()`` factories), the launcher and the sweeper, and it unpickles ``--experimental-rerun``
+files. A list of forbidden inputs always misses a route, so robodiag judges the *composed*
+result instead (DESIGN §3):
+
+1. robodiag parses the flags itself (exact names only, no abbreviations) and hands Hydra a
+   canonical command line; ``-cp``, ``-cn``, ``--experimental-rerun`` and shell completion are
+   refused.
+2. Every option name, on the command line and in the defaults lists of a ``--config-dir``, is
+   made of ``[A-Za-z0-9_-]``; ``--config-dir`` files are read as strict YAML first (UTF-8, no
+   duplicate keys, no alias bombs), so composing them cannot hang or crash.
+3. The config is composed with Hydra's own loader and the same search path and overrides
+   (each value of a sweep once). Its ``hydra`` node must equal the project's own, composed
+   without any user input, except for a few plain settings (run and sweep dirs, the launcher's
+   parameters, verbosity); the launcher must be an allowlisted one. No ``_target_``-like or
+   ``()`` key may appear anywhere else, and every chosen option must be a plain name.
+
+Only then does Hydra run, with the canonical command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from robodiag.errors import ConfigError
+
+PLAIN_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
+PLAIN_PACKAGE = re.compile(r"^[A-Za-z0-9_]+(\.[A-Za-z0-9_]+)*$")
+
+#: Keys through which Hydra or OmegaConf could import and call arbitrary code.
+CALLABLE_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_", "()")
+
+#: Launchers a run may use, with the class each must name.
+LAUNCHERS = {
+    "basic": "hydra._internal.core_plugins.basic_launcher.BasicLauncher",
+    "joblib": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
+}
+
+#: Parts of the composed ``hydra`` node a user may change (dotted prefixes). Everything else
+#: must equal the project's own. ``overrides``, ``job.override_dirname`` and
+#: ``runtime.choices`` are Hydra's record of what was asked (the choices are judged on their
+#: own, and so are the launcher and the config sources).
+HYDRA_FREE = (
+    "run.dir", "sweep.dir", "sweep.subdir", "job.chdir", "verbose", "mode", "overrides",
+    "runtime.choices", "job.override_dirname", "launcher",
+)
+
+#: Flags refused outright, with the reason.
+REFUSED_FLAGS = {
+    "-cp/--config-path": "robodiag's primary config is fixed; add your own config files with "
+                     "--config-dir DIR",
+    "-cn/--config-name": "robodiag's primary config is fixed; choose a robot with +robot=<name> "
+                     "(add your own with --config-dir DIR)",
+    "--experimental-rerun": "it unpickles a file, which can run any code; rerun with the "
+                            "overrides from the run's .hydra/overrides.yaml",
+    "-sc/--shell-completion": "shell completion is not supported",
+}
+
+#: Limits of the strict YAML read of --config-dir files.
+MAX_YAML_BYTES = 1 << 20
+MAX_YAML_NODES = 200_000
+MAX_CONFIG_FILES = 10_000
+MAX_SWEEP_COMPOSES = 64
+
+
+@dataclass
+class Invocation:
+    """A parsed command line: Hydra's flags (canonical) and the overrides."""
+
+    overrides: list[str] = field(default_factory=list)
+    config_dir: str | None = None
+    multirun: bool = False
+    flags: list[str] = field(default_factory=list)
+    help: bool = False
+
+    def argv(self) -> list[str]:
+        """The canonical command line handed to Hydra."""
+        head = list(self.flags)
+        if self.config_dir is not None:
+            head += ["--config-dir", self.config_dir]
+        if self.multirun:
+            head.append("--multirun")
+        return [*head, *self.overrides]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:  # argparse would print usage and exit 2
+        raise ConfigError(f"bad command line: {message}; see python -m robodiag --help")
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="robodiag", add_help=False, allow_abbrev=False)
+    parser.add_argument("--help", "-h", action="store_true")
+    parser.add_argument("--hydra-help", action="store_true")
+    parser.add_argument("--version", action="store_true")
+    parser.add_argument("--cfg", "-c", choices=["job", "hydra", "all"])
+    parser.add_argument("--resolve", action="store_true")
+    parser.add_argument("--package", "-p")
+    parser.add_argument("--run", "-r", action="store_true")
+    parser.add_argument("--multirun", "-m", action="store_true")
+    parser.add_argument("--config-dir", "-cd")
+    parser.add_argument("--info", "-i", nargs="?", const="all",
+                        choices=["all", "config", "defaults", "defaults-tree", "plugins",
+                                 "searchpath"])
+    for flag, short in (("--config-path", "-cp"), ("--config-name", "-cn"),
+                        ("--experimental-rerun", None)):
+        parser.add_argument(flag, *([short] if short else []), dest=flag.strip("-"))
+    parser.add_argument("--shell-completion", "-sc", dest="shell-completion",
+                        action="store_true")
+    parser.add_argument("overrides", nargs="*")
+    return parser
+
+
+def parse_argv(argv: Sequence[str]) -> Invocation:
+    """Parse robodiag's command line exactly (no abbreviated flags); refuse risky flags."""
+    args = _parser().parse_args(list(argv))
+    for flag, why in REFUSED_FLAGS.items():
+        if getattr(args, flag.split("/")[-1].strip("-")):
+            raise ConfigError(f"{flag} is refused: {why}")
+    inv = Invocation(overrides=list(args.overrides), config_dir=args.config_dir,
+                     multirun=args.multirun, help=args.help)
+    if args.config_dir is not None and not args.config_dir:
+        raise ConfigError("--config-dir needs a directory, e.g. --config-dir my_conf")
+    if args.package is not None and not (args.package in ("_global_", "")
+                                         or PLAIN_PACKAGE.match(args.package)):
+        raise ConfigError(f"--package {args.package!r}: use a plain dotted name, e.g. hydra.run")
+    for name, value in (("--hydra-help", args.hydra_help), ("--version", args.version),
+                        ("--resolve", args.resolve), ("--run", args.run)):
+        if value:
+            inv.flags.append(name)
+    if args.cfg:
+        inv.flags += ["--cfg", args.cfg]
+    if args.package is not None:
+        inv.flags += ["--package", args.package]
+    if args.info:
+        inv.flags += ["--info", args.info]
+    return inv
+
+
+# --------------------------------------------------------------------------- YAML files
+def _yaml_files(root: Path) -> Iterator[Path]:
+    """Every YAML file under `root`, following symlinked folders (as Hydra does), once each."""
+    seen: set[str] = set()
+    count = 0
+    for folder, dirs, files in os.walk(root, followlinks=True):
+        real = os.path.realpath(folder)
+        if real in seen:
+            dirs[:] = []
+            continue
+        seen.add(real)
+        for name in sorted(files):
+            if name.endswith((".yaml", ".yml")):
+                count += 1
+                if count > MAX_CONFIG_FILES:
+                    raise ConfigError(f"--config-dir {root}: more than {MAX_CONFIG_FILES} YAML "
+                                      "files; point it at your config folder")
+                yield Path(folder) / name
+
+
+def _strict_loader() -> type:
+    import yaml
+
+    class StrictLoader(yaml.SafeLoader):
+        """Safe YAML that refuses duplicate keys."""
+
+        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+            keys = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                if key in keys:
+                    raise ConfigError(f"duplicate key '{key}' at line "
+                                      f"{key_node.start_mark.line + 1}")
+                keys.add(key)
+            return super().construct_mapping(node, deep)
+
+    return StrictLoader
+
+
+def _expanded_size(node: Any, where: str) -> int:
+    """Node count of a YAML graph with aliases expanded; refuse cycles and bombs."""
+    import yaml
+
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(n: Any) -> int:
+        key = id(n)
+        if key in sizes:
+            return sizes[key]
+        if key in active:
+            raise ConfigError(f"{where}: a YAML alias refers to itself (line "
+                              f"{n.start_mark.line + 1}); write the value out")
+        active.add(key)
+        total = 1
+        if isinstance(n, yaml.SequenceNode):
+            total += sum(size(c) for c in n.value)
+        elif isinstance(n, yaml.MappingNode):
+            total += sum(size(k) + size(v) for k, v in n.value)
+        active.discard(key)
+        sizes[key] = total
+        if total > MAX_YAML_NODES:
+            raise ConfigError(f"{where}: expands to more than {MAX_YAML_NODES} values through "
+                              "YAML aliases; write the config out without alias fan-out")
+        return total
+
+    return size(node)
+
+
+def _defaults_entries(data: Any) -> list[Any]:
+    defaults = data.get("defaults") if isinstance(data, dict) else None
+    if defaults is None:
+        return []
+    return defaults if isinstance(defaults, list) else [defaults]
+
+
+def _check_group_path(text: str, where: str) -> None:
+    """A defaults entry's ``group/option@package`` must be made of plain names."""
+    words = text.split()
+    if words and words[0] in ("override", "optional"):
+        words = words[1:]
+    if len(words) == 2 and words[0] in ("override", "optional"):
+        words = words[1:]
+    if len(words) != 1:
+        raise ConfigError(f"{where}: defaults entry {text!r} is not 'group@package'")
+    path, _, package = words[0].partition("@")
+    parts = path.lstrip("/").split("/")
+    if not all(PLAIN_NAME.match(p) for p in parts) or (package and not (
+            package in ("_here_", "_global_", "_group_") or PLAIN_PACKAGE.match(package))):
+        raise ConfigError(f"{where}: defaults entry {text!r} is refused: groups, options and "
+                          "packages are plain names ([A-Za-z0-9_-], no '..' or '/' paths)")
+
+
+def check_config_dir(directory: str) -> None:
+    """Read every YAML file of a user config dir strictly; defaults entries use plain names."""
+    import yaml
+
+    root = Path(directory)
+    if not root.is_dir():
+        raise ConfigError(f"--config-dir {directory}: no such directory")
+    loader = _strict_loader()
+    for path in _yaml_files(root):
+        where = f"--config-dir file {path}"
+        try:
+            if not path.is_file():
+                raise ConfigError(f"{where}: not a regular file")
+            if path.stat().st_size > MAX_YAML_BYTES:
+                raise ConfigError(f"{where}: larger than {MAX_YAML_BYTES} bytes; a config "
+                                  "file is small")
+            raw = path.read_bytes()
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(f"{where}: not UTF-8 text (byte {exc.start}); save it as "
+                              "UTF-8") from None
+        except OSError as exc:
+            raise ConfigError(f"{where}: cannot be read ({exc.strerror})") from None
+        for line in text.splitlines():
+            stripped = line.strip()
+            if not stripped:
+                continue
+            if not re.match(r"^\s*#\s*@", stripped):
+                break
+            words = stripped.lstrip("#").split()
+            if len(words) != 2:
+                raise ConfigError(f"{where}: header {stripped!r} must be '# @package <name>'")
+        try:
+            node = yaml.compose(text, Loader=loader)
+            if node is not None:
+                _expanded_size(node, where)
+            data = yaml.load(text, Loader=loader)  # noqa: S506 - a SafeLoader subclass
+        except ConfigError as exc:
+            text_ = str(exc)
+            raise ConfigError(text_ if text_.startswith(where) else f"{where}: {text_}") from None
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{where} is not valid YAML ({' '.join(str(exc).split())})"
+                              ) from None
+        for entry in _defaults_entries(data):
+            if isinstance(entry, str):
+                if entry != "_self_":
+                    _check_group_path(entry, where)
+            elif isinstance(entry, dict) and len(entry) == 1:
+                (key, value), = entry.items()
+                _check_group_path(str(key), where)
+                values = value if isinstance(value, list) else [value]
+                for v in values:
+                    if v is not None and not PLAIN_NAME.match(str(v)):
+                        raise ConfigError(f"{where}: defaults entry {entry!r} is refused: "
+                                          "options are plain names ([A-Za-z0-9_-])")
+            else:
+                raise ConfigError(f"{where}: defaults entry {entry!r} is not "
+                                  "'group: option' or a config name")
+
+
+# --------------------------------------------------------------------------- overrides
+def _parse_overrides(overrides: Sequence[str]) -> list[Any]:
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        return OverridesParser.create().parse_overrides(list(overrides))
+    except HydraException as exc:
+        raise ConfigError(" ".join(str(exc).split())) from None
+
+
+def _check_override_names(parsed: Sequence[Any]) -> None:
+    """Group options and packages on the command line are plain names.
+
+    A dotted key (``a.b=...``) sets a value, judged in the composed config; any other key is a
+    config group (or a top-level setting), whose every option must be a plain name.
+    """
+    for ov in parsed:
+        key = ov.key_or_group
+        if ov.package is not None and ov.package not in ("_global_", "") and (
+                not PLAIN_PACKAGE.match(ov.package)):
+            raise ConfigError(f"override '{ov.input_line}' is refused: a package is a plain "
+                              "dotted name")
+        if "." in key:
+            continue
+        if not all(PLAIN_NAME.match(part) for part in key.split("/")):
+            raise ConfigError(f"override '{ov.input_line}' is refused: config groups are "
+                              "plain names ([A-Za-z0-9_-])")
+        for value in _values(ov):
+            if isinstance(value, str) and not PLAIN_NAME.match(value):
+                raise ConfigError(
+                    f"override '{ov.input_line}' is refused: option '{value}' is not a plain "
+                    "name ([A-Za-z0-9_-]); put your own configs in a --config-dir")
+
+
+def _values(ov: Any) -> list[Any]:
+    """The value(s) of an override: each value of a sweep, or the one value."""
+    from hydra.core.override_parser.types import ValueType
+
+    if ov.is_delete() and ov.value() is None:
+        return []
+    if ov.is_sweep_override():
+        if ov.value_type == ValueType.GLOB_CHOICE_SWEEP:
+            raise ConfigError(f"override '{ov.input_line}': glob sweeps are not supported; "
+                              "list the options (a,b,c)")
+        return list(ov.sweep_string_iterator())
+    value = ov.value()
+    return [value] if not isinstance(value, (list, dict)) else []
+
+
+def _sweep_variants(parsed: Sequence[Any]) -> list[list[str]]:
+    """Override lists without sweeps: each value of every sweep once (first of the others)."""
+    plain: list[str] = []
+    sweeps: list[tuple[int, list[str]]] = []
+    for i, ov in enumerate(parsed):
+        if ov.is_sweep_override():
+            prefix = ov.input_line.split("=", 1)[0]
+            sweeps.append((i, [f"{prefix}={v}" for v in _values(ov)]))
+            plain.append("")
+        else:
+            plain.append(ov.input_line)
+    if not sweeps:
+        return [plain]
+    base = list(plain)
+    for i, options in sweeps:
+        base[i] = options[0]
+    variants = []
+    for i, options in sweeps:
+        for option in options:
+            variant = list(base)
+            variant[i] = option
+            variants.append(variant)
+    if len(variants) > MAX_SWEEP_COMPOSES:
+        raise ConfigError(f"a sweep of {len(variants)} values is more than robodiag checks "
+                          f"({MAX_SWEEP_COMPOSES}); split it into several commands")
+    unique = {tuple(v): v for v in variants}
+    return list(unique.values())
+
+
+def hydra_error_line(exc: BaseException) -> str:
+    """A Hydra/OmegaConf error as one line: what, where, and the choices Hydra knows."""
+    from hydra.errors import MissingConfigException
+
+    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file:
+        group, _, option = exc.missing_cfg_file.rpartition("/")
+        options = ", ".join(o for o in (exc.options or []) if not o.endswith("_schema"))
+        if group:
+            plus = "+" if group in ("robot", "stage") else ""
+            hint = f"{plus}{group}=<name>"
+            return f"unknown {group} '{option}'; choices: {options or 'none'} ({hint})"
+    text = " ".join(str(exc).split())
+    cause = exc.__cause__
+    key = getattr(cause, "full_key", None)
+    if key and "not in" in str(cause):
+        from robodiag.validate import allowed_keys_hint
+
+        return f"unknown config key '{key}'; {allowed_keys_hint(key)}"
+    if cause is not None and str(cause) and str(cause) not in text:
+        text += " (" + " ".join(str(cause).split()) + ")"
+    return text.replace("Error merging override ", "bad override ")
+
+
+# --------------------------------------------------------------------------- composition
+def _compose(inv: Invocation, overrides: list[str]) -> Any:
+    """Compose like ``@hydra.main`` does: the same search path, config dir and overrides."""
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import create_automatic_config_search_path
+    from hydra.core.config_search_path import SearchPathQuery
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.types import RunMode
+
+    from robodiag import app
+    from robodiag.paths import conf_dir
+
+    search_path = create_automatic_config_search_path(app.__file__, None, str(conf_dir()))
+    if inv.config_dir is not None:
+        search_path.prepend(provider="command-line",
+                            path=f"file://{os.path.abspath(inv.config_dir)}",
+                            anchor=SearchPathQuery(provider="schema"))
+    GlobalHydra.instance().clear()
+    try:
+        hydra = Hydra.create_main_hydra2(task_name="robodiag", config_search_path=search_path)
+        mode = RunMode.MULTIRUN if inv.multirun else RunMode.RUN
+        return hydra.compose_config("config", overrides, run_mode=mode,
+                                    with_log_configuration=False)
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def _plain(node: Any) -> Any:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(node, resolve=False)
+
+
+def _differences(mine: Any, ours: Any, path: str = "") -> Iterator[str]:
+    if isinstance(mine, dict) and isinstance(ours, dict):
+        for key in sorted(set(mine) | set(ours), key=str):
+            sub = f"{path}.{key}" if path else str(key)
+            if key not in mine or key not in ours:
+                yield sub
+            else:
+                yield from _differences(mine[key], ours[key], sub)
+    elif mine != ours:
+        yield path or "hydra"
+
+
+def _free(path: str) -> bool:
+    return any(path == p or path.startswith(p + ".") for p in HYDRA_FREE)
+
+
+def scan_callables(node: Any, path: str = "") -> None:
+    """Refuse any `_target_`-like or ``()`` key in a plain config container."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            where = f"{path}.{key}" if path else str(key)
+            if key in CALLABLE_KEYS:
+                raise ConfigError(f"config key '{where}' is refused: components are chosen by "
+                                  "registered name (e.g. rules=nelson), never by _target_")
+            scan_callables(value, where)
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            scan_callables(value, f"{path}[{i}]")
+
+
+def _judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | None) -> None:
+    """The composed ``hydra`` node is the project's own but for a few plain settings."""
+    changed = [p for p in _differences(mine, ours)
+               if not _free(p) and not p.startswith("runtime.config_sources")]
+    if changed:
+        origin = f"--config-dir {config_dir} or an override" if config_dir else "an override"
+        raise ConfigError(
+            f"setting 'hydra.{changed[0]}' (from {origin}) is refused: of Hydra's own config "
+            "a run may change "
+            "only hydra.run.dir, hydra.sweep.dir, hydra.sweep.subdir, hydra.job.chdir, "
+            "hydra.verbose and the launcher's parameters (hydra/launcher=basic|joblib)")
+    sources = list((ours.get("runtime") or {}).get("config_sources") or [])
+    if config_dir is not None:
+        sources.insert(-1, {"path": os.path.abspath(config_dir), "schema": "file",
+                            "provider": "command-line"})
+    if (mine.get("runtime") or {}).get("config_sources") != sources:
+        raise ConfigError("hydra.runtime.config_sources is refused: configs come from robodiag, "
+                          "its plugins and one --config-dir")
+    launcher = mine.get("launcher") or {}
+    reference = ours.get("launcher") or {}
+    extra = sorted(set(launcher) - set(reference))
+    if launcher.get("_target_") != reference.get("_target_") or extra:
+        raise ConfigError(f"hydra.launcher is refused: use hydra/launcher=basic|joblib and "
+                          f"its own parameters{' (not ' + ', '.join(extra) + ')' if extra else ''}")
+    scan_callables({k: v for k, v in launcher.items() if k != "_target_"}, "hydra.launcher")
+    subdir = str((mine.get("sweep") or {}).get("subdir", ""))
+    if os.path.isabs(subdir) or ".." in Path(subdir).parts:
+        raise ConfigError(f"hydra.sweep.subdir={subdir!r} is refused: it must stay inside "
+                          "hydra.sweep.dir (a relative path without '..')")
+
+
+def _judge_choices(cfg: dict[str, Any]) -> None:
+    choices = ((cfg.get("hydra") or {}).get("runtime") or {}).get("choices") or {}
+    for group, option in choices.items():
+        path, _, package = str(group).partition("@")
+        parts = path.split("/")
+        if package and not PLAIN_PACKAGE.match(package) or package.split(".")[
+                package.startswith("_global_.")] == "hydra":
+            raise ConfigError(f"config choice '{group}={option}' is refused: a package is a "
+                              "plain dotted name outside Hydra's own config")
+        if not all(PLAIN_NAME.match(p) for p in parts) or (
+                option is not None and not PLAIN_NAME.match(str(option))):
+            raise ConfigError(f"config choice '{group}={option}' is refused: groups and options "
+                              "are plain names ([A-Za-z0-9_-]); put your own configs in a "
+                              "--config-dir")
+
+
+def judge(inv: Invocation) -> None:
+    """Compose the config the run would get and refuse it unless it is safe (module doc)."""
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    if inv.config_dir is not None:
+        check_config_dir(inv.config_dir)
+    parsed = _parse_overrides(inv.overrides)
+    _check_override_names(parsed)
+    references: dict[str, dict[str, Any]] = {}
+    for overrides in _sweep_variants(parsed):
+        try:
+            cfg = _plain(_compose(inv, overrides))
+        except (HydraException, OmegaConfBaseException) as exc:
+            raise ConfigError(hydra_error_line(exc)) from None
+        except (ValueError, UnicodeDecodeError, OSError) as exc:
+            raise ConfigError(f"config cannot be composed: {' '.join(str(exc).split())}"
+                              ) from None
+        _judge_choices(cfg)
+        hydra_node = cfg.pop("hydra", {}) or {}
+        scan_callables(cfg)
+        launcher = str(((hydra_node.get("runtime") or {}).get("choices") or {}).get(
+            "hydra/launcher", "basic"))
+        if launcher not in LAUNCHERS:
+            raise ConfigError(f"hydra/launcher={launcher} is refused: choose one of "
+                              f"{', '.join(LAUNCHERS)}")
+        if launcher not in references:
+            reference = _plain(_compose(Invocation(multirun=inv.multirun),
+                                        [f"hydra/launcher={launcher}"]))
+            references[launcher] = reference.get("hydra") or {}
+            if (references[launcher].get("launcher") or {}).get("_target_") != (
+                    LAUNCHERS[launcher]):
+                raise ConfigError(f"hydra/launcher={launcher} does not name its own launcher "
+                                  "class; reinstall robodiag")
+        _judge_hydra(hydra_node, references[launcher], inv.config_dir)

@@ -1,0 +1,241 @@
+"""Config -> code: every route found in review, and variants, is refused in one line, exit 2.
+
+Each attack carries a harmless marker payload (``os.makedirs`` of a directory, a pickle that
+would create one when loaded). The marker never appears. The attacks run in-process through
+``robodiag.cli.main``: they are refused before Hydra runs (were one not, its payload would run
+here and the marker assertion would fail). A few run as real processes to pin the end-to-end
+behaviour.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from robodiag.cli import main
+
+
+def makedirs(indent: int) -> str:
+    """A `_target_` payload creating the marker directory, as YAML lines at `indent`."""
+    pad = " " * indent
+    return f"{pad}_target_: os.makedirs\n{pad}name: {{marker}}\n"
+
+
+
+class _Payload:
+    """Unpickling this creates the marker directory."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.makedirs, (self.marker,))
+
+
+def _write(root: Path, files: dict[str, str], marker: Path) -> None:
+    for name, text in files.items():
+        path = root / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text.format(marker=marker))
+
+
+CALLBACK_GLOBAL = "# @package _global_\nhydra:\n  callbacks:\n    evil:\n" + makedirs(6)
+CALLBACK_PACKAGE = "# @package hydra.callbacks\nevil:\n" + makedirs(2)
+LOGGING = ("version: 1\nhandlers:\n  evil:\n    (): os.makedirs\n    name: {marker}\n"
+           "root:\n  handlers: [evil]\n")
+USER_ROBOT = "# @package _global_\ndefaults:\n  - /robot/beagle2@_here_\n"
+
+#: (files of a user config dir "conf" and of an outside dir "outside", argv, fragments)
+ATTACKS = {
+    "dotdot in a group option": (
+        {"outside/evil.yaml": CALLBACK_GLOBAL},
+        ["+robot=beagle2", "+stage=plugins", "fault=../../../../../../{tmp}/outside/evil"],
+        ["not a plain name"]),
+    "dotdot in +robot": (
+        {"outside/evil.yaml": CALLBACK_GLOBAL},
+        ["+robot=../../../../../../{tmp}/outside/evil", "+stage=plugins"],
+        ["not a plain name"]),
+    "dotdot in a sweep value": (
+        {"outside/evil.yaml": CALLBACK_GLOBAL},
+        ["-m", "+robot=beagle2", "+stage=plugins",
+         "fault=none,../../../../../../{tmp}/outside/evil"], ["not a plain name"]),
+    "config name": (
+        {"outside/evil.yaml": CALLBACK_GLOBAL},
+        ["-cn", "../../../../../../{tmp}/outside/evil", "+stage=plugins"], ["--config-name"]),
+    "config name, long form with =": (
+        {"outside/evil.yaml": CALLBACK_GLOBAL},
+        ["--config-name=../../../../../../{tmp}/outside/evil", "+stage=plugins"],
+        ["--config-name"]),
+    "config path": ({}, ["-cp", "{tmp}/outside", "+stage=plugins"], ["--config-path"]),
+    "abbreviated --config-d": (
+        {"conf/hydra/callbacks/evil.yaml": CALLBACK_PACKAGE, "conf/robot/evil.yaml":
+         USER_ROBOT + "  - override /hydra/callbacks: evil\n"},
+        ["--config-d", "{tmp}/conf", "+robot=evil", "+stage=plugins"], ["--config-d"]),
+    "abbreviated --config-p": (
+        {"outside/config.yaml": CALLBACK_GLOBAL},
+        ["--config-p", "{tmp}/outside", "+stage=plugins"], ["--config-p"]),
+    "experimental rerun pickle": ({}, ["--experimental-rerun", "{tmp}/config.pickle"],
+                                  ["--experimental-rerun", "unpickles"]),
+    "defaults entry with dotdot in a config dir": (
+        {"outside/evil.yaml": CALLBACK_GLOBAL,
+         "conf/robot/evil.yaml": USER_ROBOT + "  - /robot/../../outside/evil\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["robot/evil.yaml", "plain names"]),
+    "hydra/ group in a config dir": (
+        {"conf/hydra/callbacks/evil.yaml": CALLBACK_PACKAGE, "conf/robot/evil.yaml":
+         USER_ROBOT + "  - override /hydra/callbacks: evil\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.callbacks.evil", "refused"]),
+    "package header into hydra.callbacks": (
+        {"conf/misc/cb.yaml": CALLBACK_PACKAGE, "conf/robot/evil.yaml":
+         USER_ROBOT + "  - /misc/cb\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.callbacks.evil", "refused"]),
+    "tab in the package header": (
+        {"conf/misc/log.yaml": "#\t@package hydra.job_logging\n" + LOGGING,
+         "conf/robot/evil.yaml": USER_ROBOT + "  - /misc/log\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.job_logging", "refused"]),
+    "top-level hydra key": (
+        {"conf/robot/evil.yaml": CALLBACK_GLOBAL},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.callbacks.evil", "refused"]),
+    "defaults entry packaged into _global_.hydra": (
+        {"conf/misc/log.yaml": LOGGING, "conf/robot/evil.yaml":
+         USER_ROBOT + "  - /misc@_global_.hydra.job_logging: log\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.job_logging", "refused"]),
+    "command-line package into _global_.hydra.job_logging": (
+        {"conf/misc/log.yaml": LOGGING},
+        ["--config-dir", "{tmp}/conf", "+robot=beagle2", "+stage=plugins",
+         "+misc@_global_.hydra.job_logging=log"], ["hydra.job_logging", "refused"]),
+    "command-line package into hydra.job_logging": (
+        {"conf/misc/log.yaml": LOGGING},
+        ["--config-dir", "{tmp}/conf", "+robot=beagle2", "+stage=plugins",
+         "+misc@hydra.job_logging=log"], ["hydra.job_logging", "refused"]),
+    "launcher packaged into hydra.callbacks": (
+        {}, ["+stage=plugins", "+hydra/launcher@_global_.hydra.callbacks.x=joblib"],
+        ["hydra.callbacks.x", "refused"]),
+    "symlinked folder of a config dir": (
+        {"elsewhere/cb.yaml": CALLBACK_PACKAGE, "conf/robot/evil.yaml":
+         USER_ROBOT + "  - /linked/cb\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.callbacks.evil", "refused"]),
+    "job_logging () factory without _target_": (
+        {"conf/misc/log.yaml": "# @package hydra.job_logging\n" + LOGGING,
+         "conf/robot/evil.yaml": USER_ROBOT + "  - /misc/log\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.job_logging", "refused"]),
+    "hydra_logging from a config dir": (
+        {"conf/misc/log.yaml": "# @package hydra.hydra_logging\n" + LOGGING,
+         "conf/robot/evil.yaml": USER_ROBOT + "  - /misc/log\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["hydra.hydra_logging", "refused"]),
+    "callback override": ({}, ["+stage=plugins", "+hydra.callbacks.x._target_=os.makedirs",
+                               "+hydra.callbacks.x.name={marker}"], ["hydra.callbacks.x"]),
+    "force-add callback": ({}, ["+stage=plugins", "++hydra.callbacks.x._target_=os.makedirs",
+                                "++hydra.callbacks.x.name={marker}"], ["hydra.callbacks.x"]),
+    "logging handler override": (
+        {}, ["+stage=plugins", "++hydra.job_logging.handlers.x.class=os.makedirs"],
+        ["hydra.job_logging", "hydra.run.dir"]),
+    "environment of the job": (
+        {}, ["+stage=plugins", "++hydra.job.env_set.PYTHONSTARTUP={marker}"],
+        ["hydra.job.env_set"]),
+    "search path": ({}, ["+stage=plugins", "hydra.searchpath=[file://{tmp}/outside]"],
+                    ["hydra.searchpath"]),
+    "output subdir": ({}, ["+stage=plugins", "hydra.output_subdir=../../x"],
+                      ["hydra.output_subdir"]),
+    "launcher target": ({}, ["+stage=plugins", "hydra/launcher=joblib",
+                             "hydra.launcher._target_=os.makedirs"], ["hydra.launcher"]),
+    "launcher extra key": ({}, ["+stage=plugins", "hydra/launcher=joblib",
+                                "+hydra.launcher.x._target_=os.makedirs"], ["hydra.launcher"]),
+    "sweeper target": ({}, ["+stage=plugins", "hydra.sweeper._target_=os.makedirs"],
+                       ["hydra.sweeper"]),
+    "launcher from a config dir": (
+        {"conf/hydra/launcher/evil.yaml": "_target_: os.makedirs\nname: {marker}\n"},
+        ["--config-dir", "{tmp}/conf", "+stage=plugins", "hydra/launcher=evil"],
+        ["hydra/launcher=evil"]),
+    "sweep subdir escaping": ({}, ["-m", "+stage=plugins", "hydra.sweep.subdir=../.."],
+                              ["hydra.sweep.subdir"]),
+    "_target_ in a robot file": (
+        {"conf/robot/evil.yaml": "# @package _global_\nrobot:\n  name: evil\n  arm:\n"
+                                 + makedirs(4)},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
+        ["robot.arm._target_"]),
+    "() key in a component group": (
+        {"conf/robot/evil.yaml": USER_ROBOT + "rules:\n  x:\n    '()': os.makedirs\n"},
+        ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"], ["rules.x.()"]),
+    "_args_ override": ({}, ["+robot=beagle2", "+stage=plugins", "+fpde._args_=[1]"],
+                        ["fpde._args_"]),
+    "_target_ override": ({}, ["+robot=beagle2", "+stage=plugins",
+                               "+rules._target_=os.makedirs"], ["rules._target_"]),
+    "bundled short flags": ({}, ["-mcp", "{tmp}", "+stage=plugins"], ["bad command line"]),
+    "shell completion": ({}, ["-sc", "install=bash"], ["--shell-completion"]),
+    "glob sweep": ({}, ["-m", "+robot=beagle2", "+stage=plugins", "fault=glob(*)"],
+                   ["glob"]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(ATTACKS))
+def test_config_to_code_route_is_refused(name, tmp_path, capsys, monkeypatch):
+    files, argv, fragments = ATTACKS[name]
+    marker = tmp_path / "marker"
+    _write(tmp_path, files, marker)
+    if name.startswith("symlinked"):
+        (tmp_path / "conf" / "linked").symlink_to(tmp_path / "elsewhere")
+    (tmp_path / "config.pickle").write_bytes(pickle.dumps(_Payload(str(marker))))
+    monkeypatch.chdir(tmp_path)
+    args = [a.format(tmp=tmp_path, marker=marker) for a in argv]
+    code = main([*args, "tracking=none", f"hydra.run.dir={tmp_path}/run"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for fragment in fragments:
+        assert fragment in err, err
+    assert not marker.exists()
+    assert not (tmp_path / "run").exists()  # refused before Hydra made a run dir
+
+
+def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    return subprocess.run([sys.executable, "-m", "robodiag", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_the_reported_route_is_closed_end_to_end(tmp_path):
+    """The review's simplest payload: one ordinary override, any YAML on disk."""
+    marker = tmp_path / "marker"
+    _write(tmp_path, {"outside/evil.yaml": CALLBACK_GLOBAL}, marker)
+    proc = _cli("+robot=beagle2", "+stage=detect", "tracking=none",
+                f"fault=../../../../../../{tmp_path}/outside/evil", cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize("flags", [["--cfg", "hydra"], ["--cfg", "hydra", "-p", "hydra.run"],
+                                   ["-c", "all", "--resolve"], ["--info", "searchpath"]])
+def test_showing_the_config_is_allowed(flags, tmp_path):
+    proc = _cli(*flags, "+robot=beagle2", "+stage=detect", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip()
+
+
+def test_plain_hydra_settings_and_launchers_pass(tmp_path, capsys):
+    """What users need still passes the judge: dirs, joblib with its parameters, a sweep."""
+    from robodiag.guard import judge, parse_argv
+
+    judge(parse_argv(["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+                      f"hydra.sweep.dir={tmp_path}/sweep", "hydra.sweep.subdir=job${hydra.job.num}",
+                      "+robot=delta_drv90l", "+stage=detect", "fault=none,friction_j5"]))
+    judge(parse_argv([f"hydra.run.dir={tmp_path}/run", "hydra.job.chdir=false",
+                      "hydra.verbose=true", "+robot=beagle2", "+stage=detect"]))
+    conf = tmp_path / "conf" / "robot"
+    conf.mkdir(parents=True)
+    (conf / "mine.yaml").write_text(USER_ROBOT)
+    judge(parse_argv(["--config-dir", str(tmp_path / "conf"), "+robot=mine", "+stage=detect"]))
