@@ -25,3 +25,7 @@ class DataError(BadInput):
 
 class PipelineError(BadInput):
     """A pipeline whose DAG cannot run: cycle, missing producer, type mismatch."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``timeout``, a CI cancel, ``docker stop``): handled like Ctrl-C, exit 143."""

@@ -22,6 +22,7 @@ from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint
 from robodiag.pipeline import PlannedStage, plan, stage_map
+from robodiag.tracking import TrackingLost, end_quietly
 
 RESERVED_OUTPUTS = {"metrics", "summary", "files", "text"}
 
@@ -77,8 +78,9 @@ def _stage_config(resolved: DictConfig, keys: tuple[str, ...]) -> DictConfig:
 class Runner:
     """Runs one pipeline execution for a composed, validated config."""
 
-    def __init__(self, cfg: DictConfig, run_dir: Path) -> None:
+    def __init__(self, cfg: DictConfig, run_dir: Path, multirun: bool = False) -> None:
         self.cfg = cfg
+        self.multirun = multirun
         self.resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         self.run_dir = run_dir
         self.quiet = bool(cfg.get("quiet", False))
@@ -137,18 +139,37 @@ class Runner:
             for ps in self._follow_ups(summary):
                 self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary)
         except BaseException as exc:
-            tracker.end(parent, "FAILED")
+            end_quietly(tracker, parent, "FAILED")
             summary["status"] = "failed"
             summary["error"] = f"{type(exc).__name__}: {exc}"
             _write_json(self.run_dir / "summary.json", summary)
+            if isinstance(exc, TrackingLost):
+                raise TrackingLost(f"{exc}; {self._kept_results(summary)}") from None
             raise
-        tracker.end(parent, "FINISHED")
+        try:
+            tracker.end(parent, "FINISHED")
+        except TrackingLost as exc:
+            summary["status"] = "failed"
+            summary["error"] = f"{type(exc).__name__}: {exc}"
+            _write_json(self.run_dir / "summary.json", summary)
+            raise TrackingLost(f"{exc}; {self._kept_results(summary)}") from None
         summary["status"] = "finished"
         _write_json(self.run_dir / "summary.json", summary)
         self._print_summary(summary)
         if self.cfg.get("fail_on_fault") and summary.get("fault_detected"):
-            raise FaultDetected(f"fault detected by stage '{self.target}' (fail_on_fault=true)")
+            message = f"fault detected by stage '{self.target}' (fail_on_fault=true)"
+            if not self.multirun:
+                raise FaultDetected(message)
+            self._say(f"{message}; the sweep goes on and exits 3 when all jobs have run")
         return summary
+
+    def _kept_results(self, summary: dict[str, Any]) -> str:
+        """Where the results computed before a tracking failure are, for the user."""
+        done = [name for name, info in summary["stages"].items() if not info.get("reused")]
+        if not done:
+            return f"nothing was computed yet; the run dir is {self.run_dir}"
+        return (f"the results of {', '.join(done)} are kept in {self.run_dir / 'stages'}; "
+                "restart the tracking store or server and run again")
 
     # ------------------------------------------------------------------ stages
     def _run_stage(self, ps: PlannedStage, tracker: Any, base_tags: dict[str, str],
@@ -182,9 +203,10 @@ class Runner:
                     name: artifacts.load(reuse[1] / f"{name}{artifacts.suffix(t)}", t)
                     for name, t in sd.makes.items()
                 }
-                summary_file = reuse[1] / "summary.json"
-                if summary_file.is_file():
-                    stage_summary = json.loads(summary_file.read_text())
+                stage_summary = json.loads((reuse[1] / "summary.json").read_text())
+                if not isinstance(stage_summary, dict) or (
+                        sd.judges and not isinstance(stage_summary.get("fault_detected"), bool)):
+                    raise ValueError("its summary has no verdict (fault_detected)")
             except (BadInput, OSError, ValueError) as exc:
                 self._say(f"{ps.name}: cached result of run {reuse[0]} is unreadable ({exc}); "
                           "recomputing")
@@ -206,7 +228,7 @@ class Runner:
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
                 tracker.log_stage(run_id, {}, stage_dir / "logged", {"robodiag.computed": "true"})
         except BaseException:
-            tracker.end(run_id, "FAILED")
+            end_quietly(tracker, run_id, "FAILED")
             raise
         tracker.end(run_id, "FINISHED")
         info["seconds"] = round(time.perf_counter() - started, 3)

@@ -36,6 +36,8 @@ class TrackingSchema:
     artifacts: str | None = None
     uri: str | None = None
     experiment: str = "robodiag"
+    # runs still RUNNING after this many hours were killed: the next run marks them FAILED
+    stale_after_hours: float | None = 24.0
 
 
 @dataclass

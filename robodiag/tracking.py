@@ -7,6 +7,7 @@ the ``fingerprint`` tag of a finished run that computed them (``robodiag.compute
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping
@@ -20,6 +21,13 @@ from robodiag.errors import BadInput, ConfigError
 T = TypeVar("T")
 
 COMPUTED_TAG = "robodiag.computed"
+
+#: MLflow's limit on an experiment name.
+MAX_EXPERIMENT_NAME = 500
+
+
+class TrackingLost(BadInput):
+    """The tracking store or server stopped answering during a run (exit 2, one line)."""
 
 
 class NullTracker:
@@ -81,13 +89,78 @@ def store_uri(cfg: Mapping[str, Any]) -> tuple[str, str | None]:
     raise ConfigError(f"tracking.backend '{backend}' is unknown; choose sqlite, server or none")
 
 
+def _incomplete_store_runs(db: Path) -> int | None:
+    """Runs held by a store whose schema is incomplete (None if its schema is at MLflow's head).
+
+    Opened read-only with the standard library, so a damaged file is only looked at.
+    """
+    import sqlite3
+
+    from mlflow.store.db.utils import _get_latest_schema_revision
+
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as con:
+            tables = {r[0] for r in con.execute("select name from sqlite_master")}
+            version = None
+            if "alembic_version" in tables:
+                row = con.execute("select version_num from alembic_version").fetchone()
+                version = row[0] if row else None
+            runs = con.execute("select count(*) from runs").fetchone()[0] if (
+                "runs" in tables) else 0
+    except sqlite3.DatabaseError:
+        return -1  # not a database at all
+    return None if version == _get_latest_schema_revision() else int(runs)
+
+
+def _create_sqlite_store(db: Path, experiment: str, artifact_location: str | None) -> None:
+    """Create and migrate a new store under a temporary name, then rename it into place.
+
+    A kill during the migration (2-3 s) leaves only the temporary file, never a half-migrated
+    store at `db`.
+    """
+    from mlflow.tracking import MlflowClient
+
+    for stale in db.parent.glob(db.name + ".creating-*"):
+        stale.unlink(missing_ok=True)  # an earlier creation that was killed (we hold the lock)
+    tmp = db.with_name(f"{db.name}.creating-{os.getpid()}")
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp}")
+    if _retry(client.get_experiment_by_name, experiment) is None:
+        _retry(client.create_experiment, experiment, artifact_location=artifact_location)
+    os.replace(tmp, db)
+
+
+def _recover_sqlite_store(db: Path, uri: str, experiment: str,
+                          artifact_location: str | None) -> None:
+    """A store left incomplete by a killed creation is set aside and made anew, if it holds no
+    runs; otherwise the user gets the exact remedy."""
+    runs = _incomplete_store_runs(db)
+    if runs is None:
+        return
+    if runs == 0:
+        aside = db.with_name(f"{db.name}.incomplete-{time.strftime('%Y%m%d-%H%M%S')}")
+        os.replace(db, aside)
+        print(f"robodiag: tracking store {db} had an incomplete schema and no runs (a store "
+              f"creation was interrupted); moved it to {aside} and created a new one",
+              file=sys.stderr)
+        _create_sqlite_store(db, experiment, artifact_location)
+        return
+    what = "is not an SQLite database" if runs < 0 else (
+        f"has an incomplete or older schema and holds {runs} runs")
+    raise BadInput(f"tracking store {db} {what}; back it up, then run 'mlflow db upgrade "
+                   f"{uri}', or set tracking.path to a new file")
+
+
 def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     """Create and migrate the store and the experiment once, under a file lock.
 
-    Returns (tracking URI, experiment id). Safe to call from many processes at once.
+    Returns (tracking URI, experiment id). Safe to call from many processes at once, and
+    safe to kill: a new SQLite store appears only once it is complete.
     """
     uri, artifact_location = store_uri(cfg)
     experiment = str(cfg.get("experiment") or "robodiag")
+    if len(experiment) > MAX_EXPERIMENT_NAME:
+        raise ConfigError(f"tracking.experiment is {len(experiment)} characters long; MLflow "
+                          f"allows at most {MAX_EXPERIMENT_NAME}")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
     import logging
@@ -109,21 +182,31 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
         with lock:
             from mlflow.tracking import MlflowClient
 
+            if sqlite and not db.exists():
+                _create_sqlite_store(db, experiment, artifact_location)
             client = MlflowClient(tracking_uri=uri)
-            found = _retry(client.get_experiment_by_name, experiment)
+            try:
+                found = _retry(client.get_experiment_by_name, experiment)
+            except Exception:
+                if not sqlite:
+                    raise
+                _recover_sqlite_store(db, uri, experiment, artifact_location)
+                found = _retry(client.get_experiment_by_name, experiment)
             if found is None:
                 exp_id = _retry(client.create_experiment, experiment,
                                 artifact_location=artifact_location)
             else:
                 exp_id = found.experiment_id
+    except BadInput:
+        raise
     except (OSError, Timeout) as exc:
         raise BadInput(f"cannot open the tracking store {uri} ({exc}); set tracking.path to a "
                        "writable place or use tracking=none") from None
     except Exception as exc:  # noqa: BLE001 - any store failure is the user's store or server
         reason = " ".join(str(exc).split())[:200]
         if sqlite:
-            raise BadInput(f"tracking store {uri} is not a usable MLflow database ({reason}); "
-                           "point tracking.path at a new file or remove the broken one") from None
+            raise BadInput(f"tracking store {uri} cannot be used ({reason}); check the file "
+                           "and its folder, or set tracking.path to another file") from None
         raise BadInput(
             f"tracking server {uri} is unreachable or refused the request "
             f"({type(exc).__name__}: {reason}); start it (mlflow server ...) or use "
@@ -133,7 +216,11 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
 
 
 class MlflowTracker:
-    """Tracking in an MLflow store (embedded SQLite or a server)."""
+    """Tracking in an MLflow store (embedded SQLite or a server).
+
+    Every call that fails for another reason than a passing SQLite lock raises `TrackingLost`
+    (one line, exit 2); the runner then says where the computed results were kept.
+    """
 
     def __init__(self, cfg: Mapping[str, Any]) -> None:
         self.uri, self.experiment_id = prepare_store(cfg)
@@ -141,27 +228,58 @@ class MlflowTracker:
 
         self.client = MlflowClient(tracking_uri=self.uri)
         self.parent_id: str | None = None
+        self.stale_after_hours = cfg.get("stale_after_hours")
+
+    def _call(self, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+        try:
+            return _retry(fn, *args, **kwargs)
+        except BadInput:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the store or server failed under us
+            reason = " ".join(str(exc).split())[:160]
+            raise TrackingLost(f"tracking store {self.uri} stopped answering "
+                               f"({type(exc).__name__}: {reason})") from None
+
+    def reap_stale(self) -> int:
+        """Mark runs left RUNNING for longer than `stale_after_hours` (killed) FAILED."""
+        if self.stale_after_hours is None:
+            return 0
+        from mlflow.entities import RunTag
+
+        cutoff = int((time.time() - float(self.stale_after_hours) * 3600) * 1000)
+        query = f"attributes.status = 'RUNNING' and attributes.start_time < {cutoff}"
+        runs = self._call(self.client.search_runs, [self.experiment_id], query,
+                          max_results=1000)
+        for run in runs:
+            self._call(self.client.log_batch, run.info.run_id, tags=[RunTag(
+                "robodiag.reaped", f"still RUNNING after {self.stale_after_hours} h "
+                "(tracking.stale_after_hours): its process was killed")])
+            self._call(self.client.set_terminated, run.info.run_id, status="FAILED")
+        return len(runs)
 
     def start_parent(self, name: str, tags: Mapping[str, str], params: Mapping[str, str],
                      config_yaml: str) -> str:
         from mlflow.entities import Param
 
-        run = _retry(self.client.create_run, self.experiment_id, run_name=name, tags=dict(tags))
+        self.reap_stale()
+        run = self._call(self.client.create_run, self.experiment_id, run_name=name,
+                         tags=dict(tags))
         self.parent_id = run.info.run_id
         items = [Param(k, str(v)[:6000]) for k, v in params.items()]
         for start in range(0, len(items), 100):
-            _retry(self.client.log_batch, self.parent_id, params=items[start : start + 100])
+            self._call(self.client.log_batch, self.parent_id, params=items[start : start + 100])
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "config.yaml"
             path.write_text(config_yaml)
-            _retry(self.client.log_artifact, self.parent_id, str(path))
+            self._call(self.client.log_artifact, self.parent_id, str(path))
         return self.parent_id
 
     def start_stage(self, name: str, tags: Mapping[str, str]) -> str:
         all_tags = dict(tags)
         if self.parent_id:
             all_tags["mlflow.parentRunId"] = self.parent_id
-        run = _retry(self.client.create_run, self.experiment_id, run_name=name, tags=all_tags)
+        run = self._call(self.client.create_run, self.experiment_id, run_name=name,
+                         tags=all_tags)
         return run.info.run_id
 
     def log_stage(self, run_id: str, metrics: Mapping[str, float], directory: Path | None,
@@ -172,14 +290,14 @@ class MlflowTracker:
         items = [Metric(k, float(v), now, 0) for k, v in metrics.items()]
         tag_items = [RunTag(k, str(v)) for k, v in (tags or {}).items()]
         for start in range(0, max(len(items), 1), 500):
-            _retry(self.client.log_batch, run_id, metrics=items[start : start + 500],
-                   tags=tag_items if start == 0 else [])
+            self._call(self.client.log_batch, run_id, metrics=items[start : start + 500],
+                       tags=tag_items if start == 0 else [])
         if directory is not None and directory.is_dir() and any(directory.iterdir()):
-            _retry(self.client.log_artifacts, run_id, str(directory))
+            self._call(self.client.log_artifacts, run_id, str(directory))
 
     def end(self, run_id: str | None, status: str) -> None:
         if run_id:
-            _retry(self.client.set_terminated, run_id, status=status)
+            self._call(self.client.set_terminated, run_id, status=status)
 
     def find_result(self, fingerprint: str, destination: Path) -> tuple[str, Path] | None:
         """Download the artifacts of a finished run that computed `fingerprint`, if any."""
@@ -187,8 +305,8 @@ class MlflowTracker:
             f"tags.fingerprint = '{fingerprint}' and tags.`{COMPUTED_TAG}` = 'true' "
             "and attributes.status = 'FINISHED'"
         )
-        runs = _retry(self.client.search_runs, [self.experiment_id], query, max_results=1,
-                      order_by=["attributes.start_time DESC"])
+        runs = self._call(self.client.search_runs, [self.experiment_id], query,
+                          max_results=1, order_by=["attributes.start_time DESC"])
         if not runs:
             return None
         run_id = runs[0].info.run_id
@@ -200,6 +318,14 @@ class MlflowTracker:
         return run_id, Path(local)
 
 
+def end_quietly(tracker: Any, run_id: str | None, status: str) -> None:
+    """End a run on a failure path; a store that is itself failing must not hide the error."""
+    try:
+        tracker.end(run_id, status)
+    except BadInput:
+        pass
+
+
 def make_tracker(cfg: Mapping[str, Any]) -> NullTracker | MlflowTracker:
     """The tracker a `tracking` config node asks for."""
     if cfg.get("backend", "sqlite") == "none":
@@ -208,9 +334,30 @@ def make_tracker(cfg: Mapping[str, Any]) -> NullTracker | MlflowTracker:
 
 
 class MultirunStoreSetup(Callback):
-    """Hydra callback: create the store and experiment once before parallel jobs start."""
+    """Hydra callback: create the store and experiment once before parallel jobs start, and
+    after the sweep collect the jobs' verdicts (``fail_on_fault``: exit 3 once all have run)."""
+
+    #: Job dirs of a finished sweep whose judging stage found a fault (read by the CLI).
+    faulty_jobs: list[str] = []
 
     def on_multirun_start(self, config: Any, **_: Any) -> None:
+        MultirunStoreSetup.faulty_jobs = []
         tracking = config.get("tracking") or {}
         if tracking.get("backend", "sqlite") != "none":
             prepare_store(tracking)
+
+    def on_multirun_end(self, config: Any, **_: Any) -> None:
+        import json
+
+        if not config.get("fail_on_fault"):
+            return
+        sweep_dir = Path(str(config.hydra.sweep.dir))
+        for path in sorted(sweep_dir.rglob("summary.json")):
+            if not (path.parent / "resolved_config.yaml").is_file():
+                continue  # a stage's own summary, not a job's
+            try:
+                verdict = json.loads(path.read_text()).get("fault_detected")
+            except (OSError, ValueError):
+                continue
+            if verdict:
+                MultirunStoreSetup.faulty_jobs.append(str(path.parent))

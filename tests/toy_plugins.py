@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 
 import numpy as np
@@ -26,6 +27,9 @@ class ToyRules:
 def make(inputs, cfg, ctx):
     """Makes n numbers."""
     calls["make"] += 1
+    if cfg.ext.toy.get("sleep"):  # long enough to be interrupted (signal tests)
+        ctx.log("toy.make: sleeping")
+        time.sleep(float(cfg.ext.toy.sleep))
     n = int(cfg.ext.toy.n)
     if n < 0:
         raise DataError(f"ext.toy.n must be >= 0, got {n}")
