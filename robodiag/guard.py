@@ -121,7 +121,7 @@ def _parser() -> _Parser:
 
 def parse_argv(argv: Sequence[str]) -> Invocation:
     """Parse robodiag's command line exactly (no abbreviated flags); refuse risky flags."""
-    args = _parser().parse_args(list(argv))
+    args = _parser().parse_intermixed_args(list(argv))
     for flag, why in REFUSED_FLAGS.items():
         if getattr(args, flag.split("/")[-1].strip("-")):
             raise ConfigError(f"{flag} is refused: {why}")

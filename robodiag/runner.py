@@ -81,6 +81,7 @@ class Runner:
     def __init__(self, cfg: DictConfig, run_dir: Path, multirun: bool = False) -> None:
         self.cfg = cfg
         self.multirun = multirun
+        self.computed: list[str] = []  # stages whose results this run wrote to its run dir
         self.resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         self.run_dir = run_dir
         self.quiet = bool(cfg.get("quiet", False))
@@ -144,7 +145,7 @@ class Runner:
             summary["error"] = f"{type(exc).__name__}: {exc}"
             _write_json(self.run_dir / "summary.json", summary)
             if isinstance(exc, TrackingLost):
-                raise TrackingLost(f"{exc}; {self._kept_results(summary)}") from None
+                raise TrackingLost(f"{exc}; {self._kept_results()}") from None
             raise
         try:
             tracker.end(parent, "FINISHED")
@@ -152,7 +153,7 @@ class Runner:
             summary["status"] = "failed"
             summary["error"] = f"{type(exc).__name__}: {exc}"
             _write_json(self.run_dir / "summary.json", summary)
-            raise TrackingLost(f"{exc}; {self._kept_results(summary)}") from None
+            raise TrackingLost(f"{exc}; {self._kept_results()}") from None
         summary["status"] = "finished"
         _write_json(self.run_dir / "summary.json", summary)
         self._print_summary(summary)
@@ -163,12 +164,12 @@ class Runner:
             self._say(f"{message}; the sweep goes on and exits 3 when all jobs have run")
         return summary
 
-    def _kept_results(self, summary: dict[str, Any]) -> str:
+    def _kept_results(self) -> str:
         """Where the results computed before a tracking failure are, for the user."""
-        done = [name for name, info in summary["stages"].items() if not info.get("reused")]
-        if not done:
+        if not self.computed:
             return f"nothing was computed yet; the run dir is {self.run_dir}"
-        return (f"the results of {', '.join(done)} are kept in {self.run_dir / 'stages'}; "
+        return (f"the results of {', '.join(self.computed)} are kept in "
+                f"{self.run_dir / 'stages'}; "
                 "restart the tracking store or server and run again")
 
     # ------------------------------------------------------------------ stages
@@ -223,6 +224,7 @@ class Runner:
                     print((local / "text.txt").read_text())
             else:
                 outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir)
+                self.computed.append(ps.name)
                 seconds = time.perf_counter() - started
                 metrics = {**outputs.get("metrics", {}), "seconds": seconds}
                 tracker.log_stage(run_id, metrics, stage_dir / "files")

@@ -137,6 +137,11 @@ def _recover_sqlite_store(db: Path, uri: str, experiment: str,
     if runs is None:
         return
     if runs == 0:
+        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
+
+        engine = getattr(SqlAlchemyStore, "_engine_map", {}).pop(uri, None)
+        if engine is not None:  # its pooled connections still hold the old file
+            engine.dispose()
         aside = db.with_name(f"{db.name}.incomplete-{time.strftime('%Y%m%d-%H%M%S')}")
         os.replace(db, aside)
         print(f"robodiag: tracking store {db} had an incomplete schema and no runs (a store "
@@ -184,13 +189,14 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
 
             if sqlite and not db.exists():
                 _create_sqlite_store(db, experiment, artifact_location)
-            client = MlflowClient(tracking_uri=uri)
             try:
+                client = MlflowClient(tracking_uri=uri)
                 found = _retry(client.get_experiment_by_name, experiment)
             except Exception:
                 if not sqlite:
                     raise
                 _recover_sqlite_store(db, uri, experiment, artifact_location)
+                client = MlflowClient(tracking_uri=uri)
                 found = _retry(client.get_experiment_by_name, experiment)
             if found is None:
                 exp_id = _retry(client.create_experiment, experiment,

@@ -9,3 +9,4 @@ ext:
   toy:
     n: 4
     limit: 100.0
+    sleep: 0.0

@@ -1,0 +1,222 @@
+"""Signals, killed runs, damaged stores, a dying server, damaged caches, sweeps that judge."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import toy_plugins  # noqa: F401  (registers the toy plugins)
+from toy_plugins import calls
+
+import robodiag
+from robodiag.errors import BadInput
+
+TESTS = Path(__file__).resolve().parent
+CONF = str(TESTS / "conf")
+#: Runs robodiag's CLI with the toy plugins registered, in a child process.
+TOY_CLI = ("import sys; sys.path.insert(0, {tests!r}); import toy_plugins; "
+           "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")
+
+
+def toy_process(*args: str, cwd: Path) -> subprocess.Popen:
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    return subprocess.Popen(
+        [sys.executable, "-c", TOY_CLI.format(tests=str(TESTS)), "--config-dir", CONF,
+         "+robot=toy", *args], cwd=cwd, env=env, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_line(proc: subprocess.Popen, fragment: str, timeout: float = 60.0) -> list[str]:
+    """Read the child's stderr until a line holds `fragment`."""
+    lines: list[str] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        lines.append(line)
+        if fragment in line:
+            return lines
+    proc.kill()
+    raise AssertionError(f"never saw {fragment!r}: {''.join(lines)}")
+
+
+def client(store: Path):
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(tracking_uri=f"sqlite:///{store / 'mlflow.db'}")
+
+
+def runs_of(store: Path, run_ids: list[str]) -> dict[str, str]:
+    c = client(store)
+    return {rid: c.get_run(rid).info.status for rid in run_ids}
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signal_mid_stage_marks_runs_failed(sig, code, tmp_path, store_dir, tracking_args):
+    run_dir = tmp_path / "run"
+    proc = toy_process("+stage=detect", "force=true", "ext.toy.sleep=60",
+                       f"hydra.run.dir={run_dir}", *tracking_args, cwd=tmp_path)
+    wait_for_line(proc, "toy.make: sleeping")
+    proc.send_signal(sig)
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == code, err
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["status"] == "failed"
+    statuses = runs_of(store_dir, [summary["run_ids"]["parent"]] + [
+        i["run_id"] for i in summary["stages"].values()])
+    ids = [summary["run_ids"]["parent"]]
+    # the stage that was interrupted is not in summary["stages"] (it never finished): find it
+    c = client(store_dir)
+    exp = c.get_experiment_by_name("robodiag").experiment_id
+    children = c.search_runs([exp], f"tags.mlflow.parentRunId = '{ids[0]}'")
+    assert children, "the interrupted stage run must exist"
+    statuses.update({r.info.run_id: r.info.status for r in children})
+    assert set(statuses.values()) == {"FAILED"}, statuses
+
+
+def test_stale_running_runs_are_reaped(tmp_path, store_dir, tracking_args, run_dir_args):
+    c = client(store_dir)
+    exp = c.get_experiment_by_name("robodiag").experiment_id
+    old = c.create_run(exp, start_time=int((time.time() - 3 * 3600) * 1000), run_name="killed")
+    young = c.create_run(exp, run_name="still running elsewhere")
+    robodiag.run(["--config-dir", CONF, "+robot=toy", "+stage=acquire", "force=true",
+                  "tracking.stale_after_hours=2", *tracking_args, *run_dir_args])
+    assert c.get_run(old.info.run_id).info.status == "FAILED"
+    assert "robodiag.reaped" in c.get_run(old.info.run_id).data.tags
+    assert c.get_run(young.info.run_id).info.status == "RUNNING"
+    c.set_terminated(young.info.run_id)
+
+
+def test_killed_store_creation_leaves_no_broken_store(tmp_path):
+    db = tmp_path / "store" / "mlflow.db"
+    script = ("from robodiag.tracking import prepare_store; "
+              f"prepare_store({{'backend': 'sqlite', 'path': {str(db)!r}}})")
+    proc = subprocess.Popen([sys.executable, "-c", script])
+    deadline = time.monotonic() + 60
+    while not list(db.parent.glob("mlflow.db.creating-*")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.3)  # inside the schema migration
+    proc.kill()
+    proc.wait()
+    assert not db.exists(), "a store must appear only once it is complete"
+    from robodiag.tracking import prepare_store
+
+    uri, exp_id = prepare_store({"backend": "sqlite", "path": str(db)})
+    assert db.exists() and exp_id
+    assert not list(db.parent.glob("mlflow.db.creating-*"))
+
+
+def _downgrade(db: Path) -> None:
+    with sqlite3.connect(db) as con:
+        con.execute("update alembic_version set version_num = '0a8213491aaa'")
+
+
+def test_incomplete_store_without_runs_is_recreated(tmp_path, store_dir):
+    from robodiag.tracking import prepare_store
+
+    db = tmp_path / "mlflow.db"
+    db.write_bytes((store_dir / "mlflow.db").read_bytes())
+    with sqlite3.connect(db) as con:
+        con.execute("delete from runs")
+    _downgrade(db)
+    prepare_store({"backend": "sqlite", "path": str(db)})
+    assert len(list(tmp_path.glob("mlflow.db.incomplete-*"))) == 1
+    prepare_store({"backend": "sqlite", "path": str(db)})  # the new one is complete
+
+
+def test_incomplete_store_with_runs_gets_the_exact_remedy(tmp_path, store_dir, tracking_args,
+                                                          run_dir_args):
+    from robodiag.tracking import prepare_store
+
+    robodiag.run(["--config-dir", CONF, "+robot=toy", "+stage=acquire", *tracking_args,
+                  *run_dir_args])
+    db = tmp_path / "mlflow.db"
+    db.write_bytes((store_dir / "mlflow.db").read_bytes())
+    _downgrade(db)
+    with pytest.raises(BadInput, match="mlflow db upgrade sqlite:///") as info:
+        prepare_store({"backend": "sqlite", "path": str(db)})
+    assert "holds" in str(info.value) and str(db) in str(info.value)
+    assert db.exists() and not list(tmp_path.glob("mlflow.db.incomplete-*"))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.slow  # starts an MLflow server (~10-40 s)
+def test_server_killed_mid_run_keeps_the_results(tmp_path):
+    port = _free_port()
+    server = subprocess.Popen(
+        [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
+         "--backend-store-uri", f"sqlite:///{tmp_path / 'server.db'}",
+         "--artifacts-destination", str(tmp_path / "server-art"), "--workers", "1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.2)
+        run_dir = tmp_path / "run"
+        proc = toy_process("+stage=baseline", "ext.toy.sleep=2", "tracking=server",
+                           f"tracking.uri=http://127.0.0.1:{port}",
+                           f"hydra.run.dir={run_dir}", cwd=tmp_path)
+        wait_for_line(proc, "toy.make: sleeping", timeout=90)
+        os.killpg(server.pid, signal.SIGKILL)
+        err = proc.communicate(timeout=120)[1].strip()
+    finally:
+        if server.poll() is None:
+            os.killpg(server.pid, signal.SIGKILL)
+        server.wait()
+    assert proc.returncode == 2, err
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert f"http://127.0.0.1:{port}" in err and str(run_dir / "stages") in err, err
+    assert (run_dir / "stages" / "acquire" / "logged" / "artifacts").is_dir()
+    assert json.loads((run_dir / "summary.json").read_text())["status"] == "failed"
+
+
+def test_reused_judging_stage_without_summary_is_recomputed(tmp_path, store_dir, tracking_args,
+                                                            run_dir_args):
+    """Damage the stored summary of a finished judging run: it is computed again, not trusted
+    (a cached verdict-less result would let a faulty robot exit 0 with fail_on_fault)."""
+    from robodiag.registry import get_stage
+
+    stage = get_stage("toy.judge")
+    object.__setattr__(stage, "cache", True)  # the toy judge normally always runs
+    try:
+        args = ["--config-dir", CONF, "+robot=toy", "+stage=detect", "ext.toy.limit=1.0",
+                "ext.toy.n=9", *tracking_args, *run_dir_args]
+        first = robodiag.run(args)
+        c = client(store_dir)
+        source = first["run_ids"]["detect"]
+        artifacts = Path(c.get_run(source).info.artifact_uri.removeprefix("file://"))
+        (artifacts / "artifacts" / "summary.json").unlink()
+        calls.clear()
+        with pytest.raises(robodiag.runner.FaultDetected):
+            robodiag.run([*args, "fail_on_fault=true"])
+        assert calls["judge"] == 1
+    finally:
+        object.__setattr__(stage, "cache", False)
+
+
+def test_sweep_with_fail_on_fault_runs_every_job_then_exits_3(tmp_path, tracking_args):
+    proc = toy_process("-m", "+stage=detect", "ext.toy.limit=1.0", "ext.toy.n=3,4,5",
+                       "fail_on_fault=true", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+                       *tracking_args, cwd=tmp_path)
+    err = proc.communicate(timeout=180)[1]
+    assert proc.returncode == 3, err
+    jobs = sorted((tmp_path / "sweep").glob("*/summary.json"))
+    assert len(jobs) == 3, err
+    assert all(json.loads(j.read_text())["fault_detected"] for j in jobs)
+    assert "fault detected in 3 job(s)" in err
