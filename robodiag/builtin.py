@@ -48,6 +48,10 @@ def _leaderboard_rows(runs: Any, metric: str | None) -> tuple[list[str], list[li
     return header, rows
 
 
+#: The most runs one MLflow search returns.
+MAX_COMPARE_RUNS = 50_000
+
+
 def _check_compare(cfg: DictConfig) -> None:
     """compare reads the store; its values go into an MLflow query: plain names only."""
     node = cfg.compare
@@ -56,8 +60,9 @@ def _check_compare(cfg: DictConfig) -> None:
         if value is not None and not re.fullmatch(r"[A-Za-z0-9_.\-]+", str(value)):
             raise ConfigError(f"compare.{key}={value!r}: use a plain name (letters, digits, "
                               "'_', '.', '-')")
-    if int(node.max_runs) < 1:
-        raise ConfigError(f"compare.max_runs must be >= 1, got {node.max_runs}")
+    if not 1 <= int(node.max_runs) <= MAX_COMPARE_RUNS:
+        raise ConfigError(f"compare.max_runs must be between 1 and {MAX_COMPARE_RUNS} (MLflow's "
+                          f"search limit), got {node.max_runs}")
     if cfg.tracking.backend == "none":
         raise ConfigError("+stage=compare reads the tracking store: use tracking=sqlite or server")
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -401,8 +401,12 @@ def hydra_error_line(exc: BaseException) -> str:
 
 
 # --------------------------------------------------------------------------- composition
-def _compose(inv: Invocation, overrides: list[str]) -> Any:
-    """Compose like ``@hydra.main`` does: the same search path, config dir and overrides."""
+def _compose(inv: Invocation, overrides: list[str],
+             then: Callable[[Any], None] | None = None) -> Any:
+    """Compose like ``@hydra.main`` does: the same search path, config dir and overrides.
+
+    `then(cfg)`, if given, runs while Hydra's global state is set (as inside a task).
+    """
     from hydra._internal.hydra import Hydra
     from hydra._internal.utils import create_automatic_config_search_path
     from hydra.core.config_search_path import SearchPathQuery
@@ -421,8 +425,11 @@ def _compose(inv: Invocation, overrides: list[str]) -> Any:
     try:
         hydra = Hydra.create_main_hydra2(task_name="robodiag", config_search_path=search_path)
         mode = RunMode.MULTIRUN if inv.multirun else RunMode.RUN
-        return hydra.compose_config("config", overrides, run_mode=mode,
-                                    with_log_configuration=False)
+        cfg = hydra.compose_config("config", overrides, run_mode=mode,
+                                   with_log_configuration=False)
+        if then is not None:
+            then(cfg)
+        return cfg
     finally:
         GlobalHydra.instance().clear()
 
@@ -510,8 +517,54 @@ def _judge_choices(cfg: dict[str, Any]) -> None:
                               "--config-dir")
 
 
+def _preflight(cfg: Any) -> None:
+    """Judge the settings of the run before Hydra makes a run dir: what the task would judge
+    first (schema, registry, every planned stage's own check), so bad values fail at once."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import DictConfig, OmegaConf, open_dict
+
+    from robodiag.runner import Runner
+    from robodiag.tracking import check_settings
+    from robodiag.validate import check_config
+
+    HydraConfig.instance().set_config(cfg)
+    task = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
+    with open_dict(task):
+        check_config(task)
+    if isinstance(task.get("tracking"), DictConfig):
+        check_settings(task.tracking)
+    if task.get("stage"):
+        Runner(task, Path("."))
+
+
+def _launcher_choice(parsed: Sequence[Any]) -> str:
+    """The launcher the command line asks for (basic unless ``hydra/launcher=...``)."""
+    choice = "basic"
+    for ov in parsed:
+        if ov.key_or_group == "hydra/launcher":
+            values = _values(ov)
+            if len(values) != 1:
+                raise ConfigError("hydra/launcher takes one launcher, not a sweep")
+            choice = str(values[0])
+    if choice not in LAUNCHERS:
+        raise ConfigError(f"hydra/launcher={choice} is refused: choose one of "
+                          f"{', '.join(LAUNCHERS)}")
+    return choice
+
+
+def _reference(launcher: str, multirun: bool) -> dict[str, Any]:
+    """The project's own ``hydra`` node with `launcher`, composed without any user input."""
+    reference = _plain(_compose(Invocation(multirun=multirun), [f"hydra/launcher={launcher}"]))
+    node = reference.get("hydra") or {}
+    if (node.get("launcher") or {}).get("_target_") != LAUNCHERS[launcher]:
+        raise ConfigError(f"hydra/launcher={launcher} does not name its own launcher class; "
+                          "reinstall robodiag")
+    return node
+
+
 def judge(inv: Invocation) -> None:
-    """Compose the config the run would get and refuse it unless it is safe (module doc)."""
+    """Compose the config the run would get and refuse it unless it is safe (module doc);
+    then judge its settings, so bad values fail before Hydra makes a run dir."""
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
@@ -519,29 +572,27 @@ def judge(inv: Invocation) -> None:
         check_config_dir(inv.config_dir)
     parsed = _parse_overrides(inv.overrides)
     _check_override_names(parsed)
-    references: dict[str, dict[str, Any]] = {}
+    launcher = _launcher_choice(parsed)
+    reference = _reference(launcher, inv.multirun)
+
+    def check(node: Any) -> None:
+        cfg = _plain(node)
+        _judge_choices(cfg)
+        hydra_node = cfg.pop("hydra", {}) or {}
+        scan_callables(cfg)
+        chosen = ((hydra_node.get("runtime") or {}).get("choices") or {}).get("hydra/launcher")
+        if chosen != launcher:
+            raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
+                              "the launcher on the command line (hydra/launcher=basic|joblib)")
+        _judge_hydra(hydra_node, reference, inv.config_dir)
+        if not inv.flags:
+            _preflight(node)
+
     for overrides in _sweep_variants(parsed):
         try:
-            cfg = _plain(_compose(inv, overrides))
+            _compose(inv, overrides, then=check)
         except (HydraException, OmegaConfBaseException) as exc:
             raise ConfigError(hydra_error_line(exc)) from None
         except (ValueError, UnicodeDecodeError, OSError) as exc:
             raise ConfigError(f"config cannot be composed: {' '.join(str(exc).split())}"
                               ) from None
-        _judge_choices(cfg)
-        hydra_node = cfg.pop("hydra", {}) or {}
-        scan_callables(cfg)
-        launcher = str(((hydra_node.get("runtime") or {}).get("choices") or {}).get(
-            "hydra/launcher", "basic"))
-        if launcher not in LAUNCHERS:
-            raise ConfigError(f"hydra/launcher={launcher} is refused: choose one of "
-                              f"{', '.join(LAUNCHERS)}")
-        if launcher not in references:
-            reference = _plain(_compose(Invocation(multirun=inv.multirun),
-                                        [f"hydra/launcher={launcher}"]))
-            references[launcher] = reference.get("hydra") or {}
-            if (references[launcher].get("launcher") or {}).get("_target_") != (
-                    LAUNCHERS[launcher]):
-                raise ConfigError(f"hydra/launcher={launcher} does not name its own launcher "
-                                  "class; reinstall robodiag")
-        _judge_hydra(hydra_node, references[launcher], inv.config_dir)

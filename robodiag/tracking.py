@@ -6,6 +6,7 @@ the ``fingerprint`` tag of a finished run that computed them (``robodiag.compute
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import tempfile
@@ -155,17 +156,30 @@ def _recover_sqlite_store(db: Path, uri: str, experiment: str,
                    f"{uri}', or set tracking.path to a new file")
 
 
+def check_settings(cfg: Mapping[str, Any]) -> None:
+    """Judge the `tracking` settings that need no store (before anything runs)."""
+    if cfg.get("backend", "sqlite") == "none":
+        return
+    store_uri(cfg)
+    experiment = str(cfg.get("experiment") or "robodiag")
+    if len(experiment) > MAX_EXPERIMENT_NAME:
+        raise ConfigError(f"tracking.experiment is {len(experiment)} characters long; MLflow "
+                          f"allows at most {MAX_EXPERIMENT_NAME}")
+    hours = cfg.get("stale_after_hours")
+    if hours is not None and not (float(hours) > 0 and math.isfinite(float(hours))):
+        raise ConfigError(f"tracking.stale_after_hours must be a positive number of hours or "
+                          f"null, got {hours}")
+
+
 def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     """Create and migrate the store and the experiment once, under a file lock.
 
     Returns (tracking URI, experiment id). Safe to call from many processes at once, and
     safe to kill: a new SQLite store appears only once it is complete.
     """
+    check_settings(cfg)
     uri, artifact_location = store_uri(cfg)
     experiment = str(cfg.get("experiment") or "robodiag")
-    if len(experiment) > MAX_EXPERIMENT_NAME:
-        raise ConfigError(f"tracking.experiment is {len(experiment)} characters long; MLflow "
-                          f"allows at most {MAX_EXPERIMENT_NAME}")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
     import logging
