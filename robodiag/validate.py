@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -207,6 +208,25 @@ def check_group_schemas(cfg: DictConfig) -> None:
             raise ConfigError(f"bad config at '{key}': {reason}") from None
 
 
+def check_finite(node: Any, path: str = "") -> None:
+    """ConfigError naming the first setting that is NaN or infinite, at any depth.
+
+    No robodiag setting means anything when it is not finite, and NaN slips through every
+    ``value < low`` range check (the comparison is false), so NaN/inf are refused up front.
+    """
+    if isinstance(node, (DictConfig, ListConfig)):
+        node = OmegaConf.to_container(node, resolve=False)
+    if isinstance(node, dict):
+        for key, value in node.items():
+            check_finite(value, f"{path}.{key}" if path else str(key))
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            check_finite(value, f"{path}[{i}]")
+    elif isinstance(node, float) and not math.isfinite(node):
+        raise ConfigError(f"config value '{path}' is {node}; every numeric setting must be a "
+                          f"finite number (set {path}=<number>)")
+
+
 def check_config(cfg: DictConfig) -> None:
     """Validate a composed config: robot and stage chosen, no forbidden keys, components known."""
     from dataclasses import fields
@@ -214,6 +234,7 @@ def check_config(cfg: DictConfig) -> None:
     from robodiag.schema import RobodiagSchema
 
     scan_forbidden(cfg)
+    check_finite(cfg)
     known = {f.name for f in fields(RobodiagSchema)}
     for key in cfg.keys():
         if key not in known:
