@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robodiag import npzfile
 from robodiag.atomic import atomic_path
 from robodiag.errors import DataError
 from robodiag.recording import Recording
@@ -74,13 +74,9 @@ def _join(value: Any, arrays: dict[str, np.ndarray]) -> Any:
     return value
 
 
-def _atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-
-
 def save(value: Any, type_name: str, directory: Path, name: str) -> Path:
-    """Write artifact `name` of `type_name` into `directory`; return its path."""
+    """Write artifact `name` of `type_name` into `directory` with its content digest (see
+    `robodiag.npzfile`); return its path."""
     path = directory / f"{name}{suffix(type_name)}"
     if type_name == RECORDING_TYPE:
         return value.save(path)
@@ -88,29 +84,43 @@ def save(value: Any, type_name: str, directory: Path, name: str) -> Path:
     body = _split(value, "", arrays)
     header = {"bundle_version": BUNDLE_VERSION, "type": type_name, "body": body}
     arrays["__json__"] = np.array(json.dumps(header))
-    _atomic_savez(path, arrays)
-    return path
+    return npzfile.write(path, arrays)
 
 
-def load(path: Path, type_name: str) -> Any:
-    """Read an artifact written by `save`, checking its declared type."""
+def load(path: Path, type_name: str, expected: str | None = None) -> Any:
+    """Read an artifact written by `save`, verified before it is trusted.
+
+    The file must carry its stored digest and match it (arrays changed or swapped after the
+    write are refused), have the declared type, and, when `expected` is given, have that
+    `digest` (the one recorded when it was computed: a valid artifact of another run put in
+    its place is refused). Any failure is a DataError naming the file.
+    """
+    path = Path(path)
     if type_name == RECORDING_TYPE:
-        return Recording.load(path)
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-        header = json.loads(str(arrays.pop("__json__")))
-    except FileNotFoundError:
-        raise DataError(f"artifact '{path}' does not exist") from None
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
-        raise DataError(f"artifact '{path}' is corrupt ({exc}); rerun with force=true") from None
-    if not isinstance(header, dict) or "body" not in header:
-        raise DataError(f"artifact '{path}' has no valid header; rerun with force=true")
-    if header.get("type") != type_name:
-        raise DataError(
-            f"artifact '{path}' is a '{header.get('type')}', expected '{type_name}'"
-        )
-    return _join(header["body"], arrays)
+        value = Recording.load(path, verify=True)
+    else:
+        arrays = npzfile.read(path, "artifact", f"a '{type_name}' artifact", True)
+        try:
+            header = json.loads(str(arrays.pop("__json__")))
+        except (KeyError, ValueError) as exc:
+            raise DataError(f"artifact '{path}' has no valid header ({exc}); rerun with "
+                            "force=true") from None
+        if not isinstance(header, dict) or "body" not in header:
+            raise DataError(f"artifact '{path}' has no valid header; rerun with force=true")
+        if header.get("type") != type_name:
+            raise DataError(
+                f"artifact '{path}' is a '{header.get('type')}', expected '{type_name}'"
+            )
+        try:
+            value = _join(header["body"], arrays)
+        except (KeyError, TypeError) as exc:
+            raise DataError(f"artifact '{path}' refers to a missing array ({exc}); rerun with "
+                            "force=true") from None
+    found = digest(value, type_name) if expected is not None else None
+    if found != expected:
+        raise DataError(f"artifact '{path}' is not the one its run computed (digest {found}, "
+                        f"recorded {expected}); rerun with force=true")
+    return value
 
 
 def digest(value: Any, type_name: str) -> str:

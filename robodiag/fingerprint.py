@@ -5,6 +5,8 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import json
+import os
+import stat
 from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
@@ -51,9 +53,12 @@ def fingerprint(plugin: str, config: Mapping[str, Any], inputs: Mapping[str, str
 
 
 def file_digest(path: str) -> str:
-    """SHA-256 of a file's content ('missing' if it does not exist: the stage reports that)."""
+    """SHA-256 of a file's content ('missing' if it does not exist or is no regular file: the
+    stage reports that; a FIFO or /dev/zero is never read, it would block or never end)."""
     digest = hashlib.sha256()
     try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return "missing"
         with open(path, "rb") as fh:
             for block in iter(lambda: fh.read(1 << 20), b""):
                 digest.update(block)

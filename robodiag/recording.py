@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robodiag.atomic import atomic_path
+from robodiag import npzfile
 from robodiag.errors import DataError
 
 SCHEMA_VERSION = 1
@@ -36,6 +35,15 @@ CHANNEL_KINDS = {
     "force": "N",  # force/torque sensor axis
     "other": "",
 }
+
+#: Fewest samples per cycle: every derivative (``np.gradient``) and difference needs two.
+MIN_SAMPLES = 2
+
+#: Largest magnitude of a value in the channel's SI unit. No robot signal comes near it (a joint
+#: turning at 10 rad/s for a year travels 3e8 rad), and float64 statistics stay exact far from
+#: overflow: squares are <= 1e18, so sums of squares over even 1e12 samples stay < 1e30, where
+#: values of 1e300 overflow to inf in the first variance and every statistic turns NaN.
+MAX_ABS_VALUE = 1e9
 
 #: Per-cycle label keys every Recording has.
 LABEL_KEYS = ("condition", "fault", "severity", "seed")
@@ -195,6 +203,12 @@ class Recording:
                     f"{where}: channel '{c.name}' has unknown kind '{c.kind}'; "
                     f"allowed: {', '.join(CHANNEL_KINDS)}"
                 )
+        if self.n_cycles < 1 or self.n_samples < MIN_SAMPLES:
+            raise DataError(
+                f"{where}: {self.n_cycles} cycles of {self.n_samples} samples; a recording needs "
+                f">= 1 cycle of >= {MIN_SAMPLES} samples (derivatives need two); record longer "
+                "cycles"
+            )
         if not (np.isfinite(self.sample_time) and self.sample_time > 0):
             raise DataError(f"{where}: sample_time must be > 0 s, got {self.sample_time}")
         for key in LABEL_KEYS:
@@ -209,6 +223,7 @@ class Recording:
             expected = (self.n_cycles, self.n_samples, len(self.truth_components))
             if self.truth.shape != expected or self.truth.dtype != bool:
                 raise DataError(f"{where}: truth must be bool {expected}, got {self.truth.shape}")
+        self._check_magnitude(where)
         if not allow_nonfinite:
             bad = ~np.isfinite(self.data)
             if bad.any():
@@ -218,6 +233,23 @@ class Recording:
                     f"values (first at cycle {cyc}, sample {smp}); clean or drop that channel"
                 )
         return self
+
+    def _check_magnitude(self, where: str) -> None:
+        """DataError naming the first channel with a finite value beyond MAX_ABS_VALUE."""
+        if self.data.size == 0:
+            return
+        peak = np.abs(self.data).max(axis=(0, 1))
+        for col in np.flatnonzero(~(peak <= MAX_ABS_VALUE)):  # NaN/inf too: look closer
+            values = np.abs(self.data[:, :, col])
+            finite = values[np.isfinite(values)]
+            top = float(finite.max()) if finite.size else 0.0
+            if top > MAX_ABS_VALUE:
+                spec = self.channels[col]
+                raise DataError(
+                    f"{where}: channel '{spec.name}' reaches {top:.3g} {spec.unit}, beyond any "
+                    f"physical value (limit {MAX_ABS_VALUE:g} in SI units; statistics would "
+                    "overflow); check the channel's scale or unit"
+                )
 
     # -------------------------------------------------------------- save/load
     def save(self, path: str | os.PathLike) -> Path:
@@ -239,24 +271,22 @@ class Recording:
         if self.truth is not None:
             arrays["truth"] = self.truth
         arrays["header"] = np.array(json.dumps(header))
-        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-        return path
+        return npzfile.write(path, arrays)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Recording:
-        """Read and validate a Recording written by `save` (no pickles are ever loaded)."""
+    def load(cls, path: str | os.PathLike, verify: bool = False) -> Recording:
+        """Read and validate a Recording written by `save` (no pickles are ever loaded).
+
+        The file is checked before it is read (see `robodiag.npzfile`) and its stored digest
+        is verified; `verify` also refuses a file that has none (a cached artifact).
+        """
         path = Path(path)
+        arrays = npzfile.read(path, "recording file", "an NPZ Recording", verify)
         try:
-            with np.load(path, allow_pickle=False) as npz:
-                header = json.loads(str(npz["header"]))
-                arrays = {k: npz[k] for k in npz.files}
-        except FileNotFoundError:
-            raise DataError(f"recording file '{path}' does not exist") from None
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
-            raise DataError(
-                f"recording file '{path}' is corrupt or not a recording ({exc})"
-            ) from None
+            header = json.loads(str(arrays["header"]))
+        except (KeyError, ValueError) as exc:
+            raise DataError(f"recording file '{path}' is an NPZ but not a Recording (no valid "
+                            f"header: {exc}); write it with Recording.save") from None
         if not isinstance(header, dict):
             raise DataError(f"recording file '{path}' has no valid header; re-save it")
         version = header.get("schema_version")
