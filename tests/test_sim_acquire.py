@@ -223,5 +223,6 @@ def test_unstable_twin_is_reported_not_returned(tmp_path: Path, monkeypatch) -> 
     cfg = compose(
         ["+robot=delta_drv90l", "robot.joints.4.belt.stiffness=1e9", "acquire.reference_cycles=1"]
     )
-    with pytest.raises(ConfigError, match="went unstable"):
+    # judged from the linearised physics step before any cycle runs (robodiag_sim.stability)
+    with pytest.raises(ConfigError, match="is unstable at robot.twin.timestep=0.0005 s.*belt"):
         acquire(cfg, tmp_path)

@@ -32,6 +32,7 @@ from robodiag.robot.builders import TwinOptions, sensor_slices
 from robodiag.robot.control import Gains, feedforward
 from robodiag.robot.motion import Trajectory, plan, task_samples
 from robodiag_sim.faults import Fault, TwinParams
+from robodiag_sim.stability import check_masses, check_stable
 
 
 @dataclass
@@ -92,6 +93,7 @@ class Twin:
         spread: Spread,
         torque_noise: float | list[float] = 0.0,
     ) -> None:
+        check_masses(robot)
         self.robot = robot
         self.gains = gains
         self.spread = spread
@@ -120,6 +122,7 @@ class Twin:
         )
         self.steps = len(self.fine.t)
         self.coulomb_slope = self._coulomb_slope()
+        check_stable(self)
 
     def _coulomb_slope(self) -> list[float]:
         """Slope of the regularised Coulomb friction per joint: a quarter of the explicit

@@ -137,6 +137,36 @@ def cylinder_inertia(mass: float, segment: np.ndarray, radius: float) -> np.ndar
     return transverse * np.eye(3) + (axial - transverse) * np.outer(u, u)
 
 
+#: Smallest link mass and principal moment of inertia of a moving link: 1 mg and 1e-12 kg·m²
+#: (1 mg at 1 mm), the values the twin itself uses for its stand-in massless rotor bodies.
+#: Nothing that carries a joint is lighter (a 1 mm³ steel chip weighs 8 mg); below them the
+#: joint-space mass matrix loses the link in rounding and MuJoCo refuses eigenvalues < 1e-15.
+MIN_LINK_MASS = 1e-6
+MIN_PRINCIPAL_MOMENT = 1e-12
+
+
+def check_inertia(inertia: np.ndarray, where: str) -> None:
+    """ConfigError unless `inertia` is a physical rigid-body inertia: symmetric, principal
+    moments >= MIN_PRINCIPAL_MOMENT (positive definite), and each moment at most the sum of
+    the other two (triangle inequality; equality is a flat plate)."""
+    moments = np.linalg.eigvalsh(inertia)
+    if not np.all(np.isfinite(moments)) or moments[0] < MIN_PRINCIPAL_MOMENT:
+        raise ConfigError(
+            f"{where}: principal moments of inertia {_g(moments)} kg·m² are not all >= "
+            f"{MIN_PRINCIPAL_MOMENT:g} (zero, negative or rank-deficient inertia); give the "
+            "link's inertia about its centre of mass"
+        )
+    if moments[2] > (moments[0] + moments[1]) * (1 + 1e-9):
+        raise ConfigError(
+            f"{where}: principal moments {_g(moments)} kg·m² break the triangle inequality "
+            f"({moments[2]:.4g} > {moments[0]:.4g} + {moments[1]:.4g}); no rigid body has them"
+        )
+
+
+def _g(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.4g}" for v in values) + "]"
+
+
 def _inertia_matrix(values: np.ndarray) -> np.ndarray:
     ixx, iyy, izz, ixy, ixz, iyz = values
     return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
@@ -176,15 +206,22 @@ def _joint(raw: Mapping[str, Any], index: int, next_offset: np.ndarray) -> Joint
     if np.linalg.norm(axis) < 1e-9:
         raise ConfigError(f"{where}.axis must be a non-zero vector")
     mass = _num(raw.get("mass", 0.0), f"{where}.mass")
+    if 0 < mass < MIN_LINK_MASS:
+        raise ConfigError(
+            f"{where}.mass is {mass:g} kg, below the {MIN_LINK_MASS:g} kg (1 mg) of any real "
+            "link; give its mass in kg (or 0 for a kinematics-only description)"
+        )
     com = raw.get("com")
     com = next_offset / 2.0 if com is None else _vec(com, 3, f"{where}.com")
     if raw.get("inertia") is not None:
         inertia = _inertia_matrix(_vec(raw["inertia"], 6, f"{where}.inertia"))
-        if np.any(np.linalg.eigvalsh(inertia) < 0):
-            raise ConfigError(f"{where}.inertia is not positive semi-definite")
+        if mass > 0 or np.any(inertia != 0):
+            check_inertia(inertia, f"{where}.inertia")
     else:
         radius = _num(raw.get("radius", 0.02), f"{where}.radius")
         inertia = cylinder_inertia(mass, next_offset, radius)
+        if mass > 0:
+            check_inertia(inertia, f"{where} (solid cylinder of radius {radius:g} m)")
     limits = raw.get("limits_deg", [-180.0, 180.0])
     lo, hi = _vec(limits, 2, f"{where}.limits_deg")
     if lo >= hi:
@@ -300,8 +337,27 @@ def _mjcf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
     return mjcf_chain(robot_file(cfg), cfg)
 
 
-def _floats(text: str | None, default: str) -> list[float]:
-    return [float(v) for v in (text or default).split()]
+def _floats(el: ET.Element | None, attr: str, default: str, where: str) -> list[float]:
+    """The numbers of attribute `attr` of `el` (or `default`); ConfigError naming `where`."""
+    text = el.get(attr) if el is not None else None
+    size = len(default.split())
+    try:
+        values = [float(v) for v in (text or default).split()]
+    except ValueError:
+        values = []
+    if len(values) != size or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"{where}: {attr}=\"{text}\" must be {size} finite number(s)")
+    return values
+
+
+def _urdf_link(joint: ET.Element, tag: str, path: Path) -> str:
+    el = joint.find(tag)
+    if el is None or not el.get("link"):
+        raise ConfigError(
+            f"robot.file '{path}': joint '{joint.get('name')}' has no <{tag} link=\"...\"/>; "
+            "every URDF joint names its parent and child link"
+        )
+    return str(el.get("link"))
 
 
 def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarray]:
@@ -318,8 +374,12 @@ def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
     links = {link.get("name"): link for link in root.findall("link")}
     children: dict[str, list[ET.Element]] = {}
     for joint in root.findall("joint"):
-        children.setdefault(joint.find("parent").get("link"), []).append(joint)
-    child_links = {j.find("child").get("link") for j in root.findall("joint")}
+        children.setdefault(_urdf_link(joint, "parent", path), []).append(joint)
+    child_links = {_urdf_link(j, "child", path) for j in root.findall("joint")}
+    undeclared = sorted((child_links | set(children)) - set(links))
+    if undeclared:
+        raise ConfigError(f"robot.file '{path}': joints name undeclared link(s) {undeclared}; "
+                          "add a <link name=...> for each")
     roots = [name for name in links if name not in child_links]
     if len(roots) != 1:
         raise ConfigError(f"robot.file '{path}': expected one root link, found {roots}")
@@ -334,14 +394,15 @@ def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
         if not kids or link == tool_link:
             break
         joint = kids[0]
+        where = f"robot.file '{path}', joint '{joint.get('name')}'"
         origin = joint.find("origin")
-        xyz = _floats(origin.get("xyz") if origin is not None else None, "0 0 0")
-        rpy = _floats(origin.get("rpy") if origin is not None else None, "0 0 0")
+        xyz = _floats(origin, "xyz", "0 0 0", f"{where} <origin>")
+        rpy = _floats(origin, "rpy", "0 0 0", f"{where} <origin>")
         local = np.eye(4)
         local[:3, :3] = rpy_matrix(np.asarray(rpy))
         local[:3, 3] = xyz
         pending = pending @ local
-        link = joint.find("child").get("link")
+        link = _urdf_link(joint, "child", path)
         jtype = joint.get("type")
         if jtype == "fixed":
             continue
@@ -352,19 +413,19 @@ def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
         lims = [-180.0, 180.0]
         if limit is not None and jtype == "revolute":
             lims = [
-                math.degrees(float(limit.get("lower", -math.pi))),
-                math.degrees(float(limit.get("upper", math.pi))),
+                math.degrees(_floats(limit, "lower", f"{-math.pi!r}", f"{where} <limit>")[0]),
+                math.degrees(_floats(limit, "upper", f"{math.pi!r}", f"{where} <limit>")[0]),
             ]
         inertial = links[link].find("inertial")
         entry: dict[str, Any] = {
             "name": joint.get("name"),
             "offset": pending[:3, 3].tolist(),
             "rpy": rpy_of(pending[:3, :3]),
-            "axis": _floats(axis_el.get("xyz") if axis_el is not None else None, "1 0 0"),
+            "axis": _floats(axis_el, "xyz", "1 0 0", f"{where} <axis>"),
             "limits_deg": lims,
         }
         if inertial is not None:
-            entry.update(_urdf_inertial(inertial))
+            entry.update(_urdf_inertial(inertial, f"robot.file '{path}', link '{link}'"))
         joints.append(entry)
         pending = np.eye(4)
     if not joints:
@@ -380,14 +441,19 @@ def rpy_of(rot: np.ndarray) -> list[float]:
     return [roll, pitch, yaw]
 
 
-def _urdf_inertial(inertial: ET.Element) -> dict[str, Any]:
+def _urdf_inertial(inertial: ET.Element, where: str) -> dict[str, Any]:
     origin = inertial.find("origin")
-    xyz = np.asarray(_floats(origin.get("xyz") if origin is not None else None, "0 0 0"))
-    rpy = np.asarray(_floats(origin.get("rpy") if origin is not None else None, "0 0 0"))
-    mass = float(inertial.find("mass").get("value"))
+    xyz = np.asarray(_floats(origin, "xyz", "0 0 0", f"{where} <inertial><origin>"))
+    rpy = np.asarray(_floats(origin, "rpy", "0 0 0", f"{where} <inertial><origin>"))
+    mass_el = inertial.find("mass")
+    if mass_el is None or mass_el.get("value") is None:
+        raise ConfigError(f"{where}: <inertial> needs <mass value=\"kg\"/>")
+    mass = _floats(mass_el, "value", "0", f"{where} <mass>")[0]
     el = inertial.find("inertia")
     keys = ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")
-    local = _inertia_matrix(np.asarray([float(el.get(k, 0.0)) for k in keys]))
+    local = _inertia_matrix(
+        np.asarray([_floats(el, k, "0", f"{where} <inertia>")[0] for k in keys])
+    )
     rot = rpy_matrix(rpy)
     full = rot @ local @ rot.T
     return {
