@@ -79,6 +79,13 @@ class TwinOptions:
     iterations: int = 2
 
 
+def _attr(text: Any) -> str:
+    """`text` escaped for a double-quoted XML attribute value (names come from config)."""
+    from xml.sax.saxutils import escape
+
+    return escape(str(text), {'"': "&quot;", "'": "&apos;"})
+
+
 def _f(values: Any) -> str:
     return " ".join(f"{float(v):.17g}" for v in np.ravel(values))
 
@@ -122,10 +129,10 @@ def mjcf(chain: ChainSpec, options: TwinOptions | None = None) -> str:
     if smooth:
         flags += ' constraint="disable"'
     lines = [
-        f'<mujoco model="{chain.name}">',
+        f'<mujoco model="{_attr(chain.name)}">',
         '  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>',
         f'  <option timestep="{opt.timestep:.17g}" gravity="{_f(chain.gravity)}" '
-        f'integrator="Euler" solver="{opt.solver}" iterations="{opt.iterations}">',
+        f'integrator="Euler" solver="{_attr(opt.solver)}" iterations="{int(opt.iterations)}">',
         f"    <flag {flags}/>",
         "  </option>",
         "  <worldbody>",
