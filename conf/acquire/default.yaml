@@ -5,6 +5,7 @@ cycles: 4
 reference_cycles: 30
 seed: 0
 path: null
+max_memory_gb: null  # memory the acquire stages may use (GiB); null: half of what is available
 evaluation:
   original: 30
   current: 10

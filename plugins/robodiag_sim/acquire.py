@@ -29,6 +29,7 @@ from robodiag.recording import Recording
 from robodiag.registry import stage
 from robodiag.robot import controller_gains, load_robot
 from robodiag.robot.motion import task_samples
+from robodiag_sim import budget
 from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
@@ -37,7 +38,7 @@ from robodiag_sim.twin import Spread, Twin
 STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3}
 
 
-ACQUIRE_KEYS = {"cycles", "reference_cycles", "seed", "path", "evaluation"}
+ACQUIRE_KEYS = {"cycles", "reference_cycles", "seed", "path", "evaluation", "max_memory_gb"}
 EVALUATION_KEYS = {"original", "current", "joints", "task"}
 
 
@@ -174,11 +175,41 @@ def _sources(cfg: Any) -> list[str]:
     return [str(path)] if path else []
 
 
+def _check_acquire(cfg: Any) -> None:
+    """Before any stage: the recording file is a regular file, or the simulation fits memory."""
+    acq = plain(cfg.get("acquire")) or {}
+    _check_keys(acq, ACQUIRE_KEYS, "acquire")
+    if acq.get("path"):
+        budget.check_file(str(acq["path"]), acq)
+        return
+    if cfg.get("task") is None:
+        return  # the stage reports the missing task
+    cycles = _count(acq, "reference_cycles", 30) + _count(acq, "cycles", 4)
+    budget.check_simulation(cfg.robot, cfg.task, cfg.sensors, acq, cycles,
+                            "acquire.cycles + acquire.reference_cycles")
+
+
+def _check_evaluation(cfg: Any) -> None:
+    """Before any stage: the evaluation operations' simulation fits memory."""
+    acq = plain(cfg.get("acquire")) or {}
+    ev = acq.get("evaluation")
+    if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
+        return  # the stage reports the missing evaluation task
+    where = "acquire.evaluation"
+    cycles = _count(ev, "original", 30, where) + _count(ev, "current", 10, where)
+    task = dict(ev["task"])
+    if ev.get("joints") is not None:
+        task["joints"] = list(ev["joints"])
+    budget.check_simulation(cfg.robot, task, cfg.sensors, acq, cycles,
+                            "acquire.evaluation.original + acquire.evaluation.current")
+
+
 @stage(
     "sim.acquire",
     makes={"reference": "recording", "recordings": "recording"},
     config=("robot", "task", "sensors", "fault", "acquire"),
     sources=_sources,
+    check=_check_acquire,
 )
 def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate (or load) normal reference cycles and cycles under the configured fault."""
@@ -248,6 +279,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     "sim.acquire_evaluation",
     makes={"eval_original": "recording", "eval_current": "recording"},
     config=("robot", "sensors", "fault", "acquire"),
+    check=_check_evaluation,
 )
 def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate the evaluation operation: healthy originals and current ones under the fault."""

@@ -129,6 +129,7 @@ class AcquireSchema:
     reference_cycles: int = 30
     seed: int = 0
     path: str | None = None
+    max_memory_gb: float | None = None  # null: half of the memory available at the start
     evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
 
 
