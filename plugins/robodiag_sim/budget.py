@@ -3,9 +3,9 @@
 ``acquire.cycles=1000000000`` or ``robot.twin.timestep=1e-9`` would otherwise grow memory until
 a MemoryError, minutes later. The stages' ``check`` hook works the sizes out first:
 
-- the recordings: cycles x samples x (8 bytes per channel + 1 per ground-truth column), plus
-  the twin's true signals of the same cycles (two rows of ``5 n + 10`` sensor values per
-  sample, float64) that are measured into them;
+- the recordings: cycles x samples x float64 values: each channel twice (the measured values,
+  then the stacked data), the ground truth, the twin's raw sensor rows (two of ``5 n + 10``
+  per sample) and the true signals cut from them (``6 n + 9``);
 - one simulated cycle: the physics steps of a cycle (samples x task sample time / timestep)
   times the float64 values the twin holds per step (fine trajectory 4 n + 1, feedforward n,
   controls and their parts 7 n, MuJoCo's rollout state about 7 n + 1 and sensor data twice,
@@ -13,7 +13,7 @@ a MemoryError, minutes later. The stages' ``check`` hook works the sizes out fir
 - a recording file given as ``acquire.path``: the bytes its arrays unpack to (the NPZ checks
   make sure no array claims more than the file stores for it).
 
-The sum is refused with both figures when it exceeds ``acquire.max_memory_gb`` (default: half
+The sum, plus a quarter for temporaries and allocator overhead not counted above, is refused with both figures when it exceeds ``acquire.max_memory_gb`` (default: half
 of the memory available when the run starts).
 """
 
@@ -30,6 +30,9 @@ from typing import Any
 from robodiag.errors import ConfigError
 
 GIB = 1024**3
+#: Factor over the counted arrays (tests/bench_sim_memory.py: beagle2 measures 3.9-4.4 MiB per
+#: added cycle against 4.4 MiB counted).
+MARGIN = 1.25
 
 
 def available_memory() -> int:
@@ -69,8 +72,9 @@ def simulation_bytes(robot: Any, task_cfg: Any, sensors_cfg: Any, cycles: int,
     steps = samples * max(1, round(sample_time / timestep))
     n = robot.n_joints
     channels = len(channel_plan(sensors_cfg, robot, sample_time))
-    per_sample = 8 * channels + 8 + 2 * 8 * (5 * n + 10)  # channels, truth, true signals
-    return cycles * samples * per_sample + steps * _per_step_bytes(n), steps
+    per_sample = 8 * (2 * channels + 1 + 2 * (5 * n + 10) + 6 * n + 9)
+    counted = cycles * samples * per_sample + steps * _per_step_bytes(n)
+    return int(MARGIN * counted), steps
 
 
 def _refuse(what: str, need: int, limit: int, source: str, fix: str) -> ConfigError:
