@@ -31,11 +31,11 @@ def _peak_bytes(cycles: int, run_dir: Path) -> int:
 @pytest.mark.benchmark
 def test_bench_memory_estimate_covers_the_measured_peak(tmp_path: Path) -> None:
     from hydra import compose, initialize_config_dir
+    from robodiag_sim.budget import simulation_bytes
 
     from robodiag.paths import conf_dir
     from robodiag.robot import load_robot
     from robodiag.schema import register_configs
-    from robodiag_sim.budget import simulation_bytes
 
     register_configs()
     with initialize_config_dir(str(conf_dir()), version_base="1.3"):

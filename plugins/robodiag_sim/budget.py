@@ -13,8 +13,9 @@ a MemoryError, minutes later. The stages' ``check`` hook works the sizes out fir
 - a recording file given as ``acquire.path``: the bytes its arrays unpack to (the NPZ checks
   make sure no array claims more than the file stores for it).
 
-The sum, plus a quarter for temporaries and allocator overhead not counted above, is refused with both figures when it exceeds ``acquire.max_memory_gb`` (default: half
-of the memory available when the run starts).
+The sum, plus a quarter for temporaries and allocator overhead not counted above, is
+refused with both figures when it exceeds ``acquire.max_memory_gb`` (default: half of the
+memory available when the run starts).
 """
 
 from __future__ import annotations
