@@ -73,6 +73,13 @@ def bad_files(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (root / "no_parent.urdf").write_text(GOOD_URDF.format(xyz="0 0 0.1").replace(
         '<parent link="base"/>', ""))
     (root / "bad_xyz.urdf").write_text(GOOD_URDF.format(xyz="0 zero 0.1"))
+    (root / "flat.urdf").write_text(GOOD_URDF.format(xyz="0 0 0.1").replace(
+        'izz="0.01"', 'izz="0"').replace('iyy="0.01"', 'iyy="0"'))
+    (root / "light.xml").write_text(
+        '<mujoco model="m"><worldbody><body name="a"><joint name="j1" type="hinge"/>'
+        '<inertial pos="0.1 0 0" mass="1e-12" diaginertia="1e-3 1e-3 1e-3"/></body>'
+        "</worldbody></mujoco>")
+    os.mkfifo(root / "fifo.urdf")
     return root
 
 
@@ -102,6 +109,9 @@ IN_PROCESS = {
     "massless_link_in_twin": (["robot.joints.2.mass=0"], ["robot.joints[2]", "no mass"]),
     "urdf_no_parent": (["+robot.file={d}/no_parent.urdf"], ["no_parent.urdf", "<parent"]),
     "urdf_bad_xyz": (["+robot.file={d}/bad_xyz.urdf"], ["bad_xyz.urdf", 'xyz="0 zero 0.1"']),
+    "urdf_rank_deficient_inertia": (["+robot.file={d}/flat.urdf"],
+                                    ["robot.joints[0].inertia", "rank-deficient"]),
+    "mjcf_mass_1e-12": (["+robot.file={d}/light.xml"], ["robot.joints[0].mass", "1e-12 kg"]),
     "memory_limit_setting": (["acquire.max_memory_gb=-1"], ["acquire.max_memory_gb"]),
 }
 
@@ -109,6 +119,7 @@ IN_PROCESS = {
 GUARDED = {
     "fifo": (["acquire.path={d}/fifo.npz"], ["fifo.npz", "not a regular file"]),
     "dev_zero": (["acquire.path=/dev/zero"], ["/dev/zero", "not a regular file"]),
+    "robot_file_fifo": (["+robot.file={d}/fifo.urdf"], ["fifo.urdf", "not a regular file"]),
     "cycles_1e9": (["acquire.cycles=1000000000"], ["acquire.cycles", "GiB", "limit"]),
     "timestep_1e-9": (["robot.twin.timestep=1e-9"], ["robot.twin.timestep=1e-09", "GiB"]),
 }

@@ -288,7 +288,14 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
     for i, raw in enumerate(joints_raw):
         raw = {**dict(raw), **dict(overrides.get(raw.get("name", ""), {}))}
         nxt = joints_raw[i + 1].get("offset", [0, 0, 0]) if i + 1 < len(joints_raw) else tool
-        joints.append(_joint(raw, i, np.asarray(nxt, dtype=float)))
+        try:
+            joints.append(_joint(raw, i, np.asarray(nxt, dtype=float)))
+        except ConfigError as exc:
+            if not cfg.get("file"):
+                raise
+            # read from a URDF/MJCF file: name the file and its joint as well
+            raise ConfigError(f"robot.file '{cfg['file']}', joint '{raw.get('name')}': {exc}"
+                              ) from None
     gravity = _vec(cfg.get("gravity", [0, 0, -9.81]), 3, "robot.gravity")
     return ChainSpec(
         name=name,
@@ -305,6 +312,9 @@ def robot_file(cfg: Mapping[str, Any]) -> Path:
     path = Path(str(cfg["file"])).expanduser()
     if not path.is_absolute() and cfg.get("base_dir"):
         path = Path(str(cfg["base_dir"])) / path
+    if path.exists() and not path.is_file():
+        raise ConfigError(f"robot.file '{path}' is not a regular file (a device, FIFO or "
+                          "folder); give the path of a URDF or MJCF file")
     if not path.is_file():
         raise ConfigError(
             f"robot.file '{path}' does not exist; give an existing URDF or MJCF path "
