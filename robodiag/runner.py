@@ -22,7 +22,7 @@ from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint
 from robodiag.pipeline import PlannedStage, plan, stage_map
-from robodiag.tracking import TrackingLost, end_quietly
+from robodiag.tracking import COMPUTED_TAG, DIGEST_TAG, TrackingLost, end_quietly
 
 RESERVED_OUTPUTS = {"metrics", "summary", "files", "text"}
 
@@ -198,10 +198,15 @@ class Runner:
             reuse = tracker.find_result(fp, stage_dir / ".reused")
         outputs: dict[str, Any] = {}
         stage_summary: dict[str, Any] = {}
+        digests: dict[str, str] = {}
         if reuse is not None:
             try:
+                # Verified against the digests the computing run recorded: a damaged, swapped
+                # or replaced artifact is recomputed, never trusted.
+                digests = {name: reuse[2].get(f"{DIGEST_TAG}.{name}", "") for name in sd.makes}
                 outputs = {
-                    name: artifacts.load(reuse[1] / f"{name}{artifacts.suffix(t)}", t)
+                    name: artifacts.load(reuse[1] / f"{name}{artifacts.suffix(t)}", t,
+                                         expected=digests[name])
                     for name, t in sd.makes.items()
                 }
                 stage_summary = json.loads((reuse[1] / "summary.json").read_text())
@@ -216,7 +221,7 @@ class Runner:
         info: dict[str, Any] = {"plugin": sd.name, "fingerprint": fp, "run_id": run_id}
         try:
             if reuse is not None:
-                source_run, local = reuse
+                source_run, local, _ = reuse
                 info["reused_from"] = source_run
                 tracker.log_stage(run_id, {}, None, {"reused_from": source_run})
                 self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")
@@ -228,7 +233,9 @@ class Runner:
                 seconds = time.perf_counter() - started
                 metrics = {**outputs.get("metrics", {}), "seconds": seconds}
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
-                tracker.log_stage(run_id, {}, stage_dir / "logged", {"robodiag.computed": "true"})
+                digests = {name: artifacts.digest(outputs[name], t) for name, t in sd.makes.items()}
+                tracker.log_stage(run_id, {}, stage_dir / "logged", {
+                    COMPUTED_TAG: "true", **{f"{DIGEST_TAG}.{n}": d for n, d in digests.items()}})
         except BaseException:
             end_quietly(tracker, run_id, "FAILED")
             raise
@@ -238,9 +245,9 @@ class Runner:
         summary["stages"][ps.name] = info
         summary["run_ids"][ps.name] = run_id
         summary.update(stage_summary)
-        for name, type_name in sd.makes.items():
+        for name in sd.makes:
             produced[name] = outputs[name]
-            fingerprints[name] = artifacts.digest(outputs[name], type_name)
+            fingerprints[name] = digests[name]
 
     def _compute(self, ps: PlannedStage, inputs: dict[str, Any], stage_cfg: DictConfig,
                  stage_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -22,6 +22,8 @@ from robodiag.errors import BadInput, ConfigError
 T = TypeVar("T")
 
 COMPUTED_TAG = "robodiag.computed"
+#: Tag prefix of a computed run: ``<prefix>.<artifact>`` = the artifact's content digest.
+DIGEST_TAG = "robodiag.digest"
 
 #: MLflow's limit on an experiment name.
 MAX_EXPERIMENT_NAME = 500
@@ -50,7 +52,8 @@ class NullTracker:
     def end(self, run_id: str | None, status: str) -> None:
         return None
 
-    def find_result(self, fingerprint: str, destination: Path) -> tuple[str, Path] | None:
+    def find_result(self, fingerprint: str, destination: Path
+                    ) -> tuple[str, Path, dict[str, str]] | None:
         return None
 
 
@@ -319,8 +322,10 @@ class MlflowTracker:
         if run_id:
             self._call(self.client.set_terminated, run_id, status=status)
 
-    def find_result(self, fingerprint: str, destination: Path) -> tuple[str, Path] | None:
-        """Download the artifacts of a finished run that computed `fingerprint`, if any."""
+    def find_result(self, fingerprint: str, destination: Path
+                    ) -> tuple[str, Path, dict[str, str]] | None:
+        """The id, downloaded artifacts and tags of a finished run that computed `fingerprint`,
+        if any."""
         query = (
             f"tags.fingerprint = '{fingerprint}' and tags.`{COMPUTED_TAG}` = 'true' "
             "and attributes.status = 'FINISHED'"
@@ -335,7 +340,7 @@ class MlflowTracker:
             local = _retry(self.client.download_artifacts, run_id, "artifacts", str(destination))
         except Exception:  # noqa: BLE001 - artifacts gone: recompute instead of trusting it
             return None
-        return run_id, Path(local)
+        return run_id, Path(local), dict(runs[0].data.tags)
 
 
 def end_quietly(tracker: Any, run_id: str | None, status: str) -> None:

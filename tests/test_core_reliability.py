@@ -220,3 +220,23 @@ def test_sweep_with_fail_on_fault_runs_every_job_then_exits_3(tmp_path, tracking
     assert len(jobs) == 3, err
     assert all(json.loads(j.read_text())["fault_detected"] for j in jobs)
     assert "fault detected in 3 job(s)" in err
+
+
+def test_swapped_stored_artifacts_are_recomputed(tmp_path, store_dir, tracking_args,
+                                                 run_dir_args):
+    """Two valid artifacts of the same type, swapped in the store: both are refused on reuse
+    (each is checked against the digest its computing run recorded) and computed again."""
+    args = ["--config-dir", CONF, "+robot=toy", "+stage=acquire", *tracking_args,
+            *run_dir_args]
+    c = client(store_dir)
+    paths = []
+    for n in (21, 22):
+        run_id = robodiag.run([*args, f"ext.toy.n={n}"])["run_ids"]["acquire"]
+        root = Path(c.get_run(run_id).info.artifact_uri.removeprefix("file://"))
+        paths.append(next(root.glob("artifacts/numbers.*")))
+    a, b = (p.read_bytes() for p in paths)
+    paths[0].write_bytes(b)
+    paths[1].write_bytes(a)
+    calls.clear()
+    summary = robodiag.run([*args, "ext.toy.n=21"])
+    assert calls["make"] == 1 and summary["stages"]["acquire"]["reused"] is False
