@@ -187,6 +187,7 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
     import logging
 
+    import mlflow.tracking  # noqa: F401 - configures its loggers on import: quiet them after
     from filelock import FileLock, Timeout
 
     logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)
@@ -258,6 +259,14 @@ class MlflowTracker:
             return _retry(fn, *args, **kwargs)
         except BadInput:
             raise
+        except OSError as exc:
+            if not exc.filename:
+                raise TrackingLost(f"tracking store {self.uri} stopped answering "
+                                   f"({type(exc).__name__}: {exc})") from None
+            # e.g. an artifact folder that is not writable: name it, not the run dir
+            raise BadInput(f"cannot write tracking artifacts to '{exc.filename}' "
+                           f"({exc.strerror}); make it writable or set tracking.artifacts=..."
+                           ) from None
         except Exception as exc:  # noqa: BLE001 - the store or server failed under us
             reason = " ".join(str(exc).split())[:160]
             raise TrackingLost(f"tracking store {self.uri} stopped answering "

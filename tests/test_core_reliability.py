@@ -240,3 +240,17 @@ def test_swapped_stored_artifacts_are_recomputed(tmp_path, store_dir, tracking_a
     calls.clear()
     summary = robodiag.run([*args, "ext.toy.n=21"])
     assert calls["make"] == 1 and summary["stages"]["acquire"]["reused"] is False
+
+
+def test_an_unwritable_artifact_store_is_named(tmp_path, capsys, monkeypatch):
+    from robodiag.cli import main
+
+    blocker = tmp_path / "artifacts-file"
+    blocker.write_text("not a folder")
+    monkeypatch.chdir(tmp_path)
+    code = main(["--config-dir", CONF, "+robot=toy", "+stage=acquire",
+                 f"tracking.path={tmp_path / 'm.db'}", f"tracking.artifacts={blocker}",
+                 f"hydra.run.dir={tmp_path / 'run'}", "quiet=true"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and str(blocker) in err and "hydra.run.dir" not in err
