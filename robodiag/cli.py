@@ -87,6 +87,11 @@ def _main(args: list[str]) -> int:
     try:
         invocation = parse_argv(args)
         judge(invocation)
+        if invocation.help:
+            from robodiag.usage import print_usage
+
+            print_usage(invocation)
+            return 0
         from robodiag import app
 
         app.cli_mode = True
@@ -107,6 +112,9 @@ def _main(args: list[str]) -> int:
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"robodiag: error: {hydra_error_line(exc)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (`... | head`): nothing more to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:  # e.g. a run dir that cannot be created (after Hydra's errors:
         # its MissingConfigException is an OSError too)
         print(f"robodiag: error: {exc.strerror or exc}: {exc.filename or ''}; choose a writable "

@@ -434,6 +434,14 @@ def _compose(inv: Invocation, overrides: list[str],
         GlobalHydra.instance().clear()
 
 
+def compose_with(inv: Invocation, fn: Callable[[Any, Any], None]) -> None:
+    """Compose `inv`'s config and call ``fn(cfg, config_loader)`` while Hydra is set up."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    _compose(inv, inv.overrides,
+             then=lambda cfg: fn(cfg, GlobalHydra.instance().config_loader()))
+
+
 def _plain(node: Any) -> Any:
     from omegaconf import OmegaConf
 
@@ -585,7 +593,7 @@ def judge(inv: Invocation) -> None:
             raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
                               "the launcher on the command line (hydra/launcher=basic|joblib)")
         _judge_hydra(hydra_node, reference, inv.config_dir)
-        if not inv.flags:
+        if not inv.flags and not inv.help:
             _preflight(node)
 
     for overrides in _sweep_variants(parsed):

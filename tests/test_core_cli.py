@@ -107,3 +107,16 @@ def test_plugin_listing_shows_kinds_and_names(tmp_path):
     assert {"kinematic", "dynamic"} == set(sections["bounds"])
     assert {"nelson", "western_electric"} == set(sections["rules"])
     assert sections["fuzzy"] == ["rhi_mamdani"]
+
+
+def test_help_is_robodiags_own_usage(capsys):
+    from robodiag.cli import main
+
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    assert "beagle2" in text and "delta_drv90l" in text and "+stage=<stage>" in text
+    assert "Powered by Hydra" not in text
+    assert main(["--help", "+robot=delta_drv90l"]) == 0
+    text = capsys.readouterr().out
+    assert "detect" in text and "health" in text and "pipeline 'spc'" in text
+    assert max(len(line) for line in text.splitlines()) <= 100
