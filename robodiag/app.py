@@ -35,7 +35,8 @@ def _task(cfg: DictConfig) -> dict[str, Any]:
             check_config(cfg)
             hydra_cfg = HydraConfig.get()
             runner = Runner(cfg, Path(hydra_cfg.runtime.output_dir),
-                            multirun=str(hydra_cfg.mode) == "RunMode.MULTIRUN")
+                            multirun=str(hydra_cfg.mode) == "RunMode.MULTIRUN",
+                            job=str(hydra_cfg.job.get("num", "")))
         except OmegaConfBaseException as exc:  # e.g. a broken interpolation in the config
             raise ConfigError(" ".join(str(exc).split())) from None
         summary = runner.execute()

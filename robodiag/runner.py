@@ -78,9 +78,12 @@ def _stage_config(resolved: DictConfig, keys: tuple[str, ...]) -> DictConfig:
 class Runner:
     """Runs one pipeline execution for a composed, validated config."""
 
-    def __init__(self, cfg: DictConfig, run_dir: Path, multirun: bool = False) -> None:
+    def __init__(self, cfg: DictConfig, run_dir: Path, multirun: bool = False,
+                 job: str | None = None) -> None:
         self.cfg = cfg
         self.multirun = multirun
+        # every line a sweep job prints says which job it is
+        self.tag = f"robodiag[job {job}]: " if multirun and job is not None else "robodiag: "
         self.computed: list[str] = []  # stages whose results this run wrote to its run dir
         self.resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         self.run_dir = run_dir
@@ -343,7 +346,7 @@ class Runner:
     # ----------------------------------------------------------------- output
     def _say(self, message: str) -> None:
         if not self.quiet:
-            print(f"robodiag: {message}", file=sys.stderr)
+            print(f"{self.tag}{message}", file=sys.stderr)
 
     def _print_summary(self, summary: dict[str, Any]) -> None:
         if self.quiet:
@@ -357,5 +360,5 @@ class Runner:
             elif isinstance(value, (dict, list)):
                 continue
             parts.append(f"{key}={value}")
-        print("robodiag: " + "  ".join(parts))
-        print(f"robodiag: summary {self.run_dir / 'summary.json'}")
+        print(self.tag + "  ".join(parts))
+        print(f"{self.tag}summary {self.run_dir / 'summary.json'}")
