@@ -158,6 +158,7 @@ class Runner:
             _write_json(self.run_dir / "summary.json", summary)
             raise TrackingLost(f"{exc}; {self._kept_results()}") from None
         summary["status"] = "finished"
+        summary.update(tracker.ui_links(parent))
         _write_json(self.run_dir / "summary.json", summary)
         self._print_summary(summary)
         if self.cfg.get("fail_on_fault") and summary.get("fault_detected"):
@@ -351,7 +352,8 @@ class Runner:
     def _print_summary(self, summary: dict[str, Any]) -> None:
         if self.quiet:
             return
-        skip = {"run_ids", "stages", "run_dir", "code_version", "tracking_uri"}
+        skip = {"run_ids", "stages", "run_dir", "code_version", "tracking_uri", "ui_command",
+                "ui_runs", "ui_run"}
         headline = {k: v for k, v in summary.items() if k not in skip}
         parts = []
         for key, value in headline.items():
@@ -362,3 +364,8 @@ class Runner:
             parts.append(f"{key}={value}")
         print(self.tag + "  ".join(parts))
         print(f"{self.tag}summary {self.run_dir / 'summary.json'}")
+        if summary.get("ui_run"):
+            print(f"{self.tag}runs table {summary['ui_runs']}")
+            print(f"{self.tag}this run   {summary['ui_run']}")
+            if "ui_command" in summary:
+                print(f"{self.tag}(start the UI: {summary['ui_command']})")

@@ -38,6 +38,9 @@ class NullTracker:
 
     uri = None
 
+    def ui_links(self, run_id: str | None) -> dict[str, str]:
+        return {}
+
     def start_parent(self, name: str, tags: Mapping[str, str], params: Mapping[str, str],
                      config_yaml: str) -> str | None:
         return None
@@ -271,6 +274,24 @@ class MlflowTracker:
             reason = " ".join(str(exc).split())[:160]
             raise TrackingLost(f"tracking store {self.uri} stopped answering "
                                f"({type(exc).__name__}: {reason})") from None
+
+    def ui_links(self, run_id: str | None) -> dict[str, str]:
+        """Links into the MLflow UI: the runs table of the experiment and the run itself.
+
+        The UI opens experiments in its GenAI view; ``workflowType=machine_learning`` opens
+        the runs table. For the embedded store the UI is ``mlflow ui`` on this machine.
+        """
+        if self.uri.startswith("sqlite:///"):
+            base = "http://127.0.0.1:5000"
+            links = {"ui_command": f"mlflow ui --backend-store-uri {self.uri}"}
+        else:
+            base = self.uri.rstrip("/")
+            links = {}
+        links["ui_runs"] = (f"{base}/#/experiments/{self.experiment_id}"
+                            "?workflowType=machine_learning")
+        if run_id:
+            links["ui_run"] = f"{base}/#/experiments/{self.experiment_id}/runs/{run_id}"
+        return links
 
     def reap_stale(self) -> int:
         """Mark runs left RUNNING for longer than `stale_after_hours` (killed) FAILED."""
