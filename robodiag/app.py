@@ -36,7 +36,9 @@ def _task(cfg: DictConfig) -> dict[str, Any]:
             hydra_cfg = HydraConfig.get()
             runner = Runner(cfg, Path(hydra_cfg.runtime.output_dir),
                             multirun=str(hydra_cfg.mode) == "RunMode.MULTIRUN",
-                            job=str(hydra_cfg.job.get("num", "")))
+                            job=str(hydra_cfg.job.get("num", "")),
+                            choices=dict(hydra_cfg.runtime.choices),
+                            overrides=list(hydra_cfg.overrides.task))
         except OmegaConfBaseException as exc:  # e.g. a broken interpolation in the config
             raise ConfigError(" ".join(str(exc).split())) from None
         summary = runner.execute()

@@ -7,6 +7,7 @@ MLflow runs (FAILED on error), timing and the human summary.
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import sys
@@ -59,11 +60,33 @@ def _flat_params(resolved: DictConfig) -> dict[str, str]:
         if isinstance(value, dict) and value:
             for k, v in value.items():
                 walk(f"{prefix}.{k}" if prefix else str(k), v)
-        else:
+        elif prefix:
             flat[prefix] = json.dumps(value) if not isinstance(value, str) else value
 
     walk("", container)
     return flat
+
+
+#: Overrides that do not change what a run computes or judges (left out of run names).
+_UNNAMED = ("+robot=", "robot=", "+stage=", "stage=", "tracking", "hydra", "quiet=", "force=",
+            "fail_on_fault=")
+
+
+def _asked(overrides: list[str]) -> list[str]:
+    """What a run was asked beyond its robot's defaults: its overrides, in order."""
+    return [o.lstrip("+~") for o in overrides if not o.lstrip("+~").startswith(_UNNAMED)
+            and not o.startswith(_UNNAMED)]
+
+
+def headline_metrics(summary: dict[str, Any]) -> dict[str, float]:
+    """The numeric headline figures of a summary (a verdict as 0/1) for the parent run."""
+    metrics = {}
+    for key, value in summary.items():
+        if isinstance(value, bool):
+            metrics[key] = float(value)
+        elif isinstance(value, (int, float)) and math.isfinite(value):
+            metrics[key] = float(value)
+    return metrics
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
@@ -79,8 +102,12 @@ class Runner:
     """Runs one pipeline execution for a composed, validated config."""
 
     def __init__(self, cfg: DictConfig, run_dir: Path, multirun: bool = False,
-                 job: str | None = None) -> None:
+                 job: str | None = None, choices: dict[str, Any] | None = None,
+                 overrides: list[str] | None = None) -> None:
         self.cfg = cfg
+        self.choices = {g: str(o) for g, o in (choices or {}).items()
+                        if o is not None and not g.startswith("hydra/")}
+        self.asked = _asked(overrides or [])
         self.multirun = multirun
         # every line a sweep job prints says which job it is
         self.tag = f"robodiag[job {job}]: " if multirun and job is not None else "robodiag: "
@@ -126,8 +153,10 @@ class Runner:
             **_component_tags(self.cfg, {k for ps in self.order for k in ps.definition.config}),
         }
         config_yaml = OmegaConf.to_yaml(self.resolved)
+        base_tags.update({f"choice.{g}": o for g, o in self.choices.items()})
+        base_tags["asked"] = " ".join(self.asked) or "defaults"
         parent = tracker.start_parent(
-            f"{self.robot}/{self.pipeline_name}/{self.target}",
+            self._run_name(self.target),
             {**base_tags, "robodiag.kind": "pipeline"},
             _flat_params(self.resolved),
             config_yaml,
@@ -151,6 +180,7 @@ class Runner:
                 raise TrackingLost(f"{exc}; {self._kept_results()}") from None
             raise
         try:
+            tracker.log_stage(parent, headline_metrics(summary), None)
             tracker.end(parent, "FINISHED")
         except TrackingLost as exc:
             summary["status"] = "failed"
@@ -167,6 +197,10 @@ class Runner:
                 raise FaultDetected(message)
             self._say(f"{message}; the sweep goes on and exits 3 when all jobs have run")
         return summary
+
+    def _run_name(self, stage: str) -> str:
+        """A run name that says what differs: ``detect · delta_drv90l · fault=friction_j5``."""
+        return " · ".join([stage, self.robot, *self.asked])[:250]
 
     def _kept_results(self) -> str:
         """Where the results computed before a tracking failure are, for the user."""
@@ -207,27 +241,30 @@ class Runner:
             try:
                 # Verified against the digests the computing run recorded: a damaged, swapped
                 # or replaced artifact is recomputed, never trusted.
-                digests = {name: reuse[2].get(f"{DIGEST_TAG}.{name}", "") for name in sd.makes}
+                digests = {name: reuse.tags.get(f"{DIGEST_TAG}.{name}", "") for name in sd.makes}
                 outputs = {
-                    name: artifacts.load(reuse[1] / f"{name}{artifacts.suffix(t)}", t,
+                    name: artifacts.load(reuse.path / f"{name}{artifacts.suffix(t)}", t,
                                          expected=digests[name])
                     for name, t in sd.makes.items()
                 }
-                stage_summary = json.loads((reuse[1] / "summary.json").read_text())
+                stage_summary = json.loads((reuse.path / "summary.json").read_text())
                 if not isinstance(stage_summary, dict) or (
                         sd.judges and not isinstance(stage_summary.get("fault_detected"), bool)):
                     raise ValueError("its summary has no verdict (fault_detected)")
             except (BadInput, OSError, ValueError) as exc:
-                self._say(f"{ps.name}: cached result of run {reuse[0]} is unreadable ({exc}); "
+                self._say(f"{ps.name}: cached result of run {reuse.run_id} is unreadable ({exc}); "
                           "recomputing")
                 reuse = None
-        run_id = tracker.start_stage(ps.name, tags)
+        run_id = tracker.start_stage(self._run_name(ps.name), tags, _flat_params(stage_cfg))
         info: dict[str, Any] = {"plugin": sd.name, "fingerprint": fp, "run_id": run_id}
         try:
             if reuse is not None:
-                source_run, local, _ = reuse
+                source_run, local = reuse.run_id, reuse.path
                 info["reused_from"] = source_run
-                tracker.log_stage(run_id, {}, None, {"reused_from": source_run})
+                # the reusing run shows the figures of the run it reuses, and links to it
+                link = tracker.ui_links(source_run).get("ui_run", source_run)
+                tracker.log_stage(run_id, reuse.metrics, None,
+                                  {"reused_from": source_run, "reused_from_url": link})
                 self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")
                 if ps.name == self.target and (local / "text.txt").is_file() and not self.quiet:
                     print((local / "text.txt").read_text())

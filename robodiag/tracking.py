@@ -13,7 +13,7 @@ import tempfile
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 from hydra.experimental.callback import Callback
 
@@ -33,6 +33,15 @@ class TrackingLost(BadInput):
     """The tracking store or server stopped answering during a run (exit 2, one line)."""
 
 
+class StoredResult(NamedTuple):
+    """A finished run's stored result: where its artifacts are and what it recorded."""
+
+    run_id: str
+    path: Path
+    tags: dict[str, str]
+    metrics: dict[str, float]
+
+
 class NullTracker:
     """`tracking=none`: nothing is logged and nothing is reused."""
 
@@ -45,7 +54,8 @@ class NullTracker:
                      config_yaml: str) -> str | None:
         return None
 
-    def start_stage(self, name: str, tags: Mapping[str, str]) -> str | None:
+    def start_stage(self, name: str, tags: Mapping[str, str],
+                    params: Mapping[str, str] | None = None) -> str | None:
         return None
 
     def log_stage(self, run_id: str | None, metrics: Mapping[str, float], directory: Path | None,
@@ -55,8 +65,7 @@ class NullTracker:
     def end(self, run_id: str | None, status: str) -> None:
         return None
 
-    def find_result(self, fingerprint: str, destination: Path
-                    ) -> tuple[str, Path, dict[str, str]] | None:
+    def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         return None
 
 
@@ -271,6 +280,8 @@ class MlflowTracker:
                            f"({exc.strerror}); make it writable or set tracking.artifacts=..."
                            ) from None
         except Exception as exc:  # noqa: BLE001 - the store or server failed under us
+            if getattr(exc, "error_code", None) == "INVALID_PARAMETER_VALUE":
+                raise  # a request robodiag got wrong: a bug, with its traceback
             reason = " ".join(str(exc).split())[:160]
             raise TrackingLost(f"tracking store {self.uri} stopped answering "
                                f"({type(exc).__name__}: {reason})") from None
@@ -327,12 +338,18 @@ class MlflowTracker:
             self._call(self.client.log_artifact, self.parent_id, str(path))
         return self.parent_id
 
-    def start_stage(self, name: str, tags: Mapping[str, str]) -> str:
+    def start_stage(self, name: str, tags: Mapping[str, str],
+                    params: Mapping[str, str] | None = None) -> str:
+        from mlflow.entities import Param
+
         all_tags = dict(tags)
         if self.parent_id:
             all_tags["mlflow.parentRunId"] = self.parent_id
         run = self._call(self.client.create_run, self.experiment_id, run_name=name,
                          tags=all_tags)
+        items = [Param(k, str(v)[:6000]) for k, v in (params or {}).items()]
+        for start in range(0, len(items), 100):
+            self._call(self.client.log_batch, run.info.run_id, params=items[start : start + 100])
         return run.info.run_id
 
     def log_stage(self, run_id: str, metrics: Mapping[str, float], directory: Path | None,
@@ -347,15 +364,43 @@ class MlflowTracker:
                        tags=tag_items if start == 0 else [])
         if directory is not None and directory.is_dir() and any(directory.iterdir()):
             self._call(self.client.log_artifacts, run_id, str(directory))
+            self._link_back(run_id, directory)
+
+    def _local_artifacts(self, run_id: str) -> Path | None:
+        """The run's artifact folder when the store keeps artifacts on this machine."""
+        from urllib.parse import unquote, urlparse
+
+        uri = self._call(self.client.get_run, run_id).info.artifact_uri
+        parsed = urlparse(uri)
+        return Path(unquote(parsed.path)) if parsed.scheme in ("file", "") else None
+
+    def _link_back(self, run_id: str, directory: Path) -> None:
+        """Replace the run dir's copies of logged files by hard links to the store's: each
+        computed artifact is stored once (kept as a copy where links are not possible)."""
+        root = self._local_artifacts(run_id)
+        if root is None:
+            return
+        for path in directory.rglob("*"):
+            stored = root / path.relative_to(directory)
+            if not path.is_file() or not stored.is_file():
+                continue
+            tmp = path.with_name(f".{path.name}.link")
+            try:
+                os.link(stored, tmp)
+                os.replace(tmp, path)
+            except OSError:
+                tmp.unlink(missing_ok=True)
 
     def end(self, run_id: str | None, status: str) -> None:
         if run_id:
             self._call(self.client.set_terminated, run_id, status=status)
 
-    def find_result(self, fingerprint: str, destination: Path
-                    ) -> tuple[str, Path, dict[str, str]] | None:
-        """The id, downloaded artifacts and tags of a finished run that computed `fingerprint`,
-        if any."""
+    def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
+        """The stored result of a finished run that computed `fingerprint`, if any.
+
+        Artifacts kept on this machine are read where they lie; a server's are downloaded to
+        `destination`.
+        """
         query = (
             f"tags.fingerprint = '{fingerprint}' and tags.`{COMPUTED_TAG}` = 'true' "
             "and attributes.status = 'FINISHED'"
@@ -364,13 +409,21 @@ class MlflowTracker:
                           max_results=1, order_by=["attributes.start_time DESC"])
         if not runs:
             return None
-        run_id = runs[0].info.run_id
-        destination.mkdir(parents=True, exist_ok=True)
-        try:
-            local = _retry(self.client.download_artifacts, run_id, "artifacts", str(destination))
-        except Exception:  # noqa: BLE001 - artifacts gone: recompute instead of trusting it
-            return None
-        return run_id, Path(local), dict(runs[0].data.tags)
+        run = runs[0]
+        run_id = run.info.run_id
+        local = self._local_artifacts(run_id)
+        if local is not None:
+            path = local / "artifacts"
+            if not path.is_dir():
+                return None
+        else:
+            destination.mkdir(parents=True, exist_ok=True)
+            try:
+                path = Path(_retry(self.client.download_artifacts, run_id, "artifacts",
+                                   str(destination)))
+            except Exception:  # noqa: BLE001 - artifacts gone: recompute instead of trusting
+                return None
+        return StoredResult(run_id, path, dict(run.data.tags), dict(run.data.metrics))
 
 
 def end_quietly(tracker: Any, run_id: str | None, status: str) -> None:
