@@ -15,7 +15,7 @@ from robodiag.errors import DataError
 from robodiag.recording import Recording
 from robodiag.registry import create_from_config
 from robodiag_spc.charts import T2SpeChart, XbarRChart
-from robodiag_spc.mpca import MpcaChart
+from robodiag_spc.mpca import DEFAULT_BLOCKS, MpcaChart
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
 
@@ -77,7 +77,7 @@ def fit_model(reference: Recording, configs: dict[str, Any], robot: str) -> SpcM
         raise DataError(f"spc baseline: chart '{name}' is not an Xbar-R chart; use chart=xbar_r")
     chart.fit(proj.transform(z))
     t2 = T2SpeChart().fit(z, proj.components_)
-    mpca = MpcaChart().fit(z)
+    mpca = MpcaChart(blocks=min(DEFAULT_BLOCKS, reference.n_samples)).fit(z)
     return SpcModel(pre, proj, chart, t2, mpca, plain, robot, reference.n_samples,
                     float(reference.sample_time), reference.n_cycles)
 

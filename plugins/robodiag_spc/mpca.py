@@ -45,6 +45,10 @@ def f_limit(n_components: int, n_reference: int, alpha: float) -> float:
     return float(a * (i * i - 1) / (i * (i - a)) * f.ppf(alpha, a, i - a))
 
 
+#: Sample blocks per cycle (cycles shorter than this use one block per sample).
+DEFAULT_BLOCKS = 100
+
+
 @component("chart", "mpca")
 class MpcaChart:
     """Batch-level T² and SPE of whole cycles on a multiway PCA model of the reference cycles.
@@ -57,7 +61,7 @@ class MpcaChart:
         alpha_spe: confidence of the SPE (Box χ²) limit.
     """
 
-    def __init__(self, blocks: int = 100, explained_variance: float = 0.9,
+    def __init__(self, blocks: int = DEFAULT_BLOCKS, explained_variance: float = 0.9,
                  alpha_t2: float = 0.999, alpha_spe: float = 0.999) -> None:
         self.blocks = blocks
         if isinstance(blocks, bool) or not isinstance(blocks, int) or blocks < 1:

@@ -95,6 +95,8 @@ ROBOT_KEYS = {
     "links",
     "base",
     "tool_site",
+    "channels",  # data-only robots: channel names and classes, no kinematic description
+    "classes",
 }
 
 
@@ -244,7 +246,11 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
     else:
         joints_raw = cfg.get("joints")
         if not joints_raw:
-            raise ConfigError(f"robot '{name}' has no joints; give robot.joints or robot.file")
+            raise ConfigError(
+                f"robot '{name}' has no kinematic description (no robot.joints or robot.file: "
+                "a data-only robot); this stage needs a robot model, run data-driven stages on "
+                "it or give robot.joints / robot.file"
+            )
         tool = _vec(cfg.get("tool", [0, 0, 0]), 3, "robot.tool")
     overrides = cfg.get("joint_properties") or {}
     joints = []

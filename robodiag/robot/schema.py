@@ -83,6 +83,9 @@ class RobotSchema:
     joint_properties: dict[str, Any] | None = None
     controller: ControllerSchema = field(default_factory=ControllerSchema)
     twin: TwinSchema = field(default_factory=TwinSchema)
+    # data-only robots (no joints/file): the channels its logs give and its classes
+    channels: list[str] | None = None
+    classes: list[str] | None = None
 
 
 @dataclass

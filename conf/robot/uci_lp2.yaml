@@ -1,0 +1,14 @@
+# @package _global_
+# Data-only robot: the wrist force/torque sensor of the UCI "Robot Execution Failures" data
+# set, learning problem LP2 (failures in transfer of a part). No kinematic description (no joints, no file): only
+# data-driven stages run on it (pipeline data_diagnosis: operations from the data source,
+# train/evaluate from the diagnosis wing); a stage that needs a robot model says so.
+defaults:
+  - /data: uci_lp2
+  - override /pipeline: data_diagnosis
+  - _self_
+
+robot:
+  name: uci_lp2
+  channels: [Fx, Fy, Fz, Tx, Ty, Tz]
+  classes: [normal, front_col, back_col, right_col, left_col]

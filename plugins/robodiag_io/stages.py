@@ -1,0 +1,176 @@
+"""Stages ``io.acquire`` and ``io.operations``: real logs into the pipelines' artifacts.
+
+``io.acquire`` makes ``reference`` (the runs of the ``data.normal`` classes) and
+``recordings`` (``data.recordings``: ``others``, the runs of the other classes, by default;
+``all``; or a list of class names), the artifacts ``sim.acquire`` makes, so the spc
+pipeline's baseline and detect run on real data. ``io.operations`` makes ``operations``: every
+labelled run, its class in ``labels["condition"]``, for the diagnosis wing (train/evaluate).
+Both read the source chosen by ``data=`` (a registered ``source``, its channel map in
+``conf/data/``) and report gaps and duplicated time stamps in their summary and text.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from robodiag.context import StageContext
+from robodiag.errors import ConfigError, DataError
+from robodiag.recording import Recording
+from robodiag.registry import create_from_config, names, stage
+from robodiag_io.assemble import Report
+
+#: Keys of the ``data`` node that the stages read (the rest configures the source).
+STAGE_KEYS = ("recordings",)
+
+
+def split_data(cfg: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(source node, stage settings) of the composed ``data`` node."""
+    from omegaconf import DictConfig, OmegaConf
+
+    node = cfg.get("data") if cfg is not None else None
+    if node is None:
+        raise ConfigError(
+            f"no data source configured: choose one with data=<map> (conf/data/) or give "
+            f"data.name ({', '.join(names('source'))}) and its channel map"
+        )
+    plain = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+    if not isinstance(plain, Mapping):
+        raise ConfigError("data must be a mapping {name: <source>, channels: [...], ...}")
+    plain = dict(plain)
+    settings = {k: plain.pop(k) for k in STAGE_KEYS if k in plain}
+    return plain, settings
+
+
+def build_source(cfg: Any) -> Any:
+    """The configured source component (no I/O yet)."""
+    node, _ = split_data(cfg)
+    return create_from_config("source", node, "'data'")
+
+
+def _check(cfg: Any) -> None:
+    build_source(cfg)
+    _, settings = split_data(cfg)
+    sel = settings.get("recordings", "others")
+    if not (sel in ("others", "all") or (isinstance(sel, list) and sel)):
+        raise ConfigError(f"data.recordings {sel!r} must be 'others', 'all' or a list of classes")
+
+
+def _files(cfg: Any) -> list[str]:
+    try:
+        return build_source(cfg).files()
+    except ConfigError:
+        return []  # the stage's check reports it
+
+
+def check_robot(rec: Recording, robot: Any) -> None:
+    """DataError unless the Recording has the robot's channels and only its classes."""
+    if robot is None or not hasattr(robot, "get"):
+        return
+    name = robot.get("name", "robot")
+    wanted = list(robot.get("channels") or [])
+    missing = [c for c in wanted if not rec.has(c)]
+    if missing:
+        raise DataError(
+            f"{rec.meta.get('source')}: robot '{name}' lists channel(s) {', '.join(missing)} "
+            f"that the data map does not make; it makes: {', '.join(rec.channel_names)}"
+        )
+    classes = list(robot.get("classes") or [])
+    if classes:
+        extra = sorted(set(np.asarray(rec.labels["condition"]).tolist()) - set(classes))
+        if extra:
+            raise DataError(
+                f"{rec.meta.get('source')}: class(es) {', '.join(extra)} are not among robot "
+                f"'{name}'s classes ({', '.join(classes)}); add them to robot.classes"
+            )
+
+
+def read_source(cfg: Any, ctx: StageContext) -> tuple[Recording, Report]:
+    source = build_source(cfg)
+    rec, report = source.read()
+    check_robot(rec, cfg.get("robot"))
+    robot = cfg.get("robot")
+    if robot is not None and hasattr(robot, "get") and robot.get("name"):
+        rec.meta["robot"] = str(robot.get("name"))
+    ctx.log(report.text())
+    return rec, report
+
+
+def _classes(rec: Recording) -> dict[str, int]:
+    values, counts = np.unique(np.asarray(rec.labels["condition"]), return_counts=True)
+    return {str(v): int(c) for v, c in zip(values, counts, strict=True)}
+
+
+@stage(
+    "io.acquire",
+    makes={"reference": "recording", "recordings": "recording"},
+    config=("robot", "data"),
+    check=_check,
+    sources=_files,
+)
+def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Read real logs: normal runs as the reference, the selected runs as the recordings."""
+    rec, report = read_source(cfg, ctx)
+    _, settings = split_data(cfg)
+    normal = np.asarray(rec.labels["fault"]) == "none"
+    if not normal.any():
+        raise DataError(
+            f"{rec.meta.get('source')}: no run of a normal class ({', '.join(_classes(rec))} "
+            "found); set data.normal to the class names of normal runs"
+        )
+    sel = settings.get("recordings", "others")
+    condition = np.asarray(rec.labels["condition"])
+    if sel == "others":
+        chosen = ~normal
+    elif sel == "all":
+        chosen = np.ones(rec.n_cycles, dtype=bool)
+    else:
+        chosen = np.isin(condition, [str(s) for s in sel])
+    if not chosen.any():
+        raise DataError(
+            f"{rec.meta.get('source')}: data.recordings={sel!r} selects no run; classes: "
+            + ", ".join(f"{k} ({v})" for k, v in _classes(rec).items())
+        )
+    reference = rec.select_cycles(np.flatnonzero(normal))
+    recordings = rec.select_cycles(np.flatnonzero(chosen))
+    return {
+        "reference": reference,
+        "recordings": recordings,
+        "metrics": {"reference_cycles": float(reference.n_cycles),
+                    "cycles": float(recordings.n_cycles), "gaps": float(report.gaps),
+                    "duplicated_timestamps": float(report.duplicates)},
+        "summary": {"cycles": recordings.n_cycles, "reference_cycles": reference.n_cycles,
+                    "samples": rec.n_samples, "channels": len(rec.channels),
+                    "classes": _classes(rec), **report.summary()},
+        "text": (
+            f"read {rec.n_cycles} runs from {rec.meta.get('source')}: {reference.n_cycles} "
+            f"normal as the reference, {recordings.n_cycles} as the recordings "
+            f"({', '.join(sorted(set(condition[chosen].tolist())))}); {report.text()}"
+        ),
+    }
+
+
+@stage(
+    "io.operations",
+    makes={"operations": "recording"},
+    config=("robot", "data"),
+    check=_check,
+    sources=_files,
+)
+def operations(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Read real logs as labelled operations (class in labels['condition']) for diagnosis."""
+    rec, report = read_source(cfg, ctx)
+    classes = _classes(rec)
+    return {
+        "operations": rec,
+        "metrics": {"operations": float(rec.n_cycles), "classes": float(len(classes)),
+                    "gaps": float(report.gaps)},
+        "summary": {"operations": rec.n_cycles, "classes": classes, "samples": rec.n_samples,
+                    "channels": len(rec.channels), **report.summary()},
+        "text": (
+            f"read {rec.n_cycles} labelled operations from {rec.meta.get('source')}: "
+            + ", ".join(f"{k} {v}" for k, v in classes.items()) + f"; {report.text()}"
+        ),
+    }

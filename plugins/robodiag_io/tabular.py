@@ -1,0 +1,257 @@
+"""Sources ``parquet`` and ``csv``: one row per time stamp, columns named by the channel map.
+
+Columns are read with pyarrow (only those the map names), converted to float64 column by
+column and scaled into the Recording's units; a run id column splits the rows into cycles, a
+label column gives each run its class, a time column (or a fixed sample time) places the
+samples. Rows are named by 0-based row index in Parquet and by line number in CSV.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import DataError
+from robodiag.recording import Recording
+from robodiag.registry import component
+from robodiag_io.assemble import Report, Table
+from robodiag_io.channel_map import time_factor
+from robodiag_io.source_base import MappedSource, existing_file
+
+
+class TableSource(MappedSource):
+    """Columns of a table file (see the module docstring); the file reader is the subclass's."""
+
+    kind_name = "table"
+    row_name = "row"
+    first_row = 0
+    header_at = "schema (before row 0)"
+
+    def _setup(self, path: str, run: str | None, label: str | None, time: str | None,
+               time_unit: str) -> None:
+        self.path = path
+        self.run = run
+        self.label = label
+        self.time = time
+        self.time_unit = time_unit
+        self.time_factor_ = time_factor(time_unit, f"{self.where}.time_unit")
+
+    def files(self) -> list[str]:
+        return [str(self.path)]
+
+    def needed(self) -> list[str]:
+        cols = [c.source for c in self.mapped_]
+        for extra in (self.run, self.label, self.time):
+            if extra and extra not in cols:
+                cols.append(extra)
+        return cols
+
+    def _read_table(self, path: Path, columns: list[str]) -> Any:  # -> pyarrow.Table
+        raise NotImplementedError
+
+    def _columns(self, path: Path) -> list[str]:
+        raise NotImplementedError
+
+    def read(self) -> tuple[Recording, Report]:
+        path = existing_file(str(self.path), f"{self.kind_name} file")
+        if path.stat().st_size == 0:
+            raise DataError(f"{self.kind_name} file '{path}' is empty (0 bytes); give a file "
+                            "with a header and data rows")
+        have = self._columns(path)
+        missing = [c for c in self.needed() if c not in have]
+        if missing:
+            more = " ..." if len(have) > 12 else ""
+            raise DataError(
+                f"{self.kind_name} file '{path}': column(s) {', '.join(map(repr, missing))} "
+                f"named in the channel map are missing from its {self.header_at}; "
+                f"it has {len(have)} columns: {', '.join(have[:12])}{more}"
+            )
+        table = self._read_table(path, self.needed())
+        n = table.num_rows
+        values = np.empty((n, len(self.mapped_)), dtype=np.float64)
+        for k, ch in enumerate(self.mapped_):
+            values[:, k] = self._numeric(table, ch.source, path)
+            if ch.factor != 1.0:
+                values[:, k] *= ch.factor
+        time = None
+        if self.time:
+            time = _time_seconds(table.column(self.time), self.time_factor_)
+            if time is None:
+                time = self._numeric(table, self.time, path) * self.time_factor_
+        rows = np.arange(n, dtype=np.int64) + self.first_row
+        t = Table(
+            where=str(path),
+            values=values,
+            run=None if not self.run else _plain(table.column(self.run)),
+            time=time,
+            label=None if not self.label else _plain(table.column(self.label)),
+            rows=rows,
+            names={"row": self.row_name, "time": self.time or "time",
+                   "label": self.label or "label", "run": self.run or "run"},
+        )
+        return self.assemble(t, {"source_kind": self.kind_name})
+
+    def _numeric(self, table: Any, name: str, path: Path) -> np.ndarray:
+        """A column as float64; DataError naming the first cell that is not a number."""
+        import pyarrow as pa
+        import pyarrow.compute as pc
+
+        col = table.column(name)
+        if pa.types.is_integer(col.type) or pa.types.is_floating(col.type) or \
+                pa.types.is_boolean(col.type):
+            return col.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+        if pa.types.is_null(col.type):
+            raise DataError(f"{self.kind_name} file '{path}': column {name!r} is empty "
+                            f"({self.row_name} {self.first_row}); fill it or drop it from the map")
+        text = pc.cast(col, pa.string())
+        try:
+            number = pc.cast(pc.utf8_trim_whitespace(text), pa.float64())
+        except pa.ArrowInvalid:
+            strings = np.asarray(text.to_numpy(zero_copy_only=False), dtype=object)
+            bad = _first_non_numeric(strings)
+            raise DataError(
+                f"{self.kind_name} file '{path}': column {name!r} {self.row_name} "
+                f"{bad + self.first_row}: {strings[bad]!r} is not a number; fix the cell or map "
+                "another column"
+            ) from None
+        return number.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+
+
+def _first_non_numeric(strings: np.ndarray) -> int:
+    """Index of the first cell that float() refuses (error path only)."""
+    for i, s in enumerate(strings):
+        if s is None:
+            continue
+        try:
+            float(s)
+        except ValueError:
+            return i
+    return 0
+
+
+def _time_seconds(col: Any, factor: float) -> np.ndarray | None:
+    """Seconds of a timestamp/duration column (None for plain numbers)."""
+    import pyarrow as pa
+
+    if pa.types.is_timestamp(col.type) or pa.types.is_duration(col.type):
+        unit = col.type.unit
+        ints = col.cast(pa.int64()).to_numpy(zero_copy_only=False)
+        return ints.astype(np.float64) * {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[unit]
+    return None
+
+
+def _plain(col: Any) -> np.ndarray:
+    """A run-id or label column as a numpy array (strings stay strings)."""
+    arr = col.to_numpy(zero_copy_only=False)
+    return arr.astype(str) if arr.dtype == object else arr
+
+
+@component("source", "parquet")
+class ParquetSource(TableSource):
+    """Parquet file: columns named by the channel map, run/label/time columns.
+
+    Args:
+        path: the .parquet file.
+        channels: the channel map (`robodiag_io.channel_map`).
+        run: column of the run (cycle) id; None: one run.
+        label: column of the class of each run; None: class 'unknown'.
+        time: column of the time stamp; None: rows are samples at `sample_time`.
+        time_unit: s, ms, us or ns (timestamp columns carry their own unit).
+        sample_time: the Recording's sample time (s); None: the median time step.
+        samples: samples per run; None: the shortest run's (others are trimmed).
+        duplicates: ``error`` or ``first`` (keep the first row of a duplicated time stamp).
+        gap_factor: a time step above this multiple of the sample time is a gap (reported).
+        max_gap: a gap longer than this (s) is an error; None: any gap is interpolated.
+        classes: label value -> class name; None: the values as they are.
+        normal: the class names of normal runs (default ``[normal]``).
+    """
+
+    kind_name = "parquet"
+
+    def __init__(
+        self, path: str, channels: list, run: str | None = None, label: str | None = None,
+        time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
+        samples: int | None = None, duplicates: str = "error", gap_factor: float = 1.5,
+        max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
+    ) -> None:
+        super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
+                         classes, normal)
+        self._setup(path, run, label, time, time_unit)
+
+    def _columns(self, path: Path) -> list[str]:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        try:
+            return list(pq.read_schema(path).names)
+        except (pa.ArrowException, OSError) as exc:
+            raise DataError(
+                f"parquet file '{path}' cannot be read ({_first_line(exc)}) at row 0 (its "
+                "footer: the file is truncated or not Parquet); re-export it"
+            ) from None
+
+    def _read_table(self, path: Path, columns: list[str]) -> Any:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        try:
+            return pq.read_table(path, columns=columns)
+        except (pa.ArrowException, OSError) as exc:
+            raise DataError(
+                f"parquet file '{path}' cannot be read ({_first_line(exc)}) at row 0; the file "
+                "is truncated or corrupt; re-export it"
+            ) from None
+
+
+@component("source", "csv")
+class CsvSource(TableSource):
+    """CSV file with a header line: columns named by the channel map, run/label/time columns.
+
+    Args: as ``parquet`` (rows are named by their line number), plus ``delimiter``.
+    """
+
+    kind_name = "csv"
+    row_name = "line"
+    first_row = 2  # line 1 is the header
+    header_at = "header (line 1)"
+
+    def __init__(
+        self, path: str, channels: list, run: str | None = None, label: str | None = None,
+        time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
+        samples: int | None = None, duplicates: str = "error", gap_factor: float = 1.5,
+        max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
+        delimiter: str = ",",
+    ) -> None:
+        super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
+                         classes, normal)
+        self._setup(path, run, label, time, time_unit)
+        self.delimiter = delimiter
+
+    def _columns(self, path: Path) -> list[str]:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            header = fh.readline().rstrip("\r\n")
+        if not header.strip():
+            raise DataError(f"csv file '{path}' has no header (line 1 is empty); the first line "
+                            "must name the columns")
+        return [h.strip() for h in header.split(self.delimiter)]
+
+    def _read_table(self, path: Path, columns: list[str]) -> Any:
+        import pyarrow as pa
+        from pyarrow import csv
+
+        try:
+            return csv.read_csv(
+                path,
+                parse_options=csv.ParseOptions(delimiter=self.delimiter),
+                convert_options=csv.ConvertOptions(include_columns=columns,
+                                                   strings_can_be_null=True),
+            )
+        except (pa.ArrowException, OSError) as exc:
+            raise DataError(f"csv file '{path}' cannot be parsed ({_first_line(exc)}); fix "
+                            "the line it names") from None
+
+
+def _first_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())[:200]
