@@ -42,3 +42,43 @@ def _no_hydra_state():
     yield
     GlobalHydra.instance().clear()
     os.environ.pop("HYDRA_FULL_ERROR", None)
+
+
+def write_joint_state_bag(path: Path, stamps_ns, position, velocity=None, effort=None,
+                          names=None, storage: str = "sqlite3", topic: str = "/joint_states"):
+    """A ROS 2 bag (rosbags writer) of sensor_msgs/msg/JointState messages.
+
+    `position` (and `velocity`, `effort`) are (messages, joints) arrays; `stamps_ns` the header
+    stamps, also used as the bag's receive times. Returns the bag directory.
+    """
+    import numpy as np
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    joint_state = store.types["sensor_msgs/msg/JointState"]
+    header_t = store.types["std_msgs/msg/Header"]
+    time_t = store.types["builtin_interfaces/msg/Time"]
+    position = np.asarray(position, dtype=np.float64)
+    n, joints = position.shape
+    velocity = np.zeros_like(position) if velocity is None else np.asarray(velocity, float)
+    effort = np.zeros_like(position) if effort is None else np.asarray(effort, float)
+    names = names or [f"joint_{j + 1}" for j in range(joints)]
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    with Writer(path, version=9, storage_plugin=plugin) as writer:
+        conn = writer.add_connection(topic, joint_state.__msgtype__, typestore=store)
+        for i in range(n):
+            ns = int(stamps_ns[i])
+            msg = joint_state(
+                header=header_t(stamp=time_t(sec=ns // 10**9, nanosec=ns % 10**9),
+                                frame_id="base"),
+                name=list(names), position=position[i], velocity=velocity[i], effort=effort[i],
+            )
+            writer.write(conn, ns, store.serialize_cdr(msg, joint_state.__msgtype__))
+    return path
+
+
+@pytest.fixture()
+def joint_state_bag():
+    """The `write_joint_state_bag` helper, as a fixture."""
+    return write_joint_state_bag
