@@ -75,10 +75,9 @@ def test_irregular_joint_states_round_trip_with_the_gap_reported(storage, tmp_pa
 
 
 def test_vectorised_joint_state_decoding_equals_rosbags(tmp_path, joint_state_bag):
+    from robodiag_io.rosbag import decode_joint_states
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
-
-    from robodiag_io.rosbag import decode_joint_states
 
     stamps = irregular_stamps(200, seed=3)
     pos, vel, eff = signals((stamps - stamps[0]) * 1e-9)

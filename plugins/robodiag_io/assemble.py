@@ -316,7 +316,8 @@ def _run_labels(table: Table, label: np.ndarray | None, inv: np.ndarray, starts:
             k = int(np.flatnonzero(mixed)[0])
             raise DataError(
                 f"{table.where}: run {run_ids[inv[k]]} has {table.name('label')!r} "
-                f"{first[inv[k]]!r} and {label[k]!r} (at {table.name('row')} {rows[k]}); "
+                f"{first[inv[k]].item()!r} and {label[k].item()!r} (at {table.name('row')} "
+                f"{rows[k]}); "
                 "a run must have one label"
             )
         names = np.array([_class_name(v, classes, table) for v in first.tolist()])

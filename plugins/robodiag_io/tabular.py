@@ -235,7 +235,9 @@ class CsvSource(TableSource):
         if not header.strip():
             raise DataError(f"csv file '{path}' has no header (line 1 is empty); the first line "
                             "must name the columns")
-        return [h.strip() for h in header.split(self.delimiter)]
+        import csv
+
+        return [h.strip() for h in next(csv.reader([header], delimiter=self.delimiter))]
 
     def _read_table(self, path: Path, columns: list[str]) -> Any:
         import pyarrow as pa
