@@ -82,3 +82,13 @@ def write_joint_state_bag(path: Path, stamps_ns, position, velocity=None, effort
 def joint_state_bag():
     """The `write_joint_state_bag` helper, as a fixture."""
     return write_joint_state_bag
+
+
+@pytest.fixture()
+def voraus_parquet() -> Path:
+    """The voraus-AD excerpt in ../shared/data/ (not shipped: CC BY-NC-SA 4.0), or a skip."""
+    path = SHARED_DATA / "voraus_ad_excerpt" / "test.parquet"
+    if not path.exists():
+        pytest.skip(f"voraus-AD excerpt not found at {path} (CC BY-NC-SA 4.0: not shipped with "
+                    "robodiag; put it in ../shared/data/ to run this test)")
+    return path

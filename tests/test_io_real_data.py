@@ -1,6 +1,6 @@
 """Real data through data= sources: UCI LP1-LP5 (shipped) and the voraus-AD excerpt (not shipped).
 
-The voraus tests read ../shared/data/ (tests/conftest.py SHARED_DATA) and skip where it is
+The voraus test reads ../shared/data/ (fixture voraus_parquet) and skips where it is
 absent: its licence (CC BY-NC-SA 4.0) does not allow shipping it with robodiag.
 """
 
@@ -8,14 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from robodiag_io.uci import shipped_file
 
 import robodiag
 from robodiag import registry
 from robodiag.errors import ConfigError
-from robodiag_io.uci import shipped_file
-from tests.conftest import SHARED_DATA
 
-VORAUS = SHARED_DATA / "voraus_ad_excerpt" / "test.parquet"
 UCI_COUNTS = {  # instances and classes per learning problem (robotFailureInformation.txt)
     "lp1": (88, {"normal": 21, "collision": 17, "fr_collision": 16, "obstruction": 34}),
     "lp2": (47, {"normal": 20, "front_col": 6, "back_col": 7, "right_col": 5, "left_col": 9}),
@@ -61,11 +59,9 @@ def test_uci_robot_makes_operations_and_names_its_missing_model(tracking_args, r
                       *run_dir_args])
 
 
-@pytest.mark.skipif(not VORAUS.exists(), reason=f"voraus-AD excerpt not found at {VORAUS} "
-                    "(CC BY-NC-SA 4.0: not shipped; put it in ../shared/data/ to run this test)")
-def test_voraus_baseline_on_normal_runs_and_detect_on_the_friction_run(tracking_args,
-                                                                       run_dir_args):
-    summary = robodiag.run(["+robot=voraus_yaskawa", "+stage=detect", f"data.path={VORAUS}",
+def test_voraus_baseline_on_normal_runs_and_detect_on_the_friction_run(
+        voraus_parquet, tracking_args, run_dir_args):
+    summary = robodiag.run(["+robot=voraus_yaskawa", "+stage=detect", f"data.path={voraus_parquet}",
                             *tracking_args, *run_dir_args])
     assert summary["status"] == "finished" and summary["pipeline"] == "spc_data"
     assert summary["reference_cycles"] == 3 and summary["n_cycles"] == 1
