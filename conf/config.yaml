@@ -22,6 +22,12 @@ defaults:
   # health evaluation (pipeline spc)
   - fuzzy: rhi_mamdani
   - health: default
+  # diagnosis (pipeline spc): features, classifier, train / evaluate / diagnose settings
+  - features: channel_stats
+  - classifier: svm_ovo
+  - train: default
+  - evaluate: default
+  - diagnose: default
   - _self_
 
 # when health evaluation is due (pipeline follow_ups): the robot's operating-hours counter

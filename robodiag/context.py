@@ -7,7 +7,9 @@ import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
+
+from robodiag.errors import ConfigError
 
 T = TypeVar("T")
 
@@ -21,6 +23,7 @@ class StageContext:
         plugin: registered stage plugin name (``spc.detect``).
         run_dir: the Hydra run directory (read-only for stages; the runner writes there).
         quiet: suppress progress output.
+        models: the model registry (the runner's tracker), for ``load_model``.
     """
 
     stage: str
@@ -28,6 +31,14 @@ class StageContext:
     run_dir: Path
     quiet: bool = False
     messages: list[str] = field(default_factory=list)
+    models: Any = None
+
+    def load_model(self, name: str, alias: str | None = None, version: int | None = None
+                   ) -> tuple[Any, dict[str, Any]]:
+        """A registered model (by alias or version) and its version info: name, version, tags."""
+        if self.models is None:
+            raise ConfigError(f"stage '{self.stage}' has no model registry to load '{name}' from")
+        return self.models.load_model(name, alias, version)
 
     def progress(
         self, items: Iterable[T], total: int | None = None, description: str = ""

@@ -23,7 +23,8 @@ from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint
 from robodiag.pipeline import PlannedStage, plan, stage_map
 
-RESERVED_OUTPUTS = {"metrics", "summary", "files", "text"}
+# `model`: a trained model the tracker logs and registers (robodiag.models, ModelSpec keys)
+RESERVED_OUTPUTS = {"metrics", "summary", "files", "text", "model"}
 
 
 class StageFailed(RobodiagError):
@@ -200,7 +201,9 @@ class Runner:
                 if ps.name == self.target and (local / "text.txt").is_file() and not self.quiet:
                     print((local / "text.txt").read_text())
             else:
-                outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir)
+                outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir, tracker)
+                if outputs.get("model") is not None:
+                    stage_summary.update(tracker.log_model(run_id, outputs["model"]))
                 seconds = time.perf_counter() - started
                 metrics = {**outputs.get("metrics", {}), "seconds": seconds}
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
@@ -219,9 +222,10 @@ class Runner:
             fingerprints[name] = artifacts.digest(outputs[name], type_name)
 
     def _compute(self, ps: PlannedStage, inputs: dict[str, Any], stage_cfg: DictConfig,
-                 stage_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+                 stage_dir: Path, tracker: Any = None) -> tuple[dict[str, Any], dict[str, Any]]:
         sd = ps.definition
-        ctx = StageContext(stage=ps.name, plugin=sd.name, run_dir=self.run_dir, quiet=self.quiet)
+        ctx = StageContext(stage=ps.name, plugin=sd.name, run_dir=self.run_dir, quiet=self.quiet,
+                           models=tracker)
         self._say(f"{ps.name}: running {sd.name}")
         try:
             outputs = sd.fn(inputs, stage_cfg, ctx)

@@ -94,6 +94,8 @@ class RobodiagSchema:
     classifier: Any = None
     features: Any = None
     evaluate: Any = None
+    train: Any = None
+    diagnose: Any = None
     scenarios: Any = None
     # settings of third-party plugins: ext.<plugin>.<key>
     ext: dict[str, Any] = field(default_factory=dict)

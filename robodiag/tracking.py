@@ -44,6 +44,14 @@ class NullTracker:
     def find_result(self, fingerprint: str, destination: Path) -> tuple[str, Path] | None:
         return None
 
+    def log_model(self, run_id: str | None, spec: Mapping[str, Any]) -> dict[str, Any]:
+        return {"model_registered": False}
+
+    def load_model(self, name: str, alias: str | None = None, version: int | None = None
+                   ) -> tuple[Any, dict[str, Any]]:
+        raise ConfigError("loading a trained model needs the MLflow model registry; "
+                          "tracking=none has none (use tracking=sqlite)")
+
 
 def _retry(fn: Callable[..., T], *args: Any, attempts: int = 12, **kwargs: Any) -> T:
     """Call `fn`, retrying while SQLite reports the database as locked or busy."""
@@ -198,6 +206,19 @@ class MlflowTracker:
         except Exception:  # noqa: BLE001 - artifacts gone: recompute instead of trusting it
             return None
         return run_id, Path(local)
+
+    def log_model(self, run_id: str, spec: Mapping[str, Any]) -> dict[str, Any]:
+        """Log a stage's ``model`` output to its run, register it, move its alias if better."""
+        from robodiag.models import log_and_register
+
+        return log_and_register(self.uri, self.experiment_id, run_id, spec)
+
+    def load_model(self, name: str, alias: str | None = None, version: int | None = None
+                   ) -> tuple[Any, dict[str, Any]]:
+        """A registered model by alias or version, and its version info (robodiag.models)."""
+        from robodiag.models import load_registered
+
+        return load_registered(self.uri, name, alias, version)
 
 
 def make_tracker(cfg: Mapping[str, Any]) -> NullTracker | MlflowTracker:

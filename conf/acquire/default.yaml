@@ -9,3 +9,12 @@ evaluation:
   original: 30
   current: 10
   joints: [1, 2, 3, 4, 5, 6]
+# Diagnostic operations (paper 001 §3.2.1: the evaluation task's sweep of `joints`, null = the
+# task's own): `operations` per class (an integer or {class: count}) to train and evaluate the
+# classifier, `current` of the robot under `fault` for diagnose. The robot config names the
+# classes: class name -> fault config (e.g. - /fault@acquire.diagnostic.classes.normal: none).
+diagnostic:
+  operations: 120
+  current: 3
+  joints: null
+  classes: {}

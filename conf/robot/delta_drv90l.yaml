@@ -12,9 +12,14 @@
 defaults:
   - /task: delta_pick_place
   - /task@acquire.evaluation.task: delta_evaluation
+  # diagnosis classes (paper 001 §4.3): diagnostic operations of joint 5 under each fault config
+  - /fault@acquire.diagnostic.classes.normal: none
+  - /fault@acquire.diagnostic.classes.friction_j5: friction_j5
+  - /fault@acquire.diagnostic.classes.belt_looseness_j5: belt_looseness_j5
   - /sensors: delta_drv90l
   - override /pipeline: spc
   - override /fault: friction_j5
+  - override /features: drv90l_joint5
   - _self_
 
 robot:
@@ -50,3 +55,4 @@ robot:
 acquire:
   cycles: 4
   reference_cycles: 30
+  diagnostic: {joints: [5]}

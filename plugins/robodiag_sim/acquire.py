@@ -34,10 +34,13 @@ from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
 from robodiag_sim.twin import Spread, Twin
 
-STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3}
+STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3,
+           "diagnostic_current": 4}
+#: class k of the diagnostic operations uses stream OPERATIONS_STREAM + k
+OPERATIONS_STREAM = 100
 
 
-ACQUIRE_KEYS = {"cycles", "reference_cycles", "seed", "path", "evaluation"}
+ACQUIRE_KEYS = {"cycles", "reference_cycles", "seed", "path", "evaluation", "diagnostic"}
 EVALUATION_KEYS = {"original", "current", "joints", "task"}
 
 
@@ -244,6 +247,41 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     }
 
 
+def sweep_task(acq: Mapping[str, Any], joints: Any = None) -> dict[str, Any]:
+    """The joint-sweep operation of ``acquire.evaluation.task`` (paper 001 §3.2.1), checked.
+
+    The health evaluation operation and the diagnostic operation are the same motion; `joints`
+    (a list, or None for the task's own) chooses the joints swept in turn.
+    """
+    ev = acq.get("evaluation")
+    if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
+        raise ConfigError(
+            "acquire.evaluation.task is missing; the robot config must add an evaluation task "
+            "(e.g. '- /task@acquire.evaluation.task: delta_evaluation' in its defaults)"
+        )
+    task = dict(ev["task"])
+    if task.get("type") != "joint_sweep":
+        raise ConfigError("acquire.evaluation.task.type must be joint_sweep (one joint at a time)")
+    if joints is not None:
+        task["joints"] = list(joints)
+    return task
+
+
+def sweep_twin(cfg: Any, joints: Any) -> tuple[Twin, dict[str, Any]]:
+    """Twin running the sweep operation, and the Recording meta (task name, segments)."""
+    acq = plain(cfg.get("acquire")) or {}
+    task = sweep_task(acq, joints)
+    twin = build_twin(cfg.robot, task)
+    segments = {str(j): [int(a), int(b)] for j, (a, b) in twin.traj.segments.items()}
+    return twin, {"task": str(task.get("name", "evaluation")), "segments": segments}
+
+
+def _acquire_settings(cfg: Any) -> dict[str, Any]:
+    acq = plain(cfg.get("acquire")) or {}
+    _check_keys(acq, ACQUIRE_KEYS, "acquire")
+    return acq
+
+
 @stage(
     "sim.acquire_evaluation",
     makes={"eval_original": "recording", "eval_current": "recording"},
@@ -251,25 +289,14 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
 )
 def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate the evaluation operation: healthy originals and current ones under the fault."""
-    acq = plain(cfg.get("acquire")) or {}
-    _check_keys(acq, ACQUIRE_KEYS, "acquire")
+    acq = _acquire_settings(cfg)
     ev = acq.get("evaluation")
-    if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
-        raise ConfigError(
-            "acquire.evaluation.task is missing; the robot config must add an evaluation task "
-            "(e.g. '- /task@acquire.evaluation.task: delta_evaluation' in its defaults)"
-        )
+    sweep_task(acq)
     _check_keys(ev, EVALUATION_KEYS, "acquire.evaluation")
-    task = dict(ev["task"])
-    if task.get("type") != "joint_sweep":
-        raise ConfigError("acquire.evaluation.task.type must be joint_sweep (one joint at a time)")
-    if ev.get("joints") is not None:
-        task["joints"] = list(ev["joints"])
-    twin = build_twin(cfg.robot, task)
+    twin, meta = sweep_twin(cfg, ev.get("joints"))
     faults = build_faults(cfg.get("fault"), twin.robot)
     seed = int(acq.get("seed", 0))
-    segments = {str(j): [int(a), int(b)] for j, (a, b) in twin.traj.segments.items()}
-    meta = {"task": str(task.get("name", "evaluation")), "segments": segments}
+    segments = meta["segments"]
     where = "acquire.evaluation"
     original = simulate_recording(
         twin,

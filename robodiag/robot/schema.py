@@ -130,6 +130,7 @@ class AcquireSchema:
     seed: int = 0
     path: str | None = None
     evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
+    diagnostic: Any = None  # checked by sim.acquire_diagnostic (robodiag_sim.diagnostic)
 
 
 SCHEMAS = {

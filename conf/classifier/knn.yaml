@@ -1,0 +1,4 @@
+# standardisation + k nearest neighbours
+name: knn
+n_neighbors: 5
+weights: uniform

@@ -1,0 +1,4 @@
+name: random_forest
+n_estimators: 200
+max_depth: null
+seed: 0

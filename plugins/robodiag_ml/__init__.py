@@ -1,0 +1,1 @@
+"""robodiag ML plugin: diagnosis features, swappable classifiers, train / evaluate / diagnose."""

@@ -1,0 +1,172 @@
+"""The ``train``, ``evaluate`` and ``diagnose`` config groups, checked (conf/train/ ...)."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from robodiag.errors import ConfigError
+
+METRICS = ("accuracy", "macro_f1")
+BASELINES = ("none", "raw")
+
+TRAIN_DEFAULTS: dict[str, Any] = {
+    "test_size": 0.25,
+    "seed": 0,
+    "classes": None,
+    "metric": "accuracy",
+    "model_name": None,
+    "alias": "champion",
+}
+EVALUATE_DEFAULTS: dict[str, Any] = {
+    "test_size": 0.25,
+    "cv_folds": 0,
+    "seed": 0,
+    "classes": None,
+    "baseline": "none",
+    "baseline_channels": None,
+    "importance_repeats": 10,
+    "plots": True,
+}
+DIAGNOSE_DEFAULTS: dict[str, Any] = {"model_alias": "champion", "model_version": None}
+
+_NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """Validated ``train`` settings: the seeded stratified split, registry name and alias."""
+
+    test_size: float
+    seed: int
+    classes: list[str] | None
+    metric: str
+    model_name: str | None
+    alias: str
+
+
+@dataclass(frozen=True)
+class EvaluateSettings:
+    """Validated ``evaluate`` settings: holdout or k-fold, baseline, importance, plots."""
+
+    test_size: float
+    cv_folds: int
+    seed: int
+    classes: list[str] | None
+    baseline: str
+    baseline_channels: list[str] | None
+    importance_repeats: int
+    plots: bool
+
+
+@dataclass(frozen=True)
+class DiagnoseSettings:
+    """Validated ``diagnose`` settings: which registered model version to load."""
+
+    model_alias: str
+    model_version: int | None
+
+
+def _node(cfg: Any, group: str, defaults: Mapping[str, Any]) -> dict[str, Any]:
+    from omegaconf import DictConfig, OmegaConf
+
+    node = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
+    node = dict(node or {})
+    unknown = set(node) - set(defaults)
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {sorted(unknown)} in {group}; allowed: {', '.join(defaults)}"
+        )
+    return {**defaults, **node}
+
+
+def _int(values: Mapping[str, Any], group: str, key: str, low: int) -> int:
+    value = values[key]
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ConfigError(f"{group}.{key} must be an integer >= {low}, got {value!r}")
+    return value
+
+
+def _fraction(values: Mapping[str, Any], group: str) -> float:
+    value = values["test_size"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < 1:
+        raise ConfigError(f"{group}.test_size must be a fraction in (0, 1) (paper: 0.25), got "
+                          f"{value!r}")
+    return float(value)
+
+
+def _classes(values: Mapping[str, Any], group: str) -> list[str] | None:
+    value = values["classes"]
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) < 2 or not all(isinstance(c, str) for c in value):
+        raise ConfigError(f"{group}.classes must be null (every class of the data) or a list of "
+                          f">= 2 class names, got {value!r}")
+    return list(value)
+
+
+def _name(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not _NAME.match(value):
+        raise ConfigError(f"{where} must be a plain name (letters, digits, '_', '.', '-'), got "
+                          f"{value!r}")
+    return value
+
+
+def train_settings(cfg: Any) -> TrainSettings:
+    """TrainSettings from the ``train`` node (defaults for absent keys)."""
+    values = _node(cfg, "train", TRAIN_DEFAULTS)
+    if values["metric"] not in METRICS:
+        raise ConfigError(f"train.metric '{values['metric']}' is unknown; choose "
+                          f"{', '.join(METRICS)}")
+    model_name = values["model_name"]
+    return TrainSettings(
+        test_size=_fraction(values, "train"),
+        seed=_int(values, "train", "seed", 0),
+        classes=_classes(values, "train"),
+        metric=values["metric"],
+        model_name=None if model_name is None else _name(model_name, "train.model_name"),
+        alias=_name(values["alias"], "train.alias"),
+    )
+
+
+def evaluate_settings(cfg: Any) -> EvaluateSettings:
+    """EvaluateSettings from the ``evaluate`` node (defaults for absent keys)."""
+    values = _node(cfg, "evaluate", EVALUATE_DEFAULTS)
+    folds = _int(values, "evaluate", "cv_folds", 0)
+    if folds == 1:
+        raise ConfigError("evaluate.cv_folds must be 0 (holdout, evaluate.test_size) or >= 2")
+    if values["baseline"] not in BASELINES:
+        raise ConfigError(f"evaluate.baseline '{values['baseline']}' is unknown; choose "
+                          f"{', '.join(BASELINES)}")
+    channels = values["baseline_channels"]
+    if channels is not None and (
+        not isinstance(channels, list) or not all(isinstance(c, str) for c in channels)
+    ):
+        raise ConfigError(f"evaluate.baseline_channels must be null or a list of channel "
+                          f"selectors, got {channels!r}")
+    if not isinstance(values["plots"], bool):
+        raise ConfigError(f"evaluate.plots must be true or false, got {values['plots']!r}")
+    return EvaluateSettings(
+        test_size=_fraction(values, "evaluate"),
+        cv_folds=folds,
+        seed=_int(values, "evaluate", "seed", 0),
+        classes=_classes(values, "evaluate"),
+        baseline=values["baseline"],
+        baseline_channels=channels,
+        importance_repeats=_int(values, "evaluate", "importance_repeats", 0),
+        plots=values["plots"],
+    )
+
+
+def diagnose_settings(cfg: Any) -> DiagnoseSettings:
+    """DiagnoseSettings from the ``diagnose`` node (defaults for absent keys)."""
+    values = _node(cfg, "diagnose", DIAGNOSE_DEFAULTS)
+    version = values["model_version"]
+    if version is not None:
+        version = _int(values, "diagnose", "model_version", 1)
+    return DiagnoseSettings(
+        model_alias=_name(values["model_alias"], "diagnose.model_alias"),
+        model_version=version,
+    )

@@ -1,0 +1,168 @@
+"""Stages ``sim.acquire_diagnostic`` and ``sim.acquire_diagnostic_current`` (paper 001 §3.2.1).
+
+The diagnostic operation is the health evaluation operation (``acquire.evaluation.task``, one
+joint at a time at constant speed out and back, the others locked), swept over
+``acquire.diagnostic.joints``. Settings (``acquire.diagnostic``):
+
+- ``classes``: class name -> fault config node (``{faults: [...]}``, as in ``conf/fault/``);
+  robot configs fill it, e.g. ``- /fault@acquire.diagnostic.classes.friction_j5: friction_j5``;
+- ``operations``: operations per class, an integer or ``{class: count}`` (paper: 120);
+- ``current``: operations of the current robot (under ``fault``) for ``diagnose``;
+- ``joints``: joints swept (null: the task's own).
+
+``operations`` is one Recording holding every class, the class name in
+``labels["condition"]``; class k is simulated from stream ``OPERATIONS_STREAM + k`` of
+``acquire.seed``. ``diagnostic_current`` is a separate stage, so a new ``fault`` re-simulates
+only the few current operations, not the training set.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from robodiag.context import StageContext
+from robodiag.errors import ConfigError
+from robodiag.recording import Recording
+from robodiag.registry import stage
+from robodiag_sim.acquire import (
+    OPERATIONS_STREAM,
+    STREAMS,
+    _acquire_settings,
+    simulate_recording,
+    sweep_task,
+    sweep_twin,
+)
+from robodiag_sim.faults import build_faults, describe
+
+DIAGNOSTIC_KEYS = {"classes", "operations", "current", "joints"}
+DEFAULTS: dict[str, Any] = {"classes": {}, "operations": 120, "current": 3, "joints": None}
+
+
+def _positive_int(value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{where} must be an integer >= 1, got {value!r}")
+    return value
+
+
+def diagnostic_settings(cfg: Any) -> dict[str, Any]:
+    """``acquire.diagnostic`` checked: classes, per-class counts, current count, joints."""
+    acq = _acquire_settings(cfg)
+    node = acq.get("diagnostic") or {}
+    if not isinstance(node, Mapping):
+        raise ConfigError("acquire.diagnostic must be a mapping (classes, operations, ...)")
+    unknown = set(node) - DIAGNOSTIC_KEYS
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {sorted(unknown)} in acquire.diagnostic; allowed: "
+            f"{', '.join(sorted(DIAGNOSTIC_KEYS))}"
+        )
+    settings = {**DEFAULTS, **node}
+    classes = settings["classes"]
+    if not isinstance(classes, Mapping) or len(classes) < 2:
+        raise ConfigError(
+            "acquire.diagnostic.classes needs at least two classes {name: {faults: [...]}}, got "
+            f"{list(classes) if isinstance(classes, Mapping) else classes!r}; add one with "
+            "'+fault@acquire.diagnostic.classes.<name>=<fault config>'"
+        )
+    for name, fault in classes.items():
+        if not isinstance(fault, Mapping) or not isinstance(fault.get("faults", []), list):
+            raise ConfigError(
+                f"acquire.diagnostic.classes.{name} must be a fault config {{faults: [...]}}"
+            )
+    counts = settings["operations"]
+    if isinstance(counts, Mapping):
+        extra = set(counts) - set(classes)
+        if extra:
+            raise ConfigError(
+                f"acquire.diagnostic.operations names unknown class(es) {sorted(extra)}; "
+                f"classes: {', '.join(classes)}"
+            )
+        per_class = {c: counts.get(c, DEFAULTS["operations"]) for c in classes}
+    else:
+        per_class = {c: counts for c in classes}
+    for name, count in per_class.items():
+        if isinstance(count, int) and not isinstance(count, bool) and count < 1:
+            raise ConfigError(
+                f"class '{name}' has no operations (acquire.diagnostic.operations = {count}); "
+                "every class needs >= 1 (paper: 120); remove the class or raise the count"
+            )
+        _positive_int(count, f"acquire.diagnostic.operations of class '{name}'")
+    settings["operations"] = per_class
+    _positive_int(settings["current"], "acquire.diagnostic.current")
+    joints = settings["joints"]
+    if joints is not None and (
+        not isinstance(joints, list) or not joints or not all(isinstance(j, int) for j in joints)
+    ):
+        raise ConfigError(f"acquire.diagnostic.joints must be a list of joints, got {joints!r}")
+    sweep_task(acq, joints)
+    return settings
+
+
+def _check(cfg: Any) -> None:
+    diagnostic_settings(cfg)
+
+
+@stage(
+    "sim.acquire_diagnostic",
+    makes={"operations": "recording"},
+    config=("robot", "sensors", "acquire"),
+    check=_check,
+)
+def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Simulate labelled diagnostic operations of every configured class (training data)."""
+    settings = diagnostic_settings(cfg)
+    twin, meta = sweep_twin(cfg, settings["joints"])
+    seed = int((cfg.get("acquire") or {}).get("seed", 0))
+    parts = []
+    for k, (name, fault_cfg) in enumerate(settings["classes"].items()):
+        faults = build_faults(fault_cfg, twin.robot)
+        count = settings["operations"][name]
+        rec = simulate_recording(
+            twin, cfg.sensors, faults, count, seed, OPERATIONS_STREAM + k, ctx,
+            f"diagnostic operations, class {name} ({describe(faults)})", meta,
+        )
+        rec.labels["condition"] = np.full(count, str(name))
+        parts.append(rec)
+    operations = Recording.concat(parts)
+    operations.meta = {**operations.meta, "faults": [], "classes": list(settings["classes"])}
+    counts = settings["operations"]
+    return {
+        "operations": operations.validate(),
+        "metrics": {"operations": float(operations.n_cycles)},
+        "summary": {"operations": operations.n_cycles, "classes": list(counts)},
+        "text": (
+            f"simulated {operations.n_cycles} diagnostic operations of joint(s) "
+            f"{', '.join(meta['segments'])}: "
+            + ", ".join(f"{c} {n}" for c, n in counts.items())
+            + f"; {operations.n_samples} samples x {len(operations.channels)} channels"
+        ),
+    }
+
+
+@stage(
+    "sim.acquire_diagnostic_current",
+    makes={"diagnostic_current": "recording"},
+    config=("robot", "sensors", "fault", "acquire"),
+    check=_check,
+)
+def acquire_diagnostic_current(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Simulate the diagnostic operation on the current robot (under the configured fault)."""
+    settings = diagnostic_settings(cfg)
+    twin, meta = sweep_twin(cfg, settings["joints"])
+    faults = build_faults(cfg.get("fault"), twin.robot)
+    seed = int((cfg.get("acquire") or {}).get("seed", 0))
+    current = simulate_recording(
+        twin, cfg.sensors, faults, settings["current"], seed, STREAMS["diagnostic_current"],
+        ctx, f"current diagnostic operations ({describe(faults)})", meta,
+    )
+    return {
+        "diagnostic_current": current,
+        "summary": {"diagnostic_current": current.n_cycles},
+        "text": (
+            f"simulated {current.n_cycles} diagnostic operations of the current robot "
+            f"({describe(faults)})"
+        ),
+    }
