@@ -1,8 +1,9 @@
 # @package _global_
-# Data-only robot: the wrist force/torque sensor of the UCI "Robot Execution Failures" data
-# set, learning problem LP2 (failures in transfer of a part). No kinematic description (no joints, no file): only
-# data-driven stages run on it (pipeline data_diagnosis: operations from the data source,
-# train/evaluate from the diagnosis wing); a stage that needs a robot model says so.
+# Data-only robot: the wrist force/torque sensor of the UCI "Robot Execution Failures"
+# data set, learning problem LP2 (failures in transfer of a part).
+# No kinematic description (no joints, no file): only data-driven stages run on it
+# (pipeline data_diagnosis: operations from the data source, train/evaluate from the
+# diagnosis wing); a stage that needs a robot model says so.
 defaults:
   - /data: uci_lp2
   - override /pipeline: data_diagnosis
@@ -12,3 +13,10 @@ robot:
   name: uci_lp2
   channels: [Fx, Fy, Fz, Tx, Ty, Tz]
   classes: [normal, front_col, back_col, right_col, left_col]
+
+# Diagnosis wing settings: stratified, seeded k-fold cross-validation, k = min(5, smallest
+# class), and in the same folds the plain baseline: the 90 raw values
+# standardised + SVC (evaluate.baseline: raw).
+evaluate:
+  cv_folds: 5
+  baseline: raw

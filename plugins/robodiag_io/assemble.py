@@ -144,7 +144,14 @@ def _runs(table: Table) -> tuple[np.ndarray, np.ndarray]:
     n = table.values.shape[0]
     if table.run is None:
         return np.array(["0"]), np.zeros(n, dtype=np.int64)
-    uniq, first, inv = np.unique(table.run, return_index=True, return_inverse=True)
+    run = np.asarray(table.run)
+    change = np.flatnonzero(run[1:] != run[:-1]) + 1
+    ids = run[np.concatenate([[0], change])]
+    if np.unique(ids).size == ids.size:  # each run in one block of rows: no sort needed
+        inv = np.zeros(n, dtype=np.int64)
+        inv[change] = 1
+        return ids, np.cumsum(inv)
+    uniq, first, inv = np.unique(run, return_index=True, return_inverse=True)
     order = np.argsort(first, kind="stable")
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
@@ -178,12 +185,20 @@ def assemble(
                 f"{where}: {table.name('time')!r} at {table.name('row')} {_row(table, i)} is "
                 "empty or not finite; every row needs a time stamp"
             )
-        order = np.lexsort((table.time, inv))
+    grouped = bool((inv[1:] >= inv[:-1]).all())
+    if table.time is not None:
+        same = inv[1:] == inv[:-1]
+        ordered = grouped and not (same & (np.diff(table.time) < 0)).any()
+        order = None if ordered else np.lexsort((table.time, inv))
     else:
-        order = np.argsort(inv, kind="stable")
-    values, inv, rows = table.values[order], inv[order], rows[order]
-    time = None if table.time is None else np.asarray(table.time, dtype=np.float64)[order]
-    label = None if table.label is None else np.asarray(table.label)[order]
+        order = None if grouped else np.argsort(inv, kind="stable")
+    values, time, label = table.values, table.time, table.label
+    if order is not None:  # rows out of (run, time) order: sort them
+        values, inv, rows = values[order], inv[order], rows[order]
+        time = None if time is None else np.asarray(time)[order]
+        label = None if label is None else np.asarray(label)[order]
+    time = None if time is None else np.asarray(time, dtype=np.float64)
+    label = None if label is None else np.asarray(label)
     duplicates = 0
     if time is not None:
         same = inv[1:] == inv[:-1]
@@ -296,10 +311,15 @@ def _interpolate(values: np.ndarray, rel: np.ndarray, starts: np.ndarray, counts
     den = rel[right] - rel[left]
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.where(den > 0, (t - rel[left]) / den, 0.0)
-    w = np.clip(w, 0.0, 1.0)[:, None]
-    out = values[left] * (1.0 - w)
-    out += values[right] * w
-    return out.reshape(n_runs, samples, values.shape[1])
+    w = np.clip(w, 0.0, 1.0)
+    out = np.empty((left.size, values.shape[1]), order="F")
+    for k in range(values.shape[1]):  # per channel: 1-D gathers on contiguous columns
+        col = np.ascontiguousarray(values[:, k])
+        a = col[left]
+        np.subtract(col[right], a, out=out[:, k])
+        out[:, k] *= w
+        out[:, k] += a
+    return out.reshape(n_runs, samples, values.shape[1], order="C")
 
 
 def _run_labels(table: Table, label: np.ndarray | None, inv: np.ndarray, starts: np.ndarray,

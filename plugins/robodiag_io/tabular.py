@@ -70,11 +70,9 @@ class TableSource(MappedSource):
             )
         table = self._read_table(path, self.needed())
         n = table.num_rows
-        values = np.empty((n, len(self.mapped_)), dtype=np.float64)
+        values = np.empty((n, len(self.mapped_)), dtype=np.float64, order="F")  # by column
         for k, ch in enumerate(self.mapped_):
-            values[:, k] = self._numeric(table, ch.source, path)
-            if ch.factor != 1.0:
-                values[:, k] *= ch.factor
+            np.multiply(self._numeric(table, ch.source, path), ch.factor, out=values[:, k])
         time = None
         if self.time:
             time = _time_seconds(table.column(self.time), self.time_factor_)
