@@ -123,3 +123,12 @@ def test_a_run_with_two_labels_and_an_unmapped_class_are_refused(tmp_path):
                           channels=[{"column": "q", "kind": "other"}])
     with pytest.raises(DataError, match="'label' value 'b' is not in data.classes"):
         src.read()
+
+
+def test_an_empty_label_cell_is_named(tmp_path):
+    (tmp_path / "log.csv").write_text("run,label,q\n1,a,0\n1,,1\n")
+    src = registry.create("source", "csv", path=str(tmp_path / "log.csv"), run="run",
+                          label="label", sample_time=0.1,
+                          channels=[{"column": "q", "kind": "other"}])
+    with pytest.raises(DataError, match="column 'label' is empty at line 3"):
+        src.read()

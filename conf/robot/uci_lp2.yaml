@@ -20,3 +20,9 @@ robot:
 evaluate:
   cv_folds: 5
   baseline: raw
+
+# Features: mean, std, min, max, rms, ptp of each channel (36), chosen by cross-validation on
+# the other four learning problems only (tests/bench_io_uci.py: of three candidate sets fixed
+# beforehand, the best mean CV accuracy on the others; it is this set for every problem).
+features:
+  stats: [mean, std, min, max, rms, ptp]

@@ -312,14 +312,16 @@ def _interpolate(values: np.ndarray, rel: np.ndarray, starts: np.ndarray, counts
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.where(den > 0, (t - rel[left]) / den, 0.0)
     w = np.clip(w, 0.0, 1.0)
-    out = np.empty((left.size, values.shape[1]), order="F")
+    out = np.empty((left.size, values.shape[1]))
     for k in range(values.shape[1]):  # per channel: 1-D gathers on contiguous columns
         col = np.ascontiguousarray(values[:, k])
         a = col[left]
-        np.subtract(col[right], a, out=out[:, k])
-        out[:, k] *= w
-        out[:, k] += a
-    return out.reshape(n_runs, samples, values.shape[1], order="C")
+        step = col[right]
+        step -= a
+        step *= w
+        step += a
+        out[:, k] = step
+    return out.reshape(n_runs, samples, values.shape[1])
 
 
 def _run_labels(table: Table, label: np.ndarray | None, inv: np.ndarray, starts: np.ndarray,

@@ -79,6 +79,13 @@ class TableSource(MappedSource):
             if time is None:
                 time = self._numeric(table, self.time, path) * self.time_factor_
         rows = np.arange(n, dtype=np.int64) + self.first_row
+        for name in (self.run, self.label):
+            if name and table.column(name).null_count:
+                import pyarrow.compute as pc
+
+                first = int(pc.index(pc.is_null(table.column(name)), True).as_py())
+                raise DataError(f"{self.kind_name} file '{path}': column {name!r} is empty at "
+                                f"{self.row_name} {first + self.first_row}; every row needs one")
         t = Table(
             where=str(path),
             values=values,
@@ -142,6 +149,12 @@ def _time_seconds(col: Any, factor: float) -> np.ndarray | None:
 
 def _plain(col: Any) -> np.ndarray:
     """A run-id or label column as a numpy array (strings stay strings)."""
+    import pyarrow as pa
+
+    if pa.types.is_string(col.type) or pa.types.is_large_string(col.type):
+        coded = col.combine_chunks().dictionary_encode()  # few distinct values: decode once
+        words = np.asarray(coded.dictionary.to_pylist(), dtype=str)
+        return words[coded.indices.to_numpy(zero_copy_only=False)]
     arr = col.to_numpy(zero_copy_only=False)
     return arr.astype(str) if arr.dtype == object else arr
 
