@@ -49,8 +49,8 @@ def test_uci_values_are_the_file_rows_in_order():
 
 
 def test_uci_robot_makes_operations_and_names_its_missing_model(tracking_args, run_dir_args):
-    summary = robodiag.run(["+robot=uci_lp3", "+stage=acquire", "~pipeline.stages.train",
-                            "~pipeline.stages.evaluate", *tracking_args, *run_dir_args])
+    summary = robodiag.run(["+robot=uci_lp3", "+stage=acquire", *tracking_args,
+                            *run_dir_args])
     assert summary["status"] == "finished" and summary["operations"] == 47
     assert summary["classes"] == UCI_COUNTS["lp3"][1]
     with pytest.raises(ConfigError, match="robot 'uci_lp3' has no kinematic description.*"
