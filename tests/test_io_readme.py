@@ -38,7 +38,7 @@ def section_blocks() -> tuple[dict[str, str], list[list[str]]]:
     return files, commands
 
 
-def write_log(path: Path, ok: int = 20, worn: int = 3, samples: int = 500) -> None:
+def write_log(path: Path, ok: int = 20, worn: int = 3, samples: int = 250) -> None:
     """Two joints moving back and forth; torque = inertia + friction (x3 on joint 2 if worn)."""
     rng = np.random.default_rng(7)
     dt = 0.004

@@ -132,3 +132,17 @@ def test_an_empty_label_cell_is_named(tmp_path):
                           channels=[{"column": "q", "kind": "other"}])
     with pytest.raises(DataError, match="column 'label' is empty at line 3"):
         src.read()
+
+
+def test_duplicates_first_keeps_the_first_row_and_reports_it_and_max_gap_refuses(tmp_path):
+    (tmp_path / "log.csv").write_text(
+        "t,q\n0.00,1\n0.01,2\n0.01,9\n0.02,3\n0.03,4\n0.08,9\n0.09,10\n")
+    common = {"path": str(tmp_path / "log.csv"), "time": "t", "sample_time": 0.01,
+              "channels": [{"column": "q", "kind": "other"}]}
+    rec, report = registry.create("source", "csv", duplicates="first", **common).read()
+    assert report.duplicates == 1 and "1 duplicated time stamp(s) dropped" in report.text()
+    assert report.gaps == 1 and report.largest_gap == pytest.approx(0.05)
+    assert "lines 6-7" in report.gap_at
+    np.testing.assert_allclose(rec.data[0, :, 0], [1, 2, 3, 4, 5, 6, 7, 8, 9, 10], atol=1e-9)
+    with pytest.raises(DataError, match=r"gap of 0.05 s in 't' .*exceeds data.max_gap=0.02 s"):
+        registry.create("source", "csv", duplicates="first", max_gap=0.02, **common).read()
