@@ -75,7 +75,8 @@ def case_files(case: str, tmp: Path) -> tuple[dict, str, list[str]]:
                 ["duplicated time stamp 0.02 s", "'t' at lines 4 and 5", "data.duplicates"])
     if case == "empty file":
         (tmp / "log.csv").write_text("")
-        return {**CSV_MAP, "path": str(tmp / "log.csv")}, "log.csv", ["is empty"]
+        return ({**CSV_MAP, "path": str(tmp / "log.csv")}, "log.csv",
+                ["is empty", "header (line 1)", "line 2"])
     if case == "uci block of 14 rows":
         (tmp / "lp.data").write_text(uci_text(14))
         return ({"name": "uci", "path": str(tmp / "lp.data"), "channels": [

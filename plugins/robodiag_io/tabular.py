@@ -57,8 +57,9 @@ class TableSource(MappedSource):
     def read(self) -> tuple[Recording, Report]:
         path = existing_file(str(self.path), f"{self.kind_name} file")
         if path.stat().st_size == 0:
-            raise DataError(f"{self.kind_name} file '{path}' is empty (0 bytes); give a file "
-                            "with a header and data rows")
+            raise DataError(f"{self.kind_name} file '{path}' is empty (0 bytes: no "
+                            f"{self.header_at}, no {self.row_name} {self.first_row}); give a "
+                            "file with a header and data rows")
         have = self._columns(path)
         missing = [c for c in self.needed() if c not in have]
         if missing:
