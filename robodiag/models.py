@@ -153,9 +153,11 @@ def load_registered(uri: str, name: str, alias: str | None = None, version: int 
                 f" (versions 1-{max(int(v.version) for v in versions)}); set "
                 "diagnose.model_alias or diagnose.model_version"
             )
+    mlflow.set_tracking_uri(uri)
+    mlflow.set_registry_uri(uri)  # models:/ URIs resolve through the process-wide registry URI
     with tempfile.TemporaryDirectory() as tmp:
         local = Path(mlflow.artifacts.download_artifacts(
-            artifact_uri=f"models:/{name}/{mv.version}", dst_path=tmp, tracking_uri=uri))
+            artifact_uri=f"models:/{name}/{mv.version}", dst_path=tmp))
         flavor = (yaml.safe_load((local / "MLmodel").read_text()).get("flavors") or {}).get(
             "sklearn") or {}
         if flavor.get("serialization_format") != "skops":

@@ -218,14 +218,14 @@ class SignalFeatures:
         return names
 
     def fitted_state(self) -> dict[str, Any]:
-        """What ``fit`` learned (JSON-able): channels and FFT lines."""
+        """What ``fit`` learned (JSON-able, order kept): channels and ``[channel, [Hz...]]``."""
         return {"stats_channels": list(self.stats_channels_),
-                "lines": {ch: list(fs) for ch, fs in self.lines_.items()}}
+                "lines": [[ch, list(fs)] for ch, fs in self.lines_.items()]}
 
     def with_state(self, state: dict[str, Any]) -> SignalFeatures:
         """This extractor with a learned state (of ``fitted_state``) restored."""
         self.stats_channels_ = list(state["stats_channels"])
-        self.lines_ = {ch: [float(f) for f in fs] for ch, fs in state["lines"].items()}
+        self.lines_ = {str(ch): [float(f) for f in fs] for ch, fs in state["lines"]}
         self.feature_names_ = self._names()
         return self
 
