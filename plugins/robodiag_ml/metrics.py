@@ -38,7 +38,10 @@ def pair_matrices(y_true: np.ndarray, y_pred: np.ndarray, classes: list[str],
     out = {}
     for a, b in combinations(classes, 2):
         rows = np.isin(y_true, [a, b])
-        pred = pair_votes[(a, b)][rows] if pair_votes is not None else y_pred[rows]
+        if pair_votes is not None:
+            pred = (pair_votes[(a, b)] if (a, b) in pair_votes else pair_votes[(b, a)])[rows]
+        else:
+            pred = y_pred[rows]
         truth = y_true[rows]
         matrix = [[int(((truth == r) & (pred == c)).sum()) for c in (a, b)] for r in (a, b)]
         other = [int(((truth == r) & ~np.isin(pred, [a, b])).sum()) for r in (a, b)]

@@ -178,7 +178,7 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     settings = evaluate_settings(cfg.get("evaluate"))
     needed = max(settings.cv_folds, 2)
     rec, y = labelled(inputs["operations"], settings.classes, "operations", needed)
-    classes = sorted(set(y.tolist()))
+    classes = list(dict.fromkeys(y.tolist()))  # in the order of the data (normal first)
     spec = cfg.features
     base_sel = settings.baseline_channels or list(dict.fromkeys(
         list(spec.get("stats_channels") or []) + list(spec.get("fft_channels") or [])))
@@ -218,12 +218,12 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     scores = {"accuracy": accuracy, "macro_f1": macro_f1(matrix), "n_test": float(len(y_true)),
               "folds": float(n_folds)}
     for name, pair in pairs_out.items():
-        scores[f"pair.{name}.accuracy"] = float(pair["accuracy"])
+        scores[f"pair_accuracy.{name}"] = float(pair["accuracy"])
     imp_names = list(importance)
     imp_mean = np.array([np.mean(importance[n]) for n in imp_names])
     imp_std = np.array([np.std(importance[n]) for n in imp_names])
     for name, value in zip(imp_names, imp_mean, strict=True):
-        scores[f"importance.{name}"] = float(value)
+        scores[f"permutation_importance.{name}"] = float(value)
     summary: dict[str, Any] = {"accuracy": accuracy, "macro_f1": scores["macro_f1"],
                                "evaluated_operations": len(y_true), "folds": n_folds}
     split = (f"{settings.cv_folds}-fold stratified cross-validation" if settings.cv_folds

@@ -1,0 +1,112 @@
+"""ml.train / ml.diagnose / ml.evaluate in-process on a small twin config, and bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from robodiag_ml.stages import check_model_fits
+
+import robodiag
+from robodiag.errors import ConfigError
+from robodiag.models import dumps_tag
+
+SMALL = ["+robot=delta_drv90l", "acquire.diagnostic.operations=8", "acquire.diagnostic.current=2",
+         "train.model_name=ml-test-small", "evaluate.importance_repeats=2", "evaluate.plots=false"]
+
+
+@pytest.mark.slow  # ~15 s: simulates, logs and registers a model, diagnoses twice
+def test_train_registers_diagnose_loads_by_alias_and_train_is_reused(
+        tracking_args, run_dir_args, store_dir, tmp_path) -> None:
+    from mlflow.tracking import MlflowClient
+
+    trained = robodiag.run([*SMALL, "+stage=train", *tracking_args, *run_dir_args])
+    assert trained["model_name"] == "ml-test-small"
+    assert trained["stages"]["train"]["reused"] is False
+    client = MlflowClient(tracking_uri=f"sqlite:///{store_dir / 'mlflow.db'}")
+    champion = client.get_model_version_by_alias("ml-test-small", "champion")
+    assert int(champion.version) == trained["champion_version"]
+    assert champion.tags["robodiag.robot"] == "delta_drv90l"
+    assert json.loads(champion.tags["robodiag.features"])["fft_hz"] == [38.0, 68.0]
+
+    run_dir = tmp_path / "diag"
+    diagnosed = robodiag.run([*SMALL, "+stage=diagnose", "fault=friction_j5", *tracking_args,
+                              f"hydra.run.dir={run_dir}", "quiet=true"])
+    assert diagnosed["stages"]["train"]["reused"] is True  # same fingerprint: not retrained
+    assert diagnosed["diagnosis"] == "friction_j5"
+    assert diagnosed["model_version"] == int(champion.version)
+    assert diagnosed["model_alias"] == "champion"
+    assert 0.5 < diagnosed["diagnosis_confidence"] <= 1.0
+    on_disk = json.loads((run_dir / "summary.json").read_text())
+    assert on_disk["diagnosis"] == "friction_j5" and on_disk["model_version"] == diagnosed[
+        "model_version"]
+
+    with pytest.raises(ConfigError, match="model 'ml-test-small' has no alias 'nosuch'") as err:
+        robodiag.run([*SMALL, "+stage=diagnose", "diagnose.model_alias=nosuch", *tracking_args,
+                      *run_dir_args])
+    assert "\n" not in str(err.value) and err.value.exit_code == 2
+
+
+@pytest.mark.slow
+def test_diagnose_refuses_a_registered_model_of_other_features(tracking_args, run_dir_args
+                                                               ) -> None:
+    args = [*SMALL, "train.model_name=ml-test-features", *tracking_args, *run_dir_args]
+    first = robodiag.run([*args, "+stage=train"])
+    # other features train a new version; the first one stays a model of the old features
+    with pytest.raises(ConfigError, match=f"version {first['model_version']} was trained on "
+                       "other features") as err:
+        robodiag.run([*args, "+stage=diagnose", "features.fft_hz=[38.0,60.0]",
+                      f"diagnose.model_version={first['model_version']}"])
+    assert "\n" not in str(err.value) and err.value.exit_code == 2
+
+
+def test_evaluate_holdout_with_raw_baseline_in_the_same_split(tracking_args, run_dir_args,
+                                                               tmp_path) -> None:
+    summary = robodiag.run([*SMALL, "+stage=evaluate", "evaluate.baseline=raw",
+                            "evaluate.test_size=0.5", *tracking_args, *run_dir_args])
+    assert summary["evaluated_operations"] == 12 and summary["folds"] == 1
+    assert 0.0 <= summary["baseline_accuracy"] <= 1.0 and summary["accuracy"] >= 0.8
+    files = tmp_path / "run" / "stages" / "evaluate" / "files"
+    pairs = json.loads((files / "evaluation.json").read_text())["pairs"]
+    assert set(pairs) == {"normal_vs_friction_j5", "normal_vs_belt_looseness_j5",
+                          "friction_j5_vs_belt_looseness_j5"}
+    assert all(sum(map(sum, p["matrix"])) == 8 for p in pairs.values())  # 4 + 4 test ops
+    assert (files / "confusion_baseline.csv").is_file() and (files / "importance.csv").is_file()
+
+
+def test_model_for_another_robot_or_other_features_is_refused() -> None:
+    features = {"name": "signal_features", "fft_hz": [38.0]}
+    info = {"model_name": "m", "model_version": 3,
+            "tags": {"robodiag.robot": "beagle2", "robodiag.features": dumps_tag(features)}}
+    with pytest.raises(ConfigError, match="version 3 was trained for robot 'beagle2', not 'x'"):
+        check_model_fits(info, "x", features)
+    with pytest.raises(ConfigError, match="trained on other features"):
+        check_model_fits(info, "beagle2", {**features, "fft_hz": [40.0]})
+    check_model_fits(info, "beagle2", features)
+
+
+@pytest.mark.parametrize(
+    ("stage", "override", "message"),
+    [
+        ("evaluate", "features.fft_hz=[38.0,90.0]",
+         "90 Hz is above the Nyquist frequency 83.3333 Hz of samples every 6 ms"),
+        ("train", "acquire.diagnostic.operations={friction_j5:0}",
+         "class 'friction_j5' has no operations"),
+        ("train", "classifier.C=abc", "wrong type for 'C' in 'classifier': 'abc' is not float"),
+        ("diagnose", "classifier=knn classifier.n_neighbors=2.5",
+         "wrong type for 'n_neighbors'"),
+        ("evaluate", "evaluate.cv_folds=1", "evaluate.cv_folds must be 0"),
+        ("train", "train.test_size=1.5", "train.test_size must be a fraction in \\(0, 1\\)"),
+        ("diagnose", "tracking=none", "tracking=none has none"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_before_any_stage_runs(
+        tracking_args, run_dir_args, tmp_path, stage, override, message) -> None:
+    args = [*SMALL, f"+stage={stage}", *override.split(), *run_dir_args]
+    if "tracking=none" not in override:
+        args += tracking_args
+    with pytest.raises(ConfigError, match=message) as err:
+        robodiag.run(args)
+    assert "\n" not in str(err.value) and err.value.exit_code == 2
+    assert not (Path(tmp_path) / "run" / "stages").exists()  # nothing was simulated
