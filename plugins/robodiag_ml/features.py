@@ -112,6 +112,16 @@ def spectrum(x: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return np.fft.rfftfreq(n, dt), amp
 
 
+def line_amplitudes(x: np.ndarray, dt: float, lines: np.ndarray) -> np.ndarray:
+    """:func:`spectrum` at the bins nearest to `lines` only (a small DFT), shape (ops, lines)."""
+    n = x.shape[0] if x.ndim == 1 else x.shape[1]
+    bins = np.abs(np.fft.rfftfreq(n, dt)[None, :] - np.asarray(lines)[:, None]).argmin(axis=1)
+    w = np.hanning(n)
+    basis = w[:, None] * np.exp(-2j * np.pi * np.outer(np.arange(n), bins) / n)
+    centred = x - x.mean(axis=1, keepdims=True)
+    return np.abs(centred @ basis) * (2.0 / w.sum())
+
+
 def _label(f: float) -> str:
     return f"{round(float(f), 2):g}"
 
@@ -241,11 +251,10 @@ class SignalFeatures:
             parts += [np.stack([STATS[s](x[:, :, k]) for s in self.stats], axis=1)
                       for k in range(x.shape[2])]
         if self.lines_:
-            chans = list(self.lines_)
-            freqs, amp = spectrum(signals(rec, chans, self.segment), rec.sample_time)
+            chans = [ch for ch, fs in self.lines_.items() if fs]
+            x = signals(rec, chans, self.segment)
             for k, ch in enumerate(chans):
-                bins = np.abs(freqs[None, :] - np.asarray(self.lines_[ch])[:, None]).argmin(1)
-                parts.append(amp[:, bins, k])
+                parts.append(line_amplitudes(x[:, :, k], rec.sample_time, self.lines_[ch]))
         return np.concatenate(parts, axis=1) if parts else np.zeros((rec.n_cycles, 0))
 
 

@@ -1,0 +1,91 @@
+"""Benchmarks of the ml plugin: feature extraction speed and diagnose wall time.
+
+python -m pytest tests/bench_ml.py -m benchmark -s
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.benchmark
+
+FEATURES_TARGET_OPS_S = 20000.0  # operations per second on one core
+DIAGNOSE_TARGET_S = 1.0  # diagnose wall time beyond the CLI's start-up, model already trained
+
+
+def twin_shaped_operations(n: int):
+    """`n` operations shaped like the twin's joint-5 diagnostic operations (267 x 31 channels)."""
+    from robodiag.recording import ChannelSpec, Recording, make_labels
+
+    kinds = ["q_cmd", "qd_cmd", "q_fb", "qd_fb", "tau_fb"]
+    specs = [ChannelSpec(f"{k}_{j}", k, j) for k in kinds for j in range(1, 7)]
+    specs.append(ChannelSpec("acc_z", "acc", None, axis="z"))
+    rng = np.random.default_rng(0)
+    labels = make_labels(n)
+    labels["condition"] = np.array(["normal", "friction_j5", "belt_looseness_j5"] * n)[:n]
+    return Recording(rng.normal(size=(n, 267, len(specs))), tuple(specs), 0.006, labels)
+
+
+def test_feature_extraction_operations_per_second() -> None:
+    from robodiag_ml.features import SignalFeatures
+
+    rec = twin_shaped_operations(360)
+    y = np.asarray(rec.labels["condition"])
+    fx = SignalFeatures(stats_channels=["q_err_5", "tau_fb_5"], stats=["mean", "var"],
+                        fft_channels=["tau_fb_5", "q_err_5", "acc_z"], fft_hz=[38.0, 68.0],
+                        auto_lines=1, auto_band_hz=[20.0, 80.0], sample_time=0.006).fit(rec, y)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):  # one core: no BLAS threads
+        best = min(_timed(lambda: fx.transform(rec)) for _ in range(15))
+    rate = rec.n_cycles / best
+    print(f"\nfeature extraction (conf/features/drv90l_joint5.yaml, 13 features, 267-sample "
+          f"operations): {rate:,.0f} operations/s on one core (best of 15 x 360 operations, "
+          f"{best * 1000:.1f} ms); target >= {FEATURES_TARGET_OPS_S:,.0f}")
+    assert rate >= FEATURES_TARGET_OPS_S
+
+
+def _timed(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def _cli(args: list[str], tmp: Path, name: str) -> tuple[float, dict]:
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "OMP_NUM_THREADS": "1"}
+    run_dir = tmp / name
+    cmd = [sys.executable, "-m", "robodiag", *args, f"hydra.run.dir={run_dir}", "quiet=true",
+           f"tracking.path={tmp / 'mlflow.db'}", f"tracking.artifacts={tmp / 'mlartifacts'}"]
+    start = time.perf_counter()
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    took = time.perf_counter() - start
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = run_dir / "summary.json"
+    return took, json.loads(summary.read_text()) if summary.is_file() else {}
+
+
+def test_diagnose_wall_time_after_the_model_exists(tmp_path: Path) -> None:
+    robot = ["+robot=delta_drv90l"]
+    _cli([*robot, "+stage=diagnose"], tmp_path, "setup")  # simulate, train, register once
+    # CLI start-up: compose, validate, open the store, query it, write summary.json
+    startup = min(_cli(["+stage=compare", "compare.robot=none"], tmp_path, f"c{k}")[0]
+                  for k in range(3))
+    runs = [_cli([*robot, "+stage=diagnose", "fault=belt_looseness_j5"], tmp_path, f"d{k}")
+            for k in range(3)]
+    wall = min(t for t, _ in runs)
+    summary = runs[0][1]
+    assert summary["diagnosis"] == "belt_looseness_j5"
+    stages = {k: v["seconds"] for k, v in summary["stages"].items()}
+    beyond = wall - startup
+    print(f"\ndiagnose after the model exists: {wall:.2f} s wall (best of 3), CLI start-up "
+          f"{startup:.2f} s (+stage=compare, best of 3): {beyond:.2f} s beyond start-up; "
+          f"stages {stages}; target < {DIAGNOSE_TARGET_S} s beyond start-up")
+    assert beyond < DIAGNOSE_TARGET_S
