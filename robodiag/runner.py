@@ -202,8 +202,9 @@ class Runner:
                     print((local / "text.txt").read_text())
             else:
                 outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir, tracker)
-                if outputs.get("model") is not None:
+                if outputs.get("model") is not None:  # registry facts join the stage summary
                     stage_summary.update(tracker.log_model(run_id, outputs["model"]))
+                    _write_json(stage_dir / "logged" / "artifacts" / "summary.json", stage_summary)
                 seconds = time.perf_counter() - started
                 metrics = {**outputs.get("metrics", {}), "seconds": seconds}
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
