@@ -23,9 +23,16 @@ COMPUTED_TAG = "robodiag.computed"
 
 
 class NullTracker:
-    """`tracking=none`: nothing is logged and nothing is reused."""
+    """`tracking=none`: nothing is logged and nothing is reused.
+
+    Models a stage hands over are kept in memory for this run only (so that a model trained
+    earlier in the same run can be loaded); the newest version of a name holds every alias.
+    """
 
     uri = None
+
+    def __init__(self) -> None:
+        self._models: dict[str, list[Mapping[str, Any]]] = {}
 
     def start_parent(self, name: str, tags: Mapping[str, str], params: Mapping[str, str],
                      config_yaml: str) -> str | None:
@@ -45,12 +52,25 @@ class NullTracker:
         return None
 
     def log_model(self, run_id: str | None, spec: Mapping[str, Any]) -> dict[str, Any]:
-        return {"model_registered": False}
+        versions = self._models.setdefault(str(spec["registered_name"]), [])
+        versions.append(spec)
+        return {"model_name": str(spec["registered_name"]), "model_version": len(versions),
+                "model_alias": str(spec["alias"]), "alias_moved": True,
+                "champion_version": len(versions), "model_registered": False}
 
     def load_model(self, name: str, alias: str | None = None, version: int | None = None
                    ) -> tuple[Any, dict[str, Any]]:
-        raise ConfigError("loading a trained model needs the MLflow model registry; "
-                          "tracking=none has none (use tracking=sqlite)")
+        versions = self._models.get(name) or []
+        number = len(versions) if version is None else int(version)
+        if not 1 <= number <= len(versions) or (alias is not None and
+                                                  alias != versions[-1]["alias"]):
+            wanted = f"alias '{alias}'" if version is None else f"version {version}"
+            raise ConfigError(f"tracking=none has no model registry: model '{name}' {wanted} "
+                              "was not trained in this run (use tracking=sqlite)")
+        spec = versions[number - 1]
+        return spec["estimator"], {"model_name": name, "model_version": number,
+                                   "model_run_id": None, "aliases": [str(spec["alias"])],
+                                   "tags": {k: str(v) for k, v in dict(spec["tags"]).items()}}
 
 
 def _retry(fn: Callable[..., T], *args: Any, attempts: int = 12, **kwargs: Any) -> T:

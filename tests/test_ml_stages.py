@@ -75,6 +75,12 @@ def test_evaluate_holdout_with_raw_baseline_in_the_same_split(tracking_args, run
     assert (files / "confusion_baseline.csv").is_file() and (files / "importance.csv").is_file()
 
 
+def test_without_tracking_diagnose_uses_the_model_trained_in_the_same_run(run_dir_args) -> None:
+    summary = robodiag.run([*SMALL, "+stage=diagnose", "fault=none", "tracking=none",
+                            *run_dir_args])
+    assert summary["diagnosis"] == "normal" and summary["model_version"] == 1
+
+
 def test_model_for_another_robot_or_other_features_is_refused() -> None:
     features = {"name": "signal_features", "fft_hz": [38.0]}
     info = {"model_name": "m", "model_version": 3,
@@ -98,14 +104,11 @@ def test_model_for_another_robot_or_other_features_is_refused() -> None:
          "wrong type for 'n_neighbors'"),
         ("evaluate", "evaluate.cv_folds=1", "evaluate.cv_folds must be 0"),
         ("train", "train.test_size=1.5", "train.test_size must be a fraction in \\(0, 1\\)"),
-        ("diagnose", "tracking=none", "tracking=none has none"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_before_any_stage_runs(
         tracking_args, run_dir_args, tmp_path, stage, override, message) -> None:
-    args = [*SMALL, f"+stage={stage}", *override.split(), *run_dir_args]
-    if "tracking=none" not in override:
-        args += tracking_args
+    args = [*SMALL, f"+stage={stage}", *override.split(), *run_dir_args, *tracking_args]
     with pytest.raises(ConfigError, match=message) as err:
         robodiag.run(args)
     assert "\n" not in str(err.value) and err.value.exit_code == 2

@@ -75,9 +75,6 @@ def _check_evaluate(cfg: Any) -> None:
 
 def _check_diagnose(cfg: Any) -> None:
     diagnose_settings(cfg.get("diagnose"))
-    if (cfg.get("tracking") or {}).get("backend") == "none":
-        raise ConfigError("diagnose loads its model from the MLflow model registry; "
-                          "tracking=none has none (use tracking=sqlite)")
 
 
 # ------------------------------------------------------------------------------------- train
@@ -284,7 +281,7 @@ def check_model_fits(info: dict[str, Any], robot: str, features_cfg: Any) -> Non
     "ml.diagnose",
     needs={"ml_model": "ml_model", "diagnostic_current": "recording"},
     makes={"diagnosis": "diagnosis"},
-    config=("robot", "features", "diagnose", "tracking"),
+    config=("robot", "features", "diagnose"),
     cache=False,
     check=_check_diagnose,
 )
