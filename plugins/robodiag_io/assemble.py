@@ -20,6 +20,9 @@ from robodiag.recording import Recording
 from robodiag_io.channel_map import MappedChannel
 
 DUPLICATE_POLICIES = ("error", "first")
+#: Defaults of every source's timing parameters (one place).
+DUPLICATES = "error"
+GAP_FACTOR = 1.5
 #: A time step within this fraction of the sample time counts as regular (no resampling).
 REGULAR_TOLERANCE = 1e-3
 
@@ -57,8 +60,8 @@ class Timing:
 
     sample_time: float | None = None
     samples: int | None = None
-    duplicates: str = "error"
-    gap_factor: float = 1.5
+    duplicates: str = DUPLICATES
+    gap_factor: float = GAP_FACTOR
     max_gap: float | None = None
 
     @classmethod

@@ -22,7 +22,7 @@ import numpy as np
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
-from robodiag_io.assemble import Report, Table
+from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
 from robodiag_io.source_base import MappedSource, existing_file
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -123,7 +123,7 @@ class Ros2BagSource(MappedSource):
     def __init__(
         self, path: Any, channels: list, topic: str = "/joint_states", time: str = "header",
         labels: list | None = None, sample_time: float | None = None, samples: int | None = None,
-        duplicates: str = "error", gap_factor: float = 1.5, max_gap: float | None = None,
+        duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR, max_gap: float | None = None,
         classes: dict | None = None, normal: list | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,

@@ -8,7 +8,7 @@ from typing import Any, Protocol
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
-from robodiag_io.assemble import Report, Table, Timing, assemble
+from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table, Timing, assemble
 from robodiag_io.channel_map import MappedChannel, parse_channels
 
 
@@ -35,8 +35,8 @@ class MappedSource:
         channels: list,
         sample_time: float | None = None,
         samples: int | None = None,
-        duplicates: str = "error",
-        gap_factor: float = 1.5,
+        duplicates: str = DUPLICATES,
+        gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None,
         classes: dict | None = None,
         normal: list | None = None,

@@ -16,7 +16,7 @@ import numpy as np
 from robodiag.errors import DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
-from robodiag_io.assemble import Report, Table
+from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
 from robodiag_io.channel_map import time_factor
 from robodiag_io.source_base import MappedSource, existing_file
 
@@ -185,7 +185,7 @@ class ParquetSource(TableSource):
     def __init__(
         self, path: str, channels: list, run: str | None = None, label: str | None = None,
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
-        samples: int | None = None, duplicates: str = "error", gap_factor: float = 1.5,
+        samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
@@ -232,7 +232,7 @@ class CsvSource(TableSource):
     def __init__(
         self, path: str, channels: list, run: str | None = None, label: str | None = None,
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
-        samples: int | None = None, duplicates: str = "error", gap_factor: float = 1.5,
+        samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
         delimiter: str = ",",
     ) -> None:
