@@ -121,3 +121,22 @@ def test_bad_real_data_is_one_line_exit_2_and_never_a_success(case, tmp_path, tr
     )
     assert runs, "the failed attempt is tracked"
     assert {r.info.status for r in runs} == {"FAILED"}
+
+
+def test_the_cli_prints_one_line_and_exits_2(tmp_path, capsys, monkeypatch, run_dir_args):
+    from robodiag import app, cli
+
+    monkeypatch.setattr(app, "cli_mode", app.cli_mode)  # restored after the test
+    data, _, _ = case_files("non-numeric cell", tmp_path)
+    conf = tmp_path / "conf"
+    (conf / "data").mkdir(parents=True)
+    (conf / "robot").mkdir()
+    (conf / "data" / "bad.yaml").write_text(json.dumps(data))
+    (conf / "robot" / "bad_arm.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - /data: bad\n  - override /pipeline: spc_data\n"
+        "  - _self_\nrobot:\n  name: bad_cli\n")
+    code = cli.main(["--config-dir", str(conf), "+robot=bad_arm", "+stage=detect",
+                     "tracking=none", *run_dir_args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and "column 'q1' line 5" in err[0] and "Traceback" not in err[0]
