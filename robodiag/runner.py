@@ -25,7 +25,8 @@ from robodiag.fingerprint import code_version, file_digest, fingerprint
 from robodiag.pipeline import PlannedStage, plan, stage_map
 from robodiag.tracking import COMPUTED_TAG, DIGEST_TAG, TrackingLost, end_quietly
 
-RESERVED_OUTPUTS = {"metrics", "summary", "files", "text"}
+# `model`: a trained model the tracker logs and registers (robodiag.models, ModelSpec keys)
+RESERVED_OUTPUTS = {"metrics", "summary", "files", "text", "model"}
 
 
 class StageFailed(RobodiagError):
@@ -269,8 +270,11 @@ class Runner:
                 if ps.name == self.target and (local / "text.txt").is_file() and not self.quiet:
                     print((local / "text.txt").read_text())
             else:
-                outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir)
+                outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir, tracker)
                 self.computed.append(ps.name)
+                if outputs.get("model") is not None:  # registry facts join the stage summary
+                    stage_summary.update(tracker.log_model(run_id, outputs["model"]))
+                    _write_json(stage_dir / "logged" / "artifacts" / "summary.json", stage_summary)
                 seconds = time.perf_counter() - started
                 metrics = {**outputs.get("metrics", {}), "seconds": seconds}
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
@@ -291,9 +295,10 @@ class Runner:
             fingerprints[name] = digests[name]
 
     def _compute(self, ps: PlannedStage, inputs: dict[str, Any], stage_cfg: DictConfig,
-                 stage_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+                 stage_dir: Path, tracker: Any = None) -> tuple[dict[str, Any], dict[str, Any]]:
         sd = ps.definition
-        ctx = StageContext(stage=ps.name, plugin=sd.name, run_dir=self.run_dir, quiet=self.quiet)
+        ctx = StageContext(stage=ps.name, plugin=sd.name, run_dir=self.run_dir, quiet=self.quiet,
+                           models=tracker)
         self._say(f"{ps.name}: running {sd.name}")
         try:
             outputs = sd.fn(inputs, stage_cfg, ctx)

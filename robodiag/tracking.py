@@ -43,9 +43,16 @@ class StoredResult(NamedTuple):
 
 
 class NullTracker:
-    """`tracking=none`: nothing is logged and nothing is reused."""
+    """`tracking=none`: nothing is logged and nothing is reused.
+
+    Models a stage hands over are kept in memory for this run only (so that a model trained
+    earlier in the same run can be loaded); the newest version of a name holds every alias.
+    """
 
     uri = None
+
+    def __init__(self) -> None:
+        self._models: dict[str, list[Mapping[str, Any]]] = {}
 
     def ui_links(self, run_id: str | None) -> dict[str, str]:
         return {}
@@ -67,6 +74,27 @@ class NullTracker:
 
     def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         return None
+
+    def log_model(self, run_id: str | None, spec: Mapping[str, Any]) -> dict[str, Any]:
+        versions = self._models.setdefault(str(spec["registered_name"]), [])
+        versions.append(spec)
+        return {"model_name": str(spec["registered_name"]), "model_version": len(versions),
+                "model_alias": str(spec["alias"]), "alias_moved": True,
+                "champion_version": len(versions), "model_registered": False}
+
+    def load_model(self, name: str, alias: str | None = None, version: int | None = None
+                   ) -> tuple[Any, dict[str, Any]]:
+        versions = self._models.get(name) or []
+        number = len(versions) if version is None else int(version)
+        if not 1 <= number <= len(versions) or (alias is not None and
+                                                  alias != versions[-1]["alias"]):
+            wanted = f"alias '{alias}'" if version is None else f"version {version}"
+            raise ConfigError(f"tracking=none has no model registry: model '{name}' {wanted} "
+                              "was not trained in this run (use tracking=sqlite)")
+        spec = versions[number - 1]
+        return spec["estimator"], {"model_name": name, "model_version": number,
+                                   "model_run_id": None, "aliases": [str(spec["alias"])],
+                                   "tags": {k: str(v) for k, v in dict(spec["tags"]).items()}}
 
 
 def _retry(fn: Callable[..., T], *args: Any, attempts: int = 12, **kwargs: Any) -> T:
@@ -424,6 +452,19 @@ class MlflowTracker:
             except Exception:  # noqa: BLE001 - artifacts gone: recompute instead of trusting
                 return None
         return StoredResult(run_id, path, dict(run.data.tags), dict(run.data.metrics))
+
+    def log_model(self, run_id: str, spec: Mapping[str, Any]) -> dict[str, Any]:
+        """Log a stage's ``model`` output to its run, register it, move its alias if better."""
+        from robodiag.models import log_and_register
+
+        return log_and_register(self.uri, self.experiment_id, run_id, spec)
+
+    def load_model(self, name: str, alias: str | None = None, version: int | None = None
+                   ) -> tuple[Any, dict[str, Any]]:
+        """A registered model by alias or version, and its version info (robodiag.models)."""
+        from robodiag.models import load_registered
+
+        return load_registered(self.uri, name, alias, version)
 
 
 def end_quietly(tracker: Any, run_id: str | None, status: str) -> None:

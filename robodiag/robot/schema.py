@@ -83,6 +83,9 @@ class RobotSchema:
     joint_properties: dict[str, Any] | None = None
     controller: ControllerSchema = field(default_factory=ControllerSchema)
     twin: TwinSchema = field(default_factory=TwinSchema)
+    # data-only robots (no joints/file): the channels its logs give and its classes
+    channels: list[str] | None = None
+    classes: list[str] | None = None
 
 
 @dataclass
@@ -131,6 +134,7 @@ class AcquireSchema:
     path: str | None = None
     max_memory_gb: float | None = None  # null: half of the memory available at the start
     evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
+    diagnostic: Any = None  # checked by sim.acquire_diagnostic (robodiag_sim.diagnostic)
 
 
 SCHEMAS = {
