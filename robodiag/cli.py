@@ -95,9 +95,14 @@ def _main(args: list[str]) -> int:
         from robodiag import app
 
         app.cli_mode = True
+        saved_argv = sys.argv
         sys.argv = [sys.argv[0] if sys.argv else "robodiag", *invocation.argv()]
-        with full_errors():
-            app.hydra_entry()
+        try:
+            with full_errors():
+                app.hydra_entry()
+        finally:  # robodiag.run in the same process raises instead of exiting
+            app.cli_mode = False
+            sys.argv = saved_argv
         from robodiag.tracking import MultirunStoreSetup
 
         if invocation.multirun and MultirunStoreSetup.faulty_jobs:

@@ -11,6 +11,7 @@ import math
 import os
 import shutil
 import sys
+import textwrap
 import time
 from pathlib import Path
 from typing import Any
@@ -77,6 +78,23 @@ def _asked(overrides: list[str]) -> list[str]:
     """What a run was asked beyond its robot's defaults: its overrides, in order."""
     return [o.lstrip("+~") for o in overrides if not o.lstrip("+~").startswith(_UNNAMED)
             and not o.startswith(_UNNAMED)]
+
+
+#: Terminal width robodiag writes for.
+WIDTH = 100
+
+
+def fit_width(text: str, width: int = WIDTH) -> str:
+    """Prose lines longer than `width` wrapped (continuations indented); table rows, which
+    their stage must lay out itself, are left as they are."""
+    lines = []
+    for line in text.splitlines():
+        if len(line) <= width or "   " in line.strip():
+            lines.append(line)
+        else:
+            lines.append(textwrap.fill(line, width, subsequent_indent="    ",
+                                       break_on_hyphens=False, break_long_words=False))
+    return "\n".join(lines)
 
 
 def headline_metrics(summary: dict[str, Any]) -> dict[str, float]:
@@ -268,7 +286,7 @@ class Runner:
                                   {"reused_from": source_run, "reused_from_url": link})
                 self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")
                 if ps.name == self.target and (local / "text.txt").is_file() and not self.quiet:
-                    print((local / "text.txt").read_text())
+                    print(fit_width((local / "text.txt").read_text()))
             else:
                 outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir, tracker)
                 self.computed.append(ps.name)
@@ -276,7 +294,9 @@ class Runner:
                     stage_summary.update(tracker.log_model(run_id, outputs["model"]))
                     _write_json(stage_dir / "logged" / "artifacts" / "summary.json", stage_summary)
                 seconds = time.perf_counter() - started
-                metrics = {**outputs.get("metrics", {}), "seconds": seconds}
+                # the stage's verdict and headline figures are metrics too (fault_detected 0/1)
+                metrics = {**headline_metrics(stage_summary), **outputs.get("metrics", {}),
+                           "seconds": seconds}
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
                 digests = {name: artifacts.digest(outputs[name], t) for name, t in sd.makes.items()}
                 tracker.log_stage(run_id, {}, stage_dir / "logged", {
@@ -344,7 +364,7 @@ class Runner:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
         if outputs.get("text") and not self.quiet:
-            print(str(outputs["text"]))
+            print(fit_width(str(outputs["text"])))
         return outputs, stage_summary
 
     def _check_follow_ups(self, follow_ups: DictConfig) -> None:
@@ -392,19 +412,26 @@ class Runner:
             print(f"{self.tag}{message}", file=sys.stderr)
 
     def _print_summary(self, summary: dict[str, Any]) -> None:
+        """The verdict first, then the headline figures, wrapped to the terminal width."""
         if self.quiet:
             return
         skip = {"run_ids", "stages", "run_dir", "code_version", "tracking_uri", "ui_command",
-                "ui_runs", "ui_run"}
-        headline = {k: v for k, v in summary.items() if k not in skip}
+                "ui_runs", "ui_run", "robot", "pipeline", "stage", "status"}
+        verdict = summary.get("fault_detected")
+        first = (f"{self.robot} · {self.pipeline_name} · {self.target}: "
+                 f"{summary['status']}")
+        if isinstance(verdict, bool):
+            first += "; FAULT DETECTED" if verdict else "; no fault detected"
         parts = []
-        for key, value in headline.items():
-            if isinstance(value, float):
-                value = f"{value:.4g}"
-            elif isinstance(value, (dict, list)):
+        for key, value in summary.items():
+            if key in skip or key == "fault_detected" or value is None or isinstance(
+                    value, (dict, list)):
                 continue
-            parts.append(f"{key}={value}")
-        print(self.tag + "  ".join(parts))
+            parts.append(f"{key}={value:.4g}" if isinstance(value, float) else f"{key}={value}")
+        print(self.tag + first)
+        if parts:
+            print(textwrap.fill("  ".join(parts), WIDTH, initial_indent=self.tag,
+                                subsequent_indent=" " * len(self.tag), break_on_hyphens=False))
         print(f"{self.tag}summary {self.run_dir / 'summary.json'}")
         if summary.get("ui_run"):
             print(f"{self.tag}runs table {summary['ui_runs']}")
