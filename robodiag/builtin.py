@@ -9,23 +9,33 @@ from omegaconf import DictConfig
 
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError
-from robodiag.registry import KINDS, describe, stage
+from robodiag.registry import broken, describe, groups, kinds, stage
 
 
 @stage("core.plugins", cache=False)
 def list_plugins(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
-    """Every registered plugin by kind, with its parameters."""
+    """Every declared kind and registered plugin entry, with its parameters and its package."""
     listing = describe()
+    declared = kinds()
     lines = []
-    for kind in KINDS:
-        entries = listing.get(kind, [])
-        lines.append(f"{kind} ({KINDS[kind]}): {len(entries)}")
-        for name, params, doc in entries:
-            lines.append(f"  {name:<28} {doc}")
+    for name, definition in declared.items():
+        entries = listing.get(name, [])
+        lines.append(f"{name} ({definition.description}; kind of {definition.plugin}): "
+                     f"{len(entries)}")
+        for entry_name, params, doc, origin in entries:
+            lines.append(f"  {entry_name:<28} {doc}  [{origin}]")
             if params:
                 lines.append(f"  {'':<28}   {params}")
-    counts = {kind: len(listing.get(kind, [])) for kind in KINDS}
-    return {"text": "\n".join(lines), "summary": {"plugins": counts}}
+    config_groups = groups()
+    if config_groups:
+        lines.append("config groups: "
+                     + ", ".join(f"{g} [{d.plugin}]" for g, d in sorted(config_groups.items())))
+    failed = broken()
+    for plugin, reason in sorted(failed.items()):
+        lines.append(f"BROKEN plugin {plugin}: {reason}")
+    counts = {name: len(listing.get(name, [])) for name in declared}
+    return {"text": "\n".join(lines),
+            "summary": {"plugins": counts, "broken_plugins": sorted(failed)}}
 
 
 def _leaderboard_rows(runs: Any, metric: str | None) -> tuple[list[str], list[list[str]]]:

@@ -130,11 +130,12 @@ def test_plugin_listing_shows_kinds_and_names(tmp_path):
             sections[kind] = []
         elif not line.startswith("    "):
             sections[kind].append(line.split()[0])
-    assert {"stage", "fault", "bounds", "rules", "fuzzy", "classifier"} <= set(sections)
+    assert {"stage", "fault", "bounds", "rules", "fuzzy"} <= set(sections)
     # each kind lists the names registered under it, and only there
     assert {"core.compare", "core.plugins", "sim.acquire", "fpde.detect", "spc.detect",
             "health.evaluate"} <= set(sections["stage"])
     assert {"friction", "belt_looseness", "encoder_bias"} <= set(sections["fault"])
-    assert {"kinematic", "dynamic"} == set(sections["bounds"])
-    assert {"nelson", "western_electric"} == set(sections["rules"])
-    assert sections["fuzzy"] == ["rhi_mamdani"]
+    # open world: an installed third-party plugin may add entries to any kind
+    assert {"kinematic", "dynamic"} <= set(sections["bounds"])
+    assert {"nelson", "western_electric"} <= set(sections["rules"])
+    assert "rhi_mamdani" in sections["fuzzy"]

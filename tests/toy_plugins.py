@@ -21,6 +21,17 @@ class ToyRules:
         self.z = z
         self.label = label
 
+    rule_numbers = range(1, 2)
+
+    def flags(self, values, center, sigma):
+        return {1: np.abs(np.asarray(values) - center) > self.z * np.asarray(sigma)}
+
+    def counts(self, flags):
+        return {rule: f.sum(axis=-1) for rule, f in flags.items()}
+
+    def alarm_thresholds(self):
+        return {1: self.k}
+
 
 @stage("toy.make", makes={"numbers": "numbers"}, config=("ext", "compare"))
 def make(inputs, cfg, ctx):

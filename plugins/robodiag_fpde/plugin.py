@@ -4,6 +4,7 @@ from robodiag_fpde import (  # noqa: F401  (imported for their registrations)
     bounds_dynamic,
     bounds_kinematic,
     interval_filter,
+    kinds,  # noqa: F401  (the kinds it declares)
     reaction,
     reasoning,
     sensors,

@@ -111,7 +111,6 @@ def box_limit(mean: float, var: float, alpha: float) -> float:
     return float(g * chi2.ppf(alpha, h))
 
 
-@component("chart", "t2_spe")
 class T2SpeChart:
     """Hotelling T² and SPE (Q) on the PCA model about the normal mean trajectory; contributions.
 

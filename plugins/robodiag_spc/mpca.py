@@ -17,7 +17,6 @@ from __future__ import annotations
 import numpy as np
 
 from robodiag.errors import ConfigError, DataError
-from robodiag.registry import component
 
 MIN_REFERENCE = 3
 
@@ -45,7 +44,6 @@ def f_limit(n_components: int, n_reference: int, alpha: float) -> float:
     return float(a * (i * i - 1) / (i * (i - a)) * f.ppf(alpha, a, i - a))
 
 
-@component("chart", "mpca")
 class MpcaChart:
     """Batch-level T² and SPE of whole cycles on a multiway PCA model of the reference cycles.
 
