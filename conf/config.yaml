@@ -1,27 +1,13 @@
 # robodiag root config. `robot` and `stage` are not in the defaults: add them with
-# `+robot=<name> +stage=<name>`. Each swappable part is a config group.
+# `+robot=<name> +stage=<name>` (a stage of the robot's pipeline). Each swappable part is a
+# config group; the plugins' groups ship inside the plugin packages (their conf/ dirs).
 defaults:
   - robodiag_schema
+  # every installed plugin's config groups with their default options (generated from what
+  # each plugin declares; a robot config overrides them, e.g. `- override /fault: friction_j5`)
+  - robodiag_plugins
   - pipeline: none
   - tracking: sqlite
-  # the digital twin: a robot config overrides these with its own defaults
-  - fault: none
-  - acquire: default
-  # FPDE (pipeline fpde)
-  - bounds: kinematic
-  - filter: interval
-  - fpde: default
-  - reaction: default
-  - scenarios: default
-  # SPC detection (pipeline spc)
-  - preprocess: spc_channels
-  - projection: pca
-  - chart: xbar_r
-  - rules: nelson
-  - spc: default
-  # health evaluation (pipeline spc)
-  - fuzzy: rhi_mamdani
-  - health: default
   - _self_
 
 # when health evaluation is due (pipeline follow_ups): the robot's operating-hours counter

@@ -166,12 +166,14 @@ def kind(name: str, description: str, protocol: type | None = None) -> None:
 
 
 def config_group(name: str, *, schema: type | None = None, kind: str | None = None,
-                 default: str | None = None) -> None:
+                 default: str | None = "default") -> None:
     """Declare a config group the plugin owns: a settings `schema` or a component `kind`.
 
     A settings group's options are ``<plugin package>/conf/<name>/*.yaml`` merged onto the
     schema's defaults (option ``default`` is the schema itself); a component group's options
     are YAML presets plus one ``{name: X}`` option per registered component of its kind.
+    `default` is the option in every run's defaults list (None: none; a robot config then
+    selects one with ``- /<name>: <option>``).
     """
     if schema is not None and not is_dataclass(schema):
         raise TypeError(f"config group '{name}': schema must be a dataclass")
@@ -182,8 +184,6 @@ def config_group(name: str, *, schema: type | None = None, kind: str | None = No
     if existing is not None and existing.plugin != plugin:
         raise ValueError(f"config group '{name}' declared twice (plugins {existing.plugin}, "
                          f"{plugin})")
-    if schema is not None and default is None:
-        default = "default"
     _groups[name] = GroupDef(name, plugin, schema, kind, default)
 
 

@@ -1,32 +1,27 @@
 """Structured-config schemas, registered in Hydra's ConfigStore, and the pipeline group.
 
-The root schema types every top-level key, so a typo'd or mistyped key is an error. Component
-groups (`bounds`, `rules`, `fuzzy`, ...) are `{name: <registered>, <param>: ...}` nodes whose
-parameters are checked against the registered component's signature (robodiag.validate).
+The core's schema (`RobodiagSchema`) types only the core's keys. Each plugin declares the
+config groups it owns (`robodiag.registry.config_group`); `root_schema()` adds one field per
+group to the core's: a settings group typed by its dataclass (its defaults are the group's
+defaults), a component group (``{name: <registered>, <param>: ...}``) untyped, its parameters
+checked against the registered component's signature (robodiag.validate). The defaults list of
+the installed plugins' groups is generated (`plugin_defaults`), so `conf/config.yaml` names
+none of them.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, make_dataclass
+from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 from omegaconf import MISSING, OmegaConf
 
-from robodiag.paths import pipelines_dir
+from robodiag.paths import conf_dir, pipelines_dir
 
-#: Config groups whose node names a registered component: group -> registry kind.
-COMPONENT_GROUPS: dict[str, str] = {
-    "bounds": "bounds",
-    "filter": "filter",
-    "reaction": "reaction",
-    "preprocess": "preprocess",
-    "projection": "projection",
-    "chart": "chart",
-    "rules": "rules",
-    "fuzzy": "fuzzy",
-    "classifier": "classifier",
-    "features": "features",
-}
+#: The name under which the generated defaults list of the plugins' groups is stored.
+PLUGIN_DEFAULTS = "robodiag_plugins"
 
 
 @dataclass
@@ -65,8 +60,9 @@ class CompareSchema:
 
 @dataclass
 class RobodiagSchema:
+    """The core's keys. ``stage`` is not one: ``+stage=<name>`` adds it (a pipeline's stage)."""
+
     robot: Any = None
-    stage: str | None = None
     pipeline: PipelineSchema = field(default_factory=PipelineSchema)
     tracking: TrackingSchema = field(default_factory=TrackingSchema)
     compare: CompareSchema = field(default_factory=CompareSchema)
@@ -74,39 +70,111 @@ class RobodiagSchema:
     force: bool = False
     fail_on_fault: bool = False
     quiet: bool = False
-    # groups owned by plugins; their content is validated by the plugin's schema or registry
-    task: Any = None
-    sensors: Any = None
-    fault: Any = None
-    acquire: Any = None
-    data: Any = None
-    bounds: Any = None
-    filter: Any = None
-    reaction: Any = None
-    fpde: Any = None
-    preprocess: Any = None
-    projection: Any = None
-    chart: Any = None
-    rules: Any = None
-    spc: Any = None
-    fuzzy: Any = None
-    health: Any = None
-    classifier: Any = None
-    features: Any = None
-    evaluate: Any = None
-    scenarios: Any = None
-    # settings of third-party plugins: ext.<plugin>.<key>
+    task: Any = None  # the robot's motion (robodiag.robot.motion), selected by the robot config
+    # free settings of code that declares no config group (tests, scripts): ext.<name>.<key>
     ext: dict[str, Any] = field(default_factory=dict)
 
 
+def component_groups() -> dict[str, str]:
+    """Config groups whose node names a registered component: group -> registry kind."""
+    from robodiag import registry
+
+    return {name: g.kind for name, g in registry.groups().items() if g.kind is not None}
+
+
+@lru_cache(maxsize=1)
+def root_schema() -> type:
+    """The core's schema plus one field per config group of the loaded plugins."""
+    from robodiag import registry
+
+    extra = []
+    for name, group in sorted(registry.groups().items()):
+        if group.schema is not None:
+            extra.append((name, group.schema, field(default_factory=group.schema)))
+        else:
+            extra.append((name, Any, field(default=None)))
+    return make_dataclass("RobodiagConfig", extra, bases=(RobodiagSchema,))
+
+
+def config_dirs() -> list[Path]:
+    """The core's config dir and the installed plugins' (as on Hydra's search path)."""
+    from robodiag.searchpath import search_path_entries
+
+    return [conf_dir(), *(Path(e.removeprefix("file://")) for e in search_path_entries())]
+
+
+def _has_yaml(group: str, option: str) -> bool:
+    return any((d / group / f"{option}.yaml").is_file() for d in config_dirs())
+
+
+def _plain_default(value: Any) -> tuple[bool, Any]:
+    """(True, value as config data) for a constructor default config can hold."""
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return True, value
+    if isinstance(value, (list, tuple)):
+        items = [_plain_default(v) for v in value]
+        return all(ok for ok, _ in items), [v for _, v in items]
+    if isinstance(value, dict):
+        items = {k: _plain_default(v) for k, v in value.items()}
+        return all(isinstance(k, str) and ok for k, (ok, _) in items.items()), {
+            k: v for k, (_, v) in items.items()}
+    return False, None
+
+
+def component_node(kind: str, name: str) -> dict[str, Any]:
+    """``{name: X, <param>: <constructor default>, ...}``: the option of component X.
+
+    The constructor is the one source of each default; the composed config shows every value
+    that runs, and ``<group>.<param>=v`` overrides it without a ``+``.
+    """
+    import inspect
+
+    from robodiag import registry
+
+    node: dict[str, Any] = {"name": name}
+    for param in registry.parameters(kind, name).values():
+        if param.default is inspect.Parameter.empty:
+            continue
+        ok, value = _plain_default(param.default)
+        if ok:
+            node[param.name] = value
+    return node
+
+
+def plugin_defaults() -> list[dict[str, str]]:
+    """The defaults list of the plugins' groups: ``[{rules: nelson}, {spc: default}, ...]``."""
+    from robodiag import registry
+
+    return [{name: g.default} for name, g in sorted(registry.groups().items())
+            if g.default is not None]
+
+
 def register_configs() -> None:
-    """Store the schemas and every shipped pipeline (group `pipeline`) in the ConfigStore."""
+    """Store the schemas, the plugins' groups and every shipped pipeline in the ConfigStore.
+
+    Also registers the SearchPathPlugin that adds the plugins' config dirs, so a compose-API
+    caller that calls this first sees the same config as ``@hydra.main``. A settings group's
+    ``default`` option is its dataclass; a component group gets one
+    option per registered component X that no YAML preset of that name shadows
+    (`component_node`), so ``rules=<any registered rules>`` works without a YAML file.
+    """
     from hydra.core.config_store import ConfigStore
 
+    from robodiag import hydra_searchpath, registry
+
+    hydra_searchpath.register()
     if not OmegaConf.has_resolver("robodiag.at_least"):
         OmegaConf.register_new_resolver("robodiag.at_least", lambda a, b: float(a) >= float(b))
     cs = ConfigStore.instance()
-    cs.store(name="robodiag_schema", node=RobodiagSchema)
+    cs.store(name="robodiag_schema", node=root_schema())
+    cs.store(name=PLUGIN_DEFAULTS, node={"defaults": plugin_defaults()})
+    for name, group in registry.groups().items():
+        if group.schema is not None and not _has_yaml(name, "default"):
+            cs.store(group=name, name="default", node=group.schema)
+        if group.kind is not None:
+            for option in registry.names(group.kind):
+                if not _has_yaml(name, option):
+                    cs.store(group=name, name=option, node=component_node(group.kind, option))
     cs.store(group="tracking", name="tracking_schema", node=TrackingSchema)
     cs.store(group="pipeline", name="none", node=PipelineSchema(name="none"))
     for path in sorted(pipelines_dir().glob("*.yaml")):

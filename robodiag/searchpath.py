@@ -5,8 +5,9 @@ inside itself gets it on the search path, so its config groups are selected by n
 (``rules=my_rules``) with no ``--config-dir``. The directories are found without importing the
 plugins (a broken plugin must not break composing a config): the entries are ``file://`` paths
 of the package directories' ``conf`` folders. Hydra's ``@hydra.main`` and its compose API both
-read them through the SearchPathPlugin in ``hydra_plugins/robodiag_searchpath``; anything else
-that composes robodiag's config adds `search_path_entries()` itself.
+read them through the SearchPathPlugin of `robodiag.hydra_searchpath`, registered by
+`robodiag.schema.register_configs()`; anything else that builds a search path (e.g. a
+``hydra.searchpath`` list) uses `search_path_entries()`.
 """
 
 from __future__ import annotations

@@ -9,7 +9,6 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from robodiag import registry
 from robodiag.errors import ConfigError
-from robodiag.schema import COMPONENT_GROUPS
 
 #: Keys through which Hydra or OmegaConf could import and call arbitrary code.
 FORBIDDEN_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_")
@@ -140,6 +139,8 @@ def check_argv(argv: Sequence[str]) -> None:
 
 def scan_forbidden(node: Any, path: str = "", prefix: str = "") -> None:
     """Raise if any key of a config (composed, or plain YAML data) is `_target_`-like."""
+    if isinstance(node, (DictConfig, ListConfig)) and node._is_none():
+        return  # a typed Optional node set to null (e.g. `list[int] | None`)
     if isinstance(node, DictConfig):
         items = ((key, node._get_node(key)) for key in node.keys())
     elif isinstance(node, dict):
@@ -178,9 +179,9 @@ def allowed_keys_hint(full_key: str) -> str:
     import typing
     from dataclasses import fields
 
-    from robodiag.schema import RobodiagSchema
+    from robodiag.schema import root_schema
 
-    schema: Any = RobodiagSchema
+    schema: Any = root_schema()
     for part in full_key.split(".")[:-1]:
         field_type = typing.get_type_hints(schema).get(part)
         if not hasattr(field_type, "__dataclass_fields__"):
@@ -190,7 +191,11 @@ def allowed_keys_hint(full_key: str) -> str:
 
 
 def check_group_schemas(cfg: DictConfig) -> None:
-    """Merge each plugin-owned group onto its dataclass schema: a typo or wrong type is named."""
+    """Merge the core's groups (robot, task) onto their schemas: a typo or wrong type is named.
+
+    The plugins' settings groups are typed in the root schema, so Hydra checks them while it
+    composes.
+    """
     from omegaconf.errors import OmegaConfBaseException
 
     from robodiag.robot.schema import SCHEMAS
@@ -207,14 +212,22 @@ def check_group_schemas(cfg: DictConfig) -> None:
             raise ConfigError(f"bad config at '{key}': {reason}") from None
 
 
+def pipeline_stages(cfg: DictConfig) -> list[str]:
+    """The stages `+stage=` may choose: the chosen pipeline's, plus the core's built-in ones."""
+    from robodiag.pipeline import BUILTIN_STAGES
+
+    stages = cfg.pipeline.get("stages") or {}
+    return [*stages, *(s for s in BUILTIN_STAGES if s not in stages)]
+
+
 def check_config(cfg: DictConfig) -> None:
     """Validate a composed config: robot and stage chosen, no forbidden keys, components known."""
     from dataclasses import fields
 
-    from robodiag.schema import RobodiagSchema
+    from robodiag.schema import component_groups, root_schema
 
     scan_forbidden(cfg)
-    known = {f.name for f in fields(RobodiagSchema)}
+    known = {f.name for f in fields(root_schema())} | {"stage"}
     for key in cfg.keys():
         if key not in known:
             raise ConfigError(f"unknown config key '{key}'; {allowed_keys_hint(str(key))}")
@@ -227,16 +240,20 @@ def check_config(cfg: DictConfig) -> None:
         raise ConfigError(f"no robot chosen: add +robot=<name>; choices: {choices}")
     if not stage:
         raise ConfigError(
-            f"no stage chosen: add +stage=<name>; choices: {', '.join(group_options('stage'))}"
+            f"no stage chosen: add +stage=<name>; pipeline '{cfg.pipeline.name}' has "
+            f"{', '.join(pipeline_stages(cfg))}"
         )
+    if not isinstance(stage, str):
+        raise ConfigError(f"+stage={stage!r}: a stage is a name; choices: "
+                          f"{', '.join(pipeline_stages(cfg))}")
     stages = cfg.pipeline.get("stages") or {}
     if stage not in ROBOTLESS_STAGES and stage not in stages:
         raise ConfigError(
-            f"pipeline '{cfg.pipeline.name}' has no stage '{stage}'; its stages: "
-            f"{', '.join(stages) or 'none'} (choose another stage or pipeline=...)"
+            f"unknown stage '{stage}': pipeline '{cfg.pipeline.name}' has "
+            f"{', '.join(pipeline_stages(cfg))} (+stage=<name>, or another pipeline=...)"
         )
     check_group_schemas(cfg)
-    for group, kind in COMPONENT_GROUPS.items():
+    for group, kind in component_groups().items():
         node = cfg.get(group)
         if node is None:
             continue

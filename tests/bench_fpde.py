@@ -17,21 +17,19 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from robodiag.testing import compose, config_file
+
 pytestmark = pytest.mark.benchmark
 
 
 def node(group: str, name: str):
-    cfg = OmegaConf.load(CONF / group / f"{name}.yaml")
+    cfg = OmegaConf.load(config_file(group, name))
     return cfg.robot if group == "robot" else cfg
 
 
 def fpde_config(bounds: str = "kinematic"):
-    return OmegaConf.create({
-        "robot": node("robot", "beagle2"), "bounds": node("bounds", bounds),
-        "filter": node("filter", "interval"), "reaction": node("reaction", "default"),
-        "fpde": node("fpde", "default"),
-    })
+    cfg = compose(["+robot=beagle2", f"bounds={bounds}"])
+    return OmegaConf.create({k: cfg[k] for k in ("robot", "bounds", "filter", "reaction", "fpde")})
 
 
 def simulate_scenarios(tmp_path: Path, seed: int = 7):
@@ -64,7 +62,7 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
     twin = build_twin(cfg.robot, node("task", "beagle2_deploy"))
     sensors = node("sensors", "beagle2")
     ref = simulate_recording(twin, sensors, [], 4, 0, 0)
-    faults = build_faults(OmegaConf.load(CONF / "fault" / "beagle2_case_study.yaml"), twin.robot)
+    faults = build_faults(OmegaConf.load(config_file("fault", "beagle2_case_study")), twin.robot)
     rec = simulate_recording(twin, sensors, faults, 1, 0, 1)
     robot = load_robot(cfg.robot)
     settings = fpde_settings(cfg)

@@ -15,8 +15,8 @@ import pytest
 import robodiag_health.plugin  # noqa: F401
 from omegaconf import OmegaConf
 
-from robodiag.paths import conf_dir
 from robodiag.registry import create_from_config
+from robodiag.testing import config_file
 
 POINTS = 10_000  # skfuzzy computes all of them too (~75 s)
 REPEATS = 5
@@ -26,7 +26,7 @@ REPEATS = 5
 def test_rhi_vectorised_vs_skfuzzy() -> None:
     from threadpoolctl import threadpool_limits
 
-    rhi = create_from_config("fuzzy", OmegaConf.load(conf_dir() / "fuzzy" / "rhi_mamdani.yaml"))
+    rhi = create_from_config("fuzzy", OmegaConf.load(config_file("fuzzy", "rhi_mamdani")))
     rhi.fit()
     rng = np.random.default_rng(0)
     raei, rti = rng.random(POINTS), rng.random(POINTS)

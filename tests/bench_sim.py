@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from robodiag.testing import config_file
 
 
 @pytest.mark.benchmark
@@ -21,11 +20,11 @@ def test_bench_delta_30_cycles() -> None:
     from robodiag_sim.acquire import build_twin, cycle_rngs
     from robodiag_sim.faults import build_faults
 
-    robot = OmegaConf.load(CONF / "robot" / "delta_drv90l.yaml").robot
-    task = OmegaConf.load(CONF / "task" / "delta_pick_place.yaml")
+    robot = OmegaConf.load(config_file("robot", "delta_drv90l")).robot
+    task = OmegaConf.load(config_file("task", "delta_pick_place"))
     twin = build_twin(robot, task)
     for label, fault in (("healthy", "none"), ("belt_looseness_j5", "belt_looseness_j5")):
-        faults = build_faults(OmegaConf.load(CONF / "fault" / f"{fault}.yaml"), twin.robot)
+        faults = build_faults(OmegaConf.load(config_file("fault", fault)), twin.robot)
         rngs, _ = cycle_rngs(0, 0, 30)
         twin.run(faults, rngs[:1])  # warm-up: imports, first model compile
         walls = []

@@ -20,7 +20,8 @@ from robodiag_spc.detection import monitor, scan
 from robodiag_spc.model import fit_model
 from robodiag_spc.rules import NelsonRules
 from test_spc_rules import loop_nelson
-from test_spc_synth import make_recording
+
+from robodiag.testing import synthetic_recording as make_recording
 
 CYCLES = 160
 LOOP_CYCLES = 3

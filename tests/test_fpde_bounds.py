@@ -14,7 +14,8 @@ from robodiag.registry import create
 def test_kinematic_bounds_follow_eq3_and_the_end_effector_rule():
     arm = PlanarArm()
     t, q, qd = motion()
-    b = create("bounds", "kinematic", k=0.05).fit(t, q, qd, arm)
+    b = create("bounds", "kinematic", k=0.05, ee_floor=0.0, ee_velocity_floor=0.0,
+               joint_velocity_floor=0.0).fit(t, q, qd, arm)  # the paper's Eq. 3, no floors
     assert b.variables_ == ["x", "y", "xv", "yv", "q1", "q2", "q3", "qd1", "qd2", "qd3"]
     td = arm.ee_position(q)[:, :2]
     half = 0.5 * (b.upper_ - b.lower_)
@@ -32,7 +33,8 @@ def test_kinematic_bounds_follow_eq3_and_the_end_effector_rule():
 def test_kinematic_floors_widen_only_where_k_is_smaller():
     arm = PlanarArm()
     t, q, qd = motion()
-    b = create("bounds", "kinematic", ee_velocity_floor=0.02, joint_velocity_floor=0.02)
+    b = create("bounds", "kinematic", ee_floor=0.0, ee_velocity_floor=0.02,
+               joint_velocity_floor=0.02)
     b.fit(t, q, qd, arm)
     half = 0.5 * (b.upper_ - b.lower_)
     assert half[0, 2:4].min() == pytest.approx(0.02)  # at rest: the floor

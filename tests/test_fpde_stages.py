@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import functools
 
 import numpy as np
 import pytest
@@ -13,20 +13,21 @@ from robodiag import artifacts
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import get_stage
+from robodiag.testing import compose
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+
+@functools.lru_cache(maxsize=2)
+def _composed(bounds):
+    return compose(["+robot=beagle2", f"bounds={bounds}"])
 
 
 def config(bounds="kinematic", isolation="kinematic", **fpde):
     """FPDE config from conf/; the synthetic recordings are kinematic (no physics): their joints
     are named by the bounds, not by the dynamic residual."""
-    node = OmegaConf.create({
-        "robot": OmegaConf.load(CONF / "robot" / "beagle2.yaml").robot,
-        "bounds": OmegaConf.load(CONF / "bounds" / f"{bounds}.yaml"),
-        "filter": OmegaConf.load(CONF / "filter" / "interval.yaml"),
-        "reaction": OmegaConf.load(CONF / "reaction" / "default.yaml"),
-        "fpde": OmegaConf.load(CONF / "fpde" / "default.yaml"),
-    })
+    cfg = _composed(bounds)
+    node = OmegaConf.create(OmegaConf.to_container(  # plain: fpde_settings checks it alone
+        cfg, resolve=True))
+    node = OmegaConf.masked_copy(node, ["robot", "bounds", "filter", "reaction", "fpde"])
     node.fpde.isolation = isolation
     for key, value in fpde.items():
         node.fpde[key] = value

@@ -10,8 +10,8 @@ import robodiag_health.plugin  # noqa: F401
 from omegaconf import OmegaConf
 
 from robodiag.errors import ConfigError, DataError
-from robodiag.paths import conf_dir
 from robodiag.registry import create, create_from_config
+from robodiag.testing import config_file
 
 TABLE_8 = [  # (RAEI, RTI) -> RHI of paper 001 Table 8
     (0.9082, 0.9187, 0.92),
@@ -21,14 +21,14 @@ TABLE_8 = [  # (RAEI, RTI) -> RHI of paper 001 Table 8
 
 
 def default_params() -> dict:
-    params = OmegaConf.to_container(OmegaConf.load(conf_dir() / "fuzzy" / "rhi_mamdani.yaml"))
+    params = OmegaConf.to_container(OmegaConf.load(config_file("fuzzy", "rhi_mamdani")))
     params.pop("name")
     return params
 
 
 @pytest.fixture(scope="module")
 def rhi():
-    cfg = OmegaConf.load(conf_dir() / "fuzzy" / "rhi_mamdani.yaml")
+    cfg = OmegaConf.load(config_file("fuzzy", "rhi_mamdani"))
     return create_from_config("fuzzy", cfg, "fuzzy").fit()
 
 

@@ -3,19 +3,20 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
 import robodiag_health.plugin  # noqa: F401
 from omegaconf import OmegaConf
+from robodiag_health.settings import HealthConfig
 
 from robodiag import artifacts
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
-from robodiag.paths import conf_dir
 from robodiag.recording import ChannelSpec, Recording, make_labels
 from robodiag.registry import get_stage
+from robodiag.testing import config_file
 
 JOINTS, SEG, SIGMA_A, SIGMA_T = 6, 40, 1e-4, 0.05
 N_SAMPLES = JOINTS * SEG
@@ -50,8 +51,8 @@ def operations(n: int, seed: int, angle_shift: float = 0.0, torque_shift: float 
 def config(**health):
     cfg = OmegaConf.create({
         "robot": {"name": "synthetic"},
-        "fuzzy": OmegaConf.load(conf_dir() / "fuzzy" / "rhi_mamdani.yaml"),
-        "health": OmegaConf.load(conf_dir() / "health" / "default.yaml"),
+        "fuzzy": OmegaConf.load(config_file("fuzzy", "rhi_mamdani")),
+        "health": asdict(HealthConfig()),  # plain: health_settings checks it alone
     })
     for key, value in health.items():
         OmegaConf.update(cfg, f"health.{key}", value, merge=False)

@@ -9,8 +9,8 @@ import robodiag_health.plugin  # noqa: F401
 from omegaconf import OmegaConf
 from robodiag_health.skfuzzy_compat import SKFUZZY_MESSAGE, quiet_skfuzzy
 
-from robodiag.paths import conf_dir
 from robodiag.registry import create_from_config
+from robodiag.testing import config_file
 
 NUMPY_MESSAGE = (
     "Passing more than 2 positional arguments to np.maximum and np.minimum is deprecated."
@@ -19,7 +19,7 @@ NUMPY_MESSAGE = (
 
 @pytest.fixture(scope="module")
 def rhi():
-    return create_from_config("fuzzy", OmegaConf.load(conf_dir() / "fuzzy" / "rhi_mamdani.yaml"))
+    return create_from_config("fuzzy", OmegaConf.load(config_file("fuzzy", "rhi_mamdani")))
 
 
 def _warn_as(module: str, category: type[Warning] = DeprecationWarning,

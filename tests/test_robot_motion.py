@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
 from robodiag.errors import ConfigError
 from robodiag.robot import closed_loop, controller_gains, load_robot, plan
-
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from robodiag.testing import config_file
 
 
 def load(group: str, name: str):
-    node = OmegaConf.load(CONF / group / f"{name}.yaml")
+    node = OmegaConf.load(config_file(group, name))
     return node.robot if group == "robot" else node
 
 

@@ -16,12 +16,26 @@ from robodiag.robot.schema import SCHEMAS
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
-@pytest.mark.parametrize("group", ["task", "sensors", "fault", "acquire"])
-def test_shipped_configs_fit_their_schema(group: str) -> None:
-    files = sorted((CONF / group).glob("*.yaml"))
-    assert files
-    for path in files:
-        OmegaConf.merge(OmegaConf.structured(SCHEMAS[group]), OmegaConf.load(path))
+def _schemas() -> dict[str, type]:
+    from robodiag import registry
+
+    groups = {n: g.schema for n, g in registry.groups().items() if g.schema is not None}
+    return {"task": SCHEMAS["task"], **groups}
+
+
+def test_shipped_configs_fit_their_schema() -> None:
+    """Every YAML option of every settings group (core and installed plugins) fits its schema."""
+    from robodiag.schema import config_dirs
+
+    checked = set()
+    for group, schema in _schemas().items():
+        for root in config_dirs():
+            for path in sorted((root / group).glob("*.yaml")):
+                node = OmegaConf.load(path)
+                node.pop("defaults", None)
+                OmegaConf.merge(OmegaConf.structured(schema), node)
+                checked.add(group)
+    assert {"task", "sensors", "fault", "spc"} <= checked
 
 
 @pytest.mark.parametrize(
@@ -40,6 +54,6 @@ def test_schema_filled_nodes_build_the_same_robot_and_motion(robot: str, task: s
 
 def test_schema_names_a_typo() -> None:
     with pytest.raises(ConfigKeyError, match="cycels"):
-        OmegaConf.merge(OmegaConf.structured(SCHEMAS["acquire"]), {"cycels": 3})
+        OmegaConf.merge(OmegaConf.structured(_schemas()["acquire"]), {"cycels": 3})
     with pytest.raises(ConfigKeyError, match="masss"):
         OmegaConf.merge(OmegaConf.structured(SCHEMAS["robot"]), {"joints": [{"masss": 3}]})

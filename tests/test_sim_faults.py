@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
@@ -11,12 +9,11 @@ from robodiag_sim.acquire import build_twin, cycle_rngs, simulate_recording
 from robodiag_sim.faults import build_faults
 
 from robodiag.errors import ConfigError
-
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from robodiag.testing import config_file
 
 
 def load(group: str, name: str):
-    node = OmegaConf.load(CONF / group / f"{name}.yaml")
+    node = OmegaConf.load(config_file(group, name))
     return node.robot if group == "robot" else node
 
 

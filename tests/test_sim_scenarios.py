@@ -10,6 +10,7 @@ from robodiag_sim.scenarios import KINDS, draw_scenarios, scenario_settings, sce
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.paths import conf_dir
+from robodiag.testing import config_file
 
 
 def test_draws_are_reproducible_and_follow_the_mix():
@@ -50,7 +51,7 @@ def test_stage_simulates_each_scenario_with_its_truth(tmp_path):
     cfg = OmegaConf.create({
         "robot": robot,
         "task": OmegaConf.load(conf_dir() / "task" / "beagle2_deploy.yaml"),
-        "sensors": OmegaConf.load(conf_dir() / "sensors" / "beagle2.yaml"),
+        "sensors": OmegaConf.load(config_file("sensors", "beagle2")),
         "scenarios": {"count": 4, "seed": 3, "mix": {"healthy": 1, "link": 1}},
     })
     ctx = StageContext(stage="scenarios", plugin="sim.scenarios", run_dir=tmp_path, quiet=True)

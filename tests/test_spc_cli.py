@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
-from test_spc_synth import make_recording
 
 import robodiag
 from robodiag.errors import DataError
 from robodiag.registry import stage
+from robodiag.testing import synthetic_recording as make_recording
 
 ROBOT_YAML = """# @package _global_
 defaults:

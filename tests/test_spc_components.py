@@ -8,10 +8,11 @@ import robodiag_spc.plugin  # noqa: F401
 from robodiag_spc.charts import T2SpeChart, XbarRChart, sliding_groups
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
-from test_spc_synth import DT, make_recording
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create
+from robodiag.testing import SAMPLE_TIME as DT
+from robodiag.testing import synthetic_recording as make_recording
 
 
 @pytest.fixture(scope="module")

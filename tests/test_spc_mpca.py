@@ -9,10 +9,10 @@ from robodiag_spc.detection import batch_alarms, cusum, cusum_alarms, run_length
 from robodiag_spc.mpca import MpcaChart, block_means, f_limit
 from robodiag_spc.settings import parse_settings
 from test_spc_stages import config, run_baseline, run_detect
-from test_spc_synth import make_recording
 
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
+from robodiag.testing import synthetic_recording as make_recording
 
 N_SAMPLES, N_CH = 240, 5
 

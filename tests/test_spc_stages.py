@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
 from omegaconf import OmegaConf
-from test_spc_synth import make_recording
 
 from robodiag import artifacts
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import get_stage
+from robodiag.testing import synthetic_recording as make_recording
 
 BASE_CFG = {
     "robot": {"name": "delta_drv90l"},

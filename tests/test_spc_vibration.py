@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,12 +14,13 @@ from robodiag_spc.projection import PcaProjection
 from robodiag_spc.settings import parse_settings
 from robodiag_spc.vibration import band_rms, centred_mean
 from test_spc_components import explicit_channels
-from test_spc_synth import DT, make_recording
 
 from robodiag.errors import ConfigError
 from robodiag.registry import create_from_config
+from robodiag.testing import SAMPLE_TIME as DT
+from robodiag.testing import compose
+from robodiag.testing import synthetic_recording as make_recording
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "preprocess"
 VIB = {"band_hz": [9.0, 13.0], "window": 25}
 
 
@@ -62,8 +62,8 @@ def test_centred_mean_equals_explicit_windows() -> None:
 
 
 def test_vibration_is_off_by_default(reference) -> None:
-    node = OmegaConf.to_container(OmegaConf.load(CONF / "spc_channels.yaml"))
-    assert node["vibration"] is None
+    node = OmegaConf.to_container(compose([]).preprocess)
+    assert node["name"] == "spc_channels" and node["vibration"] is None
     pre = create_from_config("preprocess", node, "preprocess").fit(reference)
     assert len(pre.channel_names_) == 19 and pre.channel_names_[-1] == "acc_z"
     assert pre.vibration_channels_ == []
@@ -114,14 +114,12 @@ def test_baseline_bundle_keeps_the_vibration_channel(reference) -> None:
 
 
 def test_vibration_option_files() -> None:
-    node = OmegaConf.load(CONF / "spc_vibration.yaml")
-    assert list(node["defaults"]) == ["spc_channels", "_self_"]
-    acc_only = OmegaConf.load(CONF / "spc_acc_vibration.yaml")
-    assert list(acc_only["defaults"]) == ["spc_vibration", "_self_"] and acc_only["joints"] == []
-    spc = OmegaConf.load(CONF.parent / "spc" / "vibration.yaml")
-    merged = OmegaConf.merge(OmegaConf.load(CONF.parent / "spc" / "default.yaml"), spc)
-    del merged["defaults"]
-    settings = parse_settings(merged)
+    cfg = compose(["preprocess=spc_vibration", "spc=vibration"])
+    node = cfg.preprocess
+    assert node.name == "spc_channels" and node.acc is True  # spc_channels beneath it
+    acc_only = compose(["preprocess=spc_acc_vibration"]).preprocess
+    assert acc_only.joints == [] and acc_only.vibration == node.vibration
+    settings = parse_settings(cfg.spc)
     assert (settings.judge, settings.t2_threshold, settings.spe_threshold) == ("t2_spe", 40, 40)
     vib = OmegaConf.to_container(node["vibration"])
     assert SpcChannels(vibration=vib)._vibration == {"band_hz": [20.0, 50.0], "window": 25,

@@ -44,10 +44,10 @@ class DynamicBounds:
         samples: int = 0,
         seed: int = 0,
         repeatability_factor: float = 10.0 / 9.0,
-        ee_floor: float = 0.0,
-        ee_velocity_floor: float = 0.0,
-        joint_velocity_floor: float = 0.0,
-        torque_floor: float = 0.0,
+        ee_floor: float = 0.01,
+        ee_velocity_floor: float = 0.02,
+        joint_velocity_floor: float = 0.02,
+        torque_floor: float = 0.05,
     ) -> None:
         self.mass_tolerance = mass_tolerance
         self.length_tolerance = length_tolerance

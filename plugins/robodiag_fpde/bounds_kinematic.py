@@ -33,9 +33,9 @@ class KinematicBounds:
         self,
         k: float = 0.05,
         repeatability_factor: float = 10.0 / 9.0,
-        ee_floor: float = 0.0,
-        ee_velocity_floor: float = 0.0,
-        joint_velocity_floor: float = 0.0,
+        ee_floor: float = 0.01,
+        ee_velocity_floor: float = 0.02,
+        joint_velocity_floor: float = 0.02,
     ) -> None:
         self.k = k
         self.repeatability_factor = repeatability_factor

@@ -1,7 +1,8 @@
-"""The `fpde` config node (conf/fpde/default.yaml): engine settings checked against their keys."""
+"""The `fpde` config group: engine settings (`FpdeSettings`), checked against their keys."""
 
 from __future__ import annotations
 
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from robodiag import registry
@@ -9,18 +10,30 @@ from robodiag.errors import ConfigError
 from robodiag_fpde.engine import EE_SOURCES
 from robodiag_fpde.variables import check_axes
 
-DEFAULTS: dict[str, Any] = {
-    "axes": ["x", "y"],
-    "ee_source": "auto",
-    "gripper_windows": [],
-    "sensor_check": {"name": "plausibility"},
-    "reasoner": {"name": "component_based"},
-    "isolation": "dynamic",
-    "residual_window": 25,
-    "residual_margin": 2.0,
-    "report_cycle": 0,
-    "plots": True,
-}
+
+@dataclass
+class FpdeSettings:
+    """FPDE engine settings, the ``fpde`` group (paper 000)."""
+
+    axes: list[str] = field(default_factory=lambda: ["x", "y"])  # first-priority coordinates
+    # auto: ee_* channels if recorded, else FK of the joint sensors; measured: require ee_*
+    # channels; model: always FK (no link reasoning)
+    ee_source: str = "auto"
+    gripper_windows: list[Any] = field(default_factory=list)  # [[start_s, end_s], ...] not judged
+    # sensor plausibility and reasoning components: {name: <registered>, <param>: ...}
+    sensor_check: dict[str, Any] = field(default_factory=lambda: {"name": "plausibility"})
+    reasoner: dict[str, Any] = field(default_factory=lambda: {"name": "component_based"})
+    # dynamic: the joint behind an orientation fault is the one whose row of the closed-loop
+    # model (controller + rigid dynamics) is violated; kinematic: the fewest out-of-bounds
+    # joints that explain the end-effector
+    isolation: str = "dynamic"
+    residual_window: int = 25  # samples averaged in the dynamic residual
+    residual_margin: float = 2.0  # threshold = margin x the largest residual of the healthy ref
+    report_cycle: int = 0  # the cycle shown as Table 2 and in the figures
+    plots: bool = True
+
+
+DEFAULTS: dict[str, Any] = asdict(FpdeSettings())
 
 
 def fpde_settings(cfg: Any) -> dict[str, Any]:

@@ -1,8 +1,8 @@
-"""Entry-point module: importing it registers the health plugin's stages and components."""
+"""Entry-point module: the health plugin's kinds, config groups, stages and components."""
 
-from robodiag_health import (  # noqa: F401  (registration side effects)
-    kinds,  # noqa: F401  (the kinds it declares)
-    mamdani,
-    overlap,
-    stages,
-)
+from robodiag.registry import config_group
+from robodiag_health import kinds, mamdani, overlap, stages  # noqa: F401  (registrations)
+from robodiag_health.settings import HealthConfig
+
+config_group("fuzzy", kind="fuzzy", default="rhi_mamdani")
+config_group("health", schema=HealthConfig)

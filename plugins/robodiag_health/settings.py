@@ -3,24 +3,41 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from robodiag.errors import ConfigError
 
-DEFAULTS: dict[str, Any] = {
-    "alarm_level": 0.5,
-    "min_original": 30,
-    "min_current": 10,
-    "index": {"name": "overlap"},
-    "plots": True,
-    "surface_points": 51,
-}
+
+@dataclass
+class HealthConfig:
+    """The ``health`` group (paper 001 §3.3, §4.4): JAEI/JTI overlap indices and the fuzzy RHI.
+
+    The Mamdani system itself is the ``fuzzy`` group. When health runs (paper 001 Fig. 1) is
+    the pipeline's follow-up rule on the root ``schedule`` group.
+    """
+
+    # fault_detected when RHI < alarm_level. 0.5 lies between the medium- and slight-aging
+    # sets (centroids 1/3 and 2/3): the paper's normal robot (0.92) passes, belt looseness
+    # (0.19) and increasing friction (0.08) alarm.
+    alarm_level: float = 0.5
+    # the paper's minimum numbers of evaluation operations: >= 30 original ones at start of
+    # life (the baseline) and >= 10 current ones, averaged
+    min_original: int = 30
+    min_current: int = 10
+    # JAEI/JTI index: mean over each joint's samples of 2 Phi(-|mo - mc| / (2 sigma));
+    # sigma_floor (signal units) bounds the original sigma from below; 0 is the paper's formula
+    index: dict[str, Any] = field(default_factory=lambda: {"name": "overlap"})
+    plots: bool = True  # Fig. 14 surface and Fig. 7 membership-function plots as PNG artifacts
+    surface_points: int = 51
+
+
+DEFAULTS: dict[str, Any] = asdict(HealthConfig())
 
 
 @dataclass(frozen=True)
 class HealthSettings:
-    """Validated ``health`` settings (see conf/health/default.yaml)."""
+    """Validated ``health`` settings (see HealthConfig)."""
 
     alarm_level: float
     min_original: int

@@ -19,6 +19,7 @@ of its own part of the operation.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -32,13 +33,15 @@ from robodiag.robot.motion import task_samples
 from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
+from robodiag_sim.settings import AcquireSettings, EvaluationSettings
 from robodiag_sim.twin import Spread, Twin
 
 STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3}
 
 
-ACQUIRE_KEYS = {"cycles", "reference_cycles", "seed", "path", "evaluation"}
-EVALUATION_KEYS = {"original", "current", "joints", "task"}
+ACQUIRE_KEYS = {f.name for f in fields(AcquireSettings)}
+EVALUATION_KEYS = {f.name for f in fields(EvaluationSettings)}
+_ACQUIRE, _EVALUATION = AcquireSettings(), EvaluationSettings()
 
 
 def _check_keys(node: Mapping[str, Any], allowed: set[str], where: str) -> None:
@@ -47,7 +50,7 @@ def _check_keys(node: Mapping[str, Any], allowed: set[str], where: str) -> None:
         raise ConfigError(
             f"unknown key(s) {sorted(unknown)} in {where}; allowed: {', '.join(sorted(allowed))}"
         )
-    seed = node.get("seed", 0)
+    seed = node.get("seed", _ACQUIRE.seed)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"{where}.seed must be an integer >= 0, got {seed!r}")
 
@@ -197,14 +200,14 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     else:
         twin = build_twin(cfg.robot, cfg.task)
         faults = build_faults(cfg.get("fault"), twin.robot)
-        seed = int(acq.get("seed", 0))
+        seed = int(acq.get("seed", _ACQUIRE.seed))
         task_name = str(cfg.task.get("name", "task"))
         meta = {"task": task_name}
         reference = simulate_recording(
             twin,
             cfg.sensors,
             [],
-            _count(acq, "reference_cycles", 30),
+            _count(acq, "reference_cycles", _ACQUIRE.reference_cycles),
             seed,
             STREAMS["reference"],
             ctx,
@@ -215,7 +218,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             twin,
             cfg.sensors,
             faults,
-            _count(acq, "cycles", 4),
+            _count(acq, "cycles", _ACQUIRE.cycles),
             seed,
             STREAMS["recordings"],
             ctx,
@@ -267,7 +270,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         task["joints"] = list(ev["joints"])
     twin = build_twin(cfg.robot, task)
     faults = build_faults(cfg.get("fault"), twin.robot)
-    seed = int(acq.get("seed", 0))
+    seed = int(acq.get("seed", _ACQUIRE.seed))
     segments = {str(j): [int(a), int(b)] for j, (a, b) in twin.traj.segments.items()}
     meta = {"task": str(task.get("name", "evaluation")), "segments": segments}
     where = "acquire.evaluation"
@@ -275,7 +278,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         twin,
         cfg.sensors,
         [],
-        _count(ev, "original", 30, where),
+        _count(ev, "original", _EVALUATION.original, where),
         seed,
         STREAMS["eval_original"],
         ctx,
@@ -286,7 +289,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         twin,
         cfg.sensors,
         faults,
-        _count(ev, "current", 10, where),
+        _count(ev, "current", _EVALUATION.current, where),
         seed,
         STREAMS["eval_current"],
         ctx,

@@ -1,8 +1,15 @@
-"""Entry-point module: importing it registers the sim plugin's stages and components."""
+"""Entry-point module: the sim plugin's kinds, config groups, stages and components."""
 
-from robodiag_sim import (  # noqa: F401  (stages, fault models)
-    acquire,
-    faults,
-    kinds,  # noqa: F401  (the kinds it declares)
-    scenarios,
+from robodiag.registry import config_group
+from robodiag_sim import acquire, faults, kinds, scenarios  # noqa: F401  (registrations)
+from robodiag_sim.settings import (
+    AcquireSettings,
+    FaultSettings,
+    ScenarioSettings,
+    SensorsSettings,
 )
+
+config_group("acquire", schema=AcquireSettings)
+config_group("fault", schema=FaultSettings, default="none")
+config_group("sensors", schema=SensorsSettings, default=None)  # the robot config picks it
+config_group("scenarios", schema=ScenarioSettings)

@@ -20,6 +20,7 @@ Onsets are uniform in [onset_min, onset_max] seconds; half of the faults end aft
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -31,9 +32,9 @@ from robodiag.registry import stage
 from robodiag_sim.acquire import build_twin, simulate_recording
 from robodiag_sim.config import plain
 from robodiag_sim.faults import build_faults
+from robodiag_sim.settings import ScenarioSettings
 
 KINDS = ("healthy", "joint", "link", "sensor", "multiple", "simultaneous")
-SETTINGS = {"count", "seed", "onset_min", "onset_max", "mix"}
 #: Seed streams of the scenario cycles (apart from sim.acquire's streams 0-3).
 STREAM = 5
 
@@ -96,15 +97,17 @@ class ScenarioDraw:
 
 def scenario_settings(node: Any) -> dict[str, Any]:
     """Checked ``scenarios`` settings: count, seed, onset range and the mix of kinds."""
+    defaults = asdict(ScenarioSettings())
     values = dict(plain(node) or {})
-    unknown = set(values) - SETTINGS
+    unknown = set(values) - set(defaults)
     if unknown:
         raise ConfigError(f"unknown key(s) {sorted(unknown)} in scenarios; allowed: "
-                          f"{', '.join(sorted(SETTINGS))}")
-    count = values.get("count", 240)
+                          f"{', '.join(sorted(defaults))}")
+    values = {**defaults, **values}
+    count = values["count"]
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError(f"scenarios.count must be an integer >= 1, got {count!r}")
-    mix = dict(values.get("mix") or {k: 1.0 for k in KINDS})
+    mix = dict(values["mix"] or {k: 1.0 for k in KINDS})
     bad = set(mix) - set(KINDS)
     if bad:
         raise ConfigError(f"scenarios.mix has unknown kind(s) {sorted(bad)}; kinds: "
@@ -112,11 +115,11 @@ def scenario_settings(node: Any) -> dict[str, Any]:
     weights = np.array([float(mix.get(k, 0.0)) for k in KINDS])
     if (weights < 0).any() or weights.sum() <= 0:
         raise ConfigError("scenarios.mix weights must be >= 0 with a positive sum")
-    lo, hi = float(values.get("onset_min", 0.3)), float(values.get("onset_max", 4.2))
+    lo, hi = float(values["onset_min"]), float(values["onset_max"])
     if not 0 <= lo < hi:
         raise ConfigError(f"scenarios.onset_min/onset_max must satisfy 0 <= min < max, "
                           f"got {lo}, {hi}")
-    return {"count": count, "seed": int(values.get("seed", 7)), "onset": (lo, hi),
+    return {"count": count, "seed": int(values["seed"]), "onset": (lo, hi),
             "weights": weights / weights.sum()}
 
 

@@ -1,10 +1,18 @@
-"""Entry-point module: importing it registers the spc plugin's stages and components."""
+"""Entry-point module: the spc plugin's kinds, config groups, stages and components."""
 
-from robodiag_spc import (  # noqa: F401
+from robodiag.registry import config_group
+from robodiag_spc import (  # noqa: F401  (imported for their registrations)
     charts,
-    kinds,  # noqa: F401  (the kinds it declares)
+    kinds,
     preprocess,
     projection,
     rules,
     stages,
 )
+from robodiag_spc.settings import SpcSettings
+
+config_group("preprocess", kind="preprocess", default="spc_channels")
+config_group("projection", kind="projection", default="pca")
+config_group("chart", kind="chart", default="xbar_r")
+config_group("rules", kind="rules", default="nelson")
+config_group("spc", schema=SpcSettings)

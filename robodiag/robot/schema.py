@@ -1,9 +1,9 @@
-"""Structured-config schemas of the groups the robot model and the twin read.
+"""Structured-config schemas of the core's groups: the robot description and its task.
 
-``robot``, ``task``, ``sensors``, ``fault`` and ``acquire`` nodes merged onto these dataclasses
-(`OmegaConf.structured`) get their key names and types checked at compose time; the parsing
-code (`description`, `motion`, the sim plugin) checks values and cross-references. Register
-them with `register_schemas()` (ConfigStore names ``<group>_schema``).
+``robot`` and ``task`` nodes merged onto these dataclasses (`OmegaConf.structured`) get their
+key names and types checked before anything runs; the parsing code (`description`, `motion`)
+checks values and cross-references. The plugins' groups have their own schemas, declared with
+`robodiag.registry.config_group`.
 """
 
 from __future__ import annotations
@@ -105,46 +105,7 @@ class TaskSchema:
     settle: float = 0.2
 
 
-@dataclass
-class SensorsSchema:
-    channels: list[Any] = field(default_factory=list)
-
-
-@dataclass
-class FaultSchema:
-    faults: list[Any] = field(default_factory=list)
-
-
-@dataclass
-class EvaluationSchema:
-    original: int = 30
-    current: int = 10
-    joints: list[int] | None = None
-    task: TaskSchema | None = None
-
-
-@dataclass
-class AcquireSchema:
-    cycles: int = 4
-    reference_cycles: int = 30
-    seed: int = 0
-    path: str | None = None
-    evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
-
-
 SCHEMAS = {
     "robot": RobotSchema,
     "task": TaskSchema,
-    "sensors": SensorsSchema,
-    "fault": FaultSchema,
-    "acquire": AcquireSchema,
 }
-
-
-def register_schemas() -> None:
-    """Store each schema in Hydra's ConfigStore as ``<group>_schema`` (group ``<group>``)."""
-    from hydra.core.config_store import ConfigStore
-
-    cs = ConfigStore.instance()
-    for group, schema in SCHEMAS.items():
-        cs.store(group=group, name=f"{group}_schema", node=schema)

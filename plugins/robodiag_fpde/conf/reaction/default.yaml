@@ -1,0 +1,4 @@
+# The FPDE fault reaction policy: one action per fault class.
+defaults:
+  - policy
+  - _self_

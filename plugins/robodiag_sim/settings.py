@@ -1,0 +1,93 @@
+"""The sim plugin's config groups: keys, types and defaults (the one source of truth).
+
+``acquire``, ``sensors``, ``fault`` and ``scenarios`` are merged onto these dataclasses when
+Hydra composes the config, so a typo'd or mistyped key is an error naming it; the stages check
+values and cross-references. ``robot.twin`` (`TwinSettings`) is the section of the robot
+description only the twin reads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from robodiag.robot.schema import TaskSchema
+
+
+@dataclass
+class SpreadSettings:
+    """Per-robot spread (relative, 1 sigma) of the twin's physical parameters."""
+
+    mass: float = 0.01
+    friction: float = 0.05
+    gains: float = 0.0
+
+
+@dataclass
+class TwinSettings:
+    """``robot.twin``: physics step, parameter spread and torque-sensor noise of the twin."""
+
+    timestep: float = 0.0005
+    spread: SpreadSettings = field(default_factory=SpreadSettings)
+    torque_noise: Any = 0.0  # one value or one per joint, N·m RMS
+
+
+@dataclass
+class SensorsSettings:
+    """``sensors``: the recorded channels ({kind, noise, resolution, axes, ...} each)."""
+
+    channels: list[Any] = field(default_factory=list)
+
+
+@dataclass
+class FaultSettings:
+    """``fault``: the injected faults ({name: <registered fault>, joint, severity, ...})."""
+
+    faults: list[Any] = field(default_factory=list)
+
+
+@dataclass
+class EvaluationSettings:
+    """``acquire.evaluation``: the evaluation operations of health evaluation (paper 001).
+
+    ``original`` healthy operations at start of life, ``current`` ones under the fault;
+    ``joints`` (1-based; null: the task's own) swept one at a time by ``task`` (joint_sweep).
+    """
+
+    original: int = 30
+    current: int = 10
+    joints: list[int] | None = None
+    task: TaskSchema | None = None
+
+
+@dataclass
+class AcquireSettings:
+    """``acquire``: how many cycles the twin simulates, and from which seed.
+
+    Per-cycle seeds are derived from ``seed``, per artifact stream (another seed gives
+    held-out cycles). ``path``: load a Recording NPZ instead of simulating. Robot configs
+    override ``cycles`` / ``reference_cycles``.
+    """
+
+    cycles: int = 4
+    reference_cycles: int = 30
+    seed: int = 0
+    path: str | None = None
+    evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
+
+
+@dataclass
+class ScenarioSettings:
+    """``scenarios``: seeded random fault scenarios for +stage=evaluate (stage sim.scenarios).
+
+    ``mix``: relative weights of the scenario kinds; onsets are seconds into the task.
+    """
+
+    count: int = 240
+    seed: int = 7
+    onset_min: float = 0.3
+    onset_max: float = 4.2
+    mix: dict[str, float] = field(default_factory=lambda: {
+        "healthy": 0.2, "joint": 0.2, "link": 0.15, "sensor": 0.15, "multiple": 0.15,
+        "simultaneous": 0.15,
+    })

@@ -1,0 +1,5 @@
+# PCA keeping two components
+defaults:
+  - pca
+  - _self_
+n_components: 2

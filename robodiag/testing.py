@@ -1,0 +1,176 @@
+"""Helpers for testing plugins: the composed config, a stage runner and small recordings.
+
+A plugin author tests a stage the way the runner runs it, without MLflow or a run dir::
+
+    from robodiag.testing import compose, run_stage, synthetic_recording
+
+    cfg = compose(["+robot=delta_drv90l", "rules=my_rules"])
+    out = run_stage("my_plugin.detect", {"recordings": synthetic_recording(4)}, cfg)
+
+Everything here uses only the core and numpy at import time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from robodiag.context import StageContext
+from robodiag.recording import ChannelSpec, Recording, make_labels
+
+#: The synthetic 6-axis cycle of `synthetic_recording`: samples, sample time (s), joints.
+N_SAMPLES, SAMPLE_TIME, JOINTS = 2411, 0.006, 6
+
+
+def config_file(group: str, option: str) -> Path:
+    """The YAML file of option `option` of config group `group`, from any config dir.
+
+    Looks in the core's config dir and every installed plugin's (the search path), so a test
+    names a config by group and option, not by where its package keeps it.
+    """
+    from robodiag.schema import config_dirs
+
+    for root in config_dirs():
+        path = root / group / f"{option}.yaml"
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f"no config file {group}/{option}.yaml in "
+                            f"{', '.join(str(d) for d in config_dirs())}")
+
+
+def compose(overrides: Sequence[str] = (), config_dirs: Sequence[str] = ()) -> Any:
+    """The config `robodiag` composes for `overrides` (Hydra's compose API), as a DictConfig.
+
+    `config_dirs`: extra config directories (like ``--config-dir``), searched first.
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from robodiag.paths import conf_dir
+    from robodiag.schema import register_configs
+
+    register_configs()
+    extra = [f"hydra.searchpath=[{','.join(f'file://{Path(d).resolve()}' for d in config_dirs)}]"]
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(str(conf_dir()), version_base="1.3"):
+            return hydra_compose("config", overrides=[*list(overrides),
+                                                      *(extra if config_dirs else [])])
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def stage_config(name: str, cfg: Any) -> Any:
+    """The part of `cfg` that stage `name` reads (its ``config`` keys), resolved."""
+    from omegaconf import DictConfig, OmegaConf
+
+    from robodiag.registry import get_stage
+
+    sd = get_stage(name)
+    node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
+    resolved = OmegaConf.create(OmegaConf.to_container(node, resolve=True))
+    return OmegaConf.masked_copy(resolved, [k for k in sd.config if k in resolved])
+
+
+def run_stage(name: str, inputs: Mapping[str, Any], cfg: Any,
+              run_dir: str | Path | None = None) -> dict[str, Any]:
+    """Run stage `name` on `inputs` with the part of `cfg` it reads, as the runner would.
+
+    Checks what the runner checks: the stage's ``check`` first, then that it returns a dict
+    with every artifact it declares in ``makes`` (and no undeclared one), and ``fault_detected``
+    in the summary of a judging stage. No tracking and no files: the outputs are returned.
+    """
+    import tempfile
+
+    from robodiag.registry import get_stage
+
+    sd = get_stage(name)
+    missing_inputs = [k for k in sd.needs if k not in inputs]
+    if missing_inputs:
+        raise KeyError(f"stage '{name}' needs {missing_inputs}")
+    sub = stage_config(name, cfg)
+    if sd.check is not None:
+        sd.check(sub)
+    with tempfile.TemporaryDirectory() as tmp:
+        ctx = StageContext(stage=name.rsplit(".", 1)[-1], plugin=name,
+                           run_dir=Path(run_dir or tmp), quiet=True)
+        outputs = sd.fn(dict(inputs), sub, ctx)
+    if not isinstance(outputs, dict):
+        raise TypeError(f"stage '{name}' returned {type(outputs).__name__}, not a dict")
+    reserved = {"metrics", "summary", "files", "text"}
+    missing = [k for k in sd.makes if k not in outputs]
+    unknown = [k for k in outputs if k not in sd.makes and k not in reserved]
+    if missing or unknown:
+        raise AssertionError(f"stage '{name}': missing outputs {missing}, undeclared {unknown}")
+    if sd.judges and "fault_detected" not in outputs.get("summary", {}):
+        raise AssertionError(f"stage '{name}' judges a robot but set no fault_detected")
+    return outputs
+
+
+def synthetic_channels(joints: int = JOINTS) -> tuple[ChannelSpec, ...]:
+    """q_cmd, q_fb, qd_cmd, qd_fb, tau_fb of each joint, then one accelerometer (acc_z)."""
+    specs = []
+    for kind in ("q_cmd", "q_fb", "qd_cmd", "qd_fb", "tau_fb"):
+        specs += [ChannelSpec(f"{kind}_{j}", kind, j) for j in range(1, joints + 1)]
+    return tuple(specs) + (ChannelSpec("acc_z", "acc", None, "m/s^2", "z"),)
+
+
+def synthetic_recording(
+    n_cycles: int,
+    fault: str = "none",
+    severity: float = 1.0,
+    seed: int = 0,
+    n_samples: int = N_SAMPLES,
+    robot: str = "delta_drv90l",
+    fault_joint: int = 5,
+) -> Recording:
+    """Cycles of a smooth three-point task of a 6-axis arm, no twin needed (fast, seeded).
+
+    `fault`: ``none``, ``friction`` (extra Coulomb + viscous torque and lag on `fault_joint`)
+    or ``belt`` (an 11 Hz ripple in its angle error, torque and the accelerometer), scaled by
+    `severity`. Labels say which; 31 channels (`synthetic_channels`).
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_samples) * SAMPLE_TIME
+    period = t[-1] + SAMPLE_TIME
+    j = np.arange(1, JOINTS + 1)
+    amp = 0.4 + 0.1 * j
+    phase = 0.3 * j
+    w = 2 * np.pi * 3 / period  # three moves per cycle
+    amp_c = amp * (1 + 0.002 * rng.standard_normal((n_cycles, 1, JOINTS)))
+    arg = w * t[None, :, None] + phase
+    q_cmd = amp_c * np.sin(arg)
+    qd_cmd = amp_c * w * np.cos(arg)
+    qdd = -amp_c * w * w * np.sin(arg)
+    lag = 0.004 * np.ones(JOINTS)
+    q_err = lag * qd_cmd + 2e-5 * rng.standard_normal(q_cmd.shape)
+    tau = 2.0 * qdd + 5.0 * np.cos(q_cmd) + 0.8 * np.tanh(50 * qd_cmd)
+    tau = tau + 0.05 * rng.standard_normal(tau.shape)
+    acc = 0.3 * np.sin(2 * np.pi * 7 * t)[None, :]
+    acc = acc + 0.02 * rng.standard_normal((n_cycles, n_samples))
+    k = fault_joint - 1
+    if fault == "friction":
+        extra = severity * (1.5 * np.tanh(50 * qd_cmd[:, :, k]) + 2.0 * qd_cmd[:, :, k])
+        tau[:, :, k] += extra
+        q_err[:, :, k] += 2e-4 * extra
+    elif fault == "belt":
+        ripple = severity * np.sin(2 * np.pi * 11 * t)[None, :] * np.abs(qd_cmd[:, :, k])
+        q_err[:, :, k] += 8e-4 * ripple + severity * 3e-4 * np.sign(qd_cmd[:, :, k])
+        tau[:, :, k] += 0.6 * ripple
+        acc += 0.2 * severity * np.sin(2 * np.pi * 11 * t)[None, :]
+    elif fault != "none":
+        raise ValueError(f"synthetic_recording: fault is none, friction or belt, not {fault!r}")
+    q_fb = q_cmd - q_err
+    qd_fb = np.gradient(q_fb, SAMPLE_TIME, axis=1)
+    data = np.concatenate([q_cmd, q_fb, qd_cmd, qd_fb, tau, acc[:, :, None]], axis=2)
+    labels = make_labels(n_cycles, "normal" if fault == "none" else fault, fault,
+                         0.0 if fault == "none" else severity,
+                         seeds=np.arange(n_cycles) + 1000 * seed)
+    return Recording(data=data, channels=synthetic_channels(), sample_time=SAMPLE_TIME,
+                     labels=labels,
+                     meta={"robot": robot, "source": f"synthetic[{fault}, seed {seed}]"}
+                     ).validate()

@@ -1,2 +1,0 @@
-name: toy_rules
-k: 3
