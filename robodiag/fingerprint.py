@@ -1,48 +1,57 @@
-"""Fingerprints identify a stage result: its plugin, code version, config and inputs."""
+"""Fingerprints identify a stage result: its plugin, its code version, config and inputs."""
 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 from collections.abc import Mapping
-from functools import lru_cache
-from pathlib import Path
+from functools import cache
 from typing import Any
 
 
-@lru_cache(maxsize=1)
-def code_version() -> str:
-    """robodiag's version plus a hash of the source of the core and of every plugin package.
+def _source_digest(package: str) -> str:
+    """Hash of the file names and contents of a package's Python source ('' if not found)."""
+    from robodiag.searchpath import package_dir
 
-    Any edit to the code of robodiag or of a plugin (committed or not, in a checkout or an
-    installed wheel) changes it, so no result computed by other code is reused.
-    """
-    from importlib.metadata import entry_points
-
-    from robodiag import __version__
-    from robodiag.registry import ENTRY_POINT_GROUP
-
-    packages = {"robodiag"} | {ep.value.split(".")[0].split(":")[0]
-                               for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    root = package_dir(package)
+    if root is None:
+        return ""
     digest = hashlib.sha256()
-    for name in sorted(packages):
-        spec = importlib.util.find_spec(name)
-        if spec is None or not spec.submodule_search_locations:
-            continue
-        for root in spec.submodule_search_locations:
-            for path in sorted(Path(root).rglob("*.py")):
-                digest.update(str(path.relative_to(root)).encode())
-                digest.update(path.read_bytes())
-    return f"{__version__}+src{digest.hexdigest()[:12]}"
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
+
+
+@cache
+def code_version(package: str | None = None) -> str:
+    """robodiag's version plus a hash of the core's source, and of `package`'s if given.
+
+    A stage's results depend on the core and on its own plugin package only: editing or
+    installing another plugin changes no fingerprint of this one's. Any edit to those
+    sources (committed or not, in a checkout or an installed wheel) changes it.
+    """
+    from robodiag import __version__
+
+    version = f"{__version__}+src{_source_digest('robodiag')}"
+    if package and package != "robodiag":
+        version += f"+{package}.{_source_digest(package)}"
+    return version
+
+
+def stage_package(plugin: str) -> str:
+    """The top-level package of the module that defines stage `plugin`."""
+    from robodiag.registry import get_stage
+
+    return get_stage(plugin).fn.__module__.split(".")[0]
 
 
 def fingerprint(plugin: str, config: Mapping[str, Any], inputs: Mapping[str, str]) -> str:
-    """Hash of a stage plugin, the code version, its resolved config and its inputs'
-    fingerprints."""
+    """Hash of a stage plugin, its code version (core + its own package), its resolved config
+    and its inputs' fingerprints."""
     payload = {
         "plugin": plugin,
-        "code": code_version(),
+        "code": code_version(stage_package(plugin)),
         "config": config,
         "inputs": dict(sorted(inputs.items())),
     }

@@ -20,7 +20,7 @@ from robodiag import artifacts
 from robodiag.atomic import write_text
 from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
-from robodiag.fingerprint import code_version, file_digest, fingerprint
+from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
 
 RESERVED_OUTPUTS = {"metrics", "summary", "files", "text"}
@@ -133,9 +133,11 @@ class Runner:
         fingerprints: dict[str, str] = {}
         try:
             for ps in self.order:
-                self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary)
+                self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary,
+                                headline=ps.name == self.target)
             for ps in self._follow_ups(summary):
-                self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary)
+                self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary,
+                                headline=ps.name == summary["follow_up"]["run"])
         except BaseException as exc:
             tracker.end(parent, "FAILED")
             summary["status"] = "failed"
@@ -153,7 +155,9 @@ class Runner:
     # ------------------------------------------------------------------ stages
     def _run_stage(self, ps: PlannedStage, tracker: Any, base_tags: dict[str, str],
                    produced: dict[str, Any], fingerprints: dict[str, str],
-                   summary: dict[str, Any]) -> None:
+                   summary: dict[str, Any], headline: bool = False) -> None:
+        """Run or reuse one stage; its summary goes to ``stages.<name>.summary``, and to the
+        top of `summary` too for the stage asked for and a follow-up (`headline`)."""
         sd = ps.definition
         stage_cfg = _stage_config(self.resolved, sd.config)
         inputs = {name: produced[name] for name in sd.needs}
@@ -169,7 +173,8 @@ class Runner:
         tags = {k: v for k, v in base_tags.items() if not k.startswith("component.")}
         tags.update(_component_tags(self.cfg, set(sd.config)))
         tags.update({"stage": ps.name, "plugin": sd.name, "fingerprint": fp,
-                     "robodiag.kind": "stage"})
+                     "robodiag.kind": "stage",
+                     "code_version": code_version(stage_package(sd.name))})
         started = time.perf_counter()
         reuse = None
         if sd.cache and not self.cfg.get("force", False):
@@ -211,9 +216,11 @@ class Runner:
         tracker.end(run_id, "FINISHED")
         info["seconds"] = round(time.perf_counter() - started, 3)
         info["reused"] = reuse is not None
+        info["summary"] = stage_summary
         summary["stages"][ps.name] = info
         summary["run_ids"][ps.name] = run_id
-        summary.update(stage_summary)
+        if headline:
+            summary.update(stage_summary)
         for name, type_name in sd.makes.items():
             produced[name] = outputs[name]
             fingerprints[name] = artifacts.digest(outputs[name], type_name)
