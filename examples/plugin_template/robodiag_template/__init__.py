@@ -1,0 +1,1 @@
+"""robodiag-plugin-template: a third-party robodiag plugin, packaged on its own."""

@@ -1,0 +1,2 @@
+# A stricter drift alarm (drift=strict); every other key keeps DriftSettings' default.
+threshold: 3.0
