@@ -18,7 +18,7 @@ class StageContext:
 
     Attributes:
         stage: canonical stage name in the pipeline (``detect``).
-        plugin: registered stage plugin name (``spc.detect``).
+        plugin: registered stage plugin name (``<plugin>.detect``).
         run_dir: the Hydra run directory (read-only for stages; the runner writes there).
         quiet: suppress progress output.
     """

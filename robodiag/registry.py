@@ -44,14 +44,14 @@ class GroupDef:
     """A config group owned by a plugin.
 
     Attributes:
-        name: top-level config key and Hydra group (``rules``, ``spc``).
+        name: top-level config key and Hydra group (``my_settings``).
         plugin: the owning plugin.
         schema: settings dataclass (keys, types and defaults: the one source of truth), or None
             for a component group.
         kind: registry kind of a component group (``{name: <registered>, <param>: ...}``).
-        default: option chosen unless the user picks another (``rules: nelson``); for a
+        default: option chosen unless the user picks another (``my_group: my_option``); for a
             settings group ``default`` is the schema's defaults. None: not in the defaults list
-            (a robot config selects it, e.g. ``- /sensors: beagle2``).
+            (a robot config selects it, e.g. ``- /my_group: my_robot``).
     """
 
     name: str
@@ -66,7 +66,7 @@ class StageDef:
     """A stage plugin: what it needs, what it makes, which config it reads.
 
     Attributes:
-        name: registered name, e.g. ``spc.detect``.
+        name: registered name, ``<plugin>.<stage>`` by convention (``my_plugin.detect``).
         fn: ``fn(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict``.
         needs: artifact name -> artifact type it consumes.
         makes: artifact name -> artifact type it produces.

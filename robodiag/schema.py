@@ -142,7 +142,7 @@ def component_node(kind: str, name: str) -> dict[str, Any]:
 
 
 def plugin_defaults() -> list[dict[str, str]]:
-    """The defaults list of the plugins' groups: ``[{rules: nelson}, {spc: default}, ...]``."""
+    """The defaults list of the plugins' groups: ``[{<group>: <its default option>}, ...]``."""
     from robodiag import registry
 
     return [{name: g.default} for name, g in sorted(registry.groups().items())
@@ -156,7 +156,7 @@ def register_configs() -> None:
     caller that calls this first sees the same config as ``@hydra.main``. A settings group's
     ``default`` option is its dataclass; a component group gets one
     option per registered component X that no YAML preset of that name shadows
-    (`component_node`), so ``rules=<any registered rules>`` works without a YAML file.
+    (`component_node`), so ``<group>=<any registered name>`` works without a YAML file.
     """
     from hydra.core.config_store import ConfigStore
 

@@ -2,7 +2,7 @@
 
 Every package of the ``robodiag.plugins`` entry-point group that ships a ``conf/`` directory
 inside itself gets it on the search path, so its config groups are selected by name
-(``rules=my_rules``) with no ``--config-dir``. The directories are found without importing the
+(``my_group=my_option``) with no ``--config-dir``. The directories are found without importing the
 plugins (a broken plugin must not break composing a config): the entries are ``file://`` paths
 of the package directories' ``conf`` folders. Hydra's ``@hydra.main`` and its compose API both
 read them through the SearchPathPlugin of `robodiag.hydra_searchpath`, registered by

@@ -265,7 +265,7 @@ def check_config(cfg: DictConfig) -> None:
         params = OmegaConf.to_container(node, resolve=True)
         name = params.pop("name")
         registry.check_params(kind, name, params, where=f"'{group}'")
-        # Components that can judge their own config (e.g. a fuzzy rule base) do so before
+        # Components that can judge their own config (e.g. a rule base) do so before
         # anything runs, not after the first stages have spent their time.
         component = registry.get(kind, name).obj
         if hasattr(component, "validate_config"):
