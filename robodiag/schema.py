@@ -161,6 +161,7 @@ def register_configs() -> None:
     from hydra.core.config_store import ConfigStore
 
     from robodiag import hydra_searchpath, registry
+    from robodiag.searchpath import plugin_packages
 
     hydra_searchpath.register()
     if not OmegaConf.has_resolver("robodiag.at_least"):
@@ -173,7 +174,9 @@ def register_configs() -> None:
             cs.store(group=name, name="default", node=group.schema)
         if group.kind is not None:
             for option in registry.names(group.kind):
-                if not _has_yaml(name, option):
+                # installed plugins' components only (not ones a script or test registers)
+                installed = registry.get(group.kind, option).plugin in plugin_packages()
+                if installed and not _has_yaml(name, option):
                     cs.store(group=name, name=option, node=component_node(group.kind, option))
     cs.store(group="tracking", name="tracking_schema", node=TrackingSchema)
     cs.store(group="pipeline", name="none", node=PipelineSchema(name="none"))

@@ -1,0 +1,2 @@
+name: toy_rules
+k: 3
