@@ -245,7 +245,10 @@ def report_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         "fpde_report": {"columns": cols, "rows": rows, "report": report},
         "files": files,
         "text": text,
-        "summary": {"reaction": reaction["action"]},
+        # the report's headline: what it reports, judged by fpde.detect
+        "summary": {"fault_detected": bool(np.asarray(det["fault_detected"]).any()),
+                    "faulty_intervals": [j + 1 for j, f in enumerate(det["faults"][cycle]) if f],
+                    "reaction": reaction["action"]},
     }
 
 
