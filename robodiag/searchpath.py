@@ -23,6 +23,7 @@ ENTRY_POINT_GROUP = "robodiag.plugins"
 CONF_DIR = "conf"
 
 
+@lru_cache(maxsize=1)
 def plugin_packages() -> dict[str, str]:
     """Entry-point name -> top-level package of its module, for every installed plugin."""
     from importlib.metadata import entry_points

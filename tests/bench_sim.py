@@ -44,3 +44,5 @@ def test_bench_delta_30_cycles() -> None:
             f"step {twin.timestep * 1000:g} ms, "
             f"1 thread, load average {load:.1f})"
         )
+        # the README's figure: >= 100x real time on one thread, even with the other core busy
+        assert simulated / wall >= 100, f"{simulated / wall:.0f}x real time; the README: >= 100x"

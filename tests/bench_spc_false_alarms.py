@@ -47,7 +47,6 @@ def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
         beyond += mpca["beyond_cycles"]
         cycles += normal["n_cycles"]
         assert friction["n_alarmed"] == 4 and friction["most_responsible_joint"] == 5
-        assert normal["n_alarmed"] <= normal["n_cycles"]
     print(f"\nSPC false alarms, default settings (judge {normal['judge']}, "
           f"{mpca['consecutive']} consecutive or {mpca['immediate_factor']}x a limit, "
           f"CUSUM h {mpca['cusum_h']}):")
@@ -56,3 +55,6 @@ def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
     print(f"  total: {alarmed}/{cycles} normal cycles alarmed; {beyond} normal cycles beyond a "
           f"limit; belt alarmed in {len(caught)}/{len(belt_first)} runs of 20 cycles"
           + (f", first alarm at cycle {min(caught)}-{max(caught)}" if caught else ""))
+    # the targets the README's "False alarms" table states for the default judge: no normal
+    # cycle alarmed on any held-out seed, friction J5 caught 4/4 (asserted per seed above)
+    assert alarmed == 0, f"{alarmed}/{cycles} normal cycles alarmed; the README states 0"
