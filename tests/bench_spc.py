@@ -19,7 +19,7 @@ import robodiag_spc.plugin  # noqa: F401
 from robodiag_spc.detection import monitor, scan
 from robodiag_spc.model import fit_model
 from robodiag_spc.rules import NelsonRules
-from test_spc_rules import loop_nelson
+from spc_support import loop_nelson
 
 from robodiag.testing import synthetic_recording as make_recording
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fpde_synth import REPEATABILITY, PlanarArm, beagle2_model, motion
 from robodiag_fpde.bounds_dynamic import parameter_box
-from test_fpde_synthetic import REPEATABILITY, PlanarArm, beagle2_model, motion
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create

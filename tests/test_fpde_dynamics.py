@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fpde_synth import beagle2_model, motion
 from robodiag_fpde.dynamics import (
     control_residual,
     has_dynamics,
     plan_feedforward,
     residual_threshold,
 )
-from test_fpde_synthetic import beagle2_model, motion
 
 
 @pytest.fixture(scope="module")

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fpde_synth import DT, PlanarArm, motion, recording
 from robodiag_fpde.engine import run_fpde
 from robodiag_fpde.stages import bounds_bundle
-from test_fpde_synthetic import DT, PlanarArm, motion, recording
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fpde_synth import DT, motion
 from robodiag_fpde.sensors import REASONS, reason_text
-from test_fpde_synthetic import DT, motion
 
 from robodiag.errors import ConfigError
 from robodiag.registry import create

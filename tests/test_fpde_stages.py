@@ -6,8 +6,8 @@ import functools
 
 import numpy as np
 import pytest
+from fpde_synth import recording
 from omegaconf import OmegaConf
-from test_fpde_synthetic import recording
 
 from robodiag import artifacts
 from robodiag.context import StageContext

@@ -8,6 +8,7 @@ import robodiag_spc.plugin  # noqa: F401
 from robodiag_spc.charts import T2SpeChart, XbarRChart, sliding_groups
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
+from spc_support import explicit_channels
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create
@@ -118,23 +119,6 @@ def test_t2_spe_limits_and_contributions_name_the_deviating_channel() -> None:
     np.testing.assert_allclose(shares.sum(axis=1), 1.0)
     assert shares[1].argmax() == 2 and shares[1, 2] > 0.5  # smearing spreads the rest
     assert (spe[1, 100:200] > chart.spe_limit_).mean() > 0.9
-
-
-def explicit_channels(pre: SpcChannels, rec) -> np.ndarray:
-    """The normalised channels written out one by one (the oracle of the fast transform)."""
-    cols = []
-    for j in pre.joints_:
-        cols.append(rec.channel(f"q_cmd_{j}") - rec.channel(f"q_fb_{j}"))
-    for j, q_err in zip(pre.joints_, list(cols), strict=True):
-        cols.append(np.gradient(q_err, rec.sample_time, axis=1) if pre.velocity == "from_angles"
-                    else rec.channel(f"qd_cmd_{j}") - rec.channel(f"qd_fb_{j}"))
-    for a, j in enumerate(pre.joints_):
-        cols.append(pre.tau_ref_[:, a] - rec.channel(f"tau_fb_{j}"))
-    cols += [rec.channel(n) for n in pre.acc_channels_]
-    raw = np.stack(cols, axis=-1)
-    if pre.vibration_channels_:
-        raw = np.concatenate([raw, pre.vibration_of(rec)], axis=-1)
-    return (raw - pre.shift_) / pre.scale_
 
 
 @pytest.mark.parametrize("velocity", ["from_angles", "channels"])

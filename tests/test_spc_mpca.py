@@ -8,7 +8,7 @@ import robodiag_spc.plugin  # noqa: F401
 from robodiag_spc.detection import batch_alarms, cusum, cusum_alarms, run_lengths
 from robodiag_spc.mpca import MpcaChart, block_means, f_limit
 from robodiag_spc.settings import parse_settings
-from test_spc_stages import config, run_baseline, run_detect
+from spc_support import config, run_baseline, run_detect
 
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording

@@ -11,6 +11,7 @@ import pytest
 import robodiag_spc.plugin  # noqa: F401  (registers the components)
 from robodiag_spc.constants import xbar_r_constants
 from robodiag_spc.rules import NelsonRules, WesternElectricRules
+from spc_support import loop_nelson
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create
@@ -21,50 +22,6 @@ STANDARD_TABLE = {
     5: (0.577, 0.000, 2.114), 6: (0.483, 0.000, 2.004), 7: (0.419, 0.076, 1.924),
     8: (0.373, 0.136, 1.864), 9: (0.337, 0.184, 1.816), 10: (0.308, 0.223, 1.777),
 }
-
-
-def loop_nelson(values, center, sigma, k2=9, k3=6, k4=14, k5=2, m5=3, k6=4, m6=5, k7=15, k8=8):
-    """Per-point loop over the Minitab definitions of Nelson rules 1-8 (reference only)."""
-    n = len(values)
-    v = [float(x) for x in values]
-    c = [float(x) for x in np.broadcast_to(center, (n,))]
-    s = [float(x) for x in np.broadcast_to(sigma, (n,))]
-    dev = [v[i] - c[i] for i in range(n)]
-    out = {r: np.zeros(n, dtype=bool) for r in range(1, 9)}
-
-    def last(i, k):
-        return range(i - k + 1, i + 1) if i >= k - 1 else None
-
-    def m_of_n(i, zone, k, m):
-        window = range(max(0, i - m + 1), i + 1)
-        if dev[i] > zone * s[i]:
-            return sum(dev[j] > zone * s[j] for j in window) >= k
-        if dev[i] < -zone * s[i]:
-            return sum(dev[j] < -zone * s[j] for j in window) >= k
-        return False
-
-    for i in range(n):
-        out[1][i] = dev[i] > 3.0 * s[i] or dev[i] < -3.0 * s[i]
-        w = last(i, k2)
-        if w is not None:
-            out[2][i] = all(dev[j] > 0 for j in w) or all(dev[j] < 0 for j in w)
-        w = last(i, k3)
-        if w is not None:
-            steps = [dev[j] - dev[j - 1] for j in list(w)[1:]]
-            out[3][i] = all(d > 0 for d in steps) or all(d < 0 for d in steps)
-        w = last(i, k4)
-        if w is not None:
-            steps = [dev[j] - dev[j - 1] for j in list(w)[1:]]
-            out[4][i] = all(steps[t] * steps[t - 1] < 0 for t in range(1, len(steps)))
-        out[5][i] = m_of_n(i, 2.0, k5, m5)
-        out[6][i] = m_of_n(i, 1.0, k6, m6)
-        w = last(i, k7)
-        if w is not None:
-            out[7][i] = all(abs(dev[j]) < s[j] for j in w)
-        w = last(i, k8)
-        if w is not None:
-            out[8][i] = all(dev[j] > s[j] or dev[j] < -s[j] for j in w)
-    return out
 
 
 def flagged(rule: int, values, center=0.0, sigma=1.0, **params) -> list[int]:

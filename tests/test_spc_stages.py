@@ -7,47 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import robodiag_spc.plugin  # noqa: F401
-from omegaconf import OmegaConf
+from spc_support import config, run_baseline, run_detect
 
-from robodiag import artifacts
-from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
-from robodiag.registry import get_stage
 from robodiag.testing import synthetic_recording as make_recording
-
-BASE_CFG = {
-    "robot": {"name": "delta_drv90l"},
-    "preprocess": {"name": "spc_channels", "joints": None, "velocity": "from_angles", "acc": True},
-    "projection": {"name": "pca", "n_components": 1, "explained_variance": None},
-    "chart": {"name": "xbar_r", "n": 5},
-    "rules": {"name": "nelson", "thresholds": {"rule1": 50, "rule5": 100, "rule6": 300,
-                                               "rule8": 200}},
-    "spc": {"judge": "xbar_r", "segments": None, "plot_cycles": 6},
-}
-
-
-def config(**overrides):
-    cfg = OmegaConf.create(BASE_CFG)
-    for key, value in overrides.items():
-        OmegaConf.update(cfg, key, value, merge=False)
-    return cfg
-
-
-def ctx(tmp_path, name="detect"):
-    return StageContext(stage=name, plugin=f"spc.{name}", run_dir=tmp_path, quiet=True)
-
-
-def run_baseline(ref, cfg, tmp_path):
-    out = get_stage("spc.baseline").fn({"reference": ref}, cfg, ctx(tmp_path, "baseline"))
-    # through the artifact store, as the runner passes it on
-    path = artifacts.save(out["spc_baseline"], "spc_baseline", tmp_path, "spc_baseline")
-    return artifacts.load(path, "spc_baseline")
-
-
-def run_detect(recs, baseline, cfg, tmp_path):
-    return get_stage("spc.detect").fn({"recordings": recs, "spc_baseline": baseline}, cfg,
-                                      ctx(tmp_path))
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
 from robodiag_spc.settings import parse_settings
 from robodiag_spc.vibration import band_rms, centred_mean
-from test_spc_components import explicit_channels
+from spc_support import explicit_channels
 
 from robodiag.errors import ConfigError
 from robodiag.registry import create_from_config
