@@ -198,9 +198,9 @@ def check_group_schemas(cfg: DictConfig) -> None:
     """
     from omegaconf.errors import OmegaConfBaseException
 
-    from robodiag.robot.schema import SCHEMAS
+    from robodiag.robot.schema import core_schemas
 
-    for group, schema in SCHEMAS.items():
+    for group, schema in core_schemas().items():
         node = cfg.get(group)
         if not isinstance(node, DictConfig):
             continue

@@ -57,6 +57,9 @@ def _first_party() -> tuple[set[str], set[str], set[str]]:
                 keys |= _field_names(group.schema)
     from robodiag.recording import CHANNEL_KINDS, ChannelSpec, Recording
 
+    for name, (schema, plugin) in registry._robot_sections.items():  # e.g. robot.twin
+        if plugin in plugins:
+            keys |= {name} | _field_names(schema)
     core_keys = _field_names(RobodiagSchema) | set(LABEL_KEYS) | set(CHANNEL_KINDS)
     core_keys |= _field_names(Recording) | _field_names(ChannelSpec)
     core_keys |= {n for t in (list, dict, str) for n in dir(t)}  # e.g. list.index
@@ -88,7 +91,7 @@ def _offences(path: Path, plugins: set[str], packages: set[str], keys: set[str])
 def test_the_core_names_no_first_party_plugin_or_settings_key():
     plugins, packages, keys = _first_party()
     assert {"sim", "fpde", "spc", "health"} <= plugins
-    assert {"spc", "reference_cycles", "alarm_level", "judge", "rules"} <= keys
+    assert {"spc", "reference_cycles", "alarm_level", "judge", "rules", "twin"} <= keys
     offences = [o for path in sorted(CORE.rglob("*.py"))
                 for o in _offences(path, plugins, packages, keys)]
     config = (CORE.parent / "conf" / "config.yaml").read_text()

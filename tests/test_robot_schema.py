@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import ConfigKeyError
 
 from robodiag.robot import load_robot, plan
-from robodiag.robot.schema import SCHEMAS
+from robodiag.robot.schema import SCHEMAS, robot_schema
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
@@ -43,7 +43,7 @@ def test_shipped_configs_fit_their_schema() -> None:
 )
 def test_schema_filled_nodes_build_the_same_robot_and_motion(robot: str, task: str) -> None:
     raw = OmegaConf.load(CONF / "robot" / f"{robot}.yaml").robot
-    filled = OmegaConf.merge(OmegaConf.structured(SCHEMAS["robot"]), raw)
+    filled = OmegaConf.merge(OmegaConf.structured(robot_schema()), raw)
     a, b = load_robot(raw), load_robot(filled)
     q = np.random.default_rng(0).uniform(-1, 1, (20, a.n_joints))
     np.testing.assert_array_equal(a.rnea(q, q, q), b.rnea(q, q, q))
@@ -56,4 +56,4 @@ def test_schema_names_a_typo() -> None:
     with pytest.raises(ConfigKeyError, match="cycels"):
         OmegaConf.merge(OmegaConf.structured(_schemas()["acquire"]), {"cycels": 3})
     with pytest.raises(ConfigKeyError, match="masss"):
-        OmegaConf.merge(OmegaConf.structured(SCHEMAS["robot"]), {"joints": [{"masss": 3}]})
+        OmegaConf.merge(OmegaConf.structured(robot_schema()), {"joints": [{"masss": 3}]})

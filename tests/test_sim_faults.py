@@ -226,13 +226,10 @@ def test_accelerometer_matches_mujocos_own_sensor(delta) -> None:
     rng = np.random.default_rng(0)
     variant, gains, fric = delta.cycle_robot(rng)
     model = delta.model(variant, gains, fric, TwinParams(6))
-    xml = variant.mjcf(
-        twin=True,
-        timestep=delta.timestep,
-        kp=list(gains.kp),
-        kd=list(gains.kd),
-        coulomb_slope=delta.coulomb_slope,
-    )
+    from robodiag_sim.mjcf_twin import TwinOptions, twin_mjcf
+
+    xml = twin_mjcf(variant, TwinOptions(timestep=delta.timestep, kp=list(gains.kp),
+                                         kd=list(gains.kd), coulomb_slope=delta.coulomb_slope))
     xml = xml.replace("<sensor>", '<sensor>\n    <accelerometer name="acc_ref" site="tool"/>')
     ref_model = mujoco.MjModel.from_xml_string(xml)
     assert ref_model.nsensordata == model.nsensordata + 3

@@ -28,10 +28,10 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
-from robodiag.robot.builders import TwinOptions, sensor_slices
 from robodiag.robot.control import Gains, feedforward
 from robodiag.robot.motion import Trajectory, plan, task_samples
 from robodiag_sim.faults import Fault, TwinParams
+from robodiag_sim.mjcf_twin import TwinOptions, sensor_slices, twin_mjcf
 
 
 @dataclass
@@ -196,7 +196,6 @@ class Twin:
             payload=variant.chain.payload + params.payload,
         )
         opts = TwinOptions(
-            twin=True,
             timestep=self.timestep,
             kp=list(gains.kp),
             kd=list(gains.kd),
@@ -206,7 +205,7 @@ class Twin:
             friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
             coulomb_slope=self.coulomb_slope,
         )
-        return mujoco.MjModel.from_xml_string(robot.mjcf(**opts.__dict__))
+        return mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
 
     def initial_state(self, m: Any, d: Any, variant: Any, params: TwinParams) -> np.ndarray:
         """Full physics state at rest on the trajectory start, belts pre-loaded by gravity."""

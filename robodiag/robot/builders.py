@@ -47,36 +47,27 @@ def pinocchio_model(chain: ChainSpec, armature: bool = True) -> tuple[Any, Any]:
 
 
 @dataclass
-class TwinOptions:
-    """What the MuJoCo model contains beyond the rigid chain.
+class MjcfParts:
+    """What a simulator adds to the rigid chain's MJCF (the digital twin builds its own).
 
     Attributes:
-        twin: add the twin's parts (rotors + belts, friction, servo and disturbance actuators,
-            sensors). False gives the rigid chain only (for the model-agreement checks).
-        timestep: physics step, s.
-        kp, kd: servo gains per joint (link units); the servo acts on the rotor of a belt joint.
-        backlash: dead band half-width per joint of the belt (rad), 0 = none.
-        belt_scale: stiffness factor per joint of the belt.
-        friction_scale: (coulomb, viscous) factors per joint.
-        friction_add: (coulomb N·m, viscous N·m·s/rad) added per joint after scaling.
-        coulomb_slope: per joint, the slope (N·m·s/rad) of the regularised Coulomb friction
-            ``clamp(-slope * qd, -coulomb, coulomb)``, applied by an actuator on the link
-            joint (no constraint solver: the twin runs with constraints disabled). 0 = MuJoCo's
-            frictionloss constraint instead.
-        solver, iterations: MuJoCo constraint solver (used by frictionloss only).
+        timestep: physics step, s; solver, iterations: MuJoCo's constraint solver.
+        flags: extra attributes of ``<flag>`` (e.g. ``constraint="disable"``).
+        before_link: per joint index, MJCF lines placed just before that link's body, in the
+            same parent frame (e.g. a rotor body driving the link through a tendon).
+        joint_attrs: per joint index, extra attributes of its hinge ``j<i+1>``.
+        armature_elsewhere: joint indices whose armature sits on another body (not on the link).
+        sections: MJCF lines after ``</worldbody>`` (tendons, actuators, sensors).
     """
 
-    twin: bool = True
     timestep: float = 0.0005
-    kp: list[float] = field(default_factory=list)
-    kd: list[float] = field(default_factory=list)
-    backlash: list[float] = field(default_factory=list)
-    belt_scale: list[float] = field(default_factory=list)
-    friction_scale: list[tuple[float, float]] = field(default_factory=list)
-    friction_add: list[tuple[float, float]] = field(default_factory=list)
-    coulomb_slope: list[float] = field(default_factory=list)
     solver: str = "Newton"
     iterations: int = 2
+    flags: str = ""
+    before_link: dict[int, list[str]] = field(default_factory=dict)
+    joint_attrs: dict[int, str] = field(default_factory=dict)
+    armature_elsewhere: set[int] = field(default_factory=set)
+    sections: list[str] = field(default_factory=list)
 
 
 def _f(values: Any) -> str:
@@ -99,28 +90,23 @@ def _quat(rpy: np.ndarray) -> str:
     return _f([w, x, y, z])
 
 
-def _friction(chain: ChainSpec, opt: TwinOptions) -> list[tuple[float, float]]:
-    """(coulomb, viscous) of each joint in the twin: scaled by ``friction_scale``, plus
-    ``friction_add``."""
-    n = chain.n
-    scale = opt.friction_scale or [(1.0, 1.0)] * n
-    add = opt.friction_add or [(0.0, 0.0)] * n
-    return [
-        (j.coulomb * scale[i][0] + add[i][0], j.viscous * scale[i][1] + add[i][1])
-        for i, j in enumerate(chain.joints)
-    ]
+def mjcf_numbers(values: Any) -> str:
+    """Numbers as MJCF attribute text (17 significant digits)."""
+    return _f(values)
 
 
-def mjcf(chain: ChainSpec, options: TwinOptions | None = None) -> str:
-    """MJCF text of the chain; with ``options.twin`` also rotors, belts, servos and sensors."""
-    opt = options or TwinOptions(twin=False)
+def mjcf_quat(rpy: np.ndarray) -> str:
+    """The MJCF ``quat`` text of roll-pitch-yaw angles."""
+    return _quat(rpy)
+
+
+def mjcf(chain: ChainSpec, parts: MjcfParts | None = None) -> str:
+    """MJCF text of the rigid chain, with what `parts` adds (a simulator's own parts)."""
+    opt = parts or MjcfParts()
     n = chain.n
-    belts = [opt.twin and j.belt is not None for j in chain.joints]
-    friction = _friction(chain, opt)
-    smooth = opt.twin and bool(opt.coulomb_slope)
     flags = 'eulerdamp="disable" contact="disable" island="disable"'
-    if smooth:
-        flags += ' constraint="disable"'
+    if opt.flags:
+        flags += f" {opt.flags}"
     lines = [
         f'<mujoco model="{chain.name}">',
         '  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>',
@@ -134,25 +120,12 @@ def mjcf(chain: ChainSpec, options: TwinOptions | None = None) -> str:
     closers = []
     for i, joint in enumerate(chain.joints):
         pos, quat = _f(joint.offset), _quat(joint.rpy)
-        if belts[i]:
-            lines.append(f'{indent}<body name="rotor{i + 1}" pos="{pos}" quat="{quat}">')
-            lines.append(
-                f'{indent}  <joint name="rotor{i + 1}" type="hinge" axis="{_f(joint.axis)}" '
-                f'armature="{joint.armature:.17g}"/>'
-            )
-            lines.append(
-                f'{indent}  <inertial pos="0 0 0" mass="1e-6" diaginertia="1e-12 1e-12 1e-12"/>'
-            )
-            lines.append(f"{indent}</body>")
+        lines.extend(f"{indent}{line}" for line in opt.before_link.get(i, []))
         lines.append(f'{indent}<body name="link{i + 1}" pos="{pos}" quat="{quat}">')
         attrs = f'name="j{i + 1}" type="hinge" axis="{_f(joint.axis)}"'
-        if not belts[i]:
+        if i not in opt.armature_elsewhere:
             attrs += f' armature="{joint.armature:.17g}"'
-        if opt.twin:
-            coulomb, viscous = friction[i]
-            attrs += f' damping="{viscous:.17g}"'
-            if not smooth:
-                attrs += f' frictionloss="{coulomb:.17g}"'
+        attrs += opt.joint_attrs.get(i, "")
         lines.append(f"{indent}  <joint {attrs}/>")
         mass, com, inertia = joint.mass, joint.com, joint.inertia
         if i == n - 1 and chain.payload > 0:
@@ -173,8 +146,7 @@ def mjcf(chain: ChainSpec, options: TwinOptions | None = None) -> str:
         closers.append(indent[:-2] + "</body>")
     lines.extend(reversed(closers))
     lines.append("  </worldbody>")
-    if opt.twin:
-        lines.extend(_twin_sections(chain, opt, belts))
+    lines.extend(opt.sections)
     lines.append("</mujoco>")
     return "\n".join(lines)
 
@@ -189,75 +161,3 @@ def _merge_point_mass(
         return m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
 
     return total, c, inertia + shift(mass, com - c) + shift(pm, at - c)
-
-
-def _twin_sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> list[str]:
-    n = chain.n
-    scale = opt.belt_scale or [1.0] * n
-    backlash = opt.backlash or [0.0] * n
-    lines = ["  <tendon>"]
-    for i, joint in enumerate(chain.joints):
-        if belts[i]:
-            band = backlash[i]
-            lines.append(
-                f'    <fixed name="belt{i + 1}" stiffness="{joint.belt.stiffness * scale[i]:.17g}" '
-                f'damping="{joint.belt.damping:.17g}" springlength="{-band:.17g} {band:.17g}">'
-            )
-            lines.append(f'      <joint joint="rotor{i + 1}" coef="1"/>')
-            lines.append(f'      <joint joint="j{i + 1}" coef="-1"/>')
-            lines.append("    </fixed>")
-    lines.append("  </tendon>")
-    lines.append("  <actuator>")
-    for i, joint in enumerate(chain.joints):
-        target = f"rotor{i + 1}" if belts[i] else f"j{i + 1}"
-        kp, kd = opt.kp[i], opt.kd[i]
-        limit = ""
-        if joint.torque_limit is not None:
-            limit = f' forcerange="{-joint.torque_limit:.17g} {joint.torque_limit:.17g}"'
-        lines.append(
-            f'    <general name="servo{i + 1}" joint="{target}" gainprm="{kp:.17g}" '
-            f'biastype="affine" biasprm="0 {-kp:.17g} {-kd:.17g}"{limit}/>'
-        )
-    for i in range(n):
-        lines.append(f'    <motor name="disturb{i + 1}" joint="j{i + 1}" gear="1"/>')
-    if opt.coulomb_slope:
-        for i, (coulomb, _) in enumerate(_friction(chain, opt)):
-            coulomb = max(coulomb, 1e-12)
-            slope = opt.coulomb_slope[i]
-            lines.append(
-                f'    <general name="friction{i + 1}" joint="j{i + 1}" gainprm="0" '
-                'biastype="affine" '
-                f'biasprm="0 0 {-slope:.17g}" forcerange="{-coulomb:.17g} {coulomb:.17g}"/>'
-            )
-    lines.append("  </actuator>")
-    lines.append("  <sensor>")
-    for i in range(n):
-        motor = f"rotor{i + 1}" if belts[i] else f"j{i + 1}"
-        lines.append(f'    <jointpos name="q_link{i + 1}" joint="j{i + 1}"/>')
-        lines.append(f'    <jointvel name="qd_link{i + 1}" joint="j{i + 1}"/>')
-        lines.append(f'    <jointpos name="q_motor{i + 1}" joint="{motor}"/>')
-        lines.append(f'    <jointvel name="qd_motor{i + 1}" joint="{motor}"/>')
-        lines.append(f'    <actuatorfrc name="tau{i + 1}" actuator="servo{i + 1}"/>')
-    # no MuJoCo accelerometer: it forces mj_rnePostConstraint on every step (~40 % of the
-    # step time); the sensor model differentiates ee_vel instead and rotates by tool_quat
-    lines.append('    <framepos name="ee_pos" objtype="site" objname="tool"/>')
-    lines.append('    <framelinvel name="ee_vel" objtype="site" objname="tool"/>')
-    lines.append('    <framequat name="tool_quat" objtype="site" objname="tool"/>')
-    lines.append("  </sensor>")
-    return lines
-
-
-#: Layout of the twin's sensordata per joint block and after it (see `_twin_sections`).
-PER_JOINT = ("q_link", "qd_link", "q_motor", "qd_motor", "tau")
-TAIL = (("ee_pos", 3), ("ee_vel", 3), ("tool_quat", 4))
-
-
-def sensor_slices(n: int) -> dict[str, Any]:
-    """Column indices of each signal in the twin's sensordata for an n-joint chain."""
-    width = len(PER_JOINT)
-    out: dict[str, Any] = {name: np.arange(n) * width + k for k, name in enumerate(PER_JOINT)}
-    start = n * width
-    for name, size in TAIL:
-        out[name] = np.arange(start, start + size)
-        start += size
-    return out

@@ -91,7 +91,6 @@ ROBOT_KEYS = {
     "base_dir",
     "joint_properties",
     "controller",
-    "twin",
     "links",
     "base",
     "tool_site",
@@ -230,11 +229,14 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
         raise ConfigError("robot must be a mapping with 'name' and 'joints' (or 'file')")
     cfg = {k: v for k, v in cfg.items() if v is not None}  # null = default (schema-filled)
     name = str(cfg.get("name", "robot"))
-    unknown = set(cfg) - ROBOT_KEYS
+    from robodiag.registry import robot_sections
+
+    allowed = ROBOT_KEYS | set(robot_sections())  # sections plugins read (e.g. a simulator's)
+    unknown = set(cfg) - allowed
     if unknown:
         raise ConfigError(
             f"unknown key(s) {sorted(unknown)} in robot '{name}'; allowed: "
-            f"{', '.join(sorted(ROBOT_KEYS))}"
+            f"{', '.join(sorted(allowed))}"
         )
     if cfg.get("file"):
         suffix = Path(str(cfg["file"])).suffix.lower()

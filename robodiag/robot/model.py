@@ -10,7 +10,7 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.robot import kinematics
-from robodiag.robot.builders import TwinOptions, mjcf, pinocchio_model
+from robodiag.robot.builders import MjcfParts, mjcf, pinocchio_model
 from robodiag.robot.description import ChainSpec, JointSpec, parse_chain
 
 
@@ -123,18 +123,15 @@ class RobotModel:
         return pinocchio_model(self.chain, armature)
 
     # ----------------------------------------------------------------- MuJoCo
-    def mjcf(self, **twin_options: Any) -> str:
-        """MJCF text; no options: the rigid chain; ``twin=True`` + gains: the digital twin."""
-        opts = TwinOptions(twin=False) if not twin_options else TwinOptions(**twin_options)
-        if opts.twin and (len(opts.kp) != self.n_joints or len(opts.kd) != self.n_joints):
-            raise ConfigError(f"robot '{self.name}': the twin needs kp and kd for every joint")
-        return mjcf(self.chain, opts)
+    def mjcf(self, parts: MjcfParts | None = None) -> str:
+        """MJCF text of the rigid chain, with what a simulator adds (`parts`)."""
+        return mjcf(self.chain, parts)
 
-    def mujoco(self, **twin_options: Any) -> Any:
-        """Compiled mujoco.MjModel of `mjcf(**twin_options)`."""
+    def mujoco(self, parts: MjcfParts | None = None) -> Any:
+        """Compiled mujoco.MjModel of `mjcf(parts)`."""
         import mujoco
 
-        return mujoco.MjModel.from_xml_string(self.mjcf(**twin_options))
+        return mujoco.MjModel.from_xml_string(self.mjcf(parts))
 
     # -------------------------------------------------------------- variants
     def with_parameters(

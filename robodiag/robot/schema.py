@@ -53,20 +53,6 @@ class ControllerSchema:
 
 
 @dataclass
-class SpreadSchema:
-    mass: float = 0.01
-    friction: float = 0.05
-    gains: float = 0.0
-
-
-@dataclass
-class TwinSchema:
-    timestep: float = 0.0005
-    spread: SpreadSchema = field(default_factory=SpreadSchema)
-    torque_noise: Any = 0.0  # one value or one per joint, N·m RMS
-
-
-@dataclass
 class RobotSchema:
     name: str = "robot"
     planar: bool = False
@@ -82,7 +68,6 @@ class RobotSchema:
     tool_site: str | None = None
     joint_properties: dict[str, Any] | None = None
     controller: ControllerSchema = field(default_factory=ControllerSchema)
-    twin: TwinSchema = field(default_factory=TwinSchema)
 
 
 @dataclass
@@ -109,3 +94,19 @@ SCHEMAS = {
     "robot": RobotSchema,
     "task": TaskSchema,
 }
+
+
+def robot_schema() -> type:
+    """RobotSchema plus the sections plugins declare (`robodiag.registry.robot_section`)."""
+    from dataclasses import make_dataclass
+
+    from robodiag.registry import robot_sections
+
+    extra = [(name, schema, field(default_factory=schema))
+             for name, schema in sorted(robot_sections().items())]
+    return make_dataclass("RobotConfig", extra, bases=(RobotSchema,)) if extra else RobotSchema
+
+
+def core_schemas() -> dict[str, type]:
+    """The schema of each of the core's groups, the robot's with the plugins' sections."""
+    return {**SCHEMAS, "robot": robot_schema()}
