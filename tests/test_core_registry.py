@@ -97,3 +97,16 @@ def test_broken_plugin_is_one_warning_and_listed_as_broken(tmp_path):
     assert "RuntimeError: this plugin is broken on purpose" in warnings[0]
     assert "BROKEN plugin brokenplug: RuntimeError" in proc.stdout
     assert "spc.detect" in proc.stdout  # every other plugin is still there
+    # a run that needs the broken plugin fails with one line naming it, exit 2
+    pipelines = tmp_path / "conf" / "pipeline"
+    pipelines.mkdir(parents=True)
+    (pipelines / "needs_broken.yaml").write_text(
+        "name: needs_broken\nstages:\n  detect: brokenplug.detect\n")
+    proc = subprocess.run([sys.executable, "-m", "robodiag", "--config-dir",
+                           str(tmp_path / "conf"), "+robot=beagle2", "pipeline=needs_broken",
+                           "+stage=detect", "tracking=none", f"hydra.run.dir={tmp_path / 'r2'}"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    error = proc.stderr.strip().splitlines()[-1]
+    assert "unknown stage 'brokenplug.detect'" in error
+    assert "plugins that failed to load: brokenplug: RuntimeError" in error

@@ -1,9 +1,9 @@
 """The robot health index (RHI): a Mamdani fuzzy system RAEI, RTI -> RHI (paper 001 §3.3).
 
 Min AND, min implication, max aggregation, centroid defuzzification. Universes, sets and the rule
-base are data (``conf/fuzzy/rhi_mamdani.yaml``). `evaluate` is vectorised over points;
-`reference_evaluate` runs scikit-fuzzy's ControlSystemSimulation on the same rule base, point by
-point, for equivalence tests and the benchmark.
+base are data (this package's ``conf/fuzzy/rhi_mamdani.yaml``). `evaluate` is vectorised over
+points; `reference_evaluate` runs scikit-fuzzy's ControlSystemSimulation on the same rule base,
+point by point, for equivalence tests and the benchmark.
 """
 
 from __future__ import annotations

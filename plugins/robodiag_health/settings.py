@@ -53,7 +53,7 @@ def _number(values: Mapping[str, Any], key: str, low: float, high: float) -> flo
         raise ConfigError(f"health.{key} must be a number, got {value!r}")
     if not low <= value <= high:
         raise ConfigError(
-            f"health.{key} = {value} is outside [{low}, {high}]; fix it in conf/health/"
+            f"health.{key} = {value} is outside [{low}, {high}]; fix it (health.{key}=...)"
         )
     return float(value)
 

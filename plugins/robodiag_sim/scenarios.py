@@ -3,7 +3,7 @@
 Stage ``sim.scenarios`` makes ``scenarios``: a Recording of ``scenarios.count`` cycles of the
 robot's task, each cycle with its own random faults (or none), per-sample truth, the fault label
 (``labels["fault"]``) and the scenario kind (``labels["kind"]``). The mix of kinds is config
-(``conf/scenarios/``); the draws within a kind are:
+(the ``scenarios`` group, `ScenarioSettings`); the draws within a kind are:
 
 - ``joint``: a servo offset of 3-8 deg on a random joint (70 %), else +1-2 N*m of Coulomb
   friction on the last joint;
