@@ -1,4 +1,4 @@
-"""Checks of the command line and of the composed config, before anything runs."""
+"""Checks of the composed config, before anything runs (the command line: robodiag.guard)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from robodiag import registry
 from robodiag.errors import ConfigError
 from robodiag.guard import scan_callables
-from robodiag.schema import COMPONENT_GROUPS
 
 #: Stages that need no robot.
 ROBOTLESS_STAGES = ("plugins", "compare")
@@ -33,9 +32,9 @@ def allowed_keys_hint(full_key: str) -> str:
     import typing
     from dataclasses import fields
 
-    from robodiag.schema import RobodiagSchema
+    from robodiag.schema import root_schema
 
-    schema: Any = RobodiagSchema
+    schema: Any = root_schema()
     for part in full_key.split(".")[:-1]:
         field_type = typing.get_type_hints(schema).get(part)
         if not hasattr(field_type, "__dataclass_fields__"):
@@ -45,12 +44,16 @@ def allowed_keys_hint(full_key: str) -> str:
 
 
 def check_group_schemas(cfg: DictConfig) -> None:
-    """Merge each plugin-owned group onto its dataclass schema: a typo or wrong type is named."""
+    """Merge the core's groups (robot, task) onto their schemas: a typo or wrong type is named.
+
+    The plugins' settings groups are typed in the root schema, so Hydra checks them while it
+    composes.
+    """
     from omegaconf.errors import OmegaConfBaseException
 
-    from robodiag.robot.schema import SCHEMAS
+    from robodiag.robot.schema import core_schemas
 
-    for group, schema in SCHEMAS.items():
+    for group, schema in core_schemas().items():
         node = cfg.get(group)
         if not isinstance(node, DictConfig):
             continue
@@ -81,15 +84,23 @@ def check_finite(node: Any, path: str = "") -> None:
                           f"finite number (set {path}=<number>)")
 
 
+def pipeline_stages(cfg: DictConfig) -> list[str]:
+    """The stages `+stage=` may choose: the chosen pipeline's, plus the core's built-in ones."""
+    from robodiag.pipeline import BUILTIN_STAGES
+
+    stages = cfg.pipeline.get("stages") or {}
+    return [*stages, *(s for s in BUILTIN_STAGES if s not in stages)]
+
+
 def check_config(cfg: DictConfig) -> None:
     """Validate a composed config: robot and stage chosen, no forbidden keys, components known."""
     from dataclasses import fields
 
-    from robodiag.schema import RobodiagSchema
+    from robodiag.schema import component_groups, root_schema
 
     scan_callables(OmegaConf.to_container(cfg, resolve=False))
     check_finite(cfg)
-    known = {f.name for f in fields(RobodiagSchema)}
+    known = {f.name for f in fields(root_schema())} | {"stage"}
     for key in cfg.keys():
         if key not in known:
             raise ConfigError(f"unknown config key '{key}'; {allowed_keys_hint(str(key))}")
@@ -102,16 +113,20 @@ def check_config(cfg: DictConfig) -> None:
         raise ConfigError(f"no robot chosen: add +robot=<name>; choices: {choices}")
     if not stage:
         raise ConfigError(
-            f"no stage chosen: add +stage=<name>; choices: {', '.join(group_options('stage'))}"
+            f"no stage chosen: add +stage=<name>; pipeline '{cfg.pipeline.name}' has "
+            f"{', '.join(pipeline_stages(cfg))}"
         )
+    if not isinstance(stage, str):
+        raise ConfigError(f"+stage={stage!r}: a stage is a name; choices: "
+                          f"{', '.join(pipeline_stages(cfg))}")
     stages = cfg.pipeline.get("stages") or {}
     if stage not in ROBOTLESS_STAGES and stage not in stages:
         raise ConfigError(
-            f"pipeline '{cfg.pipeline.name}' has no stage '{stage}'; its stages: "
-            f"{', '.join(stages) or 'none'} (choose another stage or pipeline=...)"
+            f"unknown stage '{stage}': pipeline '{cfg.pipeline.name}' has "
+            f"{', '.join(pipeline_stages(cfg))} (+stage=<name>, or another pipeline=...)"
         )
     check_group_schemas(cfg)
-    for group, kind in COMPONENT_GROUPS.items():
+    for group, kind in component_groups().items():
         node = cfg.get(group)
         if node is None:
             continue
@@ -123,7 +138,7 @@ def check_config(cfg: DictConfig) -> None:
         params = OmegaConf.to_container(node, resolve=True)
         name = params.pop("name")
         registry.check_params(kind, name, params, where=f"'{group}'")
-        # Components that can judge their own config (e.g. a fuzzy rule base) do so before
+        # Components that can judge their own config (e.g. a rule base) do so before
         # anything runs, not after the first stages have spent their time.
         component = registry.get(kind, name).obj
         if hasattr(component, "validate_config"):

@@ -19,8 +19,9 @@ import robodiag_spc.plugin  # noqa: F401
 from robodiag_spc.detection import monitor, scan
 from robodiag_spc.model import fit_model
 from robodiag_spc.rules import NelsonRules
-from test_spc_rules import loop_nelson
-from test_spc_synth import make_recording
+from spc_support import loop_nelson
+
+from robodiag.testing import synthetic_recording as make_recording
 
 CYCLES = 160
 LOOP_CYCLES = 3

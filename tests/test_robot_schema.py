@@ -11,17 +11,31 @@ from omegaconf import OmegaConf
 from omegaconf.errors import ConfigKeyError
 
 from robodiag.robot import load_robot, plan
-from robodiag.robot.schema import SCHEMAS
+from robodiag.robot.schema import SCHEMAS, robot_schema
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 
-@pytest.mark.parametrize("group", ["task", "sensors", "fault", "acquire"])
-def test_shipped_configs_fit_their_schema(group: str) -> None:
-    files = sorted((CONF / group).glob("*.yaml"))
-    assert files
-    for path in files:
-        OmegaConf.merge(OmegaConf.structured(SCHEMAS[group]), OmegaConf.load(path))
+def _schemas() -> dict[str, type]:
+    from robodiag import registry
+
+    groups = {n: g.schema for n, g in registry.groups().items() if g.schema is not None}
+    return {"task": SCHEMAS["task"], **groups}
+
+
+def test_shipped_configs_fit_their_schema() -> None:
+    """Every YAML option of every settings group (core and installed plugins) fits its schema."""
+    from robodiag.schema import config_dirs
+
+    checked = set()
+    for group, schema in _schemas().items():
+        for root in config_dirs():
+            for path in sorted((root / group).glob("*.yaml")):
+                node = OmegaConf.load(path)
+                node.pop("defaults", None)
+                OmegaConf.merge(OmegaConf.structured(schema), node)
+                checked.add(group)
+    assert {"task", "sensors", "fault", "spc"} <= checked
 
 
 @pytest.mark.parametrize(
@@ -29,7 +43,7 @@ def test_shipped_configs_fit_their_schema(group: str) -> None:
 )
 def test_schema_filled_nodes_build_the_same_robot_and_motion(robot: str, task: str) -> None:
     raw = OmegaConf.load(CONF / "robot" / f"{robot}.yaml").robot
-    filled = OmegaConf.merge(OmegaConf.structured(SCHEMAS["robot"]), raw)
+    filled = OmegaConf.merge(OmegaConf.structured(robot_schema()), raw)
     a, b = load_robot(raw), load_robot(filled)
     q = np.random.default_rng(0).uniform(-1, 1, (20, a.n_joints))
     np.testing.assert_array_equal(a.rnea(q, q, q), b.rnea(q, q, q))
@@ -40,6 +54,6 @@ def test_schema_filled_nodes_build_the_same_robot_and_motion(robot: str, task: s
 
 def test_schema_names_a_typo() -> None:
     with pytest.raises(ConfigKeyError, match="cycels"):
-        OmegaConf.merge(OmegaConf.structured(SCHEMAS["acquire"]), {"cycels": 3})
+        OmegaConf.merge(OmegaConf.structured(_schemas()["acquire"]), {"cycels": 3})
     with pytest.raises(ConfigKeyError, match="masss"):
-        OmegaConf.merge(OmegaConf.structured(SCHEMAS["robot"]), {"joints": [{"masss": 3}]})
+        OmegaConf.merge(OmegaConf.structured(robot_schema()), {"joints": [{"masss": 3}]})

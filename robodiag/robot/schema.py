@@ -1,9 +1,9 @@
-"""Structured-config schemas of the groups the robot model and the twin read.
+"""Structured-config schemas of the core's groups: the robot description and its task.
 
-``robot``, ``task``, ``sensors``, ``fault`` and ``acquire`` nodes merged onto these dataclasses
-(`OmegaConf.structured`) get their key names and types checked at compose time; the parsing
-code (`description`, `motion`, the sim plugin) checks values and cross-references. Register
-them with `register_schemas()` (ConfigStore names ``<group>_schema``).
+``robot`` and ``task`` nodes merged onto these dataclasses (`OmegaConf.structured`) get their
+key names and types checked before anything runs; the parsing code (`description`, `motion`)
+checks values and cross-references. The plugins' groups have their own schemas, declared with
+`robodiag.registry.config_group`.
 """
 
 from __future__ import annotations
@@ -53,20 +53,6 @@ class ControllerSchema:
 
 
 @dataclass
-class SpreadSchema:
-    mass: float = 0.01
-    friction: float = 0.05
-    gains: float = 0.0
-
-
-@dataclass
-class TwinSchema:
-    timestep: float = 0.0005
-    spread: SpreadSchema = field(default_factory=SpreadSchema)
-    torque_noise: Any = 0.0  # one value or one per joint, N·m RMS
-
-
-@dataclass
 class RobotSchema:
     name: str = "robot"
     planar: bool = False
@@ -82,7 +68,6 @@ class RobotSchema:
     tool_site: str | None = None
     joint_properties: dict[str, Any] | None = None
     controller: ControllerSchema = field(default_factory=ControllerSchema)
-    twin: TwinSchema = field(default_factory=TwinSchema)
     # data-only robots (no joints/file): the channels its logs give and its classes
     channels: list[str] | None = None
     classes: list[str] | None = None
@@ -108,48 +93,23 @@ class TaskSchema:
     settle: float = 0.2
 
 
-@dataclass
-class SensorsSchema:
-    channels: list[Any] = field(default_factory=list)
-
-
-@dataclass
-class FaultSchema:
-    faults: list[Any] = field(default_factory=list)
-
-
-@dataclass
-class EvaluationSchema:
-    original: int = 30
-    current: int = 10
-    joints: list[int] | None = None
-    task: TaskSchema | None = None
-
-
-@dataclass
-class AcquireSchema:
-    cycles: int = 4
-    reference_cycles: int = 30
-    seed: int = 0
-    path: str | None = None
-    max_memory_gb: float | None = None  # null: half of the memory available at the start
-    evaluation: EvaluationSchema = field(default_factory=EvaluationSchema)
-    diagnostic: Any = None  # checked by sim.acquire_diagnostic (robodiag_sim.diagnostic)
-
-
 SCHEMAS = {
     "robot": RobotSchema,
     "task": TaskSchema,
-    "sensors": SensorsSchema,
-    "fault": FaultSchema,
-    "acquire": AcquireSchema,
 }
 
 
-def register_schemas() -> None:
-    """Store each schema in Hydra's ConfigStore as ``<group>_schema`` (group ``<group>``)."""
-    from hydra.core.config_store import ConfigStore
+def robot_schema() -> type:
+    """RobotSchema plus the sections plugins declare (`robodiag.registry.robot_section`)."""
+    from dataclasses import make_dataclass
 
-    cs = ConfigStore.instance()
-    for group, schema in SCHEMAS.items():
-        cs.store(group=group, name=f"{group}_schema", node=schema)
+    from robodiag.registry import robot_sections
+
+    extra = [(name, schema, field(default_factory=schema))
+             for name, schema in sorted(robot_sections().items())]
+    return make_dataclass("RobotConfig", extra, bases=(RobotSchema,)) if extra else RobotSchema
+
+
+def core_schemas() -> dict[str, type]:
+    """The schema of each of the core's groups, the robot's with the plugins' sections."""
+    return {**SCHEMAS, "robot": robot_schema()}
