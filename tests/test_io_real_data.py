@@ -64,10 +64,12 @@ def test_voraus_baseline_on_normal_runs_and_detect_on_the_friction_run(
     summary = robodiag.run(["+robot=voraus_yaskawa", "+stage=detect", f"data.path={voraus_parquet}",
                             *tracking_args, *run_dir_args])
     assert summary["status"] == "finished" and summary["pipeline"] == "spc_data"
-    assert summary["reference_cycles"] == 3 and summary["n_cycles"] == 1
-    assert summary["samples"] == 99 and summary["sample_time"] == 0.01
-    assert summary["resampled"] is True and summary["gaps"] == 0
-    assert summary["trimmed_samples"] == 2 and summary["channels"] == 18
+    read = summary["stages"]["acquire"]["summary"]  # the acquire stage's own summary
+    assert read["reference_cycles"] == 3 and summary["n_cycles"] == 1
+    assert read["samples"] == 99 and read["sample_time"] == 0.01
+    assert read["resampled"] is True and read["gaps"] == 0
+    assert read["trimmed_samples"] == 2 and read["channels"] == 42  # the mapped raw channels
+    assert summary["stages"]["baseline"]["summary"]["channels"] == 18  # the SPC channels
     # the README's stated result: with 3 reference runs the batch limits are far too wide to
     # alarm (default judge mpca), while 61 of the friction run's 99 samples are beyond the
     # per-sample SPE limit (the normal runs: 0, in-sample)

@@ -1,3 +1,6 @@
-"""Entry-point module: importing it registers the io plugin's stages and components."""
+"""Entry-point module: the io plugin's kind, config group, stages and sources."""
 
-from robodiag_io import rosbag, stages, tabular, uci  # noqa: F401  (sources, stages)
+from robodiag.registry import config_group
+from robodiag_io import kinds, rosbag, stages, tabular, uci  # noqa: F401  (registrations)
+
+config_group("data", kind="source", default=None)  # a robot config selects its channel map

@@ -125,9 +125,10 @@ class Ros2BagSource(MappedSource):
         labels: list | None = None, sample_time: float | None = None, samples: int | None = None,
         duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR, max_gap: float | None = None,
         classes: dict | None = None, normal: list | None = None,
+        recordings: str | list = "others",
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal)
+                         classes, normal, recordings)
         self.path = path
         self.topic = topic
         self.time = time

@@ -40,8 +40,11 @@ class MappedSource:
         max_gap: float | None = None,
         classes: dict | None = None,
         normal: list | None = None,
+        recordings: str | list = "others",
     ) -> None:
         self.channels = channels
+        # which runs io.acquire hands to detect: 'others' (not normal), 'all', or [classes]
+        self.recordings = recordings
         self.sample_time = sample_time
         self.samples = samples
         self.duplicates = duplicates

@@ -22,12 +22,9 @@ from robodiag.recording import Recording
 from robodiag.registry import create_from_config, names, stage
 from robodiag_io.assemble import Report
 
-#: Keys of the ``data`` node that the stages read (the rest configures the source).
-STAGE_KEYS = ("recordings",)
 
-
-def split_data(cfg: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(source node, stage settings) of the composed ``data`` node."""
+def data_node(cfg: Any) -> dict[str, Any]:
+    """The composed ``data`` node: the source's name and parameters."""
     from omegaconf import DictConfig, OmegaConf
 
     node = cfg.get("data") if cfg is not None else None
@@ -39,21 +36,16 @@ def split_data(cfg: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     plain = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
     if not isinstance(plain, Mapping):
         raise ConfigError("data must be a mapping {name: <source>, channels: [...], ...}")
-    plain = dict(plain)
-    settings = {k: plain.pop(k) for k in STAGE_KEYS if k in plain}
-    return plain, settings
+    return dict(plain)
 
 
 def build_source(cfg: Any) -> Any:
     """The configured source component (no I/O yet)."""
-    node, _ = split_data(cfg)
-    return create_from_config("source", node, "'data'")
+    return create_from_config("source", data_node(cfg), "'data'")
 
 
 def _check(cfg: Any) -> None:
-    build_source(cfg)
-    _, settings = split_data(cfg)
-    sel = settings.get("recordings", "others")
+    sel = build_source(cfg).recordings
     if not (sel in ("others", "all") or (isinstance(sel, list) and sel)):
         raise ConfigError(f"data.recordings {sel!r} must be 'others', 'all' or a list of classes")
 
@@ -113,14 +105,13 @@ def _classes(rec: Recording) -> dict[str, int]:
 def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Read real logs: normal runs as the reference, the selected runs as the recordings."""
     rec, report = read_source(cfg, ctx)
-    _, settings = split_data(cfg)
     normal = np.asarray(rec.labels["fault"]) == "none"
     if not normal.any():
         raise DataError(
             f"{rec.meta.get('source')}: no run of a normal class ({', '.join(_classes(rec))} "
             "found); set data.normal to the class names of normal runs"
         )
-    sel = settings.get("recordings", "others")
+    sel = build_source(cfg).recordings
     condition = np.asarray(rec.labels["condition"])
     if sel == "others":
         chosen = ~normal

@@ -187,9 +187,10 @@ class ParquetSource(TableSource):
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
+        recordings: str | list = "others",
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal)
+                         classes, normal, recordings)
         self._setup(path, run, label, time, time_unit)
 
     def _columns(self, path: Path) -> list[str]:
@@ -234,10 +235,10 @@ class CsvSource(TableSource):
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
-        delimiter: str = ",",
+        delimiter: str = ",", recordings: str | list = "others",
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal)
+                         classes, normal, recordings)
         self._setup(path, run, label, time, time_unit)
         self.delimiter = delimiter
 

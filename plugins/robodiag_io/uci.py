@@ -92,8 +92,10 @@ class UciSource(MappedSource):
     def __init__(
         self, channels: list, problem: str | None = None, path: str | None = None,
         sample_time: float = 0.021, classes: dict | None = None, normal: list | None = None,
+        recordings: str | list = "others",
     ) -> None:
-        super().__init__(channels, sample_time=sample_time, classes=classes, normal=normal)
+        super().__init__(channels, sample_time=sample_time, classes=classes, normal=normal,
+                         recordings=recordings)
         self.problem = problem
         self.path = path
         if path is None and problem is None:

@@ -41,9 +41,10 @@ _ERR = re.compile(r"^(?P<base>.+)_err_(?P<joint>\d+)$")
 
 
 class FeatureExtractor(Protocol):
-    """The ``features`` kind: fit on labelled operations, then named features per operation."""
+    """The ``features`` kind: fit on labelled operations, then named features per operation.
 
-    feature_names_: list[str]
+    After ``fit``: ``feature_names_`` (one name per feature column, e.g. ``tau_fb_5.fft_38hz``).
+    """
 
     def fit(self, rec: Recording, y: np.ndarray) -> FeatureExtractor: ...
 

@@ -1,3 +1,11 @@
-"""Entry-point module: importing it registers the ml plugin's stages and components."""
+"""Entry-point module: the ml plugin's kinds, config groups, stages and components."""
 
-from robodiag_ml import classifiers, features, stages  # noqa: F401  (registration side effects)
+from robodiag.registry import config_group
+from robodiag_ml import classifiers, features, kinds, stages  # noqa: F401  (registrations)
+from robodiag_ml.settings import DiagnoseConfig, EvaluateConfig, TrainConfig
+
+config_group("features", kind="features", default="channel_stats")
+config_group("classifier", kind="classifier", default="svm_ovo")
+config_group("train", schema=TrainConfig)
+config_group("evaluate", schema=EvaluateConfig)
+config_group("diagnose", schema=DiagnoseConfig)

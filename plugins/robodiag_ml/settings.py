@@ -1,10 +1,15 @@
-"""The ``train``, ``evaluate`` and ``diagnose`` config groups, checked (conf/train/ ...)."""
+"""The ``train``, ``evaluate`` and ``diagnose`` config groups: keys, types, defaults, checks.
+
+The ``*Config`` dataclasses are the groups' schemas (Hydra merges the config onto them while
+composing: the one source of keys, types and defaults); ``*_settings(cfg)`` check the values
+and return the frozen ``*Settings`` the stages use.
+"""
 
 from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
@@ -12,25 +17,56 @@ from robodiag.errors import ConfigError
 METRICS = ("accuracy", "macro_f1")
 BASELINES = ("none", "raw")
 
-TRAIN_DEFAULTS: dict[str, Any] = {
-    "test_size": 0.25,
-    "seed": 0,
-    "classes": None,
-    "metric": "accuracy",
-    "model_name": None,
-    "alias": "champion",
-}
-EVALUATE_DEFAULTS: dict[str, Any] = {
-    "test_size": 0.25,
-    "cv_folds": 0,
-    "seed": 0,
-    "classes": None,
-    "baseline": "none",
-    "baseline_channels": None,
-    "importance_repeats": 10,
-    "plots": True,
-}
-DIAGNOSE_DEFAULTS: dict[str, Any] = {"model_alias": "champion", "model_version": None}
+
+
+@dataclass
+class TrainConfig:
+    """``train`` (ml.train): seeded stratified split of the labelled operations (paper 001
+    §4.3: 120 per class, 75/25). The model is registered in MLflow as ``model_name`` (null:
+    robodiag-<robot>); alias ``alias`` moves to it only when it beats the alias holder on
+    ``metric`` (accuracy | macro_f1, on the validation split). ``classes``: null for every
+    class in the data, or a list (each must have operations)."""
+
+    test_size: float = 0.25
+    seed: int = 0
+    classes: list[str] | None = None
+    metric: str = "accuracy"
+    model_name: str | None = None
+    alias: str = "champion"
+
+
+@dataclass
+class EvaluateConfig:
+    """``evaluate`` (ml.evaluate): scores on held-out operations. ``cv_folds`` 0: one seeded
+    stratified holdout of ``test_size``; k >= 2: seeded stratified k-fold (every operation
+    tested once). Features and classifier are fitted inside each training fold only.
+    ``baseline: raw`` also scores a standardised SVC on the flattened raw samples of
+    ``baseline_channels`` (null: the features' channels) in the same folds;
+    ``importance_repeats``: permutation importance repeats per fold (0: off)."""
+
+    test_size: float = 0.25
+    cv_folds: int = 0
+    seed: int = 0
+    classes: list[str] | None = None
+    baseline: str = "none"
+    baseline_channels: list[str] | None = None
+    importance_repeats: int = 10
+    plots: bool = True
+
+
+@dataclass
+class DiagnoseConfig:
+    """``diagnose`` (ml.diagnose): the registered model (robodiag-<robot>, see train) that
+    classifies the current robot's diagnostic operations: by ``model_alias``, or by version
+    when ``model_version`` is set."""
+
+    model_alias: str = "champion"
+    model_version: int | None = None
+
+
+TRAIN_DEFAULTS: dict[str, Any] = asdict(TrainConfig())
+EVALUATE_DEFAULTS: dict[str, Any] = asdict(EvaluateConfig())
+DIAGNOSE_DEFAULTS: dict[str, Any] = asdict(DiagnoseConfig())
 
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
