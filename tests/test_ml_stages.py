@@ -113,3 +113,41 @@ def test_bad_input_is_one_line_exit_2_before_any_stage_runs(
         robodiag.run(args)
     assert "\n" not in str(err.value) and err.value.exit_code == 2
     assert not (Path(tmp_path) / "run" / "stages").exists()  # nothing was simulated
+
+
+def test_evaluate_runs_on_any_labelled_recording_with_kfold_and_raw_baseline(tmp_path) -> None:
+    """A UCI-like set: 15 samples x 6 force channels, 4 classes, no twin channels at all."""
+    import numpy as np
+    from omegaconf import OmegaConf
+
+    from robodiag.context import StageContext
+    from robodiag.recording import ChannelSpec, Recording, make_labels
+    from robodiag.registry import get_stage
+
+    rng = np.random.default_rng(1)
+    classes = np.repeat(["normal", "collision", "obstruction", "front_col"], [20, 12, 9, 6])
+    shift = {"normal": 0.0, "collision": 3.0, "obstruction": -3.0, "front_col": 6.0}
+    data = rng.normal(size=(len(classes), 15, 6))
+    data[:, :, 0] += np.array([shift[c] for c in classes])[:, None]
+    specs = tuple(ChannelSpec(n, "force", None, "N") for n in ("fx", "fy", "fz", "tx", "ty", "tz"))
+    labels = make_labels(len(classes))
+    labels["condition"] = classes
+    rec = Recording(data, specs, 0.021, labels, meta={"source": "uci-like"}).validate()
+    cfg = OmegaConf.create({
+        "features": {"name": "signal_features", "stats_channels": ["kind:force"],
+                     "stats": ["mean", "var", "min", "max"]},
+        "classifier": {"name": "random_forest", "n_estimators": 20},
+        "evaluate": {"cv_folds": 3, "baseline": "raw", "importance_repeats": 1,
+                     "plots": False},
+    })
+    out = get_stage("ml.evaluate").fn({"operations": rec}, cfg,
+                                      StageContext("evaluate", "ml.evaluate", tmp_path, True))
+    assert out["summary"]["evaluated_operations"] == 47 and out["summary"]["folds"] == 3
+    assert out["metrics"]["accuracy"] > 0.9  # fx carries the class
+    assert "baseline (raw 90 values of kind:force" in out["text"]  # the 90 raw values
+    assert out["ml_evaluation"]["classes"] == ["normal", "collision", "obstruction", "front_col"]
+    pairs = out["ml_evaluation"]["pairs"]
+    assert len(pairs) == 6 and pairs["normal_vs_collision"]["source"] == "final prediction"
+    top = out["ml_evaluation"]["importance_names"][int(np.argmax(
+        out["ml_evaluation"]["importance_mean"]))]
+    assert top.startswith("fx.")
