@@ -126,9 +126,9 @@ def test_evaluate_runs_on_any_labelled_recording_with_kfold_and_raw_baseline(tmp
 
     rng = np.random.default_rng(1)
     classes = np.repeat(["normal", "collision", "obstruction", "front_col"], [20, 12, 9, 6])
-    shift = {"normal": 0.0, "collision": 3.0, "obstruction": -3.0, "front_col": 6.0}
     data = rng.normal(size=(len(classes), 15, 6))
-    data[:, :, 0] += np.array([shift[c] for c in classes])[:, None]
+    for k, name in enumerate(["collision", "obstruction", "front_col"]):  # fx, fy, fz
+        data[classes == name, :, k] += 3.0
     specs = tuple(ChannelSpec(n, "force", None, "N") for n in ("fx", "fy", "fz", "tx", "ty", "tz"))
     labels = make_labels(len(classes))
     labels["condition"] = classes
@@ -136,18 +136,18 @@ def test_evaluate_runs_on_any_labelled_recording_with_kfold_and_raw_baseline(tmp
     cfg = OmegaConf.create({
         "features": {"name": "signal_features", "stats_channels": ["kind:force"],
                      "stats": ["mean", "var", "min", "max"]},
-        "classifier": {"name": "random_forest", "n_estimators": 20},
+        "classifier": {"name": "logistic"},
         "evaluate": {"cv_folds": 3, "baseline": "raw", "importance_repeats": 1,
                      "plots": False},
     })
     out = get_stage("ml.evaluate").fn({"operations": rec}, cfg,
                                       StageContext("evaluate", "ml.evaluate", tmp_path, True))
     assert out["summary"]["evaluated_operations"] == 47 and out["summary"]["folds"] == 3
-    assert out["metrics"]["accuracy"] > 0.9  # fx carries the class
+    assert out["metrics"]["accuracy"] > 0.9  # fx, fy, fz carry the classes
     assert "baseline (raw 90 values of kind:force" in out["text"]  # the 90 raw values
     assert out["ml_evaluation"]["classes"] == ["normal", "collision", "obstruction", "front_col"]
     pairs = out["ml_evaluation"]["pairs"]
     assert len(pairs) == 6 and pairs["normal_vs_collision"]["source"] == "final prediction"
     top = out["ml_evaluation"]["importance_names"][int(np.argmax(
         out["ml_evaluation"]["importance_mean"]))]
-    assert top.startswith("fx.")
+    assert top.split(".")[0] in ("fx", "fy", "fz")
