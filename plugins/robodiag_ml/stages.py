@@ -294,6 +294,11 @@ def diagnose(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     else:
         model, info = ctx.load_model(name, alias=settings.model_alias)
     check_model_fits(info, _robot_name(cfg), _plain(cfg.features))
+    trained_with = info["tags"].get(TAG_CLASSIFIER, "")
+    if trained_with != inputs["ml_model"]["classifier"]:
+        ctx.log(f"model '{name}' version {info['model_version']} is a {trained_with} model, not "
+                f"the configured {inputs['ml_model']['classifier']} (the alias moves only to a "
+                "better model); diagnose.model_version=<n> picks a version")
     extractor = _features(cfg).with_state(json.loads(info["tags"][TAG_STATE]))
     names = list(extractor.feature_names_)
     trained_on = [str(n) for n in getattr(model, "feature_names_in_", names)]
@@ -326,6 +331,7 @@ def diagnose(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         "model_name": name,
         "model_version": info["model_version"],
         "model_alias": settings.model_alias if settings.model_version is None else None,
+        "model_classifier": trained_with,
     }
     ref = (f"version {info['model_version']}" + (f" (alias {settings.model_alias})"
            if settings.model_version is None else ""))
