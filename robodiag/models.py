@@ -147,7 +147,10 @@ def load_registered(uri: str, name: str, alias: str | None = None, version: int 
     else:
         mv = _alias_holder(client, name, str(alias))
         if mv is None:
-            aliases = sorted({a for v in versions for a in (v.aliases or [])})
+            try:
+                aliases = sorted(client.get_registered_model(name).aliases or {})
+            except Exception:  # noqa: BLE001 - the listing is only a hint
+                aliases = []
             raise ConfigError(
                 f"model '{name}' has no alias '{alias}'; aliases: {', '.join(aliases) or 'none'}"
                 f" (versions 1-{max(int(v.version) for v in versions)}); set "
