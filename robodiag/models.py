@@ -141,7 +141,7 @@ def load_registered(uri: str, name: str, alias: str | None = None, version: int 
         if not found:
             raise ConfigError(
                 f"model '{name}' has no version {version}; versions: "
-                + ", ".join(sorted((v.version for v in versions), key=int))
+                + ", ".join(str(n) for n in sorted(int(v.version) for v in versions))
             )
         mv = found[0]
     else:

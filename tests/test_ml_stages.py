@@ -151,3 +151,41 @@ def test_evaluate_runs_on_any_labelled_recording_with_kfold_and_raw_baseline(tmp
     top = out["ml_evaluation"]["importance_names"][int(np.argmax(
         out["ml_evaluation"]["importance_mean"]))]
     assert top.split(".")[0] in ("fx", "fy", "fz")
+
+
+@pytest.mark.slow  # ~10 s: four models logged and registered
+def test_alias_moves_only_to_a_better_model_and_loads_back_trusted_types_only(store_dir) -> None:
+    import numpy as np
+    import pandas as pd
+
+    from robodiag import registry
+    from robodiag.models import load_registered, log_and_register
+    from robodiag.tracking import prepare_store
+
+    uri, exp = prepare_store({"backend": "sqlite", "path": str(store_dir / "mlflow.db"),
+                              "artifacts": str(store_dir / "mlartifacts")})
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=uri)
+    rng = np.random.default_rng(0)
+    X = pd.DataFrame(rng.normal(size=(30, 2)), columns=["a.mean", "b.fft_38hz"])
+    y = np.array(["n", "f", "b"] * 10)
+    moved = []
+    for value, name in [(0.8, "knn"), (0.7, "random_forest"), (0.8, "svm_ovo"),
+                        (0.9, "knn")]:
+        fitted = registry.create("classifier", name).pipeline().fit(X, y)
+        run = client.create_run(exp)
+        info = log_and_register(uri, exp, run.info.run_id, {
+            "estimator": fitted, "registered_name": "ml-test-alias", "input_example": X.iloc[:2],
+            "pip_requirements": ["scikit-learn"], "metric": "accuracy", "value": value,
+            "alias": "champion", "tags": {"robodiag.classifier": name}})
+        client.set_terminated(run.info.run_id)
+        moved.append((info["model_version"], info["alias_moved"], info["champion_version"]))
+    assert moved == [(1, True, 1), (2, False, 1), (3, False, 1), (4, True, 4)]  # ties stay
+    model, info = load_registered(uri, "ml-test-alias", alias="champion")
+    assert info["model_version"] == 4 and info["tags"]["robodiag.classifier"] == "knn"
+    np.testing.assert_array_equal(model.predict(X), fitted.predict(X))  # the same knn back
+    forest, _ = load_registered(uri, "ml-test-alias", version=2)  # tree internals: allow-listed
+    assert type(forest[-1]).__name__ == "RandomForestClassifier"
+    with pytest.raises(ConfigError, match="model 'ml-test-alias' has no version 9"):
+        load_registered(uri, "ml-test-alias", version=9)
