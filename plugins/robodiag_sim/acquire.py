@@ -13,7 +13,8 @@ one evaluation operation that sweeps each joint of ``acquire.evaluation.joints``
 (out at constant speed and back, the others locked); channels are those of ``sensors``
 (``q_cmd_i``, ``q_fb_i``, ``qd_cmd_i``, ``qd_fb_i``, ``tau_fb_i``, ``acc_z``...);
 ``meta["segments"]`` maps each swept joint (str, 1-based) to ``[first, end)`` sample indices
-of its own part of the operation.
+of its own part of the operation. The diagnostic operations of ``robodiag_sim.diagnostic`` are
+the same sweep (``sweep_task``, ``sweep_twin``).
 """
 
 from __future__ import annotations
@@ -276,7 +277,8 @@ def sweep_twin(cfg: Any, joints: Any) -> tuple[Twin, dict[str, Any]]:
     return twin, {"task": str(task.get("name", "evaluation")), "segments": segments}
 
 
-def _acquire_settings(cfg: Any) -> dict[str, Any]:
+def acquire_settings(cfg: Any) -> dict[str, Any]:
+    """The ``acquire`` node as plain containers, its keys and seed checked."""
     acq = plain(cfg.get("acquire")) or {}
     _check_keys(acq, ACQUIRE_KEYS, "acquire")
     return acq
@@ -289,7 +291,7 @@ def _acquire_settings(cfg: Any) -> dict[str, Any]:
 )
 def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate the evaluation operation: healthy originals and current ones under the fault."""
-    acq = _acquire_settings(cfg)
+    acq = acquire_settings(cfg)
     ev = acq.get("evaluation")
     sweep_task(acq)
     _check_keys(ev, EVALUATION_KEYS, "acquire.evaluation")

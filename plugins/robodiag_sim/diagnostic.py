@@ -30,7 +30,7 @@ from robodiag.registry import stage
 from robodiag_sim.acquire import (
     OPERATIONS_STREAM,
     STREAMS,
-    _acquire_settings,
+    acquire_settings,
     simulate_recording,
     sweep_task,
     sweep_twin,
@@ -49,7 +49,7 @@ def _positive_int(value: Any, where: str) -> int:
 
 def diagnostic_settings(cfg: Any) -> dict[str, Any]:
     """``acquire.diagnostic`` checked: classes, per-class counts, current count, joints."""
-    acq = _acquire_settings(cfg)
+    acq = acquire_settings(cfg)
     node = acq.get("diagnostic") or {}
     if not isinstance(node, Mapping):
         raise ConfigError("acquire.diagnostic must be a mapping (classes, operations, ...)")
