@@ -48,16 +48,38 @@ def test_train_registers_diagnose_loads_by_alias_and_train_is_reused(
     assert "\n" not in str(err.value) and err.value.exit_code == 2
 
 
-@pytest.mark.slow
-def test_diagnose_refuses_a_registered_model_of_other_features(tracking_args, run_dir_args
-                                                               ) -> None:
-    args = [*SMALL, "train.model_name=ml-test-features", *tracking_args, *run_dir_args]
-    first = robodiag.run([*args, "+stage=train"])
-    # other features train a new version; the first one stays a model of the old features
-    with pytest.raises(ConfigError, match=f"version {first['model_version']} was trained on "
-                       "other features") as err:
-        robodiag.run([*args, "+stage=diagnose", "features.fft_hz=[38.0,60.0]",
-                      f"diagnose.model_version={first['model_version']}"])
+@pytest.fixture(scope="module")
+def registered(store_dir, tmp_path_factory) -> list[str]:
+    """Overrides of a small model trained and registered once (version 1 of its name)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    args = [*SMALL, "train.model_name=ml-test-refusals",
+            f"tracking.path={store_dir / 'mlflow.db'}",
+            f"tracking.artifacts={store_dir / 'mlartifacts'}", "quiet=true"]
+    GlobalHydra.instance().clear()
+    first = robodiag.run([*args, "+stage=train",
+                          f"hydra.run.dir={tmp_path_factory.mktemp('train')}"])
+    assert first["model_version"] == 1
+    return args
+
+
+@pytest.mark.slow  # trains once, then a few diagnose runs that retrain for other settings
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ("diagnose.model_alias=nosuch", "model 'ml-test-refusals' has no alias 'nosuch'; "
+         "aliases: champion"),
+        ("diagnose.model_version=99", "model 'ml-test-refusals' has no version 99"),
+        ("features.fft_hz=[38.0,60.0] diagnose.model_version=1",
+         "version 1 was trained on other features"),
+        ("robot.name=other_arm diagnose.model_version=1",
+         "version 1 was trained for robot 'delta_drv90l', not 'other_arm'"),
+    ],
+)
+def test_registry_refusals_are_one_line_exit_2(registered, tmp_path, overrides, message) -> None:
+    with pytest.raises(ConfigError, match=message) as err:
+        robodiag.run([*registered, "+stage=diagnose", *overrides.split(),
+                      f"hydra.run.dir={tmp_path / 'run'}"])
     assert "\n" not in str(err.value) and err.value.exit_code == 2
 
 
