@@ -48,16 +48,38 @@ def test_train_registers_diagnose_loads_by_alias_and_train_is_reused(
     assert "\n" not in str(err.value) and err.value.exit_code == 2
 
 
-@pytest.mark.slow
-def test_diagnose_refuses_a_registered_model_of_other_features(tracking_args, run_dir_args
-                                                               ) -> None:
-    args = [*SMALL, "train.model_name=ml-test-features", *tracking_args, *run_dir_args]
-    first = robodiag.run([*args, "+stage=train"])
-    # other features train a new version; the first one stays a model of the old features
-    with pytest.raises(ConfigError, match=f"version {first['model_version']} was trained on "
-                       "other features") as err:
-        robodiag.run([*args, "+stage=diagnose", "features.fft_hz=[38.0,60.0]",
-                      f"diagnose.model_version={first['model_version']}"])
+@pytest.fixture(scope="module")
+def registered(store_dir, tmp_path_factory) -> list[str]:
+    """Overrides of a small model trained and registered once (version 1 of its name)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    args = [*SMALL, "train.model_name=ml-test-refusals",
+            f"tracking.path={store_dir / 'mlflow.db'}",
+            f"tracking.artifacts={store_dir / 'mlartifacts'}", "quiet=true"]
+    GlobalHydra.instance().clear()
+    first = robodiag.run([*args, "+stage=train",
+                          f"hydra.run.dir={tmp_path_factory.mktemp('train')}"])
+    assert first["model_version"] == 1
+    return args
+
+
+@pytest.mark.slow  # trains once, then a few diagnose runs that retrain for other settings
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ("diagnose.model_alias=nosuch", "model 'ml-test-refusals' has no alias 'nosuch'; "
+         "aliases: champion"),
+        ("diagnose.model_version=99", "model 'ml-test-refusals' has no version 99"),
+        ("features.fft_hz=[38.0,60.0] diagnose.model_version=1",
+         "version 1 was trained on other features"),
+        ("robot.name=other_arm diagnose.model_version=1",
+         "version 1 was trained for robot 'delta_drv90l', not 'other_arm'"),
+    ],
+)
+def test_registry_refusals_are_one_line_exit_2(registered, tmp_path, overrides, message) -> None:
+    with pytest.raises(ConfigError, match=message) as err:
+        robodiag.run([*registered, "+stage=diagnose", *overrides.split(),
+                      f"hydra.run.dir={tmp_path / 'run'}"])
     assert "\n" not in str(err.value) and err.value.exit_code == 2
 
 
@@ -113,3 +135,79 @@ def test_bad_input_is_one_line_exit_2_before_any_stage_runs(
         robodiag.run(args)
     assert "\n" not in str(err.value) and err.value.exit_code == 2
     assert not (Path(tmp_path) / "run" / "stages").exists()  # nothing was simulated
+
+
+def test_evaluate_runs_on_any_labelled_recording_with_kfold_and_raw_baseline(tmp_path) -> None:
+    """A UCI-like set: 15 samples x 6 force channels, 4 classes, no twin channels at all."""
+    import numpy as np
+    from omegaconf import OmegaConf
+
+    from robodiag.context import StageContext
+    from robodiag.recording import ChannelSpec, Recording, make_labels
+    from robodiag.registry import get_stage
+
+    rng = np.random.default_rng(1)
+    classes = np.repeat(["normal", "collision", "obstruction", "front_col"], [20, 12, 9, 6])
+    data = rng.normal(size=(len(classes), 15, 6))
+    for k, name in enumerate(["collision", "obstruction", "front_col"]):  # fx, fy, fz
+        data[classes == name, :, k] += 3.0
+    specs = tuple(ChannelSpec(n, "force", None, "N") for n in ("fx", "fy", "fz", "tx", "ty", "tz"))
+    labels = make_labels(len(classes))
+    labels["condition"] = classes
+    rec = Recording(data, specs, 0.021, labels, meta={"source": "uci-like"}).validate()
+    cfg = OmegaConf.create({
+        "features": {"name": "signal_features", "stats_channels": ["kind:force"],
+                     "stats": ["mean", "var", "min", "max"]},
+        "classifier": {"name": "logistic"},
+        "evaluate": {"cv_folds": 3, "baseline": "raw", "importance_repeats": 1,
+                     "plots": False},
+    })
+    out = get_stage("ml.evaluate").fn({"operations": rec}, cfg,
+                                      StageContext("evaluate", "ml.evaluate", tmp_path, True))
+    assert out["summary"]["evaluated_operations"] == 47 and out["summary"]["folds"] == 3
+    assert out["metrics"]["accuracy"] > 0.9  # fx, fy, fz carry the classes
+    assert "baseline (raw 90 values of kind:force" in out["text"]  # the 90 raw values
+    assert out["ml_evaluation"]["classes"] == ["normal", "collision", "obstruction", "front_col"]
+    pairs = out["ml_evaluation"]["pairs"]
+    assert len(pairs) == 6 and pairs["normal_vs_collision"]["source"] == "final prediction"
+    top = out["ml_evaluation"]["importance_names"][int(np.argmax(
+        out["ml_evaluation"]["importance_mean"]))]
+    assert top.split(".")[0] in ("fx", "fy", "fz")
+
+
+@pytest.mark.slow  # ~10 s: four models logged and registered
+def test_alias_moves_only_to_a_better_model_and_loads_back_trusted_types_only(store_dir) -> None:
+    import numpy as np
+    import pandas as pd
+
+    from robodiag import registry
+    from robodiag.models import load_registered, log_and_register
+    from robodiag.tracking import prepare_store
+
+    uri, exp = prepare_store({"backend": "sqlite", "path": str(store_dir / "mlflow.db"),
+                              "artifacts": str(store_dir / "mlartifacts")})
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=uri)
+    rng = np.random.default_rng(0)
+    X = pd.DataFrame(rng.normal(size=(30, 2)), columns=["a.mean", "b.fft_38hz"])
+    y = np.array(["n", "f", "b"] * 10)
+    moved = []
+    for value, name in [(0.8, "knn"), (0.7, "random_forest"), (0.8, "svm_ovo"),
+                        (0.9, "knn")]:
+        fitted = registry.create("classifier", name).pipeline().fit(X, y)
+        run = client.create_run(exp)
+        info = log_and_register(uri, exp, run.info.run_id, {
+            "estimator": fitted, "registered_name": "ml-test-alias", "input_example": X.iloc[:2],
+            "pip_requirements": ["scikit-learn"], "metric": "accuracy", "value": value,
+            "alias": "champion", "tags": {"robodiag.classifier": name}})
+        client.set_terminated(run.info.run_id)
+        moved.append((info["model_version"], info["alias_moved"], info["champion_version"]))
+    assert moved == [(1, True, 1), (2, False, 1), (3, False, 1), (4, True, 4)]  # ties stay
+    model, info = load_registered(uri, "ml-test-alias", alias="champion")
+    assert info["model_version"] == 4 and info["tags"]["robodiag.classifier"] == "knn"
+    np.testing.assert_array_equal(model.predict(X), fitted.predict(X))  # the same knn back
+    forest, _ = load_registered(uri, "ml-test-alias", version=2)  # tree internals: allow-listed
+    assert type(forest[-1]).__name__ == "RandomForestClassifier"
+    with pytest.raises(ConfigError, match="model 'ml-test-alias' has no version 9"):
+        load_registered(uri, "ml-test-alias", version=9)
