@@ -43,6 +43,9 @@ VALUE_TAG = "robodiag.validation_value"
 #   tags             str -> str tags of the model version (robot, feature names, ...)
 SPEC_KEYS = {"estimator", "registered_name", "input_example", "pip_requirements", "metric",
              "value", "alias", "tags"}
+#: Keys of the version facts registering returns and of the info loading returns.
+VERSION_INFO_KEYS = {"model_name", "model_version", "model_alias", "alias_moved",
+                     "champion_version", "model_run_id", "aliases", "model_registered"}
 
 
 def _untrusted(data: bytes) -> list[str]:

@@ -206,8 +206,8 @@ class Recording:
         if self.n_cycles < 1 or self.n_samples < MIN_SAMPLES:
             raise DataError(
                 f"{where}: {self.n_cycles} cycles of {self.n_samples} samples; a recording needs "
-                f">= 1 cycle of >= {MIN_SAMPLES} samples (derivatives need two); record longer "
-                "cycles"
+                f">= 1 cycle of >= {MIN_SAMPLES} samples (derivatives need two); record "
+                "longer ones"
             )
         if not (np.isfinite(self.sample_time) and self.sample_time > 0):
             raise DataError(f"{where}: sample_time must be > 0 s, got {self.sample_time}")

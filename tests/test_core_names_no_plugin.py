@@ -17,6 +17,7 @@ from dataclasses import fields, is_dataclass
 from pathlib import Path
 
 from robodiag import registry
+from robodiag.models import SPEC_KEYS, VERSION_INFO_KEYS
 from robodiag.recording import LABEL_KEYS
 from robodiag.robot import schema as robot_schema
 from robodiag.schema import RobodiagSchema
@@ -63,6 +64,8 @@ def _first_party() -> tuple[set[str], set[str], set[str]]:
     core_keys = _field_names(RobodiagSchema) | set(LABEL_KEYS) | set(CHANNEL_KINDS)
     core_keys |= _field_names(Recording) | _field_names(ChannelSpec)
     core_keys |= {n for t in (list, dict, str) for n in dir(t)}  # e.g. list.index
+    # the core's model-registry contract (a stage's `model` output and what loading returns)
+    core_keys |= set(SPEC_KEYS) | set(VERSION_INFO_KEYS)
     for schema in vars(robot_schema).values():
         if is_dataclass(schema):
             core_keys |= _field_names(schema)
@@ -73,7 +76,9 @@ def _offences(path: Path, plugins: set[str], packages: set[str], keys: set[str])
     text = path.read_text()
     found = []
     names = "|".join(sorted(map(re.escape, plugins)))
-    pattern = re.compile(rf"\b({'|'.join(map(re.escape, sorted(packages)))})\b|\b({names})\.\w")
+    # a plugin name as a module path (spc.detect), not an attribute of another (skops.io.load)
+    pattern = re.compile(rf"\b({'|'.join(map(re.escape, sorted(packages)))})\b"
+                         rf"|(?<![.\w])({names})\.\w")
     for number, line in enumerate(text.splitlines(), 1):
         if pattern.search(line):
             found.append(f"{path.name}:{number}: names a plugin: {line.strip()}")
