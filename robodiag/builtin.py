@@ -38,26 +38,6 @@ def list_plugins(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, 
             "summary": {"plugins": counts, "broken_plugins": sorted(failed)}}
 
 
-def _leaderboard_rows(runs: Any, metric: str | None) -> tuple[list[str], list[list[str]]]:
-    metric_names = sorted({m for r in runs for m in r.data.metrics if m != "seconds"})
-    if metric:
-        metric_names = [metric] + [m for m in metric_names if m != metric]
-    metric_names = metric_names[:6]
-    header = ["run", "robot", "pipeline", "stage", "components", "status", *metric_names]
-    rows = []
-    for r in runs:
-        tags = r.data.tags
-        comps = ",".join(f"{k.split('.', 1)[1]}={v}" for k, v in sorted(tags.items())
-                         if k.startswith("component."))
-        values = [r.data.metrics.get(m) for m in metric_names]
-        rows.append([
-            r.info.run_id[:8], tags.get("robot", ""), tags.get("pipeline", ""),
-            tags.get("stage", ""), comps, r.info.status,
-            *("" if v is None else f"{v:.4g}" for v in values),
-        ])
-    return header, rows
-
-
 #: The most runs one MLflow search returns.
 MAX_COMPARE_RUNS = 50_000
 
@@ -73,16 +53,20 @@ def _check_compare(cfg: DictConfig) -> None:
     if not 1 <= int(node.max_runs) <= MAX_COMPARE_RUNS:
         raise ConfigError(f"compare.max_runs must be between 1 and {MAX_COMPARE_RUNS} (MLflow's "
                           f"search limit), got {node.max_runs}")
+    from robodiag.leaderboard import parse_where
+
+    parse_where(node.get("where"))
     if cfg.tracking.backend == "none":
         raise ConfigError("+stage=compare reads the tracking store: use tracking=sqlite or server")
 
 
 @stage("core.compare", config=("tracking", "compare"), cache=False, check=_check_compare)
 def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
-    """Leaderboard of tracked stage runs, filterable by robot, stage and pipeline."""
+    """Leaderboard of tracked stage runs: what differs between them, best first on a metric."""
     from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
+    from robodiag import leaderboard as lb
     from robodiag.tracking import _retry, prepare_store
 
     uri, exp_id = prepare_store(cfg.tracking)
@@ -93,20 +77,35 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
         value = cfg.compare.get(key)
         if value:
             filters.append(f"tags.{key} = '{value}'")
-    order = [f"metrics.{cfg.compare.metric} DESC"] if cfg.compare.metric else []
+    where = lb.parse_where(cfg.compare.get("where"))
+    limit = int(cfg.compare.max_runs)
     try:
         runs = _retry(client.search_runs, [exp_id], " and ".join(filters),
-                      max_results=int(cfg.compare.max_runs),
-                      order_by=order + ["attributes.start_time DESC"])
+                      max_results=min(MAX_COMPARE_RUNS, max(1000, limit)),
+                      order_by=["attributes.start_time DESC"])
     except MlflowException as exc:
-        raise ConfigError(f"+stage=compare: the store refused the query ({exc.message}); "
-                          "check compare.metric") from None
-    header, rows = _leaderboard_rows(runs, cfg.compare.metric)
-    columns = zip(header, *rows, strict=True)
-    widths = [max(len(str(x)) for x in col) for col in columns] if rows else []
-    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True))] if rows else []
-    lines += ["  ".join(str(c).ljust(w) for c, w in zip(row, widths, strict=True)) for row in rows]
-    text = "\n".join(lines) if rows else "no tracked runs match (compare.robot / compare.stage)"
-    table = [dict(zip(header, row, strict=True)) for row in rows]
-    return {"text": text, "files": {"leaderboard.json": table},
-            "summary": {"leaderboard_runs": len(rows)}}
+        raise ConfigError(f"+stage=compare: the store refused the query ({exc.message})"
+                          ) from None
+    rows = [r for r in map(lb.from_mlflow, runs) if lb.matches(r, where)][:limit]
+    metric = cfg.compare.get("metric")
+    lb.check_metric(rows, metric)
+    rows = lb.ranked(rows, metric)
+    if not rows:
+        return {"text": "no tracked runs match (compare.robot / compare.stage / compare.where)",
+                "summary": {"leaderboard_runs": 0}}
+    header, cells, keys = lb.table(rows, metric)
+    lines = lb.render(header, cells)
+    shown = lines[0].split()
+    hidden = [k for k in keys if lb._short(k) not in shown]
+    if hidden:
+        lines.append(f"(also differ, in leaderboard.json: {', '.join(hidden)})")
+    if not keys:
+        lines.append("(the compared runs have the same configuration)")
+    table = [{"run_id": r.run_id, "name": r.name, "status": r.status,
+              "config": {k: r.config.get(k) for k in keys}, "metrics": r.metrics} for r in rows]
+    files: dict[str, Any] = {"leaderboard.json": table}
+    if metric:
+        labels = [" ".join(c[1:1 + len(keys)]) or c[0] for c in cells]
+        files[f"compare_{metric}.png"] = lb.metric_figure(rows, metric, labels)
+    return {"text": "\n".join(lines), "files": files,
+            "summary": {"leaderboard_runs": len(rows), "differing_keys": keys}}

@@ -425,8 +425,9 @@ class Runner:
         skip = {"run_ids", "stages", "run_dir", "code_version", "tracking_uri", "ui_command",
                 "ui_runs", "ui_run", "robot", "pipeline", "stage", "status"}
         verdict = summary.get("fault_detected")
-        first = (f"{self.robot} · {self.pipeline_name} · {self.target}: "
-                 f"{summary['status']}")
+        what = (f"{self.robot} · {self.pipeline_name} · {self.target}" if self.robot != "none"
+                else self.target)
+        first = f"{what}: {summary['status']}"
         if isinstance(verdict, bool):
             first += "; FAULT DETECTED" if verdict else "; no fault detected"
         parts = []

@@ -58,6 +58,7 @@ class CompareSchema:
     pipeline: str | None = None
     metric: str | None = None
     max_runs: int = 20
+    where: Any = None  # key:value or [key:value, ...] on the runs' config choices and settings
 
 
 @dataclass
