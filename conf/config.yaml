@@ -8,6 +8,8 @@ defaults:
   - robodiag_plugins
   - pipeline: none
   - tracking: sqlite
+  # robodiag prints what a run says; Hydra's job log file would stay empty (app.log)
+  - override hydra/job_logging: none
   - _self_
 
 # when health evaluation is due (pipeline follow_ups): the robot's operating-hours counter
