@@ -18,11 +18,31 @@ def _labels(rec: Any, key: str, default: Any) -> list[Any]:
     return np.asarray(values).tolist()
 
 
+#: Width of the terminal the stage text is laid out for.
+WIDTH = 100
+#: Alarm sources computed once per cycle (known when the cycle is complete).
+BATCH_SOURCES = ("mpca_t2", "mpca_spe", "mpca_cusum")
+
+
+def _joint_of_cycles(shares: np.ndarray, joints: list[int]) -> np.ndarray:
+    """Per cycle, the joint whose own channels contribute most (0 where no channel has a joint)."""
+    joint_ids = sorted({j for j in joints if j})
+    if not joint_ids:
+        return np.zeros(shares.shape[0], dtype=int)
+    member = np.array([[j == jid for j in joints] for jid in joint_ids], dtype=float)
+    return np.asarray(joint_ids)[(shares @ member.T).argmax(axis=1)]
+
+
 def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond: np.ndarray,
                alarms: list[dict], shares: np.ndarray, channels: list[str],
                joints: list[int], sample_time: float,
                batch: dict[str, np.ndarray] | None = None) -> list[dict[str, Any]]:
-    """One row per cycle: points beyond 3 sigma in Xbar and R, violations per rule, alarms."""
+    """One row per cycle: points beyond 3 sigma in Xbar and R, violations per rule, alarms.
+
+    ``alarm`` is the cycle's first alarm source, ``alarm_time_s`` the time (s from the cycle's
+    start) it fired for a per-sample statistic, blank for a per-cycle (batch) one; ``top_joint``
+    names the joint whose joint channels contribute most, on alarmed cycles only.
+    """
     k = mon.xbar.shape[1]
     conditions = _labels(rec, "condition", "")
     faults = _labels(rec, "fault", "")
@@ -34,6 +54,7 @@ def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond
     for a in alarms:
         first.setdefault(a["cycle"], a)
     top = shares.argmax(axis=1)
+    top_joint = _joint_of_cycles(shares, joints)
     rows = []
     for c in range(rec.n_cycles):
         row: dict[str, Any] = {"cycle": c, "condition": str(conditions[c]),
@@ -51,11 +72,11 @@ def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond
             row["mpca_spe"] = round(float(batch["spe"][c]), 1)
             row["mpca_cusum"] = round(float(batch["cusum"][c]), 2)
         alarm = first.get(c)
-        row["alarm"] = "" if alarm is None else (
-            f"{alarm['source']}@{alarm['sample'] * sample_time:.2f}s"
-        )
+        row["alarm"] = "" if alarm is None else str(alarm["source"])
+        row["alarm_time_s"] = "" if alarm is None or alarm["source"] in BATCH_SOURCES else (
+            round(alarm["sample"] * sample_time, 3))
         row["top_channel"] = channels[top[c]]
-        row["top_joint"] = joints[top[c]] or ""
+        row["top_joint"] = int(top_joint[c]) if alarm is not None and top_joint[c] else ""
         rows.append(row)
     return rows
 
@@ -68,18 +89,106 @@ def to_csv(rows: list[dict[str, Any]]) -> str:
     return out.getvalue()
 
 
-def to_text(rows: list[dict[str, Any]], limit: int = 40) -> str:
-    """Fixed-width table of the per-cycle rows (at most `limit` rows)."""
+def _clip(text: str, width: int) -> str:
+    return text if len(text) <= width else text[: width - 1] + "~"
+
+
+def _fixed(head: list[str], body: list[list[str]], left: set[int]) -> list[str]:
+    """Columns right-aligned (those in `left` left-aligned), widths from the cells."""
+    width = [max(len(h), *(len(r[i]) for r in body)) if body else len(h)
+             for i, h in enumerate(head)]
+
+    def line(cells: list[str]) -> str:
+        return " ".join(c.ljust(w) if i in left else c.rjust(w)
+                        for i, (c, w) in enumerate(zip(cells, width, strict=True))).rstrip()
+
+    return [line(head)] + [line(r) for r in body]
+
+
+def _number(value: Any) -> str:
+    return "" if value == "" else f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def to_text(rows: list[dict[str, Any]], limit: int = 40,
+            limits: dict[str, float] | None = None) -> str:
+    """The per-cycle rows (at most `limit`) as two tables within 100 columns and a legend.
+
+    Table 1: the verdict per cycle (alarm, when, joint) and the T²/SPE statistics; table 2: the
+    Xbar-R chart counts and Nelson-rule violations (one row per cycle and component).
+    `limits` (mpca_t2, mpca_spe, cusum_h) are quoted in the legend.
+    """
     if not rows:
         return "(no cycles)"
-    keys = [k for k in rows[0] if k not in ("seed", "top_channel")]
-    head = {k: k.replace("_beyond_3sigma", ">3s").replace("_beyond", ">lim") for k in keys}
-    width = {k: max(len(head[k]), *(len(str(r[k])) for r in rows[:limit])) for k in keys}
-    lines = [" ".join(head[k].rjust(width[k]) for k in keys)]
-    lines += [" ".join(str(r[k]).rjust(width[k]) for k in keys) for r in rows[:limit]]
+    shown = rows[:limit]
+    batch = "mpca_t2" in shown[0]
+    head = ["cycle", "condition", "fault", "alarm", "at (s)", "joint", "T2>lim", "SPE>lim"]
+    if batch:
+        head += ["MPCA-T2", "MPCA-SPE", "CUSUM"]
+    body = []
+    for r in shown:
+        at = "" if not r["alarm"] else ("cycle" if r["alarm_time_s"] == "" else
+                                        f"{r['alarm_time_s']:.2f}")
+        cells = [str(r["cycle"]), r["condition"], r["fault"], r["alarm"] or "-", at,
+                 str(r["top_joint"]), str(r["t2_beyond"]), str(r["spe_beyond"])]
+        if batch:
+            cells += [_number(r["mpca_t2"]), _number(r["mpca_spe"]), _number(r["mpca_cusum"])]
+        body.append(cells)
+    left = {1, 2, 3}  # condition, fault, alarm
+    fixed = _fixed(head, [[c if i != 2 else "" for i, c in enumerate(b)] for b in body], left)
+    room = max(5, WIDTH - len(fixed[0]) - 1)  # what the fault names may take
+    body = [[_clip(c, room) if i in (1, 2) else c for i, c in enumerate(b)] for b in body]
+    lines = ["Per cycle: alarm and T2/SPE statistics"] + _fixed(head, body, left)
+
+    prefixes = sorted({k[: -len("xbar_beyond_3sigma")] for k in shown[0]
+                       if k.endswith("xbar_beyond_3sigma")})
+    rule_numbers = sorted({int(k.rsplit("rule", 1)[1]) for k in shown[0] if "rule" in k})
+    head2 = ["cycle"] + (["PC"] if len(prefixes) > 1 else []) + ["Xbar>3s", "R>3s"]
+    head2 += [f"R{n}" for n in rule_numbers]
+    body2 = []
+    for r in shown:
+        for p, pre in enumerate(prefixes):
+            cells = [str(r["cycle"])] + ([str(p + 1)] if len(prefixes) > 1 else [])
+            cells += [str(r[f"{pre}xbar_beyond_3sigma"]), str(r[f"{pre}r_beyond_3sigma"])]
+            body2.append(cells + [str(r[f"{pre}rule{n}"]) for n in rule_numbers])
+    lines += ["", "Per cycle: Xbar-R chart points beyond 3 sigma and Nelson-rule violations"]
+    lines += _fixed(head2, body2, set())
     if len(rows) > limit:
         lines.append(f"... {len(rows) - limit} more cycles in spc_table.csv")
+    lines += [""] + legend(batch, rule_numbers, limits or {})
     return "\n".join(lines)
+
+
+def legend(batch: bool, rule_numbers: list[int], limits: dict[str, float]) -> list[str]:
+    """Each abbreviation of the two tables explained once, wrapped to 100 columns."""
+    import textwrap
+
+    def lim(key: str) -> str:
+        return f" (limit {limits[key]:g})" if limits.get(key) is not None else ""
+
+    rules = f"R{rule_numbers[0]}..R{rule_numbers[-1]}" if rule_numbers else "R<n>"
+    parts = [
+        "alarm: the cycle's first alarm (mpca_t2 / mpca_spe: multiway-PCA batch T2 / SPE beyond "
+        "its limit; mpca_cusum: CUSUM beyond h; t2 / spe: too many samples beyond the "
+        "per-sample limit; ruleN: too many Nelson rule N violations; - : no alarm)",
+        "at (s): when the alarm fired, in seconds from the cycle's start; 'cycle': a per-cycle "
+        "statistic, known when the cycle is complete",
+        "joint: on alarmed cycles, the joint whose own channels contribute most (channels of no "
+        "joint, such as the accelerometer, are left out)",
+        "T2>lim, SPE>lim: samples beyond the per-sample Hotelling T2 and squared-prediction-"
+        "error (SPE) limits",
+    ]
+    if batch:
+        parts.append(f"MPCA-T2{lim('mpca_t2')}, MPCA-SPE{lim('mpca_spe')}: the cycle's "
+                     "multiway-PCA T2 and SPE; CUSUM: cumulative sum of the batch SPE over the "
+                     f"cycles{lim('cusum_h')}")
+    parts.append(f"Xbar>3s, R>3s: Xbar and range-chart points beyond the 3-sigma limits; "
+                 f"{rules}: violations of Nelson rules {', '.join(map(str, rule_numbers))} "
+                 "(R1 is Xbar>3s)")
+    out = ["Legend:"]
+    for part in parts:
+        out += textwrap.wrap(part, WIDTH, initial_indent="  ", subsequent_indent="    ",
+                             break_on_hyphens=False)
+    return out
 
 
 def joint_attribution(shares: np.ndarray, joints: list[int], channels: list[str],
@@ -94,6 +203,28 @@ def joint_attribution(shares: np.ndarray, joints: list[int], channels: list[str]
     best = int(joint_ids[int(per_joint.argmax())]) if per_joint.size else None
     order = np.argsort(mean)[::-1][:3]
     return best, [{"channel": channels[i], "share": round(float(mean[i]), 4)} for i in order]
+
+
+def verdict_line(n_alarmed: int, n_cycles: int, judge: str, sources: list[str],
+                 joint: int | None, joint_channel: tuple[str, float] | None,
+                 top: list[dict[str, Any]], joints_of: dict[str, int]) -> str:
+    """The stage's first line: the verdict, the alarm sources and the responsible joint.
+
+    The joint is named with its own top channel; a channel of no joint (the accelerometer)
+    that contributes most is named separately.
+    """
+    head = "FAULT DETECTED" if n_alarmed else "No fault detected"
+    text = f"{head}: {n_alarmed} of {n_cycles} cycles alarmed (judge {judge}"
+    text += (f"; by {', '.join(sources)})" if sources else ")")
+    if joint is None:
+        return text
+    text += f"; most responsible joint: {joint}"
+    if joint_channel is not None:
+        text += f" (its top channel {joint_channel[0]}, {100 * joint_channel[1]:.0f} %)"
+    if top and not joints_of.get(top[0]["channel"]):
+        text += (f"; largest single contribution: {top[0]['channel']} "
+                 f"({100 * top[0]['share']:.0f} %, not a joint channel)")
+    return text
 
 
 def figures(rec: Any, model: Any, mon: Any, rules: Any, t2: np.ndarray, spe: np.ndarray,
@@ -226,10 +357,16 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
         "table": rows,
         "summary": summary,
     }
-    verdict = (f"{cycles.size} of {rec.n_cycles} cycles alarmed ({settings.judge}"
-               + (f": {', '.join(sources)}" if sources else "") + ")")
+    joint_channel = None
     if joint is not None:
-        verdict += f"; most responsible joint: {joint} ({top[0]['channel']})"
+        mean = contributions[cycles].mean(axis=0)
+        own = max((i for i, j in enumerate(joints) if j == joint), key=lambda i: mean[i])
+        joint_channel = (channels[own], float(mean[own]))
+    verdict = verdict_line(int(cycles.size), rec.n_cycles, settings.judge, sorted(sources), joint,
+                           joint_channel, top, dict(zip(channels, joints, strict=True)))
+    limits = {} if batch is None else {"mpca_t2": round(float(model.mpca.t2_limit_), 2),
+                                       "mpca_spe": round(float(model.mpca.spe_limit_), 1),
+                                       "cusum_h": settings.mpca_cusum_h}
     files = {"spc_table.csv": to_csv(rows), "spc_table.json": {"rows": rows, "summary": summary}}
     files.update(figures(rec, model, mon, rules, t2, spe, t2_beyond, spe_beyond,
                          settings.plot_cycles))
@@ -242,4 +379,4 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
             settings.mpca_immediate_factor, batch_alarmed, batch["cusum"], settings.mpca_cusum_h,
             [str(c) for c in _labels(rec, "condition", "cycles")])
     return {"spc_detection": detection, "metrics": metrics, "summary": summary, "files": files,
-            "text": verdict + "\n" + to_text(rows)}
+            "text": verdict + "\n\n" + to_text(rows, limits=limits)}

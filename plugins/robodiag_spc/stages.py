@@ -72,7 +72,7 @@ def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     ctx.log(
         f"{ref.n_cycles} normal cycles x {ref.n_samples} samples, "
         f"{len(model.preprocess.channel_names_)} channels, {model.projection.n_components_} "
-        f"component(s) explaining {100 * ratio.sum():.1f} % of the variance"
+        f"component(s): {100 * ratio.sum():.1f} % of the variance"
     )
     return {
         "spc_baseline": to_bundle(model),
@@ -179,5 +179,4 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         other_alarms=other_alarms,
         contributions=contributions, settings=settings, segments=segments, batch=batch,
     )
-    ctx.log(result["text"].splitlines()[0])
     return result
