@@ -76,7 +76,7 @@ def test_detect_and_report_stages_on_the_case_study(bounds, tmp_path):
     loaded = artifacts.load(path, "fpde_detection")
     rep = run("fpde.report", {"fpde_detection": loaded}, cfg, tmp_path)
     text = rep["text"]
-    header = "interval  CIx  CVx  CIy  CVy  CIxv  CVxv  CIyv  CVyv  Jx  Jy  Jxv  Jyv  fault"
+    header = "interval time (s) CIx CVx CIy CVy CIxv CVxv CIyv CVyv Jx Jy Jxv Jyv  fault"
     assert " ".join(header.split()) in " ".join(text.split())
     rows = {r["interval"]: r for r in rep["fpde_report"]["rows"]}
     assert "J1" in rows["12"]["fault"] and rows["19"]["fault"] == "L3"
@@ -84,6 +84,10 @@ def test_detect_and_report_stages_on_the_case_study(bounds, tmp_path):
     assert "reaction: emergency_stop (interval 1" in text
     files = rep["files"]
     assert files["fpde_report.csv"].splitlines()[0].startswith("cycle,interval,CIx,CVx")
+    csv_head = files["fpde_report.csv"].splitlines()[0]
+    assert csv_head.endswith(",start_s,end_s,CIx_s,CIy_s,CIxv_s,CIyv_s")
+    assert rows["12"]["start_s"] == "2.750" and rows["12"]["end_s"] == "3.000"
+    assert "Legend" in text and "M<v> a modelling" in text
     assert len(files["fpde_report.csv"].splitlines()) == 21
     assert files["fpde_report.json"]["cycles"][0]["faulty_intervals"][0]["interval"] == 1
     for name in ("fpde_end_effector.png", "fpde_joints.png", "fpde_joint_speeds.png"):

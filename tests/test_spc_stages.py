@@ -106,7 +106,10 @@ def test_contributions_name_joint_5(result) -> None:
     assert result["summary"]["most_responsible_joint"] == 5
     assert all(t["channel"].endswith("_5") for t in result["summary"]["top_channels"][:2])
     rows = result["files"]["spc_table.json"]["rows"]
-    assert all(r["top_joint"] == 5 for r in rows[4:])
+    alarmed = set(result["summary"]["alarmed_cycles"])
+    # the joint is named on alarmed cycles only (the one-component chart misses the friction)
+    assert all(r["top_joint"] == (5 if r["cycle"] in alarmed else "") for r in rows[4:])
+    assert all(r["top_joint"] == "" for r in rows[:4])
 
 
 def test_t2_spe_judge_catches_friction_that_the_one_component_chart_misses(

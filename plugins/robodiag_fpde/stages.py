@@ -161,6 +161,34 @@ def _components(det: dict[str, Any]) -> list[str]:
     return sorted({f for cyc in det["faults"] for interval in cyc for f in interval})
 
 
+def _span(det: dict[str, Any], interval: int) -> str:
+    """Interval `interval` (1-based) as its time span in seconds."""
+    dt, edges = float(det["sample_time"]), np.asarray(det["edges"])
+    return f"{edges[interval - 1] * dt:.2f}-{edges[interval] * dt:.2f} s"
+
+
+def _detect_text(det: dict[str, Any], per_cycle: list[list[int]], found: list[str]) -> str:
+    """Verdict first, then per cycle (at most 10) the faulty intervals with their spans."""
+    from robodiag_fpde.table import describe
+
+    n = len(per_cycle)
+    faulty = sum(1 for ints in per_cycle if ints)
+    lines = [f"FAULT DETECTED in {faulty} of {n} cycle(s): " + ", ".join(map(describe, found))
+             if found else f"No fault detected in {n} cycle(s)"]
+    for c, ints in enumerate(per_cycle[:10]):
+        if not ints:
+            lines.append(f"cycle {c}: no faulty interval")
+            continue
+        lines.append(
+            f"cycle {c}: {len(ints)} faulty interval(s) of {len(det['faults'][c])}: "
+            + "; ".join(f"{j} ({_span(det, j)}): {', '.join(det['faults'][c][j - 1])}"
+                        for j in ints)
+            + f"; action {det['reactions'][c]['action']}")
+    if n > 10:
+        lines.append(f"... {n - 10} more cycles")
+    return "\n".join(lines)
+
+
 @stage(
     "fpde.detect",
     needs={"recordings": "recording", "fpde_bounds": "fpde_bounds"},
@@ -180,15 +208,7 @@ def detect_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     per_cycle = [[j + 1 for j, f in enumerate(cyc) if f] for cyc in det["faults"]]
     found = _components(det)
     detected = bool(det["fault_detected"].any())
-    lines = [
-        f"cycle {c}: faulty intervals "
-        + (", ".join(f"{j} ({', '.join(det['faults'][c][j - 1])})" for j in ints) or "none")
-        + (f"; action {det['reactions'][c]['action']}" if ints else "")
-        for c, ints in enumerate(per_cycle)
-    ]
-    text = "\n".join(lines[:10])
-    if len(lines) > 10:
-        text += f"\n... {len(lines) - 10} more cycles"
+    text = _detect_text(det, per_cycle, found)
     return {
         "fpde_detection": det,
         "metrics": {
@@ -201,7 +221,7 @@ def detect_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "components": found,
             "reaction": det["reactions"][0]["action"] if det["reactions"] else "none",
         },
-        "text": text + (f"\ncomponents: {', '.join(found)}" if found else "\nno fault"),
+        "text": text,
     }
 
 
@@ -213,7 +233,7 @@ def detect_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
 )
 def report_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """The paper's Table 2 fault report (terminal, CSV, JSON), Figs 4-6 and the reaction."""
-    from robodiag_fpde.table import columns, format_table, table_rows, to_csv, to_json
+    from robodiag_fpde.table import columns, format_table, legend, table_rows, to_csv, to_json
 
     settings = fpde_settings(cfg)
     det = inputs["fpde_detection"]
@@ -226,12 +246,13 @@ def report_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     reaction = det["reactions"][cycle]
     react_line = (
         f"reaction: {reaction['action']} (interval {reaction['interval']}, "
-        f"{', '.join(reaction['cause'])})" if reaction["action"] != "none" else "reaction: none"
+        f"{_span(det, int(reaction['interval']))}, {', '.join(reaction['cause'])})"
+        if reaction["action"] != "none" else "reaction: none"
     )
     notes = [f"note: {n}" for n in det.get("notes", [])]
     text = "\n".join(
-        [f"FPDE fault report, cycle {cycle} ({det.get('bounds_kind', '')} bounds)",
-         format_table(rows, cols), react_line, *notes]
+        [react_line, f"FPDE fault report, cycle {cycle} ({det.get('bounds_kind', '')} bounds)",
+         format_table(rows, cols), legend(list(det["axes"])), *notes]
     )
     report = to_json(det, list(det["reactions"]))
     files: dict[str, Any] = {"fpde_report.csv": to_csv(det), "fpde_report.json": report}
