@@ -1,0 +1,127 @@
+"""Every stage's terminal output fits 100 columns and reads without Python reprs (issue 15).
+
+The fpde pipeline (beagle2: acquire, baseline, detect, report, scenarios, evaluate) and the spc
+pipeline (delta_drv90l: acquire, baseline, detect, acquire_evaluation, health_baseline, health)
+are run in-process with small counts and `quiet=false`; stdout and stderr are checked line by
+line. Excluded from the width check: the runner's lines that hold a file path or URL (the
+summary path, the MLflow links and the `mlflow ui` command), whose length depends on where the
+test's store lies.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+import robodiag
+
+WIDTH = 100
+REPR = re.compile(r"\b(None|True|False)\b|[{}]")
+# the spc pipeline's detect alarm leads to diagnosis (another plugin's stages): not run here
+NO_FOLLOW_UPS = "pipeline.follow_ups.detect=[]"
+
+
+def _path_or_url(line: str) -> bool:
+    return bool(re.search(r"https?://|sqlite:|\s/\S+/", line))
+
+
+def render(capsys: pytest.CaptureFixture[str], tracking_args: list[str], run_dir: Path,
+           *args: str) -> tuple[dict, list[str]]:
+    """Run robodiag with `args`, return its summary and every terminal line it printed (stderr
+    into stdout, so that the lines keep their order)."""
+    capsys.readouterr()
+    with contextlib.redirect_stderr(sys.stdout):
+        summary = robodiag.run([*args, *tracking_args, f"hydra.run.dir={run_dir}",
+                                "quiet=false"])
+    out = capsys.readouterr()
+    return summary, (out.out + out.err).splitlines()
+
+
+def assert_readable(lines: list[str]) -> None:
+    too_wide = [f"{len(x)}: {x}" for x in lines if len(x) > WIDTH and not _path_or_url(x)]
+    assert not too_wide, "lines wider than 100 columns:\n" + "\n".join(too_wide)
+    reprs = [x for x in lines if REPR.search(x) and not _path_or_url(x)]
+    assert not reprs, "Python reprs in the terminal output:\n" + "\n".join(reprs)
+
+
+def stage_block(lines: list[str], stage: str) -> list[str]:
+    """The lines printed from `running <stage>` up to the next runner line."""
+    start = next(i for i, x in enumerate(lines) if x.startswith(f"robodiag: {stage}: running"))
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("robodiag: ")),
+               len(lines))
+    return lines[start + 1:end]
+
+
+def test_fpde_stages_fit_and_explain_their_abbreviations(capsys, tracking_args, tmp_path):
+    summary, lines = render(capsys, tracking_args, tmp_path / "report", "+robot=beagle2",
+                            "+stage=report")
+    assert summary["fault_detected"] is True
+    assert_readable(lines)
+    for stage in ("acquire", "baseline", "detect", "report"):
+        assert stage_block(lines, stage), f"stage {stage} printed nothing"
+    detect = stage_block(lines, "detect")
+    assert detect[0].startswith("FAULT DETECTED in 1 of 1 cycle(s): J1 (joint 1)")
+    assert "2 (0.25-0.50 s): J2" in " ".join(detect)
+    report = stage_block(lines, "report")
+    assert report[0] == "reaction: emergency_stop (interval 2, 0.25-0.50 s, J2)"
+    table = "\n".join(report)
+    assert "interval  time (s) CIx CVx" in table
+    # interval 2's CIxv is the sample 336 of the paper's table: 0.335 s at 1 kHz
+    row2 = next(x for x in report if x.split()[:2] == ["2", "0.25-0.50"])
+    assert row2.split()[6] == "0.335"
+    legend = table[table.index("Legend"):]
+    for abbreviation in ("CI<v>", "CV<v>", "J<v>", "L<i>", "M<v>", "#: not faulty"):
+        assert legend.count(abbreviation) == 1, abbreviation
+
+    _, lines = render(capsys, tracking_args, tmp_path / "evaluate", "+robot=beagle2",
+                      "+stage=evaluate", "scenarios.count=4")
+    assert_readable(lines)
+    assert stage_block(lines, "scenarios") and stage_block(lines, "evaluate")
+
+
+def test_spc_detect_fits_names_joint_5_and_times_in_seconds(capsys, tracking_args, tmp_path):
+    summary, lines = render(capsys, tracking_args, tmp_path / "detect", "+robot=delta_drv90l",
+                            "+stage=detect", "acquire.cycles=2", NO_FOLLOW_UPS)
+    assert summary["fault_detected"] is True and summary["most_responsible_joint"] == 5
+    assert_readable(lines)
+    detect = stage_block(lines, "detect")
+    verdict = " ".join(" ".join(detect[:3]).split())
+    assert verdict.startswith("FAULT DETECTED: 2 of 2 cycles alarmed (judge mpca")
+    # the joint is named by one of its own channels, never by the accelerometer
+    assert re.search(r"most responsible joint: 5 \(its top channel \w+_5,", verdict)
+    assert "5 (acc_z" not in verdict
+    table = [x.split() for x in detect if x.split()[1:3] == ["fault", "friction"]]
+    assert len(table) == 2
+    # a batch statistic fires when the cycle is complete: 'cycle', not the cycle's end time
+    assert all(row[3].startswith("mpca_") and row[4] == "cycle" and row[5] == "5"
+               for row in table)
+    assert "@" not in "\n".join(detect)
+    legend = "\n".join(detect[detect.index("Legend:"):])
+    for abbreviation in ("Xbar>3s", "R1..R8", "T2>lim", "MPCA-SPE", "CUSUM", "at (s)"):
+        assert abbreviation in legend, abbreviation
+
+
+def test_spc_healthy_cycles_name_no_joint(capsys, tracking_args, tmp_path):
+    summary, lines = render(capsys, tracking_args, tmp_path / "none", "+robot=delta_drv90l",
+                            "+stage=detect", "acquire.cycles=2", "fault=none", NO_FOLLOW_UPS)
+    assert summary["fault_detected"] is False
+    assert_readable(lines)
+    detect = stage_block(lines, "detect")
+    assert detect[0].startswith("No fault detected: 0 of 2 cycles alarmed (judge mpca)")
+    rows = [x.split() for x in detect if x.split()[1:3] == ["normal", "none"]]
+    assert len(rows) == 2
+    # cycle, condition, fault, alarm '-', then the T2/SPE counts: no 'at' and no joint
+    assert all(row[3] == "-" and len(row) == 4 + 5 for row in rows), rows
+
+
+def test_health_stages_fit(capsys, tracking_args, tmp_path):
+    _, lines = render(capsys, tracking_args, tmp_path / "health", "+robot=delta_drv90l",
+                      "+stage=health", "acquire.evaluation.original=30",
+                      "acquire.evaluation.current=10", "acquire.evaluation.joints=[5]")
+    assert_readable(lines)
+    for stage in ("acquire_evaluation", "health_baseline", "health"):
+        assert stage_block(lines, stage), f"stage {stage} printed nothing"
