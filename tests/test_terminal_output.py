@@ -125,3 +125,11 @@ def test_health_stages_fit(capsys, tracking_args, tmp_path):
     assert_readable(lines)
     for stage in ("acquire_evaluation", "health_baseline", "health"):
         assert stage_block(lines, stage), f"stage {stage} printed nothing"
+    health = stage_block(lines, "health")
+    assert re.match(r"FAULT DETECTED: RHI 0\.\d{3} \(\w[\w ]*\), below the alarm level 0\.5;",
+                    health[0])
+    assert "\t" not in "".join(health)
+    row = next(x.split() for x in health if x.split()[:1] == ["5"])
+    assert len(row) == 4 and all(0 <= float(v) <= 1 for v in row[1:])
+    legend = " ".join(health[health.index(next(x for x in health if x.startswith("Legend"))):])
+    assert "JAEI / JTI: joint angle error / torque index" in legend and "RHI: robot" in legend

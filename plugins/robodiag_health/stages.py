@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any
 
 import numpy as np
@@ -97,6 +98,30 @@ def _current_means(
     return angle_error.mean(axis=0), torque.mean(axis=0)
 
 
+def health_text(result: dict[str, Any], level: str, alarm_level: float) -> str:
+    """Verdict first, the indices per joint (Table 7 turned: one row per joint), a legend."""
+    fault = result["fault_detected"]
+    lines = [
+        f"{'FAULT DETECTED' if fault else 'Healthy'}: RHI {result['rhi']:.3f} "
+        f"({level.replace('_', ' ')}), {'below' if fault else 'at or above'} the alarm level "
+        f"{alarm_level:g}; weakest joint {result['weakest_joint']}",
+        f"RAEI {result['raei']:.4f} (joint {result['raei_joint']}), RTI {result['rti']:.4f} "
+        f"(joint {result['rti_joint']})",
+        "",
+        "joint    JAEI     JTI  RHI of the joint",
+    ]
+    lines += [f"{j:>5} {a:7.4f} {t:7.4f} {r:17.3f}" for j, a, t, r in zip(
+        result["joints"].tolist(), result["jaei"], result["jti"], result["joint_rhi"],
+        strict=True)]
+    legend = ("Legend: JAEI / JTI: joint angle error / torque index, the overlap (0-1, 1 = "
+              "unchanged) of the current operations with the original ones; RAEI / RTI: robot "
+              "angle error / torque index, the lowest over the joints; RHI: robot health index "
+              "(fuzzy, from RAEI and RTI; 0.92 at most, lower is more aging); RHI of the joint: "
+              "from that joint's own indices")
+    lines += ["", *textwrap.wrap(legend, 100, subsequent_indent="  ", break_on_hyphens=False)]
+    return "\n".join(lines)
+
+
 def index_table(joints: list[int], jaei: np.ndarray, jti: np.ndarray) -> str:
     """Table 7 of paper 001 as CSV text: one row per index, one column per joint."""
     header = "index," + ",".join(f"joint_{j}" for j in joints)
@@ -182,13 +207,7 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     metrics = {"rhi": rhi, "raei": raei, "rti": rti}
     metrics.update({f"jaei_j{j}": float(v) for j, v in zip(joints, jaei, strict=True)})
     metrics.update({f"jti_j{j}": float(v) for j, v in zip(joints, jti, strict=True)})
-    verdict = "below" if fault else "at or above"
-    text = (
-        csv.replace(",", "\t")
-        + f"RAEI {raei:.4f} (joint {result['raei_joint']})  RTI {rti:.4g} (joint "
-        f"{result['rti_joint']})  RHI {rhi:.3f} ({level.replace('_', ' ')}), "
-        f"{verdict} the alarm level {settings.alarm_level}; weakest joint {weakest}"
-    )
+    text = health_text(result, level, settings.alarm_level)
     return {
         "health_result": result,
         "metrics": metrics,
