@@ -23,6 +23,7 @@ WIDTH = 100
 REPR = re.compile(r"\b(None|True|False)\b|[{}]")
 # the spc pipeline's detect alarm leads to diagnosis (another plugin's stages): not run here
 NO_FOLLOW_UPS = "pipeline.follow_ups.detect=[]"
+SMALL = ("acquire.cycles=2", "acquire.reference_cycles=12", NO_FOLLOW_UPS)
 
 
 def _path_or_url(line: str) -> bool:
@@ -85,7 +86,7 @@ def test_fpde_stages_fit_and_explain_their_abbreviations(capsys, tracking_args, 
 
 def test_spc_detect_fits_names_joint_5_and_times_in_seconds(capsys, tracking_args, tmp_path):
     summary, lines = render(capsys, tracking_args, tmp_path / "detect", "+robot=delta_drv90l",
-                            "+stage=detect", "acquire.cycles=2", NO_FOLLOW_UPS)
+                            "+stage=detect", *SMALL)
     assert summary["fault_detected"] is True and summary["most_responsible_joint"] == 5
     assert_readable(lines)
     detect = stage_block(lines, "detect")
@@ -107,7 +108,7 @@ def test_spc_detect_fits_names_joint_5_and_times_in_seconds(capsys, tracking_arg
 
 def test_spc_healthy_cycles_name_no_joint(capsys, tracking_args, tmp_path):
     summary, lines = render(capsys, tracking_args, tmp_path / "none", "+robot=delta_drv90l",
-                            "+stage=detect", "acquire.cycles=2", "fault=none", NO_FOLLOW_UPS)
+                            "+stage=detect", "fault=none", *SMALL)
     assert summary["fault_detected"] is False
     assert_readable(lines)
     detect = stage_block(lines, "detect")
