@@ -81,7 +81,10 @@ def test_fpde_stages_fit_and_explain_their_abbreviations(capsys, tracking_args, 
     _, lines = render(capsys, tracking_args, tmp_path / "evaluate", "+robot=beagle2",
                       "+stage=evaluate", "scenarios.count=4")
     assert_readable(lines)
-    assert stage_block(lines, "scenarios") and stage_block(lines, "evaluate")
+    assert stage_block(lines, "scenarios")
+    evaluate = stage_block(lines, "evaluate")
+    assert "fault cycles recall isolation false-alarm intervals" in [
+        " ".join(x.split()) for x in evaluate if x.startswith("fault ")][0]
 
 
 def test_spc_detect_fits_names_joint_5_and_times_in_seconds(capsys, tracking_args, tmp_path):

@@ -270,6 +270,25 @@ def report_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     }
 
 
+def _by_fault_text(by_fault: dict[str, dict]) -> str:
+    """Per fault kind: cycles, recall, isolation accuracy and false alarms, in fixed columns."""
+    if not by_fault:
+        return ""
+
+    def score(value: float) -> str:
+        return "-" if not np.isfinite(value) else f"{value:.3f}"
+
+    name = max(len("fault"), *(len(k) for k in by_fault))
+    lines = [f"{'fault':<{name}} cycles recall isolation false-alarm intervals"]
+    lines += [f"{k:<{name}} {r['cycles']:>6} {score(r['recall']):>6} "
+              f"{score(r['isolation_accuracy']):>9} {r['false_positive_intervals']:>22}"
+              for k, r in by_fault.items()]
+    lines.append("recall: share of the faulty intervals found; isolation: share of those found "
+                 "with the right component; false-alarm intervals: intervals judged faulty "
+                 "outside the fault; - : no faulty interval (healthy runs)")
+    return "\n\n" + "\n".join(lines)
+
+
 @stage(
     "fpde.evaluate",
     needs={"scenarios": "recording", "fpde_bounds": "fpde_bounds"},
@@ -293,9 +312,7 @@ def evaluate_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         f"isolation accuracy {result['isolation_accuracy']:.3f}, false alarms on healthy runs "
         f"{result['false_alarm_intervals']} intervals in {result['false_alarm_runs']} runs"
     )
-    for name, row in result.get("by_fault", {}).items():
-        text += (f"\n  {name:<24} cycles {row['cycles']:>4}  recall {row['recall']:.3f}  "
-                 f"isolation {row['isolation_accuracy']:.3f}  FP {row['false_positive_intervals']}")
+    text += _by_fault_text(result.get("by_fault", {}))
     return {
         "fpde_evaluation": result,
         "metrics": metrics,
