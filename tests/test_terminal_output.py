@@ -137,3 +137,53 @@ def test_health_stages_fit(capsys, tracking_args, tmp_path):
     assert len(row) == 4 and all(0 <= float(v) <= 1 for v in row[1:])
     legend = " ".join(health[health.index(next(x for x in health if x.startswith("Legend"))):])
     assert "JAEI / JTI: joint angle error / torque index" in legend and "RHI: robot" in legend
+
+
+def test_spc_verdict_names_the_accelerometer_apart_from_the_joint():
+    from robodiag_spc.report import verdict_line
+
+    top = [{"channel": "acc_z", "share": 0.41}, {"channel": "qd_err_5", "share": 0.3}]
+    text = verdict_line(19, 100, "mpca", ["mpca_spe"], 5, ("qd_err_5", 0.3), top,
+                        {"acc_z": 0, "qd_err_5": 5})
+    assert text == ("FAULT DETECTED: 19 of 100 cycles alarmed (judge mpca; by mpca_spe); most "
+                    "responsible joint: 5 (its top channel qd_err_5, 30 %); largest single "
+                    "contribution: acc_z (41 %, not a joint channel)")
+
+
+def _spc_row(cycle: int, fault: str, prefixes: list[str]) -> dict:
+    row = {"cycle": cycle, "condition": "fault", "fault": fault, "seed": 0}
+    for pre in prefixes:
+        row.update({f"{pre}xbar_beyond_3sigma": 1215, f"{pre}r_beyond_3sigma": 34,
+                    **{f"{pre}rule{r}": 1000 + r for r in range(1, 9)}})
+    row.update(t2_beyond=1061, spe_beyond=1132, mpca_t2=1123.43, mpca_spe=118187.2,
+               mpca_cusum=3.0, alarm="rule5", alarm_time_s=3.216, top_channel="acc_z",
+               top_joint=5)
+    return row
+
+
+def test_spc_tables_fit_with_two_components_and_long_fault_names():
+    from robodiag_spc.report import to_text
+
+    fault = "belt_looseness+friction+encoder_bias+servo_offset"
+    rows = [_spc_row(c, fault, ["pc1.", "pc2."]) for c in range(45)]
+    lines = to_text(rows, limits={"mpca_t2": 855.36, "mpca_spe": 1809.4, "cusum_h": 8}).split("\n")
+    assert max(map(len, lines)) <= WIDTH
+    first = next(x.split() for x in lines if x.split()[:2] == ["0", "fault"])
+    assert first[3:6] == ["rule5", "3.22", "5"] and first[2].endswith("~")
+    # table 2: one row per cycle and component, with a PC column
+    assert [x.split()[:2] for x in lines if x.split()[:4] == ["0", "2", "1215", "34"]]
+    assert lines.count("... 5 more cycles in spc_table.csv") == 1
+
+
+def test_fpde_table_continues_a_long_fault_list_under_its_column():
+    from robodiag_fpde.table import columns, format_table
+
+    cols = columns(["x", "y"])
+    row = {c: "#" for c in cols} | {"interval": "3", "start_s": "0.500", "end_s": "0.750"}
+    row["fault"] = ", ".join(["J1", "J2", "J3", "L1", "L2", "L3", "S:q_fb_1", "S:q_fb_2",
+                              "S:qd_fb_3", "Mx", "My", "Mxv", "Myv", "S:ee_x", "S:ee_y"])
+    lines = format_table([row], cols).split("\n")
+    assert max(map(len, lines)) <= WIDTH and len(lines) > 3
+    column = lines[0].index("fault")
+    assert all(x[:column].strip() == "" and x[column] != " " for x in lines[3:])
+    assert " ".join(x.strip() for x in lines[2:]).endswith(row["fault"].split(", ")[-1])
