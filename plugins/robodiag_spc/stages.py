@@ -88,7 +88,8 @@ def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "explained_variance_ratio": round(float(ratio.sum()), 4),
         },
         "text": f"spc baseline: {ref.n_cycles} normal cycles, {model.projection.n_components_} "
-        f"PCA component(s) ({100 * ratio.sum():.1f} % variance), Xbar-R n={model.chart.n}",
+        f"PCA component(s) ({100 * ratio.sum():.1f} % of the variance), Xbar-R charts on "
+        f"subgroups of {model.chart.n} samples",
     }
 
 
