@@ -69,4 +69,8 @@ class StageContext:
         """A line for the user; kept in the stage's log artifact."""
         self.messages.append(message)
         if not self.quiet:
-            print(f"  [{self.stage}] {message}", file=sys.stderr)
+            import textwrap
+
+            print(textwrap.fill(f"  [{self.stage}] {message}", 100, subsequent_indent="      ",
+                                break_on_hyphens=False, break_long_words=False),
+                  file=sys.stderr)

@@ -435,6 +435,8 @@ class Runner:
             if key in skip or key == "fault_detected" or value is None or isinstance(
                     value, (dict, list)):
                 continue
+            if isinstance(value, bool):
+                value = "yes" if value else "no"
             parts.append(f"{key}={value:.4g}" if isinstance(value, float) else f"{key}={value}")
         print(self.tag + first)
         if parts:
