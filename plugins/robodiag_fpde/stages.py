@@ -189,12 +189,22 @@ def _detect_text(det: dict[str, Any], per_cycle: list[list[int]], found: list[st
     return "\n".join(lines)
 
 
+def _check_detect(cfg: Any) -> None:
+    """Before any stage: the filter, reasoner, sensor check and reaction settings."""
+    settings = fpde_settings(cfg)
+    build("filter", cfg.get("filter"), "filter")
+    build("reasoner", settings["reasoner"], "fpde.reasoner")
+    build("sensor_check", settings["sensor_check"], "fpde.sensor_check")
+    build("reaction", cfg.get("reaction"), "reaction").fit()
+
+
 @stage(
     "fpde.detect",
     needs={"recordings": "recording", "fpde_bounds": "fpde_bounds"},
     makes={"fpde_detection": "fpde_detection"},
     config=("robot", "filter", "fpde", "reaction"),
     judges=True,
+    check=_check_detect,
 )
 def detect_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Sensor check, interval filter and component-based reasoning on the recordings."""

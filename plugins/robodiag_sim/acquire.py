@@ -183,7 +183,8 @@ def _sources(cfg: Any) -> list[str]:
 
 
 def _check_acquire(cfg: Any) -> None:
-    """Before any stage: the recording file is a regular file, or the simulation fits memory."""
+    """Before any stage: the recording file is a regular file, or the faults fit the robot
+    and the simulation fits memory."""
     acq = plain(cfg.get("acquire")) or {}
     _check_keys(acq, ACQUIRE_KEYS, "acquire")
     if acq.get("path"):
@@ -191,7 +192,9 @@ def _check_acquire(cfg: Any) -> None:
         return
     if cfg.get("task") is None:
         return  # the stage reports the missing task
-    cycles = _count(acq, "reference_cycles", 30) + _count(acq, "cycles", 4)
+    build_faults(cfg.get("fault"), load_robot(cfg.robot))  # e.g. a joint the robot lacks
+    cycles = (_count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
+              + _count(acq, "cycles", _ACQUIRE.cycles))
     budget.check_simulation(cfg.robot, cfg.task, cfg.sensors, acq, cycles,
                             "acquire.cycles + acquire.reference_cycles")
 
