@@ -27,7 +27,9 @@ from robodiag.pipeline import PlannedStage, plan, stage_map
 from robodiag.tracking import COMPUTED_TAG, DIGEST_TAG, TrackingLost, end_quietly
 
 # `model`: a trained model the tracker logs and registers (robodiag.models, ModelSpec keys)
-RESERVED_OUTPUTS = {"metrics", "summary", "files", "text", "model"}
+RESERVED_OUTPUTS = {"metrics", "summary", "files", "text", "model", "tags"}
+#: Tag listing the tags a stage set itself (copied to a run that reuses its result).
+STAGE_TAGS = "robodiag.stage_tags"
 
 
 class StageFailed(RobodiagError):
@@ -95,6 +97,16 @@ def fit_width(text: str, width: int = WIDTH) -> str:
             lines.append(textwrap.fill(line, width, subsequent_indent="    ",
                                        break_on_hyphens=False, break_long_words=False))
     return "\n".join(lines)
+
+
+def _stage_tags(tags: Any, stage: str) -> dict[str, str]:
+    """A stage's own tags (e.g. the judge that decided): str -> str, names not the runner's."""
+    if tags is None:
+        return {}
+    if not isinstance(tags, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in tags.items()):
+        raise StageFailed(f"stage '{stage}': 'tags' must map str to str, got {tags!r}")
+    return {k: v for k, v in tags.items() if not k.startswith(("robodiag.", "mlflow."))}
 
 
 def headline_metrics(summary: dict[str, Any]) -> dict[str, float]:
@@ -237,6 +249,7 @@ class Runner:
                    summary: dict[str, Any], headline: bool = False) -> None:
         """Run or reuse one stage; its summary goes to ``stages.<name>.summary``, and to the
         top of `summary` too for the stage asked for and a follow-up (`headline`)."""
+        parent_id = summary["run_ids"].get("parent")
         sd = ps.definition
         stage_cfg = _stage_config(self.resolved, sd.config)
         inputs = {name: produced[name] for name in sd.needs}
@@ -287,8 +300,11 @@ class Runner:
                 info["reused_from"] = source_run
                 # the reusing run shows the figures of the run it reuses, and links to it
                 link = tracker.ui_links(source_run).get("ui_run", source_run)
+                own = {k: reuse.tags[k] for k in reuse.tags.get(STAGE_TAGS, "").split(",")
+                       if k in reuse.tags}
                 tracker.log_stage(run_id, reuse.metrics, None,
-                                  {"reused_from": source_run, "reused_from_url": link})
+                                  {"reused_from": source_run, "reused_from_url": link, **own})
+                tracker.log_stage(parent_id, {}, None, own)
                 self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")
                 if ps.name == self.target and (local / "text.txt").is_file() and not self.quiet:
                     print(fit_width((local / "text.txt").read_text()))
@@ -304,8 +320,11 @@ class Runner:
                            "seconds": seconds}
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
                 digests = {name: artifacts.digest(outputs[name], t) for name, t in sd.makes.items()}
+                own = _stage_tags(outputs.get("tags"), ps.name)
                 tracker.log_stage(run_id, {}, stage_dir / "logged", {
-                    COMPUTED_TAG: "true", **{f"{DIGEST_TAG}.{n}": d for n, d in digests.items()}})
+                    COMPUTED_TAG: "true", **{f"{DIGEST_TAG}.{n}": d for n, d in digests.items()},
+                    **own, STAGE_TAGS: ",".join(own)})
+                tracker.log_stage(parent_id, {}, None, own)
         except BaseException:
             end_quietly(tracker, run_id, "FAILED")
             raise

@@ -121,3 +121,11 @@ def test_help_is_robodiags_own_usage(capsys):
     text = capsys.readouterr().out
     assert "detect" in text and "health" in text and "pipeline 'spc'" in text
     assert max(len(line) for line in text.splitlines()) <= 100
+
+
+def test_robodiag_run_raises_the_one_line_bad_input():
+    import robodiag
+    from robodiag.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"unknown robot 'beagle'; choices: .*beagle2"):
+        robodiag.run(["+robot=beagle", "+stage=detect", "tracking=none"])

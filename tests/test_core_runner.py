@@ -210,3 +210,23 @@ def test_unchanged_inputs_are_reused_downstream(tracking_args, run_dir_args):
     assert second["stages"]["acquire"]["reused"] is False and calls["make"] == 1
     assert second["stages"]["baseline"]["reused"] is True and calls["double"] == 0
     assert second["stages"]["baseline"]["reused_from"] == first["run_ids"]["baseline"]
+
+
+def test_runs_are_named_tagged_and_a_reused_run_shows_what_it_reuses(tracking_args,
+                                                                    run_dir_args, store_dir):
+    """Run names say what was asked; a stage's own tags, its settings (params) and its
+    metrics are on its run, and a run that reuses it copies them and links to it."""
+    args = ("+stage=acquire", "ext.toy.n=17")
+    first = run(*args, tracking=tracking_args, run_dir=run_dir_args)
+    second = run(*args, tracking=tracking_args, run_dir=run_dir_args)
+    client = mlflow_client(store_dir)
+    computed = client.get_run(first["run_ids"]["acquire"])
+    reused = client.get_run(second["run_ids"]["acquire"])
+    parent = client.get_run(second["run_ids"]["parent"])
+    assert parent.info.run_name == "acquire · toy · ext.toy.n=17"
+    assert computed.data.tags["size"] == reused.data.tags["size"] == "17"
+    assert parent.data.tags["size"] == "17" and parent.data.tags["choice.pipeline"] == "toy"
+    assert computed.data.params["ext.toy.n"] == "17"
+    assert reused.data.metrics["n"] == computed.data.metrics["n"] == 17.0
+    assert reused.data.tags["reused_from"] == computed.info.run_id
+    assert computed.info.run_id in reused.data.tags["reused_from_url"]

@@ -45,7 +45,7 @@ def make(inputs, cfg, ctx):
     if n < 0:
         raise DataError(f"ext.toy.n must be >= 0, got {n}")
     return {"numbers": {"values": np.arange(n, dtype=float), "n": n},
-            "metrics": {"n": float(n)}}
+            "metrics": {"n": float(n)}, "tags": {"size": str(n)}}
 
 
 def _toy_file(cfg):

@@ -281,6 +281,8 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "samples": recordings.n_samples,
             "channels": len(recordings.channels),
         },
+        "tags": {"scenario": str(recordings.labels["fault"][0]) if recordings.n_cycles else "",
+                 "seed": str(acq.get("seed", _ACQUIRE.seed))},
         "text": text,
     }
 

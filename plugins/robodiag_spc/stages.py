@@ -180,4 +180,5 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         other_alarms=other_alarms,
         contributions=contributions, settings=settings, segments=segments, batch=batch,
     )
+    result["tags"] = {"judge": settings.judge}  # which chart decided, on the run
     return result
