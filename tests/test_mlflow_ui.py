@@ -48,7 +48,9 @@ def test_the_printed_link_opens_the_runs_table(tmp_path):
     first = _sweep(tmp_path)
     second = _sweep(tmp_path)
     assert len(first) == len(second) == 3
-    assert all(info["reused"] for s in second for info in s["stages"].values())
+    # the second sweep reuses every cached stage (diagnose, a follow-up, always runs)
+    assert all(s["stages"][name]["reused"] for s in second for name in
+               ("acquire", "baseline", "detect"))
 
     from mlflow.tracking import MlflowClient
 
