@@ -232,8 +232,12 @@ class Runner:
         return summary
 
     def _run_name(self, stage: str) -> str:
-        """A run name that says what differs: ``detect · delta_drv90l · fault=friction_j5``."""
-        return " · ".join([stage, self.robot, *self.asked])[:250]
+        """A run name that says what differs, shortest first for the UI's narrow column:
+        ``detect · friction_j5 · delta_drv90l`` (a group's option by its name, a setting as
+        key=value)."""
+        asked = [a.split("=", 1)[1] if "." not in a.split("=", 1)[0] else a
+                 for a in self.asked]
+        return " · ".join([stage, *asked, self.robot])[:250]
 
     def _kept_results(self) -> str:
         """Where the results computed before a tracking failure are, for the user."""

@@ -223,7 +223,7 @@ def test_runs_are_named_tagged_and_a_reused_run_shows_what_it_reuses(tracking_ar
     computed = client.get_run(first["run_ids"]["acquire"])
     reused = client.get_run(second["run_ids"]["acquire"])
     parent = client.get_run(second["run_ids"]["parent"])
-    assert parent.info.run_name == "acquire · toy · ext.toy.n=17"
+    assert parent.info.run_name == "acquire · ext.toy.n=17 · toy"
     assert computed.data.tags["size"] == reused.data.tags["size"] == "17"
     assert parent.data.tags["size"] == "17" and parent.data.tags["choice.pipeline"] == "toy"
     assert computed.data.params["ext.toy.n"] == "17"

@@ -64,8 +64,7 @@ def test_the_printed_link_opens_the_runs_table(tmp_path):
         detect = client.get_run(summary["run_ids"]["detect"])
         assert detect.data.metrics, f"detect run {detect.info.run_id} has no metrics"
         assert "fault_detected" in detect.data.metrics
-    assert len({n for n in names}) == 3 and all(
-        any(f"fault={fault}" in n for n in names) for fault in FAULTS), names
+    assert names == {f"detect · {fault} · delta_drv90l" for fault in FAULTS}, names
 
     port = _free_port()
     ui = subprocess.Popen(
@@ -99,4 +98,4 @@ def test_the_printed_link_opens_the_runs_table(tmp_path):
     print(f"screenshot of the runs table: {shot}")
     assert "Send your first trace" not in dom  # not the GenAI view
     for fault in FAULTS:
-        assert f"fault={fault}" in dom, f"run of fault={fault} not in the runs table"
+        assert f"detect · {fault} · delta_drv90l" in dom, f"run of {fault} not in the table"
