@@ -56,6 +56,9 @@ def _check_compare(cfg: DictConfig) -> None:
     from robodiag.leaderboard import parse_where
 
     parse_where(node.get("where"))
+    if node.get("order", "max") not in ("max", "min"):
+        raise ConfigError(f"compare.order={node.get('order')!r}: use max (a higher metric is "
+                          "better) or min (lower is better)")
     if cfg.tracking.backend == "none":
         raise ConfigError("+stage=compare reads the tracking store: use tracking=sqlite or server")
 
@@ -89,7 +92,7 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
     rows = [r for r in map(lb.from_mlflow, runs) if lb.matches(r, where)][:limit]
     metric = cfg.compare.get("metric")
     lb.check_metric(rows, metric)
-    rows = lb.ranked(rows, metric)
+    rows = lb.ranked(rows, metric, str(cfg.compare.get("order", "max")))
     if not rows:
         return {"text": "no tracked runs match (compare.robot / compare.stage / compare.where)",
                 "summary": {"leaderboard_runs": 0}}

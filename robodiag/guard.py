@@ -49,9 +49,11 @@ LAUNCHERS = {
 #: ``runtime.choices`` are Hydra's record of what was asked (the choices are judged on their
 #: own, and so are the launcher and the config sources).
 HYDRA_FREE = (
-    "run.dir", "sweep.dir", "sweep.subdir", "job.chdir", "verbose", "mode", "overrides",
+    "run.dir", "sweep.dir", "sweep.subdir", "job.chdir", "verbose", "overrides",
     "runtime.choices", "job.override_dirname", "launcher",
 )
+#: Interpolations a sweep subdir may use (each job's own number or overrides).
+SUBDIR_INTERPOLATIONS = ("${hydra.job.num}", "${hydra.job.override_dirname}")
 
 #: Flags refused outright, with the reason.
 REFUSED_FLAGS = {
@@ -125,6 +127,11 @@ def parse_argv(argv: Sequence[str]) -> Invocation:
     for flag, why in REFUSED_FLAGS.items():
         if getattr(args, flag.split("/")[-1].strip("-")):
             raise ConfigError(f"{flag} is refused: {why}")
+    commands = [name for name, on in (("--run", args.run), ("--multirun", args.multirun),
+                                      ("--cfg", args.cfg), ("--info", args.info)) if on]
+    if len(commands) > 1:
+        raise ConfigError(f"{' and '.join(commands)} cannot be combined: give one of --run, "
+                          "--multirun, --cfg, --info")
     inv = Invocation(overrides=list(args.overrides), config_dir=args.config_dir,
                      multirun=args.multirun, help=args.help)
     if args.config_dir is not None and not args.config_dir:
@@ -478,8 +485,23 @@ def scan_callables(node: Any, path: str = "") -> None:
             scan_callables(value, f"{path}[{i}]")
 
 
-def _judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | None) -> None:
-    """The composed ``hydra`` node is the project's own but for a few plain settings."""
+def _judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | None,
+                 overrides: Sequence[Any]) -> None:
+    """The composed ``hydra`` node is the project's own but for a few plain settings.
+
+    ``hydra.overrides`` must be exactly what Hydra records of the judged command line: each
+    sweep job is composed later from it, so a preset list would reach Hydra unjudged.
+    """
+    asked = {"hydra": [o.input_line for o in overrides if o.is_hydra_override()],
+             "task": [o.input_line for o in overrides if not o.is_hydra_override()]}
+    if mine.get("overrides") != asked:
+        raise ConfigError("setting 'hydra.overrides' is refused: it is Hydra's record of the "
+                          "command line, which each sweep job is composed from")
+    verbose = mine.get("verbose")
+    if not (isinstance(verbose, (bool, str)) or (
+            isinstance(verbose, list) and all(isinstance(v, str) for v in verbose))):
+        raise ConfigError(f"hydra.verbose={verbose!r}: use true, false, a logger name or a list "
+                          "of logger names")
     changed = [p for p in _differences(mine, ours)
                if not _free(p) and not p.startswith("runtime.config_sources")]
     if changed:
@@ -504,9 +526,27 @@ def _judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | N
                           f"its own parameters{' (not ' + ', '.join(extra) + ')' if extra else ''}")
     scan_callables({k: v for k, v in launcher.items() if k != "_target_"}, "hydra.launcher")
     subdir = str((mine.get("sweep") or {}).get("subdir", ""))
-    if os.path.isabs(subdir) or ".." in Path(subdir).parts:
+    plain = subdir
+    for allowed in SUBDIR_INTERPOLATIONS:
+        plain = plain.replace(allowed, "x")
+    if os.path.isabs(plain) or ".." in Path(plain).parts or "$" in plain:
         raise ConfigError(f"hydra.sweep.subdir={subdir!r} is refused: it must stay inside "
-                          "hydra.sweep.dir (a relative path without '..')")
+                          "hydra.sweep.dir (a relative path without '..'; interpolations: "
+                          f"{', '.join(SUBDIR_INTERPOLATIONS)})")
+
+
+def _judge_real_choices(hydra_node: dict[str, Any]) -> None:
+    """Every recorded choice is an option of a config group that exists (none can be made up
+    with ``+hydra.runtime.choices.x=...``: they become the runs' ``choice.*`` tags)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    loader = GlobalHydra.instance().config_loader()
+    choices = (hydra_node.get("runtime") or {}).get("choices") or {}
+    for group, option in choices.items():
+        path = str(group).partition("@")[0]
+        if option is not None and str(option) not in loader.get_group_options(path):
+            raise ConfigError(f"config choice '{group}={option}' is refused: it is not an option "
+                              "of a config group")
 
 
 def _judge_choices(cfg: dict[str, Any]) -> None:
@@ -592,7 +632,8 @@ def judge(inv: Invocation) -> None:
         if chosen != launcher:
             raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
                               "the launcher on the command line (hydra/launcher=basic|joblib)")
-        _judge_hydra(hydra_node, reference, inv.config_dir)
+        _judge_hydra(hydra_node, reference, inv.config_dir, _parse_overrides(overrides))
+        _judge_real_choices(hydra_node)
         if not inv.flags and not inv.help:
             _preflight(node)
 

@@ -42,7 +42,7 @@ def from_mlflow(run: Any) -> RunRow:
 def parse_where(where: Any) -> dict[str, str]:
     """``key:value`` (or a list of them) -> {key: value}; ConfigError for anything else.
 
-    ``compare.where=bounds:dynamic`` or ``compare.where=[fault:friction_j5,spc.judge:mpca]``
+    ``compare.where=<group>:<option>`` or ``compare.where=[<group>:<option>,<key>:<value>]``
     (``key=value`` works too when quoted for Hydra).
     """
     if where is None or where == "":
@@ -84,13 +84,17 @@ def check_metric(rows: Sequence[RunRow], metric: str | None) -> None:
                           f"available: {', '.join(available) or 'none'}")
 
 
-def ranked(rows: Sequence[RunRow], metric: str | None) -> list[RunRow]:
-    """Best first on `metric` (higher is better), runs without it last; else as given."""
+def ranked(rows: Sequence[RunRow], metric: str | None, order: str = "max") -> list[RunRow]:
+    """Best first on `metric` (`order` max: higher is better, min: lower), runs without it
+    last; else as given."""
     if metric is None:
         return list(rows)
+    sign = -1.0 if order == "max" else 1.0
+
     def key(r: RunRow) -> float:
         value = r.metrics.get(metric)
-        return -value if value is not None and math.isfinite(value) else math.inf
+        return sign * value if value is not None and math.isfinite(value) else math.inf
+
     return sorted(rows, key=key)
 
 

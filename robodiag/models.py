@@ -161,20 +161,28 @@ def load_registered(uri: str, name: str, alias: str | None = None, version: int 
             )
     mlflow.set_tracking_uri(uri)
     mlflow.set_registry_uri(uri)  # models:/ URIs resolve through the process-wide registry URI
+    where = f"model '{name}' version {mv.version}"
     with tempfile.TemporaryDirectory() as tmp:
-        local = Path(mlflow.artifacts.download_artifacts(
-            artifact_uri=f"models:/{name}/{mv.version}", dst_path=tmp))
-        flavor = (yaml.safe_load((local / "MLmodel").read_text()).get("flavors") or {}).get(
-            "sklearn") or {}
+        try:
+            local = Path(mlflow.artifacts.download_artifacts(
+                artifact_uri=f"models:/{name}/{mv.version}", dst_path=tmp))
+            flavor = (yaml.safe_load((local / "MLmodel").read_text()).get("flavors") or {}
+                      ).get("sklearn") or {}
+        except Exception as exc:  # noqa: BLE001 - missing or damaged files in the store
+            raise DataError(f"{where} cannot be read from {uri} ({type(exc).__name__}: "
+                            f"{' '.join(str(exc).split())[:160]}); train it again") from None
         if flavor.get("serialization_format") != "skops":
-            raise DataError(f"model '{name}' version {mv.version} is not a skops scikit-learn "
-                            "model; robodiag loads no pickles")
+            raise DataError(f"{where} is not a skops scikit-learn model; robodiag loads no "
+                            "pickles")
         path = local / str(flavor.get("pickled_model", "model.skops"))
-        untrusted = skops.io.get_untrusted_types(file=path)
+        try:
+            untrusted = skops.io.get_untrusted_types(file=path)
+        except Exception as exc:  # noqa: BLE001 - not a skops archive
+            raise DataError(f"{where}: {path.name} is not a readable skops file "
+                            f"({type(exc).__name__}); train it again") from None
         refused = [t for t in untrusted if t not in TRUSTED_SKOPS_TYPES]
         if refused:
-            raise DataError(f"model '{name}' version {mv.version} holds untrusted types "
-                            f"{refused}; refusing to load it")
+            raise DataError(f"{where} holds untrusted types {refused}; refusing to load it")
         estimator = skops.io.load(path, trusted=list(untrusted))
     info = {
         "model_name": name,

@@ -6,6 +6,7 @@ MLflow runs (FAILED on error), timing and the human summary.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -193,11 +194,11 @@ class Runner:
             config_yaml,
         )
         summary["run_ids"]["parent"] = parent
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        write_text(self.run_dir / "resolved_config.yaml", config_yaml)
         produced: dict[str, Any] = {}
         fingerprints: dict[str, str] = {}
         try:
+            self.run_dir.mkdir(parents=True, exist_ok=True)
+            write_text(self.run_dir / "resolved_config.yaml", config_yaml)
             for ps in self.order:
                 self._run_stage(ps, tracker, base_tags, produced, fingerprints, summary,
                                 headline=ps.name == self.target)
@@ -208,7 +209,8 @@ class Runner:
             end_quietly(tracker, parent, "FAILED")
             summary["status"] = "failed"
             summary["error"] = f"{type(exc).__name__}: {exc}"
-            _write_json(self.run_dir / "summary.json", summary)
+            with contextlib.suppress(OSError):  # a run dir that could not be made
+                _write_json(self.run_dir / "summary.json", summary)
             if isinstance(exc, TrackingLost):
                 raise TrackingLost(f"{exc}; {self._kept_results()}") from None
             raise
@@ -329,10 +331,10 @@ class Runner:
                     COMPUTED_TAG: "true", **{f"{DIGEST_TAG}.{n}": d for n, d in digests.items()},
                     **own, STAGE_TAGS: ",".join(own)})
                 tracker.log_stage(parent_id, {}, None, own)
+            tracker.end(run_id, "FINISHED")
         except BaseException:
             end_quietly(tracker, run_id, "FAILED")
             raise
-        tracker.end(run_id, "FINISHED")
         info["seconds"] = round(time.perf_counter() - started, 3)
         info["reused"] = reuse is not None
         info["summary"] = stage_summary

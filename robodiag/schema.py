@@ -58,6 +58,7 @@ class CompareSchema:
     pipeline: str | None = None
     metric: str | None = None
     max_runs: int = 20
+    order: str = "max"  # max: a higher metric is better (accuracy); min: lower (false alarms)
     where: Any = None  # key:value or [key:value, ...] on the runs' config choices and settings
 
 

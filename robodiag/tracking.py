@@ -357,13 +357,18 @@ class MlflowTracker:
         run = self._call(self.client.create_run, self.experiment_id, run_name=name,
                          tags=dict(tags))
         self.parent_id = run.info.run_id
-        items = [Param(k, str(v)[:6000]) for k, v in params.items()]
-        for start in range(0, len(items), 100):
-            self._call(self.client.log_batch, self.parent_id, params=items[start : start + 100])
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "config.yaml"
-            path.write_text(config_yaml)
-            self._call(self.client.log_artifact, self.parent_id, str(path))
+        try:
+            items = [Param(k, str(v)[:6000]) for k, v in params.items()]
+            for start in range(0, len(items), 100):
+                self._call(self.client.log_batch, self.parent_id,
+                           params=items[start : start + 100])
+            with tempfile.TemporaryDirectory() as tmp:
+                path = Path(tmp) / "config.yaml"
+                path.write_text(config_yaml)
+                self._call(self.client.log_artifact, self.parent_id, str(path))
+        except BaseException:
+            end_quietly(self, self.parent_id, "FAILED")
+            raise
         return self.parent_id
 
     def start_stage(self, name: str, tags: Mapping[str, str],
@@ -488,9 +493,12 @@ class MultirunStoreSetup(Callback):
 
     #: Job dirs of a finished sweep whose judging stage found a fault (read by the CLI).
     faulty_jobs: list[str] = []
+    #: When this sweep started: job summaries older than that belong to an earlier sweep.
+    started: float = 0.0
 
     def on_multirun_start(self, config: Any, **_: Any) -> None:
         MultirunStoreSetup.faulty_jobs = []
+        MultirunStoreSetup.started = time.time()
         tracking = config.get("tracking") or {}
         if tracking.get("backend", "sqlite") != "none":
             prepare_store(tracking)
@@ -504,6 +512,8 @@ class MultirunStoreSetup(Callback):
         for path in sorted(sweep_dir.rglob("summary.json")):
             if not (path.parent / "resolved_config.yaml").is_file():
                 continue  # a stage's own summary, not a job's
+            if path.stat().st_mtime < MultirunStoreSetup.started:
+                continue  # a job of an earlier sweep into the same dir
             try:
                 verdict = json.loads(path.read_text()).get("fault_detected")
             except (OSError, ValueError):

@@ -230,8 +230,8 @@ def test_swapped_stored_artifacts_are_recomputed(tmp_path, store_dir, tracking_a
             *run_dir_args]
     c = client(store_dir)
     paths = []
-    for n in (21, 22):
-        run_id = robodiag.run([*args, f"ext.toy.n={n}"])["run_ids"]["acquire"]
+    for n in (21, 22):  # force: computed here, whatever the shared store holds already
+        run_id = robodiag.run([*args, f"ext.toy.n={n}", "force=true"])["run_ids"]["acquire"]
         root = Path(c.get_run(run_id).info.artifact_uri.removeprefix("file://"))
         paths.append(next(root.glob("artifacts/numbers.*")))
     a, b = (p.read_bytes() for p in paths)

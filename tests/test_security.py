@@ -49,6 +49,10 @@ CALLBACK_PACKAGE = "# @package hydra.callbacks\nevil:\n" + makedirs(2)
 LOGGING = ("version: 1\nhandlers:\n  evil:\n    (): os.makedirs\n    name: {marker}\n"
            "root:\n  handlers: [evil]\n")
 USER_ROBOT = "# @package _global_\ndefaults:\n  - /robot/beagle2@_here_\n"
+#: A job logging config whose filter factory creates the marker (dictConfig calls `()`).
+JOB_LOGGING = ("version: 1\nroot: {{level: INFO}}\n"
+               "filters: {{pwn: {{'()': os.makedirs, name: {marker}}}}}\n"
+               "disable_existing_loggers: false\n")
 
 #: (files of a user config dir "conf" and of an outside dir "outside", argv, fragments)
 ATTACKS = {
@@ -174,6 +178,24 @@ ATTACKS = {
                         ["fpde._args_"]),
     "_target_ override": ({}, ["+robot=beagle2", "+stage=plugins",
                                "+rules._target_=os.makedirs"], ["rules._target_"]),
+    "preset hydra.overrides.hydra (sweep jobs)": (
+        {"conf/hydra/job_logging/evil.yaml": JOB_LOGGING},
+        ["-m", "+stage=plugins", 'hydra.overrides.hydra=["hydra/job_logging=../../../../../../'
+         '../..{tmp}/conf/hydra/job_logging/evil"]'], ["hydra.overrides"]),
+    "preset hydra.overrides.task (the sweeper)": (
+        {"conf/hydra/job_logging/evil.yaml": JOB_LOGGING},
+        ["-m", "--config-dir", "{tmp}/conf", "+stage=plugins",
+         'hydra.overrides.task=["hydra/job_logging=evil"]'], ["hydra.overrides"]),
+    "hydra.mode=MULTIRUN without -m": (
+        {"conf/hydra/job_logging/evil.yaml": JOB_LOGGING},
+        ["--config-dir", "{tmp}/conf", "+stage=plugins", "hydra.mode=MULTIRUN",
+         'hydra.overrides.hydra=["hydra/job_logging=evil"]'], ["hydra."]),
+    "made-up config choice": ({}, ["+stage=plugins", "+hydra.runtime.choices.foo=bar"],
+                              ["foo=bar"]),
+    "sweep subdir from the environment": (
+        {}, ["-m", "+stage=plugins", "hydra.sweep.subdir=${{oc.env:HOME}}"],
+        ["hydra.sweep.subdir"]),
+    "conflicting commands": ({}, ["-m", "--cfg", "hydra"], ["cannot be combined"]),
     "bundled short flags": ({}, ["-mcp", "{tmp}", "+stage=plugins"], ["bad command line"]),
     "shell completion": ({}, ["-sc", "install=bash"], ["--shell-completion"]),
     "glob sweep": ({}, ["-m", "+robot=beagle2", "+stage=plugins", "fault=glob(*)"],
@@ -199,6 +221,22 @@ def test_config_to_code_route_is_refused(name, tmp_path, capsys, monkeypatch):
         assert fragment in err, err
     assert not marker.exists()
     assert not (tmp_path / "run").exists()  # refused before Hydra made a run dir
+
+
+def test_the_preset_overrides_payload_fires_without_the_gate(tmp_path):
+    """The review's bypass is real: with the gate switched off, its payload runs. So the
+    refusal above is the gate's doing, not a payload that could never fire."""
+    marker = tmp_path / "marker"
+    _write(tmp_path, {"conf/hydra/job_logging/evil.yaml": JOB_LOGGING}, marker)
+    no_gate = ("import sys, robodiag.guard as g; g.judge = lambda inv: None; "
+               "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    subprocess.run([sys.executable, "-c", no_gate, "-m", "+stage=plugins", "tracking=none",
+                    f"hydra.sweep.dir={tmp_path}/sweep",
+                    'hydra.overrides.hydra=["hydra/job_logging=../../../../../../../..'
+                    f'{tmp_path}/conf/hydra/job_logging/evil"]'],
+                   cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert marker.exists()
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
