@@ -254,3 +254,15 @@ def test_an_unwritable_artifact_store_is_named(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err.strip()
     assert code == 2, err
     assert len(err.splitlines()) == 1 and str(blocker) in err and "hydra.run.dir" not in err
+
+
+def test_a_sweep_judges_only_its_own_jobs(tmp_path, tracking_args):
+    """A second sweep into the same sweep dir is not failed by the first sweep's verdicts."""
+    sweep = f"hydra.sweep.dir={tmp_path / 'sweep'}"
+    first = toy_process("-m", "+stage=detect", "ext.toy.limit=1.0", "ext.toy.n=3,4",
+                        "fail_on_fault=true", sweep, *tracking_args, cwd=tmp_path)
+    assert first.wait(timeout=180) == 3
+    second = toy_process("-m", "+stage=detect", "ext.toy.limit=1000", "ext.toy.n=3",
+                         "fail_on_fault=true", sweep, *tracking_args, cwd=tmp_path)
+    err = second.communicate(timeout=180)[1]
+    assert second.returncode == 0, err
