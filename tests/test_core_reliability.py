@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import sqlite3
 import subprocess
 import sys
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import toy_plugins  # noqa: F401  (registers the toy plugins)
+from mlflow_server_support import mlflow_process
 from toy_plugins import calls
 
 import robodiag
@@ -147,27 +147,11 @@ def test_incomplete_store_with_runs_gets_the_exact_remedy(tmp_path, store_dir, t
     assert db.exists() and not list(tmp_path.glob("mlflow.db.incomplete-*"))
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.slow  # starts an MLflow server (~10-40 s)
 def test_server_killed_mid_run_keeps_the_results(tmp_path):
-    port = _free_port()
-    server = subprocess.Popen(
-        [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
-         "--backend-store-uri", f"sqlite:///{tmp_path / 'server.db'}",
-         "--artifacts-destination", str(tmp_path / "server-art"), "--workers", "1"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:
-            with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", port)) == 0:
-                    break
-            time.sleep(0.2)
+    with mlflow_process("server", "--backend-store-uri", f"sqlite:///{tmp_path / 'server.db'}",
+                        "--artifacts-destination", str(tmp_path / "server-art"),
+                        "--workers", "1") as (server, port):
         run_dir = tmp_path / "run"
         proc = toy_process("+stage=baseline", "ext.toy.sleep=2", "tracking=server",
                            f"tracking.uri=http://127.0.0.1:{port}",
@@ -175,10 +159,6 @@ def test_server_killed_mid_run_keeps_the_results(tmp_path):
         wait_for_line(proc, "toy.make: sleeping", timeout=90)
         os.killpg(server.pid, signal.SIGKILL)
         err = proc.communicate(timeout=120)[1].strip()
-    finally:
-        if server.poll() is None:
-            os.killpg(server.pid, signal.SIGKILL)
-        server.wait()
     assert proc.returncode == 2, err
     assert "Traceback" not in err and len(err.splitlines()) == 1, err
     assert f"http://127.0.0.1:{port}" in err and str(run_dir / "stages") in err, err

@@ -11,14 +11,13 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from mlflow_server_support import mlflow_process
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 FAULTS = ("none", "friction_j5", "belt_looseness_j5")
@@ -34,12 +33,6 @@ def _sweep(cwd: Path) -> list[dict]:
         cwd=cwd, env=env, capture_output=True, text=True, timeout=1200)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return [json.loads(p.read_text()) for p in sorted(sweep_dir.glob("*/summary.json"))]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.mark.slow
@@ -66,19 +59,7 @@ def test_the_printed_link_opens_the_runs_table(tmp_path):
         assert "fault_detected" in detect.data.metrics
     assert names == {f"detect · {fault} · delta_drv90l" for fault in FAULTS}, names
 
-    port = _free_port()
-    ui = subprocess.Popen(
-        [sys.executable, "-m", "mlflow", "ui", "--backend-store-uri", uri,
-         "--host", "127.0.0.1", "--port", str(port)],
-        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True)
-    try:
-        deadline = time.monotonic() + 180
-        while time.monotonic() < deadline:
-            with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", port)) == 0:
-                    break
-            time.sleep(0.5)
+    with mlflow_process("ui", "--backend-store-uri", uri, cwd=str(tmp_path)) as (_, port):
         time.sleep(2)
         link = second[0]["ui_runs"].replace("127.0.0.1:5000", f"127.0.0.1:{port}")
         assert "workflowType=machine_learning" in link
@@ -92,9 +73,6 @@ def test_the_printed_link_opens_the_runs_table(tmp_path):
                              text=True, timeout=180).stdout
         subprocess.run([CHROMIUM, *flags, f"--screenshot={shot}", link], capture_output=True,
                        timeout=180)
-    finally:
-        os.killpg(ui.pid, signal.SIGKILL)
-        ui.wait()
     print(f"screenshot of the runs table: {shot}")
     assert "Send your first trace" not in dom  # not the GenAI view
     for fault in FAULTS:
