@@ -540,11 +540,11 @@ def _judge_real_choices(hydra_node: dict[str, Any]) -> None:
     with ``+hydra.runtime.choices.x=...``: they become the runs' ``choice.*`` tags)."""
     from hydra.core.global_hydra import GlobalHydra
 
-    loader = GlobalHydra.instance().config_loader()
+    repository = GlobalHydra.instance().config_loader().repository  # no copy per group
     choices = (hydra_node.get("runtime") or {}).get("choices") or {}
     for group, option in choices.items():
         path = str(group).partition("@")[0]
-        if option is not None and str(option) not in loader.get_group_options(path):
+        if option is not None and str(option) not in repository.get_group_options(path):
             raise ConfigError(f"config choice '{group}={option}' is refused: it is not an option "
                               "of a config group")
 
