@@ -392,7 +392,7 @@ def hydra_error_line(exc: BaseException) -> str:
         group, _, option = exc.missing_cfg_file.rpartition("/")
         options = ", ".join(o for o in (exc.options or []) if not o.endswith("_schema"))
         if group:
-            plus = "+" if group in ("robot", "stage") else ""
+            plus = "+" if group == "robot" else ""  # robot is added to the defaults
             hint = f"{plus}{group}=<name>"
             return f"unknown {group} '{option}'; choices: {options or 'none'} ({hint})"
     text = " ".join(str(exc).split())
@@ -535,34 +535,28 @@ def _judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | N
                           f"{', '.join(SUBDIR_INTERPOLATIONS)})")
 
 
-def _judge_real_choices(hydra_node: dict[str, Any]) -> None:
-    """Every recorded choice is an option of a config group that exists (none can be made up
-    with ``+hydra.runtime.choices.x=...``: they become the runs' ``choice.*`` tags)."""
+def _judge_choices(hydra_node: dict[str, Any]) -> None:
+    """Every recorded choice is a plain name and a real option of an existing group: no
+    ``../`` path, no package into Hydra's own config, and none made up with
+    ``+hydra.runtime.choices.x=...`` (choices become the runs' ``choice.*`` tags)."""
     from hydra.core.global_hydra import GlobalHydra
 
     repository = GlobalHydra.instance().config_loader().repository  # no copy per group
     choices = (hydra_node.get("runtime") or {}).get("choices") or {}
     for group, option in choices.items():
-        path = str(group).partition("@")[0]
-        if option is not None and str(option) not in repository.get_group_options(path):
-            raise ConfigError(f"config choice '{group}={option}' is refused: it is not an option "
-                              "of a config group")
-
-
-def _judge_choices(cfg: dict[str, Any]) -> None:
-    choices = ((cfg.get("hydra") or {}).get("runtime") or {}).get("choices") or {}
-    for group, option in choices.items():
         path, _, package = str(group).partition("@")
-        parts = path.split("/")
         if package and not PLAIN_PACKAGE.match(package) or package.split(".")[
                 package.startswith("_global_.")] == "hydra":
             raise ConfigError(f"config choice '{group}={option}' is refused: a package is a "
                               "plain dotted name outside Hydra's own config")
-        if not all(PLAIN_NAME.match(p) for p in parts) or (
+        if not all(PLAIN_NAME.match(p) for p in path.split("/")) or (
                 option is not None and not PLAIN_NAME.match(str(option))):
             raise ConfigError(f"config choice '{group}={option}' is refused: groups and options "
                               "are plain names ([A-Za-z0-9_-]); put your own configs in a "
                               "--config-dir")
+        if option is not None and str(option) not in repository.get_group_options(path):
+            raise ConfigError(f"config choice '{group}={option}' is refused: it is not an option "
+                              "of a config group")
 
 
 def _preflight(cfg: Any) -> None:
@@ -625,19 +619,19 @@ def judge(inv: Invocation) -> None:
 
     def check(node: Any) -> None:
         cfg = _plain(node)
-        _judge_choices(cfg)
         hydra_node = cfg.pop("hydra", {}) or {}
+        _judge_choices(hydra_node)
         scan_callables(cfg)
         chosen = ((hydra_node.get("runtime") or {}).get("choices") or {}).get("hydra/launcher")
         if chosen != launcher:
             raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
                               "the launcher on the command line (hydra/launcher=basic|joblib)")
-        _judge_hydra(hydra_node, reference, inv.config_dir, _parse_overrides(overrides))
-        _judge_real_choices(hydra_node)
+        _judge_hydra(hydra_node, reference, inv.config_dir, variant)
         if not inv.flags and not inv.help:
             _preflight(node)
 
     for overrides in _sweep_variants(parsed):
+        variant = _parse_overrides(overrides)
         try:
             _compose(inv, overrides, then=check)
         except (HydraException, OmegaConfBaseException) as exc:

@@ -36,6 +36,7 @@ from robodiag_sim.acquire import (
     sweep_twin,
 )
 from robodiag_sim.faults import build_faults, describe
+from robodiag_sim.settings import AcquireSettings
 
 DIAGNOSTIC_KEYS = {"classes", "operations", "current", "joints"}
 DEFAULTS: dict[str, Any] = {"classes": {}, "operations": 120, "current": 3, "joints": None}
@@ -115,7 +116,7 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate labelled diagnostic operations of every configured class (training data)."""
     settings = diagnostic_settings(cfg)
     twin, meta = sweep_twin(cfg, settings["joints"])
-    seed = int((cfg.get("acquire") or {}).get("seed", 0))
+    seed = int((cfg.get("acquire") or {}).get("seed", AcquireSettings.seed))
     parts = []
     for k, (name, fault_cfg) in enumerate(settings["classes"].items()):
         faults = build_faults(fault_cfg, twin.robot)
@@ -153,7 +154,7 @@ def acquire_diagnostic_current(inputs: dict, cfg: Any, ctx: StageContext) -> dic
     settings = diagnostic_settings(cfg)
     twin, meta = sweep_twin(cfg, settings["joints"])
     faults = build_faults(cfg.get("fault"), twin.robot)
-    seed = int((cfg.get("acquire") or {}).get("seed", 0))
+    seed = int((cfg.get("acquire") or {}).get("seed", AcquireSettings.seed))
     current = simulate_recording(
         twin, cfg.sensors, faults, settings["current"], seed, STREAMS["diagnostic_current"],
         ctx, f"current diagnostic operations ({describe(faults)})", meta,
