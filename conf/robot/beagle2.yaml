@@ -34,8 +34,8 @@ robot:
   # joint servo: PD on the motor-side angle + inverse-dynamics feedforward of the planned motion;
   # gains from a closed-loop bandwidth on the home-pose inertia (kp = M w^2, kd = 2 zeta w M)
   controller: {bandwidth_hz: 6.0, damping_ratio: 1.0, feedforward: inverse_dynamics}
-  # twin: physics step and the per-cycle spread of physical parameters (relative, 1 sigma)
-  twin: {timestep: 0.0005, spread: {mass: 0.01, friction: 0.05, gains: 0.0}}
+  # twin: physics step; the variation model (robot_spread, drift) keeps the sim plugin's defaults
+  twin: {timestep: 0.0005}
 
 acquire:
   cycles: 1

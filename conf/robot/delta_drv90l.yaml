@@ -43,14 +43,14 @@ robot:
        friction: {coulomb: 0.2, viscous: 0.2}, torque_limit: 40}
     - {name: j5, offset: [0.29, 0.0, 0.0], axis: [0, 1, 0], mass: 0.8, radius: 0.035,
        limits_deg: [-120, 120], repeatability_deg: 0.005, gear_ratio: 50, motor_inertia: 5.0e-6,
-       friction: {coulomb: 0.3, viscous: 0.3}, torque_limit: 25,
-       belt: {stiffness: 900.0, damping: 0.25}}
+       friction: {coulomb: 0.2, viscous: 0.3}, torque_limit: 25,
+       belt: {stiffness: 900.0, damping: 0.25, slack_torque: 12.0, bearing_friction: 0.1}}
     - {name: j6, offset: [0.064, 0.0, 0.0], axis: [1, 0, 0], mass: 0.5, radius: 0.03,
        limits_deg: [-360, 360], repeatability_deg: 0.005, gear_ratio: 50, motor_inertia: 5.0e-6,
        friction: {coulomb: 0.05, viscous: 0.05}, torque_limit: 15,
        belt: {stiffness: 400.0, damping: 0.1}}
   controller: {bandwidth_hz: [8.0, 8.0, 10.0, 15.0, 15.0, 15.0], damping_ratio: 1.0, feedforward: inverse_dynamics}
-  twin: {timestep: 0.0005, spread: {mass: 0.01, friction: 0.05, gains: 0.0}}
+  twin: {timestep: 0.0005}
 
 acquire:
   cycles: 4

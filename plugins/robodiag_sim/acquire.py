@@ -36,7 +36,8 @@ from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
 from robodiag_sim.settings import AcquireSettings, EvaluationSettings
-from robodiag_sim.twin import Spread, Twin
+from robodiag_sim.twin import Twin
+from robodiag_sim.variation import Variation
 
 STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3,
            "diagnostic_current": 4}
@@ -74,19 +75,22 @@ def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Gener
     return [np.random.default_rng(s) for s in seqs], labels
 
 
-def build_twin(robot_cfg: Any, task_cfg: Any) -> Twin:
-    """Twin of the composed robot and task config nodes."""
+TWIN_KEYS = ("drift", "robot_spread", "timestep", "torque_noise")
+
+
+def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
+    """Twin of the composed robot and task config nodes; `seed` chooses the robot unit (its
+    manufacturing draw)."""
     robot = load_robot(robot_cfg)
     if task_cfg is None:
         raise ConfigError(
             "no task configured; the robot config selects one (e.g. task=delta_pick_place)"
         )
     twin_cfg = dict(robot.config.get("twin") or {})
-    unknown = set(twin_cfg) - {"timestep", "spread", "torque_noise"}
+    unknown = set(twin_cfg) - set(TWIN_KEYS)
     if unknown:
         raise ConfigError(
-            f"unknown key(s) {sorted(unknown)} in robot.twin; allowed: spread, timestep, "
-            "torque_noise"
+            f"unknown key(s) {sorted(unknown)} in robot.twin; allowed: {', '.join(TWIN_KEYS)}"
         )
     timestep = float(twin_cfg.get("timestep", 0.0005))
     return Twin(
@@ -94,7 +98,8 @@ def build_twin(robot_cfg: Any, task_cfg: Any) -> Twin:
         task_cfg,
         controller_gains(robot),
         timestep,
-        Spread.from_config(twin_cfg.get("spread")),
+        Variation.from_config(twin_cfg),
+        seed,
         twin_cfg.get("torque_noise", 0.0),
     )
 
@@ -109,12 +114,14 @@ def simulate_recording(
     ctx: StageContext | None = None,
     description: str = "cycles",
     meta: dict[str, Any] | None = None,
+    start_min: float = 0.0,
 ) -> Recording:
-    """Simulate `count` cycles under `faults` and measure them into a labelled Recording."""
+    """Simulate `count` cycles under `faults`, back to back from `start_min` minutes of
+    operation, and measure them into a labelled Recording."""
     plan_ = channel_plan(sensors_cfg, twin.robot, twin.sample_time)
     rngs, labels = cycle_rngs(seed, stream, count)
     progress = (lambda items: ctx.progress(items, count, description)) if ctx else None
-    signals = twin.run(faults, rngs, progress)
+    signals = twin.run(faults, rngs, progress, start_min)
     values = measure(signals, plan_, rngs)
     t = signals.t
     for f in faults:
@@ -141,6 +148,7 @@ def simulate_recording(
             "robot": twin.robot.name,
             "source": "sim",
             "physics_step": twin.timestep,
+            "start_min": start_min,
             "faults": [
                 {
                     "name": getattr(f, "registered_name", ""),
@@ -236,21 +244,24 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         reference, recordings = rec.select_cycles(np.flatnonzero(normal)), rec
         text = f"loaded {rec.n_cycles} cycles from {acq['path']} ({int(normal.sum())} normal)"
     else:
-        twin = build_twin(cfg.robot, cfg.task)
-        faults = build_faults(cfg.get("fault"), twin.robot)
         seed = int(acq.get("seed", _ACQUIRE.seed))
+        twin = build_twin(cfg.robot, cfg.task, seed)
+        faults = build_faults(cfg.get("fault"), twin.robot)
         task_name = str(cfg.task.get("name", "task"))
         meta = {"task": task_name}
+        start = start_minutes(acq)
+        n_ref = _count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
         reference = simulate_recording(
             twin,
             cfg.sensors,
             [],
-            _count(acq, "reference_cycles", _ACQUIRE.reference_cycles),
+            n_ref,
             seed,
             STREAMS["reference"],
             ctx,
             "reference cycles",
             meta,
+            start,
         )
         recordings = simulate_recording(
             twin,
@@ -262,6 +273,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             ctx,
             f"cycles ({describe(faults)})",
             meta,
+            start + n_ref * twin.cycle_minutes,
         )
         text = (
             f"simulated {reference.n_cycles} normal + {recordings.n_cycles} cycles "
@@ -285,6 +297,16 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
                  "seed": str(acq.get("seed", _ACQUIRE.seed))},
         "text": text,
     }
+
+
+def start_minutes(acq: Mapping[str, Any]) -> float:
+    """``acquire.start_min``, checked: minutes of operation at the first reference cycle."""
+    value = acq.get("start_min", _ACQUIRE.start_min)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+        0 <= value < 1e7
+    ):
+        raise ConfigError(f"acquire.start_min must be a number of minutes >= 0, got {value!r}")
+    return float(value)
 
 
 def sweep_task(acq: Mapping[str, Any], joints: Any = None) -> dict[str, Any]:
@@ -311,7 +333,7 @@ def sweep_twin(cfg: Any, joints: Any) -> tuple[Twin, dict[str, Any]]:
     """Twin running the sweep operation, and the Recording meta (task name, segments)."""
     acq = plain(cfg.get("acquire")) or {}
     task = sweep_task(acq, joints)
-    twin = build_twin(cfg.robot, task)
+    twin = build_twin(cfg.robot, task, int(acq.get("seed", _ACQUIRE.seed)))
     segments = {str(j): [int(a), int(b)] for j, (a, b) in twin.traj.segments.items()}
     return twin, {"task": str(task.get("name", "evaluation")), "segments": segments}
 
@@ -350,6 +372,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         ctx,
         "original evaluation operations",
         meta,
+        start_minutes(acq),
     )
     current = simulate_recording(
         twin,
@@ -361,6 +384,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         ctx,
         f"current evaluation operations ({describe(faults)})",
         meta,
+        start_minutes(acq),
     )
     return {
         "eval_original": original,

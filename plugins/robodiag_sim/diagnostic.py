@@ -32,9 +32,11 @@ from robodiag_sim.acquire import (
     STREAMS,
     acquire_settings,
     simulate_recording,
+    start_minutes,
     sweep_task,
     sweep_twin,
 )
+from robodiag_sim.config import plain
 from robodiag_sim.faults import build_faults, describe
 from robodiag_sim.settings import AcquireSettings
 
@@ -124,6 +126,7 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         rec = simulate_recording(
             twin, cfg.sensors, faults, count, seed, OPERATIONS_STREAM + k, ctx,
             f"diagnostic operations, class {name} ({describe(faults)})", meta,
+            start_minutes(plain(cfg.get("acquire")) or {}),
         )
         rec.labels["condition"] = np.full(count, str(name))
         parts.append(rec)
@@ -158,6 +161,7 @@ def acquire_diagnostic_current(inputs: dict, cfg: Any, ctx: StageContext) -> dic
     current = simulate_recording(
         twin, cfg.sensors, faults, settings["current"], seed, STREAMS["diagnostic_current"],
         ctx, f"current diagnostic operations ({describe(faults)})", meta,
+        start_minutes(plain(cfg.get("acquire")) or {}),
     )
     return {
         "diagnostic_current": current,

@@ -34,7 +34,7 @@ class TwinParams:
     n: int
     friction_scale: np.ndarray = field(init=False)
     friction_add: np.ndarray = field(init=False)
-    belt_scale: np.ndarray = field(init=False)
+    belt_tension: np.ndarray = field(init=False)
     backlash: np.ndarray = field(init=False)
     length_scale: np.ndarray = field(init=False)
     payload: float = 0.0
@@ -42,7 +42,7 @@ class TwinParams:
     def __post_init__(self) -> None:
         self.friction_scale = np.ones((self.n, 2))
         self.friction_add = np.zeros((self.n, 2))
-        self.belt_scale = np.ones(self.n)
+        self.belt_tension = np.ones(self.n)
         self.backlash = np.zeros(self.n)
         self.length_scale = np.ones(self.n)
 
@@ -155,7 +155,13 @@ class Friction(JointFault):
 
 @component("fault", "belt_looseness")
 class BeltLooseness(JointFault):
-    """Loose timing belt: stiffness / (1 + severity), dead band ±(backlash · severity) rad."""
+    """Loose timing belt: pretension / (1 + severity) and a dead band ±`backlash` rad.
+
+    Less pretension lowers the torque at which the slack span unloads (the stiffness halves
+    beyond it) and the pulley-bearing preload (its friction scales with the tension); the
+    slack belt's excess length and the unseated teeth leave a dead band, crossed with an impact
+    where the torque reverses.
+    """
 
     def __init__(
         self,
@@ -180,8 +186,8 @@ class BeltLooseness(JointFault):
             raise ConfigError(f"{where}: backlash must be >= 0 rad")
 
     def apply(self, params: TwinParams) -> None:
-        params.belt_scale[self.index_] /= 1.0 + self.severity
-        params.backlash[self.index_] += self.backlash * self.severity
+        params.belt_tension[self.index_] /= 1.0 + self.severity
+        params.backlash[self.index_] += self.backlash
 
 
 @component("fault", "link_deflection")

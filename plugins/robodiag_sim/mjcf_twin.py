@@ -25,7 +25,8 @@ class TwinOptions:
         timestep: physics step, s.
         kp, kd: servo gains per joint (link units); the servo acts on the rotor of a belt joint.
         backlash: dead band half-width per joint of the belt (rad), 0 = none.
-        belt_scale: stiffness factor per joint of the belt.
+        belt_tension: pretension factor per joint of the belt (1 = nominal): scales the
+            belt's slack torque and its bearing friction.
         friction_scale: (coulomb, viscous) factors per joint.
         friction_add: (coulomb N·m, viscous N·m·s/rad) added per joint after scaling.
         coulomb_slope: per joint, the slope (N·m·s/rad) of the regularised Coulomb friction
@@ -39,7 +40,7 @@ class TwinOptions:
     kp: list[float] = field(default_factory=list)
     kd: list[float] = field(default_factory=list)
     backlash: list[float] = field(default_factory=list)
-    belt_scale: list[float] = field(default_factory=list)
+    belt_tension: list[float] = field(default_factory=list)
     friction_scale: list[tuple[float, float]] = field(default_factory=list)
     friction_add: list[tuple[float, float]] = field(default_factory=list)
     coulomb_slope: list[float] = field(default_factory=list)
@@ -48,15 +49,42 @@ class TwinOptions:
 
 
 def _friction(chain: ChainSpec, opt: TwinOptions) -> list[tuple[float, float]]:
-    """(coulomb, viscous) of each joint in the twin: scaled by ``friction_scale``, plus
+    """(coulomb, viscous) of each joint in the twin: the joint's own Coulomb plus its belt's
+    bearing friction at the belt's tension, scaled by ``friction_scale``, plus
     ``friction_add``."""
     n = chain.n
     scale = opt.friction_scale or [(1.0, 1.0)] * n
     add = opt.friction_add or [(0.0, 0.0)] * n
-    return [
-        (j.coulomb * scale[i][0] + add[i][0], j.viscous * scale[i][1] + add[i][1])
-        for i, j in enumerate(chain.joints)
-    ]
+    tension = opt.belt_tension or [1.0] * n
+    out = []
+    for i, j in enumerate(chain.joints):
+        coulomb = j.coulomb + (j.belt.bearing_friction * tension[i] if j.belt else 0.0)
+        out.append((coulomb * scale[i][0] + add[i][0], j.viscous * scale[i][1] + add[i][1]))
+    return out
+
+
+def belt_springs(joint: Any, tension: float) -> tuple[float, float | None]:
+    """(stiffness of the always-taut span part, force limit of the slackening part) of a belt.
+
+    Without a slack torque the whole stiffness is one linear spring (limit None). With one,
+    half the stiffness is the span that stays taut and half the span that unloads: a spring
+    saturated at half the slack torque, which scales with the tension.
+    """
+    belt = joint.belt
+    if belt.slack_torque is None:
+        return belt.stiffness, None
+    return 0.5 * belt.stiffness, 0.5 * belt.slack_torque * tension
+
+
+def belt_torque(stretch: np.ndarray, joint: Any, tension: float, band: float) -> np.ndarray:
+    """Static torque of a belt at tendon stretch (rotor − link, rad): dead band, two spans."""
+    k_taut, limit = belt_springs(joint, tension)
+    stretch = np.asarray(stretch, dtype=float)
+    engaged = np.sign(stretch) * np.maximum(np.abs(stretch) - band, 0.0)
+    torque = k_taut * engaged
+    if limit is not None:
+        torque = torque + np.clip(k_taut * stretch, -limit, limit)
+    return torque
 
 
 def twin_parts(chain: ChainSpec, opt: TwinOptions) -> MjcfParts:
@@ -96,15 +124,21 @@ def twin_mjcf(robot: Any, opt: TwinOptions) -> str:
 def _sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> list[str]:
     """Tendons (belts), actuators (servos, disturbances, smooth Coulomb friction), sensors."""
     n = chain.n
-    scale = opt.belt_scale or [1.0] * n
+    tension = opt.belt_tension or [1.0] * n
     backlash = opt.backlash or [0.0] * n
     lines = ["  <tendon>"]
+    spans = []  # (joint index, stiffness, damping, force limit) of slackening spans
     for i, joint in enumerate(chain.joints):
         if belts[i]:
             band = backlash[i]
+            k_taut, limit = belt_springs(joint, tension[i])
+            share = 1.0 if limit is None else 0.5
+            if limit is not None:
+                spans.append((i, k_taut, share * joint.belt.damping, limit))
             lines.append(
-                f'    <fixed name="belt{i + 1}" stiffness="{joint.belt.stiffness * scale[i]:.17g}" '
-                f'damping="{joint.belt.damping:.17g}" springlength="{-band:.17g} {band:.17g}">'
+                f'    <fixed name="belt{i + 1}" stiffness="{k_taut:.17g}" '
+                f'damping="{share * joint.belt.damping:.17g}" '
+                f'springlength="{-band:.17g} {band:.17g}">'
             )
             lines.append(f'      <joint joint="rotor{i + 1}" coef="1"/>')
             lines.append(f'      <joint joint="j{i + 1}" coef="-1"/>')
@@ -132,6 +166,11 @@ def _sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> list[str
                 'biastype="affine" '
                 f'biasprm="0 0 {-slope:.17g}" forcerange="{-coulomb:.17g} {coulomb:.17g}"/>'
             )
+    for i, k, d, limit in spans:  # after the servos, disturbances and friction (no control)
+        lines.append(
+            f'    <general name="span{i + 1}" tendon="belt{i + 1}" gainprm="0" biastype="affine" '
+            f'biasprm="0 {-k:.17g} {-d:.17g}" forcerange="{-limit:.17g} {limit:.17g}"/>'
+        )
     lines.append("  </actuator>")
     lines.append("  <sensor>")
     for i in range(n):

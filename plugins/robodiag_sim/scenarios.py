@@ -29,10 +29,10 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import stage
-from robodiag_sim.acquire import build_twin, simulate_recording
+from robodiag_sim.acquire import acquire_settings, build_twin, simulate_recording, start_minutes
 from robodiag_sim.config import plain
 from robodiag_sim.faults import build_faults
-from robodiag_sim.settings import ScenarioSettings
+from robodiag_sim.settings import AcquireSettings, ScenarioSettings
 
 KINDS = ("healthy", "joint", "link", "sensor", "multiple", "simultaneous")
 #: Seed streams of the scenario cycles (apart from sim.acquire's streams 0-3).
@@ -138,19 +138,23 @@ def draw_scenarios(settings: Mapping[str, Any], n_joints: int) -> list[tuple[str
 @stage(
     "sim.scenarios",
     makes={"scenarios": "recording"},
-    config=("robot", "task", "sensors", "scenarios"),
+    config=("robot", "task", "sensors", "scenarios", "acquire"),
     check=_check,
 )
 def scenarios(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Seeded random fault scenarios (healthy, joint, link, sensor, several) with truth."""
     settings = scenario_settings(cfg.get("scenarios"))
-    twin = build_twin(cfg.robot, cfg.task)
+    acq = acquire_settings(cfg)
+    defaults = AcquireSettings()
+    twin = build_twin(cfg.robot, cfg.task, int(acq.get("seed", defaults.seed)))  # reference's
+    start = start_minutes(acq) + int(acq.get("reference_cycles", defaults.reference_cycles)
+                                     ) * twin.cycle_minutes
     drawn = draw_scenarios(settings, twin.robot.n_joints)
     cycles = []
     for k, (_kind, faults) in enumerate(ctx.progress(drawn, len(drawn), "scenarios")):
         built = build_faults({"faults": faults}, twin.robot)
         cycles.append(simulate_recording(twin, cfg.sensors, built, 1, settings["seed"] + 1 + k,
-                                         STREAM))
+                                         STREAM, start_min=start + k * twin.cycle_minutes))
     rec = Recording.concat(cycles)
     rec.labels["kind"] = np.array([kind for kind, _ in drawn])
     counts = {kind: int((rec.labels["kind"] == kind).sum()) for kind in KINDS}

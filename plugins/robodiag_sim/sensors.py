@@ -9,7 +9,8 @@ The `sensors` config lists channel groups::
         - {kind: ee_pos, axes: [x, y], noise: 1.0e-4, sample_time: 0.01}
 
 ``joints`` defaults to all joints; ``noise`` is a white-noise sigma and ``resolution`` a
-quantisation step, both in the channel's unit; ``sample_time`` (a multiple of the task's) holds
+quantisation step, both in the channel's unit (for a motor encoder, ``counts_per_rev`` instead:
+one count of the motor shaft, 2π / (counts · gear ratio) rad on the link side); ``sample_time`` (a multiple of the task's) holds
 each value until the next update. Sources: ``q_cmd``/``qd_cmd`` the planned motion, ``q_fb``/
 ``qd_fb`` the encoder on the motor side (``source: link`` for a link-side encoder), ``q_motor``
 the rotor angle, ``tau_fb`` the servo torque (link side), ``current`` the motor current (servo
@@ -42,6 +43,7 @@ KEYS = {
     "axes",
     "name",
     "torque_constant",
+    "counts_per_rev",
 }
 
 
@@ -72,6 +74,19 @@ def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[
                 idx = robot.check_joint(joint, f"{where}.joints")
                 spec = ChannelSpec(f"{kind}_{joint}", kind, int(joint), CHANNEL_KINDS[kind])
                 scale = 1.0
+                resolution = common["resolution"]
+                counts = group.get("counts_per_rev")
+                if counts is not None:
+                    if kind not in ("q_fb", "q_motor") or group.get("resolution"):
+                        raise ConfigError(
+                            f"{where}: counts_per_rev is the motor encoder's resolution; use it "
+                            "on q_fb / q_motor channels, instead of resolution"
+                        )
+                    if isinstance(counts, bool) or not isinstance(counts, int) or counts < 1:
+                        raise ConfigError(
+                            f"{where}.counts_per_rev must be an integer >= 1, got {counts!r}"
+                        )
+                    resolution = 2.0 * np.pi / (counts * robot.chain.joints[idx].gear_ratio)
                 if kind == "current":
                     kt = group.get("torque_constant")
                     if isinstance(kt, bool) or not isinstance(kt, (int, float)) or kt <= 0:
@@ -87,6 +102,7 @@ def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[
                         "col": idx,
                         "scale": scale,
                         **common,
+                        "resolution": resolution,
                     }
                 )
         elif kind == "acc":

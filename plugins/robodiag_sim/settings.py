@@ -15,20 +15,45 @@ from robodiag.robot.schema import TaskSchema
 
 
 @dataclass
-class SpreadSettings:
-    """Per-robot spread (relative, 1 sigma) of the twin's physical parameters."""
+class RobotSpreadSettings:
+    """Manufacturing tolerance: one draw per robot (``acquire.seed``), fixed for all its
+    recordings. Relative 1-sigma spreads, except ``backlash`` (rad, belt joints).
+
+    Reasons (``plugins/robodiag_sim/README.md``, "Variation"): cast and machined link masses
+    hold about 1 %; joint friction of one gearbox type varies by about 5 % between units;
+    timing-belt pretension set by hand with a tension gauge is within about 10 %; a tensioned
+    belt's teeth sit in the grooves, so no dead band (0).
+    """
 
     mass: float = 0.01
     friction: float = 0.05
-    gains: float = 0.0
+    belt_tension: float = 0.1
+    backlash: float = 0.0
+
+
+@dataclass
+class DriftSettings:
+    """Slow drift over hours of operation: joint friction falls as the gearboxes warm up.
+
+    Friction factor ``1 + friction_cold * exp(-t / time_constant_min)`` at ``t`` minutes of
+    operation (lubricant viscosity falls with temperature; a gearbox levels after about three
+    time constants). ``friction_cold`` 0: no drift.
+    """
+
+    friction_cold: float = 0.3
+    time_constant_min: float = 30.0
 
 
 @dataclass
 class TwinSettings:
-    """``robot.twin``: physics step, parameter spread and torque-sensor noise of the twin."""
+    """``robot.twin``: physics step, the variation model and motor torque ripple of the twin.
+
+    Per cycle, the sensors add noise and quantisation (``sensors``).
+    """
 
     timestep: float = 0.0005
-    spread: SpreadSettings = field(default_factory=SpreadSettings)
+    robot_spread: RobotSpreadSettings = field(default_factory=RobotSpreadSettings)
+    drift: DriftSettings = field(default_factory=DriftSettings)
     torque_noise: Any = 0.0  # one value or one per joint, N·m RMS
 
 
@@ -81,13 +106,17 @@ class AcquireSettings:
     """``acquire``: how many cycles the twin simulates, and from which seed.
 
     Per-cycle seeds are derived from ``seed``, per artifact stream (another seed gives
-    held-out cycles). ``path``: load a Recording NPZ instead of simulating. Robot configs
-    override ``cycles`` / ``reference_cycles``.
+    held-out cycles of another robot: ``seed`` also draws the robot's manufacturing spread).
+    The reference starts at ``start_min`` minutes of operation and the cycles under ``fault``
+    follow it without a break (drift, ``robot.twin.drift``); evaluation and diagnostic
+    operations start at ``start_min`` too. ``path``: load a Recording NPZ instead of
+    simulating. Robot configs override ``cycles`` / ``reference_cycles``.
     """
 
     cycles: int = 4
     reference_cycles: int = 30
-    seed: int = 0
+    seed: int = 0  # also the robot: its manufacturing draw (robot.twin.robot_spread)
+    start_min: float = 60.0  # minutes of operation at the first reference cycle (warm robot)
     path: str | None = None
     max_memory_gb: float | None = None  # null: half of the memory available at the start
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)

@@ -33,11 +33,12 @@ def spectral_radius(twin: Any, gains: Gains) -> float:
 
     n = twin.robot.n_joints
     params = TwinParams(n)
-    m = twin.model(twin.robot, gains, np.ones(n), params)
+    m = twin.model(gains, np.ones(n), params)
     d = mujoco.MjData(m)
-    state = twin.initial_state(m, d, twin.robot, params)
+    state = twin.initial_state(m, d, params)
     mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    d.ctrl[:] = twin.controls([], gains)[0]
+    ctrl = twin.controls([], gains)[0]
+    d.ctrl[: len(ctrl)] = ctrl  # the belts' span actuators take no control
     size = 2 * m.nv + m.na
     a = np.zeros((size, size))
     mujoco.mjd_transitionFD(m, d, 1e-6, True, a, None, None, None)

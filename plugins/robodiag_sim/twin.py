@@ -1,6 +1,8 @@
 """The MuJoCo digital twin: simulate cycles of a task with faults, without a Python step loop.
 
-Per cycle: the robot's parameters get a small random spread (seeded), the cycle is cut into
+The robot is one unit of its type: its manufacturing spread is drawn once from its seed
+(`robodiag_sim.variation`), and its friction drifts with the minutes of operation at each
+cycle (gearbox warm-up). Per cycle, the cycle is cut into
 time segments where the physics faults are constant, each segment is one ``mujoco.rollout``
 call over a control sequence precomputed for every physics step (servo setpoint with the
 velocity and feedforward terms folded in, disturbance torques), and the states are sampled
@@ -10,7 +12,9 @@ at the task's sample time. The servo is a MuJoCo ``general`` actuator per joint:
 
 which is the PD + feedforward law of `robodiag.robot.control` evaluated every 0.5 ms step.
 Belt joints have a rotor hinge (armature = reflected motor inertia) tied to the link joint by
-a fixed tendon spring-damper (a loose belt: lower stiffness, two-value springlength dead band);
+a timing belt: a fixed tendon spring-damper (the span that stays taut; a two-value springlength
+dead band where the teeth are not seated) plus a tendon actuator that is the same spring-damper
+saturated at half the slack torque (the span that unloads when the torque exceeds it);
 the servo and the encoder sit on the rotor. Coulomb friction is a saturated steep damper
 (an actuator with ``forcerange``), viscous friction the joint damping, so the constraint solver
 is off. Explicit Euler (``eulerdamp`` off) at 0.5 ms: the belt mode (~65 Hz) keeps w dt << 2.
@@ -31,31 +35,9 @@ from robodiag.errors import ConfigError
 from robodiag.robot.control import Gains, feedforward
 from robodiag.robot.motion import Trajectory, plan, task_samples
 from robodiag_sim.faults import Fault, TwinParams
-from robodiag_sim.mjcf_twin import TwinOptions, sensor_slices, twin_mjcf
+from robodiag_sim.mjcf_twin import TwinOptions, belt_torque, sensor_slices, twin_mjcf
 from robodiag_sim.stability import check_masses, check_stable
-
-
-@dataclass
-class Spread:
-    """Per-cycle relative spread (1 sigma) of link masses, friction and servo gains."""
-
-    mass: float = 0.01
-    friction: float = 0.05
-    gains: float = 0.0
-
-    @classmethod
-    def from_config(cls, cfg: Any) -> Spread:
-        cfg = dict(cfg or {})
-        unknown = set(cfg) - {"mass", "friction", "gains"}
-        if unknown:
-            raise ConfigError(
-                f"unknown key(s) {sorted(unknown)} in robot.twin.spread; "
-                "allowed: mass, friction, gains"
-            )
-        out = cls(**{k: float(v) for k, v in cfg.items()})
-        if min(out.mass, out.friction, out.gains) < 0:
-            raise ConfigError("robot.twin.spread values must be >= 0")
-        return out
+from robodiag_sim.variation import Variation, draw_unit
 
 
 @dataclass
@@ -80,7 +62,8 @@ class Twin:
 
     Args:
         robot: RobotModel; task_cfg: the task node; gains: controller gains;
-        timestep: physics step (s), must divide the task's sample time; spread: Spread;
+        timestep: physics step (s), must divide the task's sample time;
+        variation: the variation model; seed: the robot unit (its manufacturing draw);
         torque_noise: motor torque ripple, N·m RMS per physics step (scalar or per joint).
     """
 
@@ -90,13 +73,16 @@ class Twin:
         task_cfg: Any,
         gains: Gains,
         timestep: float,
-        spread: Spread,
+        variation: Variation,
+        seed: int = 0,
         torque_noise: float | list[float] = 0.0,
     ) -> None:
         check_masses(robot)
         self.robot = robot
         self.gains = gains
-        self.spread = spread
+        self.variation = variation
+        self.unit = draw_unit(variation.robot, robot.n_joints, seed)
+        self.variant = robot.with_parameters(mass_scale=self.unit.mass)
         noise = np.broadcast_to(np.asarray(torque_noise, dtype=float), (robot.n_joints,))
         if np.any(noise < 0) or not np.all(np.isfinite(noise)):
             raise ConfigError(
@@ -121,6 +107,7 @@ class Twin:
             robot, self.fine.q, self.fine.qd, self.fine.qdd, gains.feedforward
         )
         self.steps = len(self.fine.t)
+        self.cycle_minutes = self.samples * self.sample_time / 60.0
         self.coulomb_slope = self._coulomb_slope()
         check_stable(self)
 
@@ -182,18 +169,19 @@ class Twin:
         return out
 
     # ------------------------------------------------------------ one cycle
-    def cycle_robot(self, rng: np.random.Generator) -> tuple[Any, Gains, np.ndarray]:
-        """Robot variant of one cycle (mass spread), its gains and friction factors (n,)."""
-        n = self.robot.n_joints
-        mass = np.clip(1.0 + self.spread.mass * rng.standard_normal(n), 0.5, 1.5)
-        fric = np.clip(1.0 + self.spread.friction * rng.standard_normal(n), 0.1, 3.0)
-        gain = np.clip(1.0 + self.spread.gains * rng.standard_normal(n), 0.5, 1.5)
-        gains = Gains(self.gains.kp * gain, self.gains.kd * gain, self.gains.feedforward)
-        return self.robot.with_parameters(mass_scale=mass), gains, fric
+    def friction_factors(self, minutes: float) -> np.ndarray:
+        """Friction factor per joint of this robot at `minutes` of operation (unit x drift)."""
+        return self.unit.friction * self.variation.friction_drift(minutes)
 
-    def model(self, variant: Any, gains: Gains, fric: np.ndarray, params: TwinParams) -> Any:
+    def belt_state(self, params: TwinParams) -> tuple[np.ndarray, np.ndarray]:
+        """(tension factor, dead band half-width rad) per joint of this robot in a segment."""
+        return self.unit.belt_tension * params.belt_tension, self.unit.backlash + params.backlash
+
+    def model(self, gains: Gains, fric: np.ndarray, params: TwinParams) -> Any:
         import mujoco
 
+        variant = self.variant
+        tension, band = self.belt_state(params)
         robot = variant.with_parameters(
             length_scale=params.length_scale,
             payload=variant.chain.payload + params.payload,
@@ -202,18 +190,20 @@ class Twin:
             timestep=self.timestep,
             kp=list(gains.kp),
             kd=list(gains.kd),
-            backlash=list(params.backlash),
-            belt_scale=list(params.belt_scale),
+            backlash=list(band),
+            belt_tension=list(tension),
             friction_scale=[tuple(fric[i] * params.friction_scale[i]) for i in range(len(fric))],
             friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
             coulomb_slope=self.coulomb_slope,
         )
         return mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
 
-    def initial_state(self, m: Any, d: Any, variant: Any, params: TwinParams) -> np.ndarray:
+    def initial_state(self, m: Any, d: Any, params: TwinParams) -> np.ndarray:
         """Full physics state at rest on the trajectory start, belts pre-loaded by gravity."""
         import mujoco
 
+        variant = self.variant
+        tension, band = self.belt_state(params)
         q0 = self.fine.q[0]
         tau_g = variant.gravity_torque(q0)
         mujoco.mj_resetData(m, d)
@@ -222,8 +212,7 @@ class Twin:
             d.qpos[link_adr] = q0[i]
             rid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"rotor{i + 1}")
             if rid >= 0:
-                k = joint.belt.stiffness * params.belt_scale[i]
-                stretch = tau_g[i] / k + math.copysign(params.backlash[i], tau_g[i])
+                stretch = _belt_stretch(tau_g[i], joint, tension[i], band[i])
                 d.qpos[m.jnt_qposadr[rid]] = q0[i]
                 d.qpos[link_adr] = q0[i] - stretch
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -231,22 +220,28 @@ class Twin:
         mujoco.mj_getState(m, d, state, spec)
         return state
 
-    def simulate(self, faults: list[Fault], rng: np.random.Generator) -> np.ndarray:
-        """Sensordata of one cycle at the sample instants, (samples, nsensordata)."""
+    def simulate(self, faults: list[Fault], rng: np.random.Generator,
+                 minutes: float = 0.0) -> np.ndarray:
+        """Sensordata of one cycle starting at `minutes` of operation, at the sample instants,
+        (samples, 2, nsensordata): each sample instant and the physics step after it."""
         import mujoco
         from mujoco import rollout
 
-        variant, gains, fric = self.cycle_robot(rng)
+        gains = self.gains
+        fric = self.friction_factors(minutes)
         ctrl = self.controls(faults, gains, rng)
         pieces = []
         state = None
         data = None
         for a, b, params in self.segments(faults):
-            m = self.model(variant, gains, fric, params)
+            m = self.model(gains, fric, params)
             if data is None:
                 data = mujoco.MjData(m)
-                state = self.initial_state(m, data, variant, params)
-            states, sens = rollout.rollout(m, data, state[None], ctrl[None, a:b])
+                state = self.initial_state(m, data, params)
+            part = ctrl[a:b]
+            if m.nu > part.shape[1]:  # the belts' span actuators take no control
+                part = np.pad(part, ((0, 0), (0, m.nu - part.shape[1])))
+            states, sens = rollout.rollout(m, data, state[None], part[None])
             if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
                 raise ConfigError(
                     f"the twin of '{self.robot.name}' went unstable (bad qacc); lower "
@@ -265,11 +260,14 @@ class Twin:
         faults: list[Fault],
         rngs: Iterable[np.random.Generator],
         progress: Callable[[Iterable[Any]], Iterable[Any]] | None = None,
+        start_min: float = 0.0,
     ) -> CycleSignals:
-        """Simulate one cycle per generator; true signals at the sample instants."""
+        """Simulate one cycle per generator, back to back from `start_min` minutes of
+        operation; true signals at the sample instants."""
         rngs = list(rngs)
         items = progress(rngs) if progress else rngs
-        raw = np.stack([self.simulate(faults, rng) for rng in items])  # (c, samples, 2, ns)
+        raw = np.stack([self.simulate(faults, rng, start_min + k * self.cycle_minutes)
+                        for k, rng in enumerate(items)])  # (c, samples, 2, ns)
         n = self.robot.n_joints
         sl = sensor_slices(n)
         now, nxt = raw[:, :, 0], raw[:, :, 1]
@@ -291,6 +289,19 @@ class Twin:
             ee_acc=ee_acc,
             tau_ff=np.broadcast_to(ff, (len(rngs),) + ff.shape).copy(),
         )
+
+
+def _belt_stretch(torque: float, joint: Any, tension: float, band: float) -> float:
+    """Tendon stretch (rad) at which the belt carries `torque` statically (bisection)."""
+    k = joint.belt.stiffness
+    lo, hi = -(abs(torque) / (0.5 * k) + band + 1e-9), abs(torque) / (0.5 * k) + band + 1e-9
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if belt_torque(mid, joint, tension, band) < torque:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def _rotate_inverse(quat: np.ndarray, vec: np.ndarray) -> np.ndarray:

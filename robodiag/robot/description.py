@@ -9,7 +9,8 @@ geometric and inertial number lives here, in link (output) units:
   frame ``[ixx, iyy, izz, ixy, ixz, iyz]`` (default: a solid cylinder of ``radius`` along the
   segment to the next joint).
 - transmission: ``gear_ratio``, ``motor_inertia`` (motor side) -> armature ``N² J_m`` (link side);
-  optional ``belt`` {stiffness N·m/rad, damping N·m·s/rad} between motor and link (twin only).
+  optional ``belt`` {stiffness N·m/rad, damping N·m·s/rad, slack_torque N·m, bearing_friction
+  N·m} between motor and link (twin only).
 - ``friction`` {coulomb N·m, viscous N·m·s/rad}, ``limits_deg``, ``repeatability_deg``.
 """
 
@@ -29,10 +30,18 @@ from robodiag.errors import ConfigError
 
 @dataclass(frozen=True)
 class Belt:
-    """Elastic transmission between motor (rotor) and link: a spring-damper, link units."""
+    """Elastic transmission between motor (rotor) and link: a timing belt, link units.
+
+    `stiffness` and `damping` hold while both spans are taut; beyond `slack_torque` (twice the
+    pretension times the pulley radius; None: never) the slack span unloads and only the tight
+    one carries the load, so the stiffness halves. `bearing_friction` is the Coulomb friction
+    of the pulley bearings at the nominal pretension (it scales with the tension).
+    """
 
     stiffness: float
     damping: float
+    slack_torque: float | None = None
+    bearing_friction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -233,6 +242,10 @@ def _joint(raw: Mapping[str, Any], index: int, next_offset: np.ndarray) -> Joint
         belt = Belt(
             stiffness=_num(belt.get("stiffness"), f"{where}.belt.stiffness", 1e-9),
             damping=_num(belt.get("damping", 0.0), f"{where}.belt.damping"),
+            slack_torque=None if belt.get("slack_torque") is None else _num(
+                belt.get("slack_torque"), f"{where}.belt.slack_torque", 1e-9),
+            bearing_friction=_num(belt.get("bearing_friction", 0.0),
+                                  f"{where}.belt.bearing_friction"),
         )
     gear = _num(raw.get("gear_ratio", 1.0), f"{where}.gear_ratio", 1e-9)
     motor_inertia = _num(raw.get("motor_inertia", 0.0), f"{where}.motor_inertia")

@@ -22,6 +22,8 @@ class FrictionSchema:
 class BeltSchema:
     stiffness: float = 1000.0  # N·m/rad, link side
     damping: float = 0.0  # N·m·s/rad
+    slack_torque: float | None = None  # N·m: the slack span unloads beyond it (null: never)
+    bearing_friction: float = 0.0  # N·m Coulomb of the pulley bearings at nominal tension
 
 
 @dataclass

@@ -1,0 +1,81 @@
+"""The twin's variation model by time scale: per robot (manufacturing), slow drift (warm-up).
+
+Per cycle, sensor noise and quantisation come from the sensor model (``sensors``). The keys
+and defaults are `RobotSpreadSettings` and `DriftSettings` (``robodiag_sim.settings``); their
+physical reasons are in the sim README ("Variation").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from robodiag.errors import ConfigError
+from robodiag_sim.settings import DriftSettings, RobotSpreadSettings
+
+#: Seed stream of the per-robot draw (the cycle streams are 0-5 and 100+).
+ROBOT_STREAM = 99
+
+
+@dataclass
+class Variation:
+    """Manufacturing spread of one robot and the warm-up drift of its friction."""
+
+    robot: RobotSpreadSettings
+    drift: DriftSettings
+
+    @classmethod
+    def from_config(cls, twin_cfg: Any) -> Variation:
+        """Checked variation of ``robot.twin`` (keys ``robot_spread``, ``drift``)."""
+        cfg = dict(twin_cfg or {})
+        spread = _settings(RobotSpreadSettings, cfg.get("robot_spread"), "robot.twin.robot_spread")
+        return cls(spread, _settings(DriftSettings, cfg.get("drift"), "robot.twin.drift"))
+
+    def friction_drift(self, minutes: np.ndarray) -> np.ndarray:
+        """Friction factor at `minutes` of operation."""
+        tau = self.drift.time_constant_min
+        return 1.0 + self.drift.friction_cold * np.exp(-np.asarray(minutes, dtype=float) / tau)
+
+
+def _settings(kind: type, node: Any, where: str) -> Any:
+    node = dict(node or {})
+    allowed = {f.name for f in fields(kind)}
+    unknown = set(node) - allowed
+    if unknown:
+        raise ConfigError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: "
+                          f"{', '.join(sorted(allowed))}")
+    out = kind()
+    for key, value in node.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+            math.isfinite(value) and value >= 0
+        ):
+            raise ConfigError(f"{where}.{key} must be a finite number >= 0, got {value!r}")
+        setattr(out, key, float(value))
+    if kind is DriftSettings and not out.time_constant_min > 0:
+        raise ConfigError(f"{where}.time_constant_min must be > 0 minutes")
+    return out
+
+
+@dataclass
+class RobotUnit:
+    """One robot's manufacturing draw: factors per joint and belt dead bands (rad)."""
+
+    mass: np.ndarray
+    friction: np.ndarray
+    belt_tension: np.ndarray
+    backlash: np.ndarray
+
+
+def draw_unit(spread: RobotSpreadSettings, n: int, seed: int) -> RobotUnit:
+    """The robot of `seed`: the same draw for every recording made with that seed."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(ROBOT_STREAM,)))
+    normal = rng.standard_normal((4, n))
+    return RobotUnit(
+        mass=np.clip(1.0 + spread.mass * normal[0], 0.5, 1.5),
+        friction=np.clip(1.0 + spread.friction * normal[1], 0.1, 3.0),
+        belt_tension=np.clip(1.0 + spread.belt_tension * normal[2], 0.2, 2.0),
+        backlash=np.abs(spread.backlash * normal[3]),
+    )
