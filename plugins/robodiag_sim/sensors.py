@@ -10,8 +10,9 @@ The `sensors` config lists channel groups::
 
 ``joints`` defaults to all joints; ``noise`` is a white-noise sigma and ``resolution`` a
 quantisation step, both in the channel's unit (for a motor encoder, ``counts_per_rev`` instead:
-one count of the motor shaft, 2π / (counts · gear ratio) rad on the link side); ``sample_time`` (a multiple of the task's) holds
-each value until the next update. Sources: ``q_cmd``/``qd_cmd`` the planned motion, ``q_fb``/
+one count of the motor shaft, 2π / (counts · gear ratio) rad on the link side);
+``sample_time`` (a multiple of the task's) holds each value until the next update.
+Sources: ``q_cmd``/``qd_cmd`` the planned motion, ``q_fb``/
 ``qd_fb`` the encoder on the motor side (``source: link`` for a link-side encoder), ``q_motor``
 the rotor angle, ``tau_fb`` the servo torque (link side), ``current`` the motor current (servo
 torque / (gear ratio * ``torque_constant`` N·m/A)), ``tau_cmd`` the feedforward torque,

@@ -45,15 +45,31 @@ class DriftSettings:
 
 
 @dataclass
+class CycleVariationSettings:
+    """Per cycle, beyond the sensor model's noise and quantisation (``sensors``).
+
+    ``timing_jitter``: RMS error (s) of the logger's sample instants; a logger running in the
+    controller's own servo task jitters by microseconds, a PC logger by tens (10 µs here).
+    ``payload``: 1-sigma spread (kg) of the payload about ``robot.payload`` (parts of one kind
+    differ by a few grams; 0 with no payload, as in paper 001's grasping task).
+    """
+
+    timing_jitter: float = 1.0e-5
+    payload: float = 0.0
+
+
+@dataclass
 class TwinSettings:
     """``robot.twin``: physics step, the variation model and motor torque ripple of the twin.
 
-    Per cycle, the sensors add noise and quantisation (``sensors``).
+    Per cycle, the sensors add noise and quantisation (``sensors``) and ``per_cycle`` the
+    logger's timing jitter and the payload's spread.
     """
 
     timestep: float = 0.0005
     robot_spread: RobotSpreadSettings = field(default_factory=RobotSpreadSettings)
     drift: DriftSettings = field(default_factory=DriftSettings)
+    per_cycle: CycleVariationSettings = field(default_factory=CycleVariationSettings)
     torque_noise: Any = 0.0  # one value or one per joint, N·m RMS
 
 

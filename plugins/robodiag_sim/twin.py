@@ -177,14 +177,16 @@ class Twin:
         """(tension factor, dead band half-width rad) per joint of this robot in a segment."""
         return self.unit.belt_tension * params.belt_tension, self.unit.backlash + params.backlash
 
-    def model(self, gains: Gains, fric: np.ndarray, params: TwinParams) -> Any:
+    def model(self, gains: Gains, fric: np.ndarray, params: TwinParams,
+              payload: float = 0.0) -> Any:
+        """MuJoCo model of one segment: friction factors `fric`, `payload` kg more than nominal."""
         import mujoco
 
         variant = self.variant
         tension, band = self.belt_state(params)
         robot = variant.with_parameters(
             length_scale=params.length_scale,
-            payload=variant.chain.payload + params.payload,
+            payload=max(variant.chain.payload + params.payload + payload, 0.0),
         )
         opts = TwinOptions(
             timestep=self.timestep,
@@ -229,12 +231,16 @@ class Twin:
 
         gains = self.gains
         fric = self.friction_factors(minutes)
+        per_cycle = self.variation.per_cycle
+        payload = 0.0
+        if per_cycle.payload > 0 and self.variant.chain.payload > 0:
+            payload = per_cycle.payload * float(rng.standard_normal())
         ctrl = self.controls(faults, gains, rng)
         pieces = []
         state = None
         data = None
         for a, b, params in self.segments(faults):
-            m = self.model(gains, fric, params)
+            m = self.model(gains, fric, params, payload)
             if data is None:
                 data = mujoco.MjData(m)
                 state = self.initial_state(m, data, params)
@@ -250,10 +256,14 @@ class Twin:
             pieces.append(sens[0])
             state = states[0, -1]
         sens = np.concatenate(pieces)
-        # keep two rows per sample: the sample instant and the next step (for the acceleration)
-        idx = np.arange(self.samples) * self.ratio
-        nxt = np.minimum(idx + 1, len(sens) - 1)
-        return np.stack([sens[idx], sens[nxt]], axis=1)
+        # two rows per sample: the sample instant and the step after it (for the acceleration),
+        # both at the logger's jittered instant (linear between physics steps)
+        at = np.arange(self.samples, dtype=float) * self.ratio
+        if per_cycle.timing_jitter > 0:
+            shift = per_cycle.timing_jitter * rng.standard_normal(self.samples) / self.timestep
+            at = np.clip(at + np.clip(shift, -1.0, 1.0), 0.0, len(sens) - 2.0)
+        return np.stack([_interpolate(sens, at), _interpolate(sens, np.minimum(
+            at + 1.0, len(sens) - 1.0))], axis=1)
 
     def run(
         self,
@@ -289,6 +299,14 @@ class Twin:
             ee_acc=ee_acc,
             tau_ff=np.broadcast_to(ff, (len(rngs),) + ff.shape).copy(),
         )
+
+
+def _interpolate(rows: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Rows at fractional indices `at` (linear between neighbours; exact at whole indices)."""
+    lo = np.minimum(np.floor(at).astype(int), len(rows) - 1)
+    hi = np.minimum(lo + 1, len(rows) - 1)
+    w = (at - lo)[:, None]
+    return rows[lo] * (1.0 - w) + rows[hi] * w
 
 
 def _belt_stretch(torque: float, joint: Any, tension: float, band: float) -> float:

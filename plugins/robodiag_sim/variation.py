@@ -1,7 +1,8 @@
-"""The twin's variation model by time scale: per robot (manufacturing), slow drift (warm-up).
-
-Per cycle, sensor noise and quantisation come from the sensor model (``sensors``). The keys
-and defaults are `RobotSpreadSettings` and `DriftSettings` (``robodiag_sim.settings``); their
+"""The twin's variation model by time scale: per robot (manufacturing), slow drift (warm-up),
+per cycle (logger timing jitter, payload spread; sensor noise and quantisation come from the
+sensor model, ``sensors``). The keys
+and defaults are `RobotSpreadSettings`, `DriftSettings` and `CycleVariationSettings`
+(``robodiag_sim.settings``); their
 physical reasons are in the sim README ("Variation").
 """
 
@@ -14,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
-from robodiag_sim.settings import DriftSettings, RobotSpreadSettings
+from robodiag_sim.settings import CycleVariationSettings, DriftSettings, RobotSpreadSettings
 
 #: Seed stream of the per-robot draw (the cycle streams are 0-5 and 100+).
 ROBOT_STREAM = 99
@@ -26,13 +27,16 @@ class Variation:
 
     robot: RobotSpreadSettings
     drift: DriftSettings
+    per_cycle: CycleVariationSettings
 
     @classmethod
     def from_config(cls, twin_cfg: Any) -> Variation:
-        """Checked variation of ``robot.twin`` (keys ``robot_spread``, ``drift``)."""
+        """Checked variation of ``robot.twin`` (``robot_spread``, ``drift``, ``per_cycle``)."""
         cfg = dict(twin_cfg or {})
         spread = _settings(RobotSpreadSettings, cfg.get("robot_spread"), "robot.twin.robot_spread")
-        return cls(spread, _settings(DriftSettings, cfg.get("drift"), "robot.twin.drift"))
+        return cls(spread, _settings(DriftSettings, cfg.get("drift"), "robot.twin.drift"),
+                   _settings(CycleVariationSettings, cfg.get("per_cycle"),
+                             "robot.twin.per_cycle"))
 
     def friction_drift(self, minutes: np.ndarray) -> np.ndarray:
         """Friction factor at `minutes` of operation."""
