@@ -50,7 +50,7 @@ robot:
        friction: {coulomb: 0.05, viscous: 0.05}, torque_limit: 15,
        belt: {stiffness: 400.0, damping: 0.1}}
   controller: {bandwidth_hz: [8.0, 8.0, 10.0, 15.0, 15.0, 15.0], damping_ratio: 1.0, feedforward: inverse_dynamics}
-  twin: {timestep: 0.0005}
+  twin: {timestep: 0.0005, torque_ripple: {fraction: 0.005, periods: 24}}
 
 acquire:
   cycles: 4

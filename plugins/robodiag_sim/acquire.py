@@ -75,7 +75,7 @@ def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Gener
     return [np.random.default_rng(s) for s in seqs], labels
 
 
-TWIN_KEYS = ("drift", "per_cycle", "robot_spread", "timestep", "torque_noise")
+TWIN_KEYS = ("drift", "per_cycle", "robot_spread", "timestep", "torque_noise", "torque_ripple")
 
 
 def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:

@@ -166,7 +166,10 @@ def _sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> list[str
                 'biastype="affine" '
                 f'biasprm="0 0 {-slope:.17g}" forcerange="{-coulomb:.17g} {coulomb:.17g}"/>'
             )
-    for i, k, d, limit in spans:  # after the servos, disturbances and friction (no control)
+    for i in range(n):  # cogging / commutation ripple on the motor side
+        motor = f"rotor{i + 1}" if belts[i] else f"j{i + 1}"
+        lines.append(f'    <motor name="ripple{i + 1}" joint="{motor}" gear="1"/>')
+    for i, k, d, limit in spans:  # after the controlled actuators (they take no control)
         lines.append(
             f'    <general name="span{i + 1}" tendon="belt{i + 1}" gainprm="0" biastype="affine" '
             f'biasprm="0 {-k:.17g} {-d:.17g}" forcerange="{-limit:.17g} {limit:.17g}"/>'

@@ -59,6 +59,20 @@ class CycleVariationSettings:
 
 
 @dataclass
+class TorqueRippleSettings:
+    """Motor torque ripple (cogging and commutation ripple), periodic in the motor angle.
+
+    Amplitude ``fraction`` of each joint's ``torque_limit`` (link side), ``periods`` per motor
+    revolution (24 for a 12-slot, 8-pole motor: cogging at lcm(12, 8), commutation ripple at
+    6 per electrical period), phase per robot unit. It acts on the rotor, so the encoder and
+    the servo's reaction (the measured current) see it, not the current itself. 0: none.
+    """
+
+    fraction: float = 0.0
+    periods: int = 24
+
+
+@dataclass
 class TwinSettings:
     """``robot.twin``: physics step, the variation model and motor torque ripple of the twin.
 
@@ -70,6 +84,7 @@ class TwinSettings:
     robot_spread: RobotSpreadSettings = field(default_factory=RobotSpreadSettings)
     drift: DriftSettings = field(default_factory=DriftSettings)
     per_cycle: CycleVariationSettings = field(default_factory=CycleVariationSettings)
+    torque_ripple: TorqueRippleSettings = field(default_factory=TorqueRippleSettings)
     torque_noise: Any = 0.0  # one value or one per joint, N·m RMS
 
 

@@ -107,6 +107,7 @@ class Twin:
             robot, self.fine.q, self.fine.qd, self.fine.qdd, gains.feedforward
         )
         self.steps = len(self.fine.t)
+        self.ripple = self._ripple()
         self.cycle_minutes = self.samples * self.sample_time / 60.0
         self.coulomb_slope = self._coulomb_slope()
         check_stable(self)
@@ -125,10 +126,12 @@ class Twin:
     def controls(
         self, faults: list[Fault], gains: Gains, rng: np.random.Generator | None = None
     ) -> np.ndarray:
-        """Control sequence (steps, 3n): servo ctrl, disturbance torques, friction (unused, 0).
+        """Control sequence (steps, 4n): servo ctrl, disturbance torques, friction (unused, 0),
+        motor torque ripple.
 
-        With `rng`, the motor torque gets white ripple of ``torque_noise`` N·m RMS per step
-        (commutation / current-loop ripple): it is part of the motor torque the servo applies.
+        With `rng`, the motor torque gets white noise of ``torque_noise`` N·m RMS per step
+        (current-loop noise): it is part of the motor torque the servo applies. The ripple is
+        periodic in the planned motor angle (``robot.twin.torque_ripple``).
         """
         n = self.robot.n_joints
         t = self.fine.t
@@ -145,7 +148,16 @@ class Twin:
         if rng is not None and np.any(self.torque_noise > 0):
             torque = torque + self.torque_noise * rng.standard_normal((self.steps, n))
         servo = q_ref + (gains.kd * self.fine.qd + torque) / gains.kp
-        return np.concatenate([servo, dist, np.zeros_like(dist)], axis=1)
+        return np.concatenate([servo, dist, np.zeros_like(dist), self.ripple], axis=1)
+
+    def _ripple(self) -> np.ndarray:
+        """Cogging + commutation ripple torque (steps, n), N·m, from the planned motor angle."""
+        ripple = self.variation.ripple
+        joints = self.robot.chain.joints
+        amplitude = np.array([ripple.fraction * (j.torque_limit or 0.0) for j in joints])
+        gear = np.array([j.gear_ratio for j in joints])
+        angle = ripple.periods * gear * self.fine.q + self.unit.ripple_phase
+        return amplitude * np.sin(angle)
 
     def segments(self, faults: list[Fault]) -> list[tuple[int, int, TwinParams]]:
         """(first step, end step, parameters) of each piece with constant physics faults."""

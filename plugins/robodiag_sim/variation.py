@@ -15,7 +15,12 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
-from robodiag_sim.settings import CycleVariationSettings, DriftSettings, RobotSpreadSettings
+from robodiag_sim.settings import (
+    CycleVariationSettings,
+    DriftSettings,
+    RobotSpreadSettings,
+    TorqueRippleSettings,
+)
 
 #: Seed stream of the per-robot draw (the cycle streams are 0-5 and 100+).
 ROBOT_STREAM = 99
@@ -28,6 +33,7 @@ class Variation:
     robot: RobotSpreadSettings
     drift: DriftSettings
     per_cycle: CycleVariationSettings
+    ripple: TorqueRippleSettings
 
     @classmethod
     def from_config(cls, twin_cfg: Any) -> Variation:
@@ -36,7 +42,9 @@ class Variation:
         spread = _settings(RobotSpreadSettings, cfg.get("robot_spread"), "robot.twin.robot_spread")
         return cls(spread, _settings(DriftSettings, cfg.get("drift"), "robot.twin.drift"),
                    _settings(CycleVariationSettings, cfg.get("per_cycle"),
-                             "robot.twin.per_cycle"))
+                             "robot.twin.per_cycle"),
+                   _settings(TorqueRippleSettings, cfg.get("torque_ripple"),
+                             "robot.twin.torque_ripple"))
 
     def friction_drift(self, minutes: np.ndarray) -> np.ndarray:
         """Friction factor at `minutes` of operation."""
@@ -60,6 +68,10 @@ def _settings(kind: type, node: Any, where: str) -> Any:
         setattr(out, key, float(value))
     if kind is DriftSettings and not out.time_constant_min > 0:
         raise ConfigError(f"{where}.time_constant_min must be > 0 minutes")
+    if kind is TorqueRippleSettings:
+        if out.periods != int(out.periods) or out.periods < 1:
+            raise ConfigError(f"{where}.periods must be a whole number >= 1 per revolution")
+        out.periods = int(out.periods)
     return out
 
 
@@ -71,15 +83,18 @@ class RobotUnit:
     friction: np.ndarray
     belt_tension: np.ndarray
     backlash: np.ndarray
+    ripple_phase: np.ndarray
 
 
 def draw_unit(spread: RobotSpreadSettings, n: int, seed: int) -> RobotUnit:
     """The robot of `seed`: the same draw for every recording made with that seed."""
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(ROBOT_STREAM,)))
     normal = rng.standard_normal((4, n))
+    phase = rng.uniform(0.0, 2.0 * np.pi, n)
     return RobotUnit(
         mass=np.clip(1.0 + spread.mass * normal[0], 0.5, 1.5),
         friction=np.clip(1.0 + spread.friction * normal[1], 0.1, 3.0),
         belt_tension=np.clip(1.0 + spread.belt_tension * normal[2], 0.2, 2.0),
         backlash=np.abs(spread.backlash * normal[3]),
+        ripple_phase=phase,
     )
