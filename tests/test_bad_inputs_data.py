@@ -113,6 +113,14 @@ IN_PROCESS = {
                                     ["robot.joints[0].inertia", "rank-deficient"]),
     "mjcf_mass_1e-12": (["+robot.file={d}/light.xml"], ["robot.joints[0].mass", "1e-12 kg"]),
     "memory_limit_setting": (["acquire.max_memory_gb=-1"], ["acquire.max_memory_gb"]),
+    "robot_spread_typo": (["+robot.twin.robot_spread.mas=0.1"],
+                          ["robot.twin.robot_spread.mas", "'mas'"]),
+    "robot_spread_negative": (["+robot.twin.robot_spread.mass=-0.1"],
+                              ["robot.twin.robot_spread.mass", ">= 0", "-0.1"]),
+    "drift_typo": (["+robot.twin.drift.cold=0.3"], ["robot.twin.drift.cold", "'cold'"]),
+    "drift_negative": (["+robot.twin.drift.friction_cold=-1"],
+                       ["robot.twin.drift.friction_cold", ">= 0"]),
+    "start_min_negative": (["acquire.start_min=-5"], ["acquire.start_min", ">= 0"]),
 }
 
 # cases that hang or blow up memory when their check is missing: subprocess, timeout, rlimit

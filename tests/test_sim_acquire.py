@@ -96,6 +96,51 @@ def test_same_seed_same_cycles_new_seed_new_cycles(tmp_path: Path) -> None:
     assert a.labels["seed"][0] != c.labels["seed"][0]
 
 
+def test_one_seed_is_one_robot_unit_in_every_recording(tmp_path: Path, monkeypatch) -> None:
+    """reference, recordings, evaluation and diagnostic operations of one acquire.seed are
+    simulated on the same robot unit (its manufacturing draw); another seed is another unit."""
+    import robodiag_sim.twin as twin_module
+
+    units: list = []
+    draw = twin_module.draw_unit
+
+    def spy(spread, n: int, seed: int):
+        units.append((seed, draw(spread, n, seed)))
+        return units[-1][1]
+
+    monkeypatch.setattr(twin_module, "draw_unit", spy)
+    base = ["+robot=delta_drv90l", "acquire.reference_cycles=1", "acquire.cycles=1",
+            "acquire.evaluation.original=1", "acquire.evaluation.current=1",
+            "acquire.evaluation.joints=[5]", "acquire.diagnostic.operations=1",
+            "acquire.diagnostic.current=1"]
+    for seed in (5, 6):
+        cfg = compose([*base, f"acquire.seed={seed}"])
+        acquire(cfg, tmp_path)
+        for name in ("sim.acquire_evaluation", "sim.acquire_diagnostic",
+                     "sim.acquire_diagnostic_current"):
+            get_stage(name).fn({}, cfg, ctx(tmp_path, name))
+    assert [s for s, _ in units] == [5] * 4 + [6] * 4
+    for key in ("mass", "friction", "belt_tension"):
+        five = [getattr(u, key) for s, u in units if s == 5]
+        six = [getattr(u, key) for s, u in units if s == 6]
+        assert all(np.array_equal(five[0], x) for x in five[1:])
+        assert all(np.array_equal(six[0], x) for x in six[1:])
+        assert not np.allclose(five[0], six[0])
+
+
+def test_recordings_follow_the_reference_in_operating_time(tmp_path: Path) -> None:
+    cfg = compose(["+robot=delta_drv90l", "fault=none", "acquire.reference_cycles=2",
+                   "acquire.cycles=1", "acquire.start_min=0"])
+    out = acquire(cfg, tmp_path)
+    ref, rec = out["reference"], out["recordings"]
+    cycle = 2411 * 0.006 / 60
+    assert ref.meta["start_min"] == 0.0 and rec.meta["start_min"] == pytest.approx(2 * cycle)
+    # cold start: friction falls over the cycles, so does the joint-1 torque
+    tau = [np.abs(ref.channel("tau_fb_1")[k]).mean() for k in (0, 1)]
+    tau.append(np.abs(rec.channel("tau_fb_1")[0]).mean())
+    assert tau[0] > tau[1] > tau[2]
+
+
 def test_acquire_loads_a_recording_file_instead(tmp_path: Path) -> None:
     cfg = compose(["+robot=beagle2", "acquire.reference_cycles=1", "acquire.cycles=1"])
     sim = acquire(cfg, tmp_path)
@@ -144,9 +189,16 @@ def test_evaluation_operations_layout(tmp_path: Path) -> None:
         f = np.fft.rfftfreq(b5 - a5, rec.sample_time)
         return np.sqrt((spec[:, (f >= lo) & (f < hi)] ** 2).sum(axis=1))
 
-    # the loose belt moves the joint-5 belt mode down: more vibration near 38 Hz, less near 68
-    assert band(cur, 35, 41).min() > 1.2 * band(orig, 35, 41).max()
-    assert band(cur, 60, 75).max() < band(orig, 60, 75).min()
+    # the loose belt (5 % tension, dead band) moves the joint-5 belt mode from 69 to 46 Hz
+    # (linearised, tests/bench_twin_physics.py) and knocks at every reversal: the accelerometer
+    # band energy rises everywhere, most around the new mode (measured 2.2x at 41-52 Hz, 1.4x
+    # at 35-41 Hz, 1.6x at 60-75 Hz)
+    def rise(lo: float, hi: float) -> float:
+        return float(band(cur, lo, hi).min() / band(orig, lo, hi).max())
+
+    assert rise(35, 41) > 1.2
+    assert rise(41, 52) > 1.8
+    assert rise(41, 52) > 1.2 * max(rise(35, 41), rise(60, 75), rise(20, 30))
 
 
 def test_missing_evaluation_task_is_a_config_error(tmp_path: Path) -> None:
