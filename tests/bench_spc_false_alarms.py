@@ -1,11 +1,13 @@
-"""Study: false alarms of the default SPC detection on held-out normal cycles of the twin.
+"""Study: false alarms of the default SPC judge on held-out normal cycles of the twin.
 
 Run: python -m pytest tests/bench_spc_false_alarms.py -m benchmark -s
-Seeds: SPC_SEEDS="21-30" (default, the README's held-out seeds) or e.g. "31-60". Each seed runs
-what a user would (`+robot=delta_drv90l +stage=detect fault=none acquire.cycles=100
-acquire.seed=S`, the default friction fault and 20 cycles of belt_looseness_j5 with the same
-seed): its own 30 reference cycles and baseline, then 100 normal, 4 friction and 20 belt
-cycles. About 30 s per seed on one core.
+Seeds: SPC_SEEDS="101-120" (default, the README's held-out seeds) or any range. Each seed is a
+new robot (its own manufacturing draw) and runs what a user would (`+robot=delta_drv90l
++stage=detect fault=none acquire.cycles=100 acquire.seed=S`, then the default friction fault
+and 4 cycles of belt_looseness_j5 with the same seed): its own 30 reference cycles from minute
+60 of operation and its own baseline, then 100 normal cycles right after them (24 minutes, while
+the friction still falls with the gearbox warm-up), 4 friction and 4 belt cycles. About 40 s
+per seed on one core.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import robodiag
 
 
 def seeds() -> list[int]:
-    text = os.environ.get("SPC_SEEDS", "21-30")
+    text = os.environ.get("SPC_SEEDS", "101-120")
     first, _, last = text.partition("-")
     return list(range(int(first), int(last or first) + 1))
 
@@ -27,34 +29,31 @@ def seeds() -> list[int]:
 @pytest.mark.slow
 def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
     base = ["+robot=delta_drv90l", "+stage=detect", "tracking=none", "quiet=true"]
-    lines, alarmed, beyond, cycles, belt_first = [], 0, 0, 0, []
+    lines, alarmed, cycles, margins = [], 0, 0, []
+    caught = {"friction": 0, "belt": 0}
     for seed in seeds():
         run = [*base, f"acquire.seed={seed}", f"hydra.run.dir={tmp_path / str(seed)}"]
         normal = robodiag.run([*run, "fault=none", "acquire.cycles=100"])
         friction = robodiag.run(run)
-        belt = robodiag.run([*run, "fault=belt_looseness_j5", "acquire.cycles=20"])
-        first_belt = belt["alarmed_cycles"][0] if belt["alarmed_cycles"] else None
-        belt_first.append(first_belt)
-        mpca = normal["mpca"]
+        belt = robodiag.run([*run, "fault=belt_looseness_j5"])
+        worst = normal["rule_counts_max"]
+        thresholds = {"rule1": 50, "rule5": 100, "rule6": 300, "rule8": 200}
+        margins.append(max(worst[r] / t for r, t in thresholds.items()))
         lines.append(
-            f"  seed {seed:3d}: normal {normal['n_alarmed']:3d}/100 alarmed, "
-            f"{mpca['beyond_cycles']:2d} beyond a limit "
-            f"(SPE limit {mpca['spe_limit']:7.1f}, max {mpca['spe_max']:7.1f}, CUSUM max "
-            f"{mpca['cusum_max']:4.1f}) | friction {friction['n_alarmed']}/4, joint "
-            f"{friction['most_responsible_joint']} | belt {belt['n_alarmed']:2d}/20, first at "
-            f"cycle {first_belt}")
+            f"  seed {seed:3d}: normal {normal['n_alarmed']:3d}/100 alarmed, Xbar>3s mean "
+            f"{normal['xbar_beyond_mean']:5.1f}, worst cycle R1 {worst['rule1']:3d} R5 "
+            f"{worst['rule5']:3d} R6 {worst['rule6']:3d} R8 {worst['rule8']:3d} | friction "
+            f"{friction['n_alarmed']}/4 joint {friction['most_responsible_joint']} | belt "
+            f"{belt['n_alarmed']}/4 joint {belt['most_responsible_joint']}")
         alarmed += normal["n_alarmed"]
-        beyond += mpca["beyond_cycles"]
         cycles += normal["n_cycles"]
-        assert friction["n_alarmed"] == 4 and friction["most_responsible_joint"] == 5
-    print(f"\nSPC false alarms, default settings (judge {normal['judge']}, "
-          f"{mpca['consecutive']} consecutive or {mpca['immediate_factor']}x a limit, "
-          f"CUSUM h {mpca['cusum_h']}):")
+        caught["friction"] += friction["n_alarmed"] == 4
+        caught["belt"] += belt["n_alarmed"] == 4
+    print(f"\nSPC false alarms, default judge ({normal['judge']}, centre EWMA "
+          f"{normal['center_ewma']}, thresholds R1 50 / R5 100 / R6 300 / R8 200):")
     print("\n".join(lines))
-    caught = [c for c in belt_first if c is not None]
-    print(f"  total: {alarmed}/{cycles} normal cycles alarmed; {beyond} normal cycles beyond a "
-          f"limit; belt alarmed in {len(caught)}/{len(belt_first)} runs of 20 cycles"
-          + (f", first alarm at cycle {min(caught)}-{max(caught)}" if caught else ""))
-    # the targets the README's "False alarms" table states for the default judge: no normal
-    # cycle alarmed on any held-out seed, friction J5 caught 4/4 (asserted per seed above)
+    print(f"  total: {alarmed}/{cycles} normal cycles alarmed; worst normal cycle at "
+          f"{max(margins):.2f} of a threshold; friction 4/4 on {caught['friction']}/"
+          f"{len(margins)} seeds, belt 4/4 on {caught['belt']}/{len(margins)}")
     assert alarmed == 0, f"{alarmed}/{cycles} normal cycles alarmed; the README states 0"
+    assert caught["friction"] == len(margins)

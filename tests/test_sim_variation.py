@@ -29,7 +29,7 @@ def delta_twin(twin: dict | None = None, seed: int = 0):
 
 
 FIXED = {"robot_spread": {"mass": 0, "friction": 0, "belt_tension": 0, "backlash": 0},
-         "drift": {"friction_cold": 0}}
+         "drift": {"friction_cold": 0}, "per_cycle": {"timing_jitter": 0}}
 
 
 def test_the_seed_is_the_robot_unit() -> None:
@@ -77,23 +77,23 @@ def test_friction_falls_as_the_gearboxes_warm_up() -> None:
         np.testing.assert_allclose(twin.friction_factors(t),
                                    twin.unit.friction * (1 + 0.3 * math.exp(-t / 30.0)))
     moving = np.abs(twin.traj.qd[:, 0]) > 0.05
-    rng = cycle_rngs(0, 0, 1)[0]
 
-    def tau1(minutes: float) -> float:
+    def tau1(minutes: float) -> float:  # the same cycle (fresh generators) at `minutes`
+        rng = cycle_rngs(0, 0, 1)[0]
         return float(np.abs(twin.run([], rng, start_min=minutes).tau[0, moving, 0]).mean())
 
     cold, tc, warm, hot = tau1(0.0), tau1(30.0), tau1(300.0), tau1(1e5)
     assert cold > 1.2 * warm  # measured 1.29 x
-    assert (tc - hot) / (cold - hot) == pytest.approx(math.exp(-1.0), rel=0.03)
+    # torque is nearly linear in the friction factor (measured 0.354 against e^-1 = 0.368)
+    assert (tc - hot) / (cold - hot) == pytest.approx(math.exp(-1.0), rel=0.06)
     assert (warm - hot) < 1e-3 * (cold - hot)
 
 
 def test_acquisitions_follow_each_other_in_operating_time() -> None:
     twin = delta_twin()
     assert twin.cycle_minutes == pytest.approx(2411 * 0.006 / 60)
-    rng = cycle_rngs(0, 0, 2)[0]
-    two = twin.run([], rng, start_min=0.0)
-    second = twin.run([], rng[1:], start_min=twin.cycle_minutes)
+    two = twin.run([], cycle_rngs(0, 0, 2)[0], start_min=0.0)
+    second = twin.run([], cycle_rngs(0, 0, 2)[0][1:], start_min=twin.cycle_minutes)
     np.testing.assert_array_equal(two.tau[1], second.tau[0])
 
 
@@ -111,7 +111,7 @@ def test_acquisitions_follow_each_other_in_operating_time() -> None:
         ({"drift": {"friction_cold": -0.3}}, r"robot.twin.drift.friction_cold must be .* >= 0"),
         ({"drift": {"time_constant_min": 0}}, r"robot.twin.drift.time_constant_min must be > 0"),
         ({"spread": {"mass": 0.01}}, r"unknown key\(s\) \['spread'\] in robot.twin; allowed: "
-                                     r"drift, robot_spread, timestep, torque_noise"),
+                                     r"drift, per_cycle, robot_spread, timestep, torque_noise, torque_ripple"),
     ],
 )
 def test_bad_variation_config_is_one_line_naming_the_key(twin: dict, message: str) -> None:

@@ -21,16 +21,13 @@ def test_default_pipeline_alarms_on_joint5_friction_and_not_on_normal(tracking_a
 
 @pytest.mark.slow
 def test_accelerometer_vibration_chart_sees_the_loose_belt(tracking_args, run_dir_args) -> None:
-    """README figures: the 19-channel per-sample chart misses the belt, the batch-level default
-    (mpca) has 1 of the 4 seed-0 belt cycles beyond its limit, alone, so no alarm (run rule);
-    the acc_z + vib_acc_z chart
-    (spc=vibration, 40 samples) alarms on 2 of the 4 seed-0 belt cycles and no normal one."""
+    """README figures: the default (the paper's chart, centre following drift) alarms on all 4
+    seed-0 belt cycles, joint 5; the acc_z + vib_acc_z chart (spc=vibration, 40 samples) on
+    the belt cycles and no normal one."""
     base = ["+robot=delta_drv90l", "+stage=detect", *tracking_args, *run_dir_args]
-    paper = robodiag.run([*base, "fault=belt_looseness_j5", "spc.judge=t2_spe"])
-    assert paper["n_alarmed"] == 0
-    batch = robodiag.run([*base, "fault=belt_looseness_j5", "force=true"])
-    assert batch["judge"] == "mpca" and batch["alarmed_cycles"] == []
-    assert batch["mpca"]["beyond_cycles"] == 1 and batch["mpca"]["spe_beyond_cycles"] == 1
+    default = robodiag.run([*base, "fault=belt_looseness_j5"])
+    assert default["judge"] == "xbar_r" and default["n_alarmed"] == 4
+    assert default["most_responsible_joint"] == 5
     acc = [*base, "preprocess=spc_acc_vibration", "spc=vibration", "force=true"]
     belt = robodiag.run([*acc, "fault=belt_looseness_j5"])
     normal = robodiag.run([*acc, "fault=none"])

@@ -20,6 +20,8 @@ defaults:
   - override /pipeline: spc
   - override /fault: friction_j5
   - override /features: drv90l_joint5
+  # default judge: the paper's Xbar chart and rules, centre following slow drift (README, SPC)
+  - override /spc: paper_ewma
   - _self_
 
 robot:

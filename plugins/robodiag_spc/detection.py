@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +23,7 @@ class Monitored:
     xbar_beyond: np.ndarray  # (cycles, k, G) outside the Xbar limits
     r_beyond: np.ndarray  # (cycles, k, G) outside the R limits
     flags: dict[int, np.ndarray]  # rule -> (cycles, k, G)
+    center: np.ndarray  # (cycles, k, G) the centre line each cycle was judged against
 
 
 @dataclass
@@ -75,14 +77,40 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     return out
 
 
-def monitor(model: SpcModel, y: np.ndarray, rules: Any) -> Monitored:
-    """Chart the PCA scores `y` (cycles, samples, k): Xbar-R groups, limits, rule flags."""
-    xbar, r = model.chart.groups(y)
-    out_x, out_r = model.chart.beyond(xbar, r)
+def monitor(model: SpcModel, y: np.ndarray, rules: Any, center_ewma: float | None = None,
+            alarmed: Callable[[dict[int, np.ndarray]], bool] | None = None) -> Monitored:
+    """Chart the PCA scores `y` (cycles, samples, k): Xbar-R groups, limits, rule flags.
+
+    With `center_ewma` (λ), the centre line follows slow drift: the cycles are judged in turn,
+    and after each cycle that `alarmed` (its rule flags, (1, k, G) per rule) does not alarm,
+    centre ← (1 − λ) centre + λ Xbar of that cycle. Alarmed cycles leave it unchanged, so a
+    fault that appears from one cycle to the next keeps alarming; the zone sigma stays the
+    reference's. Without it, every cycle is judged against the reference centre (paper 001).
+    """
+    chart = model.chart
+    xbar, r = chart.groups(y)
+    out_x, out_r = chart.beyond(xbar, r)
     xbar_t = np.moveaxis(xbar, 2, 1)
-    flags = rules.flags(xbar_t, model.chart.center_.T, model.chart.sigma_.T)
-    return Monitored(y, xbar_t, np.moveaxis(r, 2, 1), np.moveaxis(out_x, 2, 1),
-                     np.moveaxis(out_r, 2, 1), flags)
+    sigma = chart.sigma_.T
+    center = np.broadcast_to(chart.center_.T, xbar_t.shape).copy()
+    out_x = np.moveaxis(out_x, 2, 1)
+    if center_ewma is None or xbar_t.shape[0] == 0:
+        flags = rules.flags(xbar_t, chart.center_.T, sigma)
+    else:
+        if alarmed is None:
+            raise ValueError("monitor: an adaptive centre needs the alarm decision `alarmed`")
+        current = chart.center_.T.copy()
+        per_cycle = []
+        for c in range(xbar_t.shape[0]):  # one pass per cycle, vectorised over its groups
+            center[c] = current
+            one = rules.flags(xbar_t[c : c + 1], current, sigma)
+            per_cycle.append(one)
+            if not alarmed(one):
+                current = (1.0 - center_ewma) * current + center_ewma * xbar_t[c]
+        flags = {rule: np.concatenate([f[rule] for f in per_cycle]) for rule in per_cycle[0]}
+        out_x = (xbar_t > center + 3.0 * sigma) | (xbar_t < center - 3.0 * sigma)
+    return Monitored(y, xbar_t, np.moveaxis(r, 2, 1), out_x, np.moveaxis(out_r, 2, 1), flags,
+                     center)
 
 
 def parse_segments(segments: Any, n_samples: int) -> list[tuple[int, int]]:

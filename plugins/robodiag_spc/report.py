@@ -248,8 +248,11 @@ def figures(rec: Any, model: Any, mon: Any, rules: Any, t2: np.ndarray, spe: np.
             for r in alarmed_rules:
                 other |= mon.flags[r][:, p]
             marks[f"rules {', '.join(map(str, alarmed_rules))}"] = other & ~mon.flags[1][:, p]
+        # the centre line of the last cycle drawn (the reference's unless it follows drift)
+        center = mon.center[cycles[-1], p] if len(cycles) else chart.center_[:, p]
+        sigma3 = 3.0 * chart.sigma_[:, p]
         files[f"xbar_chart{suffix}.png"] = chart_figure(
-            g_time, mon.xbar[:, p], chart.center_[:, p], chart.ucl_[:, p], chart.lcl_[:, p],
+            g_time, mon.xbar[:, p], center, center + sigma3, center - sigma3,
             marks, cycles, conditions, f"Xbar chart, PC{p + 1}, n={n}", "Xbar")
         files[f"r_chart{suffix}.png"] = chart_figure(
             g_time, mon.r[:, p], chart.rbar_[:, p], chart.r_ucl_[:, p], chart.r_lcl_[:, p],
@@ -300,6 +303,8 @@ def build(*, rec: Any, model: Any, mon: Any, rules: Any, rule_flags: dict[str, n
             "cycle": first["cycle"], "source": first["source"], "segment": first["segment"],
             "time_s": round(first["sample"] * dt, 3)},
         "rule_counts_mean": rule_means,
+        "rule_counts_max": {s: int(f.sum(axis=-1).max(initial=0)) for s, f in rule_flags.items()},
+        "center_ewma": settings.center_ewma,
         "xbar_beyond_mean": round(float(mon.xbar_beyond.sum(axis=-1).mean()), 2),
         "r_beyond_mean": round(float(mon.r_beyond.sum(axis=-1).mean()), 2),
         "t2_beyond_mean": round(float(t2_beyond.sum(axis=-1).mean()), 2),

@@ -35,6 +35,9 @@ class SpcSettings:
         mpca_cusum_h: decision interval of the upper CUSUM of the batch SPE over cycles
             (log scale, standardised on the reference); null: no CUSUM.
         mpca_cusum_k, mpca_cusum_cap: its reference value and the most one cycle adds.
+        center_ewma: λ of the Xbar chart's centre line following slow drift (each cycle the
+            Xbar rules do not alarm moves it by λ towards that cycle); null: the reference
+            centre for every cycle (paper 001).
     """
 
     # The default judge is batch-level multiway PCA (Nomikos & MacGregor 1994/1995): each cycle
@@ -71,6 +74,11 @@ class SpcSettings:
     mpca_cusum_h: float | None = 8.0  # decision interval (null: no CUSUM)
     mpca_cusum_k: float = 1.0  # reference value (standard deviations of log SPE)
     mpca_cusum_cap: float = 3.0  # most one cycle can add
+    # The Xbar chart's limits come from within-group ranges, so a slow common change of the
+    # tracking errors (friction falling while the gearboxes warm up) moves Xbar beyond them
+    # long before a fault would. λ 0.1: a memory of about 10 cycles (2.4 min on the DRV90L),
+    # short against the warm-up (30 min time constant), long against one cycle's noise.
+    center_ewma: float | None = None  # null: fixed reference centre (paper 001)
 
 
 def parse_settings(node: Any) -> SpcSettings:
@@ -120,6 +128,11 @@ def parse_settings(node: Any) -> SpcSettings:
         ):
             raise ConfigError(f"spc.{key}: must be a finite number > {lo:g}, got {value!r}"
                               + (" (null turns the CUSUM off)" if key == "mpca_cusum_h" else ""))
+    lam = settings.center_ewma
+    if lam is not None and (
+        isinstance(lam, bool) or not isinstance(lam, (int, float)) or not 0 < lam <= 1
+    ):
+        raise ConfigError(f"spc.center_ewma: must be a number in (0, 1] or null, got {lam!r}")
     for key in ("t2_threshold", "spe_threshold", "plot_cycles"):
         value = getattr(settings, key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:

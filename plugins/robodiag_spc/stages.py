@@ -127,16 +127,24 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
                     settings.mpca_alpha_spe)
 
     scanned = scan(model, rec, sample_contributions=settings.judge != "mpca")
-    mon = monitor(model, scanned.y, rules)
-    t2, spe = scanned.t2, scanned.spe
-    t2_beyond = t2 > model.t2_spe.t2_limit_
-    spe_beyond = spe > model.t2_spe.spe_limit_
-    k = mon.xbar.shape[1]
+    k = model.projection.n_components_
     prefix = [f"pc{c + 1}." if k > 1 else "" for c in range(k)]
-    rule_flags = {f"{prefix[c]}rule{r}": f[:, c] for r, f in mon.flags.items() for c in range(k)}
     rule_thr = {f"{prefix[c]}rule{r}": float(t) for r, t in rules.alarm_thresholds().items()
                 for c in range(k)}
     n = model.chart.n
+
+    def named(flags: dict[int, np.ndarray]) -> dict[str, np.ndarray]:
+        return {f"{prefix[c]}rule{r}": f[:, c] for r, f in flags.items() for c in range(k)}
+
+    def xbar_alarmed(flags: dict[int, np.ndarray]) -> bool:
+        return bool(segment_alarms(named(flags), rule_thr, segments, n - 1, rec.n_samples,
+                                   settings.scale_thresholds))
+
+    mon = monitor(model, scanned.y, rules, settings.center_ewma, xbar_alarmed)
+    t2, spe = scanned.t2, scanned.spe
+    t2_beyond = t2 > model.t2_spe.t2_limit_
+    spe_beyond = spe > model.t2_spe.spe_limit_
+    rule_flags = named(mon.flags)
     xbar_alarms = segment_alarms(rule_flags, rule_thr, segments, n - 1, rec.n_samples,
                                  settings.scale_thresholds)
     t2_alarms = segment_alarms(
