@@ -111,7 +111,8 @@ def test_acquisitions_follow_each_other_in_operating_time() -> None:
         ({"drift": {"friction_cold": -0.3}}, r"robot.twin.drift.friction_cold must be .* >= 0"),
         ({"drift": {"time_constant_min": 0}}, r"robot.twin.drift.time_constant_min must be > 0"),
         ({"spread": {"mass": 0.01}}, r"unknown key\(s\) \['spread'\] in robot.twin; allowed: "
-                                     r"drift, per_cycle, robot_spread, timestep, torque_noise, torque_ripple"),
+                                     r"drift, per_cycle, robot_spread, timestep, "
+                                     r"torque_noise, torque_ripple"),
     ],
 )
 def test_bad_variation_config_is_one_line_naming_the_key(twin: dict, message: str) -> None:
