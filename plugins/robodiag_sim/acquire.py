@@ -299,13 +299,14 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     }
 
 
-def start_minutes(acq: Mapping[str, Any]) -> float:
-    """``acquire.start_min``, checked: minutes of operation at the first reference cycle."""
-    value = acq.get("start_min", _ACQUIRE.start_min)
+def start_minutes(node: Mapping[str, Any], where: str = "acquire") -> float:
+    """``<where>.start_min``, checked: minutes of operation at the first cycle."""
+    default = _EVALUATION.start_min if where == "acquire.evaluation" else _ACQUIRE.start_min
+    value = node.get("start_min", default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
         0 <= value < 1e7
     ):
-        raise ConfigError(f"acquire.start_min must be a number of minutes >= 0, got {value!r}")
+        raise ConfigError(f"{where}.start_min must be a number of minutes >= 0, got {value!r}")
     return float(value)
 
 
@@ -372,7 +373,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         ctx,
         "original evaluation operations",
         meta,
-        start_minutes(acq),
+        start_minutes(ev, where),
     )
     current = simulate_recording(
         twin,
@@ -384,7 +385,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         ctx,
         f"current evaluation operations ({describe(faults)})",
         meta,
-        start_minutes(acq),
+        start_minutes(ev, where),
     )
     return {
         "eval_original": original,

@@ -108,12 +108,16 @@ class EvaluationSettings:
 
     ``original`` healthy operations at start of life, ``current`` ones under the fault;
     ``joints`` (1-based; null: the task's own) swept one at a time by ``task`` (joint_sweep).
+    ``start_min``: minutes of operation when both sets are run. The indices compare per-sample
+    means with the originals' spread, so both must be taken at the same thermal state: the
+    procedure runs on a robot in thermal steady state (4 h: eight warm-up time constants).
     """
 
     original: int = 30
     current: int = 10
     joints: list[int] | None = None
     task: TaskSchema | None = None
+    start_min: float = 240.0
 
 
 @dataclass
