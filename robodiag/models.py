@@ -5,28 +5,40 @@ runner passes it to the tracker, which calls :func:`log_and_register`. A stage r
 back through ``ctx.load_model`` (:func:`load_registered`). Only scikit-learn estimators in the
 ``skops`` format are supported: never a pickle. Loading trusts only the skops types listed in
 :data:`TRUSTED_SKOPS_TYPES` (fixed here in code, never read from the model's own files).
-``import mlflow`` happens inside the functions.
+``import mlflow`` and ``import skops.io`` (through :func:`skops_io`) happen inside the functions.
 """
 
 from __future__ import annotations
 
+import io
 import json
+import sys
 import tempfile
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from robodiag.errors import ConfigError, DataError
 
-#: skops types beyond its defaults that scikit-learn's tree, forest and neighbour models need.
+#: Every scikit-learn type a robodiag model may hold (the estimators the ``classifier`` kinds
+#: build and their fitted internals): the only scikit-learn types robodiag stores and loads
+#: (:func:`_refused`). numpy and builtin types are left to skops's own defaults.
 TRUSTED_SKOPS_TYPES = frozenset({
+    "sklearn.pipeline.Pipeline",
+    "sklearn.preprocessing._data.StandardScaler",
+    "sklearn.svm._classes.SVC",
+    "sklearn.ensemble._forest.RandomForestClassifier",
+    "sklearn.tree._classes.DecisionTreeClassifier",
     "sklearn.tree._tree.Tree",
+    "sklearn.neighbors._classification.KNeighborsClassifier",
     "sklearn.neighbors._kd_tree.KDTree",
     "sklearn.neighbors._ball_tree.BallTree",
     "sklearn.metrics._dist_metrics.EuclideanDistance64",
     "sklearn.metrics._dist_metrics.ManhattanDistance64",
     "sklearn.metrics._dist_metrics.MinkowskiDistance64",
     "sklearn.metrics._dist_metrics.ChebyshevDistance64",
+    "sklearn.linear_model._logistic.LogisticRegression",
 })
 
 METRIC_TAG = "robodiag.validation_metric"
@@ -48,10 +60,72 @@ VERSION_INFO_KEYS = {"model_name", "model_version", "model_alias", "alias_moved"
                      "champion_version", "model_run_id", "aliases", "model_registered"}
 
 
-def _untrusted(data: bytes) -> list[str]:
-    import skops.io
+def _no_estimators(*args: Any, **kwargs: Any) -> list[tuple[str, type]]:
+    return []
 
-    return sorted(skops.io.get_untrusted_types(data=data))
+
+def _no_names() -> list[str]:
+    return []
+
+
+def skops_io() -> Any:
+    """``skops.io``, imported without the default trust robodiag never relies on.
+
+    At import, skops builds its default trusted-type lists (``skops.io._trusted_types``): every
+    scikit-learn estimator, found by ``sklearn.utils.all_estimators()``, which imports every
+    scikit-learn estimator module; and every ``scipy.special`` ufunc, each located by a scan
+    of all of ``sys.modules`` (in the CLI, with MLflow and Hydra loaded, over a second).
+    robodiag checks each model's types against :data:`TRUSTED_SKOPS_TYPES` and passes them
+    explicitly as ``trusted=``, so both lists are emptied while skops is imported (the walk
+    answers no estimators, ``scipy.special`` lists no names): trust only shrinks. numpy's,
+    builtin and skops's other defaults stay. If other code imported skops.io first, its
+    defaults stay whole; :func:`_refused` does not depend on them.
+    """
+    if "skops.io" not in sys.modules:
+        import scipy.special
+        import sklearn.utils
+
+        walk = sklearn.utils.all_estimators
+        sklearn.utils.all_estimators = _no_estimators
+        scipy.special.__dir__ = _no_names
+        try:
+            import skops.io  # noqa: F401 - imported for sys.modules
+        finally:
+            sklearn.utils.all_estimators = walk
+            del scipy.special.__dir__
+    return sys.modules["skops.io"]
+
+
+def _sklearn_types(node: Any, found: set[str]) -> set[str]:
+    """Every ``sklearn`` type or function a skops schema names (``__module__.__class__``)."""
+    if isinstance(node, dict):
+        module, name = node.get("__module__"), node.get("__class__")
+        if isinstance(module, str) and isinstance(name, str) and module.split(".")[0] == "sklearn":
+            found.add(f"{module}.{name}")
+        for value in node.values():
+            _sklearn_types(value, found)
+    elif isinstance(node, list):
+        for value in node:
+            _sklearn_types(value, found)
+    return found
+
+
+def _refused(archive: bytes | Path) -> tuple[list[str], list[str]]:
+    """(types skops does not trust, the ones robodiag refuses) of a skops archive.
+
+    Refused: a type skops does not trust that is not in :data:`TRUSTED_SKOPS_TYPES`, and any
+    scikit-learn type named in the archive outside that list, whatever skops trusts by default.
+    """
+    sio = skops_io()
+    if isinstance(archive, bytes):
+        untrusted = sio.get_untrusted_types(data=archive)
+        source: Any = io.BytesIO(archive)
+    else:
+        untrusted = sio.get_untrusted_types(file=archive)
+        source = archive
+    with zipfile.ZipFile(source) as zf:
+        named = _sklearn_types(json.loads(zf.read("schema.json")), set())
+    return sorted(untrusted), sorted((set(untrusted) | named) - TRUSTED_SKOPS_TYPES)
 
 
 def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[str, Any]
@@ -65,13 +139,11 @@ def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[st
         raise ValueError(f"model output lacks {sorted(missing)}")
     import mlflow
     import mlflow.sklearn
-    import skops.io
     from mlflow.models import infer_signature
     from mlflow.tracking import MlflowClient
 
     estimator = spec["estimator"]
-    untrusted = _untrusted(skops.io.dumps(estimator))
-    refused = [t for t in untrusted if t not in TRUSTED_SKOPS_TYPES]
+    untrusted, refused = _refused(skops_io().dumps(estimator))
     if refused:
         raise ValueError(f"estimator holds types skops does not trust: {refused}")
     example = spec["input_example"]
@@ -120,19 +192,21 @@ def _alias_holder(client: Any, name: str, alias: str) -> Any:
         return None
 
 
-def load_registered(uri: str, name: str, alias: str | None = None, version: int | None = None
-                    ) -> tuple[Any, dict[str, Any]]:
-    """The estimator of registered model `name` at `alias` (or `version`) and its version info.
+def _version(client: Any, name: str, version: int) -> Any:
+    try:
+        return client.get_model_version(name, str(int(version)))
+    except Exception:  # noqa: BLE001 - no such version
+        return None
 
-    ConfigError (one line) when the model, alias or version does not exist; DataError when the
-    stored model is not a skops scikit-learn model with trusted types only.
-    """
-    import mlflow
-    import skops.io
-    import yaml
-    from mlflow.tracking import MlflowClient
 
-    client = MlflowClient(tracking_uri=uri)
+def _find_version(client: Any, uri: str, name: str, alias: str | None, version: int | None
+                  ) -> Any:
+    """The version at `alias` (or `version`): one registry query when it exists; else the
+    registry is listed for a one-line ConfigError (DataError when it refuses the query)."""
+    mv = (_alias_holder(client, name, str(alias)) if version is None
+          else _version(client, name, version))
+    if mv is not None:
+        return mv
     try:
         versions = client.search_model_versions(f"name = '{name}'")
     except Exception as exc:  # noqa: BLE001
@@ -146,44 +220,62 @@ def load_registered(uri: str, name: str, alias: str | None = None, version: int 
                 f"model '{name}' has no version {version}; versions: "
                 + ", ".join(str(n) for n in sorted(int(v.version) for v in versions))
             )
-        mv = found[0]
-    else:
-        mv = _alias_holder(client, name, str(alias))
-        if mv is None:
-            try:
-                aliases = sorted(client.get_registered_model(name).aliases or {})
-            except Exception:  # noqa: BLE001 - the listing is only a hint
-                aliases = []
-            raise ConfigError(
-                f"model '{name}' has no alias '{alias}'; aliases: {', '.join(aliases) or 'none'}"
-                f" (versions 1-{max(int(v.version) for v in versions)}); set "
-                "diagnose.model_alias or diagnose.model_version"
-            )
-    mlflow.set_tracking_uri(uri)
-    mlflow.set_registry_uri(uri)  # models:/ URIs resolve through the process-wide registry URI
+        return found[0]
+    try:
+        aliases = sorted(client.get_registered_model(name).aliases or {})
+    except Exception:  # noqa: BLE001 - the listing is only a hint
+        aliases = []
+    raise ConfigError(
+        f"model '{name}' has no alias '{alias}'; aliases: {', '.join(aliases) or 'none'}"
+        f" (versions 1-{max(int(v.version) for v in versions)}); set "
+        "diagnose.model_alias or diagnose.model_version"
+    )
+
+
+def load_registered(uri: str, name: str, alias: str | None = None, version: int | None = None
+                    ) -> tuple[Any, dict[str, Any]]:
+    """The estimator of registered model `name` at `alias` (or `version`) and its version info.
+
+    ConfigError (one line) when the model, alias or version does not exist; DataError when the
+    stored model is not a skops scikit-learn model with trusted types only. Only the model's
+    ``MLmodel`` and its skops file are downloaded; no process-wide MLflow URI is set.
+    """
+    import mlflow.artifacts
+    import yaml
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=uri)
+    mv = _find_version(client, uri, name, alias, version)
     where = f"model '{name}' version {mv.version}"
+
+    def fetch(location: str, file: str, tmp: str) -> Path:
+        return Path(mlflow.artifacts.download_artifacts(
+            artifact_uri=f"{location.rstrip('/')}/{file}", dst_path=tmp, tracking_uri=uri,
+            registry_uri=uri))
+
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            local = Path(mlflow.artifacts.download_artifacts(
-                artifact_uri=f"models:/{name}/{mv.version}", dst_path=tmp))
-            flavor = (yaml.safe_load((local / "MLmodel").read_text()).get("flavors") or {}
-                      ).get("sklearn") or {}
+            location = client.get_model_version_download_uri(name, mv.version)
+            flavor = (yaml.safe_load(fetch(location, "MLmodel", tmp).read_text()).get(
+                "flavors") or {}).get("sklearn") or {}
         except Exception as exc:  # noqa: BLE001 - missing or damaged files in the store
             raise DataError(f"{where} cannot be read from {uri} ({type(exc).__name__}: "
                             f"{' '.join(str(exc).split())[:160]}); train it again") from None
         if flavor.get("serialization_format") != "skops":
             raise DataError(f"{where} is not a skops scikit-learn model; robodiag loads no "
                             "pickles")
-        path = local / str(flavor.get("pickled_model", "model.skops"))
+        file = str(flavor.get("pickled_model", "model.skops"))
+        if not file or Path(file).name != file or file in (".", ".."):
+            raise DataError(f"{where} names its model file {file!r}, not a file beside MLmodel")
         try:
-            untrusted = skops.io.get_untrusted_types(file=path)
-        except Exception as exc:  # noqa: BLE001 - not a skops archive
-            raise DataError(f"{where}: {path.name} is not a readable skops file "
+            path = fetch(location, file, tmp)
+            untrusted, refused = _refused(path)
+        except Exception as exc:  # noqa: BLE001 - absent or not a skops archive
+            raise DataError(f"{where}: {file} is not a readable skops file "
                             f"({type(exc).__name__}); train it again") from None
-        refused = [t for t in untrusted if t not in TRUSTED_SKOPS_TYPES]
         if refused:
             raise DataError(f"{where} holds untrusted types {refused}; refusing to load it")
-        estimator = skops.io.load(path, trusted=list(untrusted))
+        estimator = skops_io().load(path, trusted=untrusted)
     info = {
         "model_name": name,
         "model_version": int(mv.version),
