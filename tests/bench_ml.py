@@ -75,17 +75,24 @@ def _cli(args: list[str], tmp: Path, name: str) -> tuple[float, dict]:
 def test_diagnose_wall_time_after_the_model_exists(tmp_path: Path) -> None:
     robot = ["+robot=delta_drv90l"]
     _cli([*robot, "+stage=diagnose"], tmp_path, "setup")  # simulate, train, register once
-    # CLI start-up: compose, validate, open the store, query it, write summary.json
-    startup = min(_cli(["+stage=compare", "compare.robot=none"], tmp_path, f"c{k}")[0]
-                  for k in range(3))
-    runs = [_cli([*robot, "+stage=diagnose", "fault=belt_looseness_j5"], tmp_path, f"d{k}")
-            for k in range(3)]
-    wall = min(t for t, _ in runs)
-    summary = runs[0][1]
-    assert summary["diagnosis"] == "belt_looseness_j5"
-    stages = {k: v["seconds"] for k, v in summary["stages"].items()}
+    # CLI start-up: compose, validate, open the store, query it, write summary.json; the two
+    # commands alternate so that both see the same load of the shared machine
+    # (shown, not judged: the start-up of the same command composing the robot's config too)
+    startups, robot_startups, runs = [], [], []
+    for k in range(3):
+        startups.append(_cli(["+stage=compare", "compare.robot=none"], tmp_path, f"c{k}")[0])
+        robot_startups.append(_cli([*robot, "+stage=compare"], tmp_path, f"r{k}")[0])
+        runs.append(_cli([*robot, "+stage=diagnose", "fault=belt_looseness_j5"], tmp_path,
+                         f"d{k}"))
+    startup = min(startups)
+    assert all(summary["diagnosis"] == "belt_looseness_j5" for _, summary in runs)
+    wall, summary = min(runs, key=lambda run: run[0])
+    stages = {k: v["seconds"] for k, v in summary["stages"].items()}  # of the fastest run
     beyond = wall - startup
     print(f"\ndiagnose after the model exists: {wall:.2f} s wall (best of 3), CLI start-up "
-          f"{startup:.2f} s (+stage=compare, best of 3): {beyond:.2f} s beyond start-up; "
-          f"stages {stages}; target < {DIAGNOSE_TARGET_S} s beyond start-up")
+          f"{startup:.2f} s (+stage=compare, best of 3): {beyond:.2f} s beyond start-up "
+          f"({wall - min(robot_startups):.2f} s beyond {min(robot_startups):.2f} s for "
+          f"{robot[0]} +stage=compare); "
+          f"stages of that run {stages}; load average {os.getloadavg()[0]:.1f}; "
+          f"target < {DIAGNOSE_TARGET_S} s beyond start-up")
     assert beyond < DIAGNOSE_TARGET_S
