@@ -10,12 +10,12 @@ back through ``ctx.load_model`` (:func:`load_registered`). Only scikit-learn est
 
 from __future__ import annotations
 
-import io
 import json
 import sys
 import tempfile
 import zipfile
 from collections.abc import Mapping
+from io import BytesIO
 from pathlib import Path
 from typing import Any
 
@@ -119,7 +119,7 @@ def _refused(archive: bytes | Path) -> tuple[list[str], list[str]]:
     sio = skops_io()
     if isinstance(archive, bytes):
         untrusted = sio.get_untrusted_types(data=archive)
-        source: Any = io.BytesIO(archive)
+        source: Any = BytesIO(archive)
     else:
         untrusted = sio.get_untrusted_types(file=archive)
         source = archive
