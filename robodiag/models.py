@@ -167,7 +167,8 @@ def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[st
         client.create_registered_model(name, description="robodiag trained models")
     tags = {**{k: str(v) for k, v in dict(spec["tags"]).items()}, METRIC_TAG: metric,
             VALUE_TAG: repr(value)}
-    version = client.create_model_version(name, info.model_uri, run_id=run_id, tags=tags)
+    version = client.create_model_version(name, info.model_uri, run_id=run_id, tags=tags,
+                                          model_id=info.model_id)  # a server asks for it
     alias = str(spec["alias"])
     holder = _alias_holder(client, name, alias)
     best = None

@@ -105,3 +105,22 @@ def test_a_registered_model_with_an_untrusted_type_is_not_loaded(store_dir) -> N
     with pytest.raises(DataError, match=r"holds untrusted types \['sklearn.preprocessing."
                                         r"_data.MinMaxScaler'\]; refusing to load it"):
         load_registered(uri, "ml-test-untrusted", version=1)
+
+
+@pytest.mark.slow  # ~90 s: an MLflow server, a small twin simulated, a model trained on it
+def test_train_registers_and_diagnose_loads_through_a_tracking_server(tmp_path) -> None:
+    from mlflow_server_support import mlflow_process
+
+    with mlflow_process("server", "--backend-store-uri", f"sqlite:///{tmp_path}/server.db",
+                        "--artifacts-destination", str(tmp_path / "served"),
+                        cwd=str(tmp_path)) as (_, port):
+        base = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=diagnose",
+                "fault=friction_j5", "acquire.diagnostic.operations=8",
+                "acquire.diagnostic.current=2", "train.model_name=ml-test-server",
+                "tracking=server", f"tracking.uri=http://127.0.0.1:{port}", "quiet=true"]
+        for name, extra in [("alias", []), ("version", ["diagnose.model_version=1"])]:
+            done = subprocess.run([*base, *extra, f"hydra.run.dir={tmp_path / name}"],
+                                  capture_output=True, text=True)
+            assert done.returncode == 0, done.stderr[-2000:]
+            summary = json.loads((tmp_path / name / "summary.json").read_text())
+            assert summary["diagnosis"] == "friction_j5" and summary["model_version"] == 1
