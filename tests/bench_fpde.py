@@ -33,18 +33,17 @@ def fpde_config(bounds: str = "kinematic"):
 
 
 def simulate_scenarios(tmp_path: Path, seed: int = 7):
-    """The healthy reference and the `sim.scenarios` Recording of conf/scenarios/default.yaml
-    (the scenarios `+stage=evaluate` judges) with scenario seed `seed`."""
-    from robodiag_sim.acquire import build_twin, simulate_recording
+    """The healthy reference and the `sim.scenarios` Recording (the scenarios `+stage=evaluate`
+    judges) with scenario seed `seed`, both of the robot unit of the default acquire.seed."""
+    from robodiag_sim.acquire import build_twin, simulate_recording, start_minutes
     from test_fpde_stages import run
 
-    cfg = OmegaConf.create({
-        "robot": node("robot", "beagle2"), "task": node("task", "beagle2_deploy"),
-        "sensors": node("sensors", "beagle2"), "scenarios": node("scenarios", "default"),
-    })
-    cfg.scenarios.seed = seed
-    twin = build_twin(cfg.robot, cfg.task)
-    reference = simulate_recording(twin, cfg.sensors, [], 10, seed, 0)
+    full = compose(["+robot=beagle2", f"scenarios.seed={seed}"])
+    cfg = OmegaConf.create({k: full[k] for k in ("robot", "task", "sensors", "scenarios",
+                                                  "acquire")})
+    twin = build_twin(cfg.robot, cfg.task, int(cfg.acquire.seed))
+    reference = simulate_recording(twin, cfg.sensors, [], 10, seed, 0,
+                                   start_min=start_minutes(cfg.acquire))
     return reference, run("sim.scenarios", {}, cfg, tmp_path)["scenarios"]
 
 
