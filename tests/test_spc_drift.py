@@ -6,12 +6,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
-from robodiag.errors import ConfigError
-from robodiag.registry import create_from_config
 from robodiag_spc.charts import XbarRChart
 from robodiag_spc.detection import monitor
 from robodiag_spc.settings import parse_settings
+
+from robodiag.errors import ConfigError
+from robodiag.registry import create_from_config
 
 THRESHOLDS = {"rule1": 50, "rule5": 100, "rule6": 300, "rule8": 200}
 SAMPLES = 600
