@@ -1,10 +1,9 @@
 """`+robot=delta_drv90l +stage=health` end to end on the twin (paper 001 §4.4, Tables 7 and 8).
 
-The twin's default severities are used as they are (never tuned here). What it shows: the
-healthy robot is "good"; increasing joint-5 friction is "severe aging" with joint 5 the minimum;
-a loose joint-5 belt lowers joint 5's JAEI but, because the position loop closes on the motor
-encoder, hardly moves the motor-side angle error and torque, so its RHI stays close to normal
-(see plugins/robodiag_health/README.md).
+The twin's default severities are used as they are (never tuned here). What it shows (README,
+"Health"): the healthy robot is "good"; increasing joint-5 friction is "severe aging" with joint
+5 the minimum; a loose joint-5 belt is at least one level below normal, joint 5 named, and above
+friction.
 """
 
 from __future__ import annotations
@@ -49,5 +48,9 @@ def test_joint_5_belt_looseness_lowers_joint_5_angle_index(summaries):
         for f in ("none", "belt_looseness_j5")
     }
     loose, normal = table["belt_looseness_j5"], table["none"]
-    assert loose["JAEI"][4] < normal["JAEI"][4] - 0.05  # joint 5 (index 4) is affected
-    assert results["belt_looseness_j5"]["rhi"] > results["friction_j5"]["rhi"]
+    assert loose["JAEI"][4] < normal["JAEI"][4] - 0.5  # joint 5 (index 4): 0.90 -> 0.10
+    belt = results["belt_looseness_j5"]
+    levels = ["severe_aging", "medium_aging", "slight_aging", "good"]
+    assert belt["weakest_joint"] == 5 and belt["fault_detected"]
+    assert levels.index(belt["rhi_level"]) <= levels.index(results["none"]["rhi_level"]) - 1
+    assert belt["rhi"] > results["friction_j5"]["rhi"]
