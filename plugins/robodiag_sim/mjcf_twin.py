@@ -1,5 +1,6 @@
 """The digital twin's MuJoCo model: the rigid chain of the robot description plus rotors and
-belts, friction, servo and disturbance actuators and the sensors the twin reads.
+belts (a taut span and a slackening span each), friction, servo, disturbance and torque-ripple
+actuators and the sensors the twin reads.
 
 The core writes the rigid chain (`robodiag.robot.builders.mjcf`); everything only the twin
 needs is added here through `MjcfParts`.
@@ -122,7 +123,8 @@ def twin_mjcf(robot: Any, opt: TwinOptions) -> str:
 
 
 def _sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> list[str]:
-    """Tendons (belts), actuators (servos, disturbances, smooth Coulomb friction), sensors."""
+    """Tendons (belts), actuators (servos, disturbances, smooth Coulomb friction, torque ripple,
+    then the belts' slackening spans, which take no control), sensors."""
     n = chain.n
     tension = opt.belt_tension or [1.0] * n
     backlash = opt.backlash or [0.0] * n

@@ -2,11 +2,11 @@
 
 The robot is one unit of its type: its manufacturing spread is drawn once from its seed
 (`robodiag_sim.variation`), and its friction drifts with the minutes of operation at each
-cycle (gearbox warm-up). Per cycle, the cycle is cut into
-time segments where the physics faults are constant, each segment is one ``mujoco.rollout``
-call over a control sequence precomputed for every physics step (servo setpoint with the
-velocity and feedforward terms folded in, disturbance torques), and the states are sampled
-at the task's sample time. The servo is a MuJoCo ``general`` actuator per joint:
+cycle (gearbox warm-up). Each cycle is cut into time segments where the physics faults are
+constant; each segment is one ``mujoco.rollout`` call over a control sequence precomputed for
+every physics step (servo setpoint with the velocity and feedforward terms folded in,
+disturbance torques, the motors' torque ripple from the planned motor angle), and the states
+are sampled at the logger's jittered instants (linear between physics steps). The servo is a MuJoCo ``general`` actuator per joint:
 
     tau = kp (ctrl - q_motor) - kd qd_motor,   ctrl = q_ref + (kd qd_ref + tau_ff) / kp
 
