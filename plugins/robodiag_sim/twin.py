@@ -6,7 +6,8 @@ cycle (gearbox warm-up). Each cycle is cut into time segments where the physics 
 constant; each segment is one ``mujoco.rollout`` call over a control sequence precomputed for
 every physics step (servo setpoint with the velocity and feedforward terms folded in,
 disturbance torques, the motors' torque ripple from the planned motor angle), and the states
-are sampled at the logger's jittered instants (linear between physics steps). The servo is a MuJoCo ``general`` actuator per joint:
+are sampled at the logger's jittered instants (linear between physics steps). The servo is a
+MuJoCo ``general`` actuator per joint:
 
     tau = kp (ctrl - q_motor) - kd qd_motor,   ctrl = q_ref + (kd qd_ref + tau_ff) / kp
 
