@@ -1,4 +1,5 @@
-"""Study: which batch-chart decision rule keeps normal twin cycles quiet (the README's tables).
+"""Study of the batch-chart decision rules on the earlier twin (the MPCA study; its figures left the
+README with issue 12, the bench stays for re-running it on any twin).
 
 Run: python -m pytest tests/bench_spc_limits.py -m benchmark -s      (about 6 min, one core)
 Development seeds 0-20 (SPC_SEEDS to change): per seed its own 30 reference cycles (stream 0)
@@ -32,9 +33,10 @@ def simulate(fault: str, seed: int, cycles: int, stream: int):
     with initialize_config_dir(str(conf_dir()), version_base="1.3"):
         cfg = compose("config", overrides=["+robot=delta_drv90l", "+stage=detect",
                                            f"fault={fault}"])
-    twin = build_twin(cfg.robot, cfg.task)
+    twin = build_twin(cfg.robot, cfg.task, seed)  # each seed its own robot unit, as acquire
+    start = float(cfg.acquire.start_min) + (0 if stream == 0 else 30 * twin.cycle_minutes)
     return simulate_recording(twin, cfg.sensors, build_faults(cfg.fault, twin.robot), cycles,
-                              seed, stream)
+                              seed, stream, start_min=start)
 
 
 def single_cycle_limits(loo: np.ndarray) -> dict[str, float]:

@@ -128,6 +128,11 @@ def test_counts_per_rev_is_the_motor_encoder_resolution() -> None:
     assert [p["resolution"] for p in plan] == pytest.approx(
         [2 * math.pi / (1280000 * g) for g in gears], rel=1e-15)
     assert plan[4]["resolution"] == pytest.approx(9.817e-8, rel=1e-3)  # 20 bit, gear 50
+    # a link-side encoder counts link turns: no gear ratio
+    link = channel_plan({"channels": [{"kind": "q_fb", "counts_per_rev": 1280000,
+                                       "source": "link"}]}, robot, 0.006)
+    assert [p["resolution"] for p in link] == pytest.approx([2 * math.pi / 1280000] * 6,
+                                                            rel=1e-15)
     # the configured delta encoders: readings on the count grid, within half a count
     twin = delta_twin(FIXED)
     rec = simulate_recording(twin, load("sensors", "delta_drv90l"), [], 1, seed=0, stream=0)
@@ -157,3 +162,30 @@ def test_counts_per_rev_must_be_a_positive_integer(counts) -> None:
     robot = delta_twin(FIXED).robot
     with pytest.raises(ConfigError, match="counts_per_rev must be an integer >= 1"):
         channel_plan({"channels": [{"kind": "q_fb", "counts_per_rev": counts}]}, robot, 0.006)
+
+
+def test_jitter_beyond_a_third_of_the_physics_step_is_refused() -> None:
+    with pytest.raises(ConfigError, match=r"robot.twin.per_cycle.timing_jitter 0.0002 s is more "
+                                          r"than a third of the physics step 0.0005 s"):
+        delta_twin({"per_cycle": {"timing_jitter": 2e-4}})
+
+
+def test_variation_and_start_times_are_judged_before_any_stage_runs() -> None:
+    from robodiag.registry import get_stage
+    from robodiag.testing import compose
+
+    checks = {name: get_stage(name).check for name in
+              ("sim.acquire", "sim.acquire_evaluation", "sim.acquire_diagnostic")}
+    for overrides, stage, message in (
+        (["acquire.evaluation.start_min=-5"], "sim.acquire_evaluation",
+         r"acquire.evaluation.start_min must be a number of minutes in \[0, 1e7\)"),
+        (["acquire.start_min=-5"], "sim.acquire", r"acquire.start_min must be"),
+        (["acquire.start_min=-5"], "sim.acquire_diagnostic", r"acquire.start_min must be"),
+        (["++robot.twin.per_cycle.timing_jitter=-1"], "sim.acquire",
+         r"robot.twin.per_cycle.timing_jitter must be a finite number >= 0"),
+        (["++robot.twin.torque_ripple.periods=2.5"], "sim.acquire_evaluation",
+         r"robot.twin.torque_ripple.periods must be a whole number"),
+    ):
+        cfg = compose(["+robot=delta_drv90l", *overrides])
+        with pytest.raises(ConfigError, match=message):
+            checks[stage](cfg)

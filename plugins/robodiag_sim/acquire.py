@@ -78,6 +78,25 @@ def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Gener
 TWIN_KEYS = ("drift", "per_cycle", "robot_spread", "timestep", "torque_noise", "torque_ripple")
 
 
+def check_twin_settings(robot: Any) -> Variation:
+    """``robot.twin``'s keys and its variation model, checked before anything runs."""
+    twin_cfg = dict(robot.config.get("twin") or {})
+    unknown = set(twin_cfg) - set(TWIN_KEYS)
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {sorted(unknown)} in robot.twin; allowed: {', '.join(TWIN_KEYS)}"
+        )
+    variation = Variation.from_config(twin_cfg)
+    step = float(twin_cfg.get("timestep", 0.0005))
+    if variation.per_cycle.timing_jitter > step / 3:
+        raise ConfigError(
+            f"robot.twin.per_cycle.timing_jitter {variation.per_cycle.timing_jitter:g} s is more "
+            f"than a third of the physics step {step:g} s; the twin interpolates between "
+            "neighbouring steps only: use a smaller jitter or robot.twin.timestep"
+        )
+    return variation
+
+
 def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
     """Twin of the composed robot and task config nodes; `seed` chooses the robot unit (its
     manufacturing draw)."""
@@ -87,18 +106,14 @@ def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
             "no task configured; the robot config selects one (e.g. task=delta_pick_place)"
         )
     twin_cfg = dict(robot.config.get("twin") or {})
-    unknown = set(twin_cfg) - set(TWIN_KEYS)
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) {sorted(unknown)} in robot.twin; allowed: {', '.join(TWIN_KEYS)}"
-        )
+    variation = check_twin_settings(robot)
     timestep = float(twin_cfg.get("timestep", 0.0005))
     return Twin(
         robot,
         task_cfg,
         controller_gains(robot),
         timestep,
-        Variation.from_config(twin_cfg),
+        variation,
         seed,
         twin_cfg.get("torque_noise", 0.0),
     )
@@ -114,7 +129,7 @@ def simulate_recording(
     ctx: StageContext | None = None,
     description: str = "cycles",
     meta: dict[str, Any] | None = None,
-    start_min: float = 0.0,
+    start_min: float = _ACQUIRE.start_min,
 ) -> Recording:
     """Simulate `count` cycles under `faults`, back to back from `start_min` minutes of
     operation, and measure them into a labelled Recording."""
@@ -200,7 +215,10 @@ def _check_acquire(cfg: Any) -> None:
         return
     if cfg.get("task") is None:
         return  # the stage reports the missing task
-    build_faults(cfg.get("fault"), load_robot(cfg.robot))  # e.g. a joint the robot lacks
+    robot = load_robot(cfg.robot)
+    build_faults(cfg.get("fault"), robot)  # e.g. a joint the robot lacks
+    check_twin_settings(robot)
+    start_minutes(acq)
     cycles = (_count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
               + _count(acq, "cycles", _ACQUIRE.cycles))
     budget.check_simulation(cfg.robot, cfg.task, cfg.sensors, acq, cycles,
@@ -214,6 +232,8 @@ def _check_evaluation(cfg: Any) -> None:
     if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
         return  # the stage reports the missing evaluation task
     where = "acquire.evaluation"
+    start_minutes(ev, where)
+    check_twin_settings(load_robot(cfg.robot))
     cycles = _count(ev, "original", 30, where) + _count(ev, "current", 10, where)
     task = dict(ev["task"])
     if ev.get("joints") is not None:
@@ -306,7 +326,9 @@ def start_minutes(node: Mapping[str, Any], where: str = "acquire") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
         0 <= value < 1e7
     ):
-        raise ConfigError(f"{where}.start_min must be a number of minutes >= 0, got {value!r}")
+        raise ConfigError(
+            f"{where}.start_min must be a number of minutes in [0, 1e7), got {value!r}"
+        )
     return float(value)
 
 

@@ -27,10 +27,12 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import stage
+from robodiag.robot import load_robot
 from robodiag_sim.acquire import (
     OPERATIONS_STREAM,
     STREAMS,
     acquire_settings,
+    check_twin_settings,
     simulate_recording,
     start_minutes,
     sweep_task,
@@ -106,6 +108,8 @@ def diagnostic_settings(cfg: Any) -> dict[str, Any]:
 
 def _check(cfg: Any) -> None:
     diagnostic_settings(cfg)
+    start_minutes(plain(cfg.get("acquire")) or {})
+    check_twin_settings(load_robot(cfg.robot))
 
 
 @stage(

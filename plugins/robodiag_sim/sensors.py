@@ -78,7 +78,7 @@ def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[
                 resolution = common["resolution"]
                 counts = group.get("counts_per_rev")
                 if counts is not None:
-                    if kind not in ("q_fb", "q_motor") or group.get("resolution"):
+                    if kind not in ("q_fb", "q_motor") or "resolution" in group:
                         raise ConfigError(
                             f"{where}: counts_per_rev is the motor encoder's resolution; use it "
                             "on q_fb / q_motor channels, instead of resolution"
@@ -87,7 +87,10 @@ def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[
                         raise ConfigError(
                             f"{where}.counts_per_rev must be an integer >= 1, got {counts!r}"
                         )
-                    resolution = 2.0 * np.pi / (counts * robot.chain.joints[idx].gear_ratio)
+                    # a motor encoder counts motor turns (gear ratio per link turn), a link
+                    # encoder link turns
+                    gear = robot.chain.joints[idx].gear_ratio if source == "motor" else 1.0
+                    resolution = 2.0 * np.pi / (counts * gear)
                 if kind == "current":
                     kt = group.get("torque_constant")
                     if isinstance(kt, bool) or not isinstance(kt, (int, float)) or kt <= 0:

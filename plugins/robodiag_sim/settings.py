@@ -143,9 +143,10 @@ class AcquireSettings:
     Per-cycle seeds are derived from ``seed``, per artifact stream (another seed gives
     held-out cycles of another robot: ``seed`` also draws the robot's manufacturing spread).
     The reference starts at ``start_min`` minutes of operation and the cycles under ``fault``
-    follow it without a break (drift, ``robot.twin.drift``); evaluation and diagnostic
-    operations start at ``start_min`` too. ``path``: load a Recording NPZ instead of
-    simulating. Robot configs override ``cycles`` / ``reference_cycles``.
+    follow it without a break (drift, ``robot.twin.drift``); the diagnostic operations start
+    at ``start_min`` too, the evaluation operations at ``evaluation.start_min`` (240).
+    ``path``: load a Recording NPZ instead of simulating. Robot configs override ``cycles`` /
+    ``reference_cycles``.
     """
 
     cycles: int = 4

@@ -248,12 +248,16 @@ def figures(rec: Any, model: Any, mon: Any, rules: Any, t2: np.ndarray, spe: np.
             for r in alarmed_rules:
                 other |= mon.flags[r][:, p]
             marks[f"rules {', '.join(map(str, alarmed_rules))}"] = other & ~mon.flags[1][:, p]
-        # the centre line of the last cycle drawn (the reference's unless it follows drift)
-        center = mon.center[cycles[-1], p] if len(cycles) else chart.center_[:, p]
-        sigma3 = 3.0 * chart.sigma_[:, p]
+        # each cycle drawn against the reference's limits, shifted by how far its own centre
+        # line had followed the drift (none with a fixed centre), so the marks match the limits
+        shifted = mon.xbar[:, p] - (mon.center[:, p] - chart.center_[:, p])
+        title = f"Xbar chart, PC{p + 1}, n={n}"
+        if not np.array_equal(mon.center[:, p], np.broadcast_to(chart.center_[:, p],
+                                                                mon.center[:, p].shape)):
+            title += " (each cycle relative to its own centre line)"
         files[f"xbar_chart{suffix}.png"] = chart_figure(
-            g_time, mon.xbar[:, p], center, center + sigma3, center - sigma3,
-            marks, cycles, conditions, f"Xbar chart, PC{p + 1}, n={n}", "Xbar")
+            g_time, shifted, chart.center_[:, p], chart.ucl_[:, p], chart.lcl_[:, p],
+            marks, cycles, conditions, title, "Xbar")
         files[f"r_chart{suffix}.png"] = chart_figure(
             g_time, mon.r[:, p], chart.rbar_[:, p], chart.r_ucl_[:, p], chart.r_lcl_[:, p],
             {"beyond R limits": mon.r_beyond[:, p]}, cycles, conditions,
