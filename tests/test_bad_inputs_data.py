@@ -120,7 +120,7 @@ IN_PROCESS = {
     "drift_typo": (["+robot.twin.drift.cold=0.3"], ["robot.twin.drift.cold", "'cold'"]),
     "drift_negative": (["+robot.twin.drift.friction_cold=-1"],
                        ["robot.twin.drift.friction_cold", ">= 0"]),
-    "start_min_negative": (["acquire.start_min=-5"], ["acquire.start_min", ">= 0"]),
+    "start_min_negative": (["acquire.start_min=-5"], ["acquire.start_min", "in [0, 1e7)"]),
 }
 
 # cases that hang or blow up memory when their check is missing: subprocess, timeout, rlimit

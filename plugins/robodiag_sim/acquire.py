@@ -217,12 +217,12 @@ def _check_acquire(cfg: Any) -> None:
         return  # the stage reports the missing task
     robot = load_robot(cfg.robot)
     build_faults(cfg.get("fault"), robot)  # e.g. a joint the robot lacks
-    check_twin_settings(robot)
     start_minutes(acq)
     cycles = (_count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
               + _count(acq, "cycles", _ACQUIRE.cycles))
     budget.check_simulation(cfg.robot, cfg.task, cfg.sensors, acq, cycles,
                             "acquire.cycles + acquire.reference_cycles")
+    check_twin_settings(robot)
 
 
 def _check_evaluation(cfg: Any) -> None:
