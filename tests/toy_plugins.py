@@ -40,7 +40,12 @@ def make(inputs, cfg, ctx):
     calls["make"] += 1
     if cfg.ext.toy.get("sleep"):  # long enough to be interrupted (signal tests)
         ctx.log("toy.make: sleeping")
-        time.sleep(float(cfg.ext.toy.sleep))
+        # short sleeps, as a computing stage runs bytecode often: the kernel may hand SIGTERM
+        # to one of MLflow's threads, and CPython then runs the handler in the main thread only
+        # when it next runs bytecode; one long time.sleep would not wake up for it
+        deadline = time.monotonic() + float(cfg.ext.toy.sleep)
+        while time.monotonic() < deadline:
+            time.sleep(0.05)
     n = int(cfg.ext.toy.n)
     if n < 0:
         raise DataError(f"ext.toy.n must be >= 0, got {n}")
