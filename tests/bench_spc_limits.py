@@ -23,7 +23,7 @@ FAULT_CYCLES = 20
 
 def simulate(fault: str, seed: int, cycles: int, stream: int):
     from hydra import compose, initialize_config_dir
-    from robodiag_sim.acquire import build_twin, simulate_recording
+    from robodiag_sim.acquire import build_twin, recordings_start, simulate_recording, start_minutes
     from robodiag_sim.faults import build_faults
 
     from robodiag.paths import conf_dir
@@ -34,7 +34,7 @@ def simulate(fault: str, seed: int, cycles: int, stream: int):
         cfg = compose("config", overrides=["+robot=delta_drv90l", "+stage=detect",
                                            f"fault={fault}"])
     twin = build_twin(cfg.robot, cfg.task, seed)  # each seed its own robot unit, as acquire
-    start = float(cfg.acquire.start_min) + (0 if stream == 0 else 30 * twin.cycle_minutes)
+    start = start_minutes(cfg.acquire) if stream == 0 else recordings_start(cfg.acquire, twin)
     return simulate_recording(twin, cfg.sensors, build_faults(cfg.fault, twin.robot), cycles,
                               seed, stream, start_min=start)
 

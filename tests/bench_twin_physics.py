@@ -54,7 +54,7 @@ def _belt_mode(twin, params, stretch: float | None) -> float:
         d.qpos[m.jnt_qposadr[link]] = d.qpos[m.jnt_qposadr[rotor]] - stretch
     d.qvel[m.jnt_dofadr[link]] = d.qvel[m.jnt_dofadr[rotor]] = 0.5
     ctrl = twin.controls([], twin.gains)[0]
-    d.ctrl[: len(ctrl)] = ctrl
+    d.ctrl[:] = ctrl
     mujoco.mj_forward(m, d)
     size = 2 * m.nv + m.na
     a = np.zeros((size, size))

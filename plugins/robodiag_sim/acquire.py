@@ -35,7 +35,7 @@ from robodiag_sim import budget
 from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
-from robodiag_sim.settings import AcquireSettings, EvaluationSettings
+from robodiag_sim.settings import AcquireSettings, EvaluationSettings, TwinSettings
 from robodiag_sim.twin import Twin
 from robodiag_sim.variation import Variation
 
@@ -75,19 +75,20 @@ def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Gener
     return [np.random.default_rng(s) for s in seqs], labels
 
 
-TWIN_KEYS = ("drift", "per_cycle", "robot_spread", "timestep", "torque_noise", "torque_ripple")
+TWIN_KEYS = tuple(sorted(f.name for f in fields(TwinSettings)))
 
 
-def check_twin_settings(robot: Any) -> Variation:
-    """``robot.twin``'s keys and its variation model, checked before anything runs."""
-    twin_cfg = dict(robot.config.get("twin") or {})
+def check_twin_settings(robot_cfg: Any) -> Variation:
+    """``robot.twin``'s keys and its variation model (of the robot config node), checked
+    before anything runs."""
+    twin_cfg = dict(plain((robot_cfg or {}).get("twin")) or {})
     unknown = set(twin_cfg) - set(TWIN_KEYS)
     if unknown:
         raise ConfigError(
             f"unknown key(s) {sorted(unknown)} in robot.twin; allowed: {', '.join(TWIN_KEYS)}"
         )
     variation = Variation.from_config(twin_cfg)
-    step = float(twin_cfg.get("timestep", 0.0005))
+    step = float(twin_cfg.get("timestep", TwinSettings.timestep))
     if variation.per_cycle.timing_jitter > step / 3:
         raise ConfigError(
             f"robot.twin.per_cycle.timing_jitter {variation.per_cycle.timing_jitter:g} s is more "
@@ -106,8 +107,8 @@ def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
             "no task configured; the robot config selects one (e.g. task=delta_pick_place)"
         )
     twin_cfg = dict(robot.config.get("twin") or {})
-    variation = check_twin_settings(robot)
-    timestep = float(twin_cfg.get("timestep", 0.0005))
+    variation = check_twin_settings(robot.config)
+    timestep = float(twin_cfg.get("timestep", TwinSettings.timestep))
     return Twin(
         robot,
         task_cfg,
@@ -215,14 +216,13 @@ def _check_acquire(cfg: Any) -> None:
         return
     if cfg.get("task") is None:
         return  # the stage reports the missing task
-    robot = load_robot(cfg.robot)
-    build_faults(cfg.get("fault"), robot)  # e.g. a joint the robot lacks
+    build_faults(cfg.get("fault"), load_robot(cfg.robot))  # e.g. a joint the robot lacks
     start_minutes(acq)
     cycles = (_count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
               + _count(acq, "cycles", _ACQUIRE.cycles))
     budget.check_simulation(cfg.robot, cfg.task, cfg.sensors, acq, cycles,
                             "acquire.cycles + acquire.reference_cycles")
-    check_twin_settings(robot)
+    check_twin_settings(cfg.robot)
 
 
 def _check_evaluation(cfg: Any) -> None:
@@ -232,8 +232,8 @@ def _check_evaluation(cfg: Any) -> None:
     if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
         return  # the stage reports the missing evaluation task
     where = "acquire.evaluation"
-    start_minutes(ev, where)
-    check_twin_settings(load_robot(cfg.robot))
+    start_minutes(ev, where, _EVALUATION.start_min)
+    check_twin_settings(cfg.robot)
     cycles = _count(ev, "original", 30, where) + _count(ev, "current", 10, where)
     task = dict(ev["task"])
     if ev.get("joints") is not None:
@@ -269,19 +269,17 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         faults = build_faults(cfg.get("fault"), twin.robot)
         task_name = str(cfg.task.get("name", "task"))
         meta = {"task": task_name}
-        start = start_minutes(acq)
-        n_ref = _count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
         reference = simulate_recording(
             twin,
             cfg.sensors,
             [],
-            n_ref,
+            _count(acq, "reference_cycles", _ACQUIRE.reference_cycles),
             seed,
             STREAMS["reference"],
             ctx,
             "reference cycles",
             meta,
-            start,
+            start_minutes(acq),
         )
         recordings = simulate_recording(
             twin,
@@ -293,7 +291,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             ctx,
             f"cycles ({describe(faults)})",
             meta,
-            start + n_ref * twin.cycle_minutes,
+            recordings_start(acq, twin),
         )
         text = (
             f"simulated {reference.n_cycles} normal + {recordings.n_cycles} cycles "
@@ -319,9 +317,9 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     }
 
 
-def start_minutes(node: Mapping[str, Any], where: str = "acquire") -> float:
+def start_minutes(node: Mapping[str, Any], where: str = "acquire",
+                  default: float = _ACQUIRE.start_min) -> float:
     """``<where>.start_min``, checked: minutes of operation at the first cycle."""
-    default = _EVALUATION.start_min if where == "acquire.evaluation" else _ACQUIRE.start_min
     value = node.get("start_min", default)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
         0 <= value < 1e7
@@ -330,6 +328,13 @@ def start_minutes(node: Mapping[str, Any], where: str = "acquire") -> float:
             f"{where}.start_min must be a number of minutes in [0, 1e7), got {value!r}"
         )
     return float(value)
+
+
+def recordings_start(acq: Mapping[str, Any], twin: Twin) -> float:
+    """Minutes of operation at the first cycle after the reference (``acquire.start_min`` +
+    ``acquire.reference_cycles`` cycles): the cycles under ``fault`` follow it."""
+    n_ref = _count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
+    return start_minutes(acq) + n_ref * twin.cycle_minutes
 
 
 def sweep_task(acq: Mapping[str, Any], joints: Any = None) -> dict[str, Any]:
@@ -385,6 +390,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     seed = int(acq.get("seed", _ACQUIRE.seed))
     segments = meta["segments"]
     where = "acquire.evaluation"
+    start = start_minutes(ev, where, _EVALUATION.start_min)
     original = simulate_recording(
         twin,
         cfg.sensors,
@@ -395,7 +401,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         ctx,
         "original evaluation operations",
         meta,
-        start_minutes(ev, where),
+        start,
     )
     current = simulate_recording(
         twin,
@@ -407,7 +413,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         ctx,
         f"current evaluation operations ({describe(faults)})",
         meta,
-        start_minutes(ev, where),
+        start,
     )
     return {
         "eval_original": original,

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag_sim.settings import TwinSettings
 
 GIB = 1024**3
 #: Factor over the counted arrays (tests/bench_sim_memory.py: beagle2 measures 3.9-4.4 MiB per
@@ -92,7 +93,7 @@ def check_simulation(robot_cfg: Any, task_cfg: Any, sensors_cfg: Any,
 
     robot = load_robot(robot_cfg)
     twin_cfg = dict(robot.config.get("twin") or {})
-    timestep = float(twin_cfg.get("timestep", 0.0005))
+    timestep = float(twin_cfg.get("timestep", TwinSettings.timestep))
     need, steps = simulation_bytes(robot, task_cfg, sensors_cfg, cycles, timestep)
     limit, source = memory_limit(acquire)
     if need > limit:

@@ -27,7 +27,6 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import stage
-from robodiag.robot import load_robot
 from robodiag_sim.acquire import (
     OPERATIONS_STREAM,
     STREAMS,
@@ -38,7 +37,6 @@ from robodiag_sim.acquire import (
     sweep_task,
     sweep_twin,
 )
-from robodiag_sim.config import plain
 from robodiag_sim.faults import build_faults, describe
 from robodiag_sim.settings import AcquireSettings
 
@@ -108,8 +106,8 @@ def diagnostic_settings(cfg: Any) -> dict[str, Any]:
 
 def _check(cfg: Any) -> None:
     diagnostic_settings(cfg)
-    start_minutes(plain(cfg.get("acquire")) or {})
-    check_twin_settings(load_robot(cfg.robot))
+    start_minutes(acquire_settings(cfg))
+    check_twin_settings(cfg.robot)
 
 
 @stage(
@@ -130,7 +128,7 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         rec = simulate_recording(
             twin, cfg.sensors, faults, count, seed, OPERATIONS_STREAM + k, ctx,
             f"diagnostic operations, class {name} ({describe(faults)})", meta,
-            start_minutes(plain(cfg.get("acquire")) or {}),
+            start_minutes(acquire_settings(cfg)),
         )
         rec.labels["condition"] = np.full(count, str(name))
         parts.append(rec)
@@ -165,7 +163,7 @@ def acquire_diagnostic_current(inputs: dict, cfg: Any, ctx: StageContext) -> dic
     current = simulate_recording(
         twin, cfg.sensors, faults, settings["current"], seed, STREAMS["diagnostic_current"],
         ctx, f"current diagnostic operations ({describe(faults)})", meta,
-        start_minutes(plain(cfg.get("acquire")) or {}),
+        start_minutes(acquire_settings(cfg)),
     )
     return {
         "diagnostic_current": current,

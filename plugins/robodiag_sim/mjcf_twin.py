@@ -77,6 +77,12 @@ def belt_springs(joint: Any, tension: float) -> tuple[float, float | None]:
     return 0.5 * belt.stiffness, 0.5 * belt.slack_torque * tension
 
 
+def span_joints(chain: ChainSpec) -> list[int]:
+    """Indices of the joints whose belt has a slackening span (a tendon actuator of its own,
+    which takes no control): belts with a slack torque."""
+    return [i for i, j in enumerate(chain.joints) if j.belt and j.belt.slack_torque is not None]
+
+
 def belt_torque(stretch: np.ndarray, joint: Any, tension: float, band: float) -> np.ndarray:
     """Static torque of a belt at tendon stretch (rotor − link, rad): dead band, two spans."""
     k_taut, limit = belt_springs(joint, tension)

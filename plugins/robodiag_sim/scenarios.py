@@ -29,7 +29,7 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import stage
-from robodiag_sim.acquire import acquire_settings, build_twin, simulate_recording, start_minutes
+from robodiag_sim.acquire import acquire_settings, build_twin, recordings_start, simulate_recording
 from robodiag_sim.config import plain
 from robodiag_sim.faults import build_faults
 from robodiag_sim.settings import AcquireSettings, ScenarioSettings
@@ -145,10 +145,8 @@ def scenarios(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Seeded random fault scenarios (healthy, joint, link, sensor, several) with truth."""
     settings = scenario_settings(cfg.get("scenarios"))
     acq = acquire_settings(cfg)
-    defaults = AcquireSettings()
-    twin = build_twin(cfg.robot, cfg.task, int(acq.get("seed", defaults.seed)))  # reference's
-    start = start_minutes(acq) + int(acq.get("reference_cycles", defaults.reference_cycles)
-                                     ) * twin.cycle_minutes
+    twin = build_twin(cfg.robot, cfg.task, int(acq.get("seed", AcquireSettings.seed)))  # ref's
+    start = recordings_start(acq, twin)  # the scenarios follow the reference
     drawn = draw_scenarios(settings, twin.robot.n_joints)
     cycles = []
     for k, (_kind, faults) in enumerate(ctx.progress(drawn, len(drawn), "scenarios")):

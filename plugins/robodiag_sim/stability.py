@@ -37,8 +37,7 @@ def spectral_radius(twin: Any, gains: Gains) -> float:
     d = mujoco.MjData(m)
     state = twin.initial_state(m, d, params)
     mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    ctrl = twin.controls([], gains)[0]
-    d.ctrl[: len(ctrl)] = ctrl  # the belts' span actuators take no control
+    d.ctrl[:] = twin.controls([], gains)[0]
     size = 2 * m.nv + m.na
     a = np.zeros((size, size))
     mujoco.mjd_transitionFD(m, d, 1e-6, True, a, None, None, None)

@@ -36,7 +36,7 @@ from robodiag.errors import ConfigError
 from robodiag.robot.control import Gains, feedforward
 from robodiag.robot.motion import Trajectory, plan, task_samples
 from robodiag_sim.faults import Fault, TwinParams
-from robodiag_sim.mjcf_twin import TwinOptions, belt_torque, sensor_slices, twin_mjcf
+from robodiag_sim.mjcf_twin import TwinOptions, belt_torque, sensor_slices, span_joints, twin_mjcf
 from robodiag_sim.stability import check_masses, check_stable
 from robodiag_sim.variation import Variation, draw_unit
 
@@ -127,8 +127,9 @@ class Twin:
     def controls(
         self, faults: list[Fault], gains: Gains, rng: np.random.Generator | None = None
     ) -> np.ndarray:
-        """Control sequence (steps, 4n): servo ctrl, disturbance torques, friction (unused, 0),
-        motor torque ripple.
+        """Control sequence, one column per actuator of the twin's model: servo ctrl,
+        disturbance torques, friction (unused, 0), motor torque ripple (n each), then the belts'
+        slackening spans (unused, 0).
 
         With `rng`, the motor torque gets white noise of ``torque_noise`` N·m RMS per step
         (current-loop noise): it is part of the motor torque the servo applies. The ripple is
@@ -149,7 +150,8 @@ class Twin:
         if rng is not None and np.any(self.torque_noise > 0):
             torque = torque + self.torque_noise * rng.standard_normal((self.steps, n))
         servo = q_ref + (gains.kd * self.fine.qd + torque) / gains.kp
-        return np.concatenate([servo, dist, np.zeros_like(dist), self.ripple], axis=1)
+        spans = np.zeros((self.steps, len(span_joints(self.robot.chain))))
+        return np.concatenate([servo, dist, np.zeros_like(dist), self.ripple, spans], axis=1)
 
     def _ripple(self) -> np.ndarray:
         """Cogging + commutation ripple torque (steps, n), N·m, from the planned motor angle."""
@@ -257,10 +259,7 @@ class Twin:
             if data is None:
                 data = mujoco.MjData(m)
                 state = self.initial_state(m, data, params)
-            part = ctrl[a:b]
-            if m.nu > part.shape[1]:  # the belts' span actuators take no control
-                part = np.pad(part, ((0, 0), (0, m.nu - part.shape[1])))
-            states, sens = rollout.rollout(m, data, state[None], part[None])
+            states, sens = rollout.rollout(m, data, state[None], ctrl[None, a:b])
             if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
                 raise ConfigError(
                     f"the twin of '{self.robot.name}' went unstable (bad qacc); lower "
