@@ -55,5 +55,6 @@ def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
     print(f"  total: {alarmed}/{cycles} normal cycles alarmed; worst normal cycle at "
           f"{max(margins):.2f} of a threshold; friction 4/4 on {caught['friction']}/"
           f"{len(margins)} seeds, belt 4/4 on {caught['belt']}/{len(margins)}")
+    # the README's table: 0 normal cycles alarmed, friction and looseness 4/4 on every seed
     assert alarmed == 0, f"{alarmed}/{cycles} normal cycles alarmed; the README states 0"
-    assert caught["friction"] == len(margins)
+    assert caught["friction"] == len(margins) and caught["belt"] == len(margins)

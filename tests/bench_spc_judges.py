@@ -46,7 +46,7 @@ def _stage(name, inputs, cfg, tmp_path):
 @pytest.mark.benchmark
 @pytest.mark.slow
 def test_judges_side_by_side(tmp_path) -> None:
-    from robodiag_sim.acquire import build_twin, simulate_recording, start_minutes
+    from robodiag_sim.acquire import build_twin, recordings_start, simulate_recording, start_minutes
     from robodiag_sim.faults import build_faults
 
     from robodiag.testing import compose
@@ -58,7 +58,7 @@ def test_judges_side_by_side(tmp_path) -> None:
         cfg = compose([*base, f"acquire.seed={seed}"])
         twin = build_twin(cfg.robot, cfg.task, seed)
         start = start_minutes(cfg.acquire)
-        after = start + 30 * twin.cycle_minutes
+        after = recordings_start(cfg.acquire, twin)
         ref = simulate_recording(twin, cfg.sensors, [], 30, seed, 0, start_min=start)
         recs = {}
         for key, fault, count in (("normal", "none", 100), ("friction", "friction_j5", 4),
@@ -86,5 +86,6 @@ def test_judges_side_by_side(tmp_path) -> None:
     for judge, c in counts.items():
         print(f"| {judge} | {c['normal']} / {n_normal} | {c['friction']} / {4 * n_seeds} | "
               f"{c['belt']} / {4 * n_seeds} |")
+    # what the README states of the default: no normal cycle alarmed, every faulty one
     default = counts["paper_ewma (default)"]
-    assert default["friction"] == 4 * n_seeds
+    assert default == {"normal": 0, "friction": 4 * n_seeds, "belt": 4 * n_seeds}
