@@ -1,7 +1,5 @@
 """`python -m robodiag +robot=... +stage=...`"""
 
-import sys
+from robodiag.cli import entry
 
-from robodiag.cli import main
-
-sys.exit(main())
+entry()

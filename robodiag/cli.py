@@ -7,6 +7,7 @@ import os
 import sys
 import traceback
 from collections.abc import Iterator, Sequence
+from typing import NoReturn
 
 
 @contextlib.contextmanager
@@ -58,6 +59,33 @@ def sigterm_as_interrupt() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, saved)
+
+
+def entry() -> NoReturn:
+    """Console entry (``robodiag``, ``python -m robodiag``): :func:`main`, then :func:`leave`."""
+    leave(main())
+
+
+def leave(code: int) -> NoReturn:
+    """Exit with `code` once everything is written, without the interpreter's teardown.
+
+    Freeing the modules of MLflow, Hydra, pandas and scikit-learn one by one takes 0.6-0.9 s
+    and writes nothing. The exit handlers run first (logging's flush and close, temporary
+    directories' cleanup, MLflow's own), then the standard streams are flushed and the process
+    ends. While a non-daemon thread is still alive the exit is the usual one, which waits for it.
+    """
+    import atexit
+    import threading
+
+    main_thread = threading.main_thread()
+    if any(t is not main_thread and t.is_alive() and not t.daemon
+           for t in threading.enumerate()):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe or stream
+            stream.flush()
+    os._exit(code)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

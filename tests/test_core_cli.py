@@ -129,3 +129,24 @@ def test_robodiag_run_raises_the_one_line_bad_input():
 
     with pytest.raises(ConfigError, match=r"unknown robot 'beagle'; choices: .*beagle2"):
         robodiag.run(["+robot=beagle", "+stage=detect", "tracking=none"])
+
+
+def _leave(body: str) -> subprocess.CompletedProcess:
+    script = ("import atexit, sys, threading, time\nfrom robodiag.cli import leave\n"
+              "atexit.register(lambda: print('exit handler ran'))\n" + body)
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+
+
+def test_leave_runs_the_exit_handlers_flushes_and_keeps_the_code():
+    done = _leave("sys.stdout.write('buffered|'); sys.stderr.write('err'); leave(3)")
+    assert done.returncode == 3
+    assert done.stdout == "buffered|exit handler ran\n"
+    assert done.stderr == "err"
+
+
+def test_leave_waits_for_a_live_thread():
+    done = _leave("threading.Thread(target=lambda: (time.sleep(0.3), print('thread done'))"
+                  ").start()\nleave(4)")
+    assert done.returncode == 4
+    assert done.stdout.splitlines() == ["thread done", "exit handler ran"]
