@@ -57,6 +57,33 @@ hydra_entry = hydra.main(version_base="1.3", config_path=str(conf_dir()), config
 )
 
 
+def run_judged(inv: Any, cfg: DictConfig) -> None:
+    """Run one job on `cfg`, the config :func:`robodiag.guard.judge` composed and judged, the
+    way ``@hydra.main`` runs one (``Hydra.run``): its logging set-up, callbacks, run dir and job
+    runtime. Nothing is composed again, so the run gets exactly the config that was judged.
+    """
+    from hydra._internal.callbacks import Callbacks
+    from hydra.core.utils import configure_log, run_job
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import open_dict, read_write
+
+    from robodiag.guard import hydra_session
+
+    with read_write(cfg.hydra), open_dict(cfg.hydra):  # as Hydra records a run it composed
+        cfg.hydra.mode = RunMode.RUN
+        cfg.hydra.overrides.hydra.append("hydra.mode=RUN")
+    with hydra_session(inv) as hydra:
+        configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        callbacks = Callbacks(cfg)
+        callbacks.on_run_start(config=cfg, config_name="config")
+        done = run_job(hydra_context=HydraContext(config_loader=hydra.config_loader,
+                                                  callbacks=callbacks),
+                       task_function=_task, config=cfg, job_dir_key="hydra.run.dir",
+                       job_subdir_key=None, configure_logging=True)
+        callbacks.on_run_end(config=cfg, config_name="config", job_return=done)
+        _ = done.return_value  # raises the task's exception, as Hydra.run does
+
+
 def run_overrides(overrides: list[str]) -> dict[str, Any]:
     """Run like the CLI with `overrides` (no `-m`); return the summary.
 
@@ -74,7 +101,7 @@ def run_overrides(overrides: list[str]) -> dict[str, Any]:
     if invocation.multirun or invocation.flags or invocation.help:
         raise ConfigError("robodiag.run takes overrides only (no -m, --cfg, --help); use the "
                           "command line for those")
-    judge(invocation)
+    judged = judge(invocation)
     _last_summary = None
     saved = sys.argv
     sys.argv = ["robodiag", *invocation.argv()]
@@ -82,7 +109,10 @@ def run_overrides(overrides: list[str]) -> dict[str, Any]:
         from robodiag.cli import full_errors
 
         with full_errors():
-            hydra_entry()
+            if judged is not None:
+                run_judged(invocation, judged)
+            else:  # a sweep without -m: Hydra says what to do
+                hydra_entry()
     except (HydraException, OmegaConfBaseException) as exc:
         raise ConfigError(hydra_error_line(exc)) from None
     finally:

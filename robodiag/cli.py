@@ -114,7 +114,7 @@ def _main(args: list[str]) -> int:
 
     try:
         invocation = parse_argv(args)
-        judge(invocation)
+        judged = judge(invocation)
         if invocation.help:
             from robodiag.usage import print_usage
 
@@ -127,7 +127,10 @@ def _main(args: list[str]) -> int:
         sys.argv = [sys.argv[0] if sys.argv else "robodiag", *invocation.argv()]
         try:
             with full_errors():
-                app.hydra_entry()
+                if judged is not None:  # one run: it runs the very config that was judged
+                    app.run_judged(invocation, judged)
+                else:
+                    app.hydra_entry()
         finally:  # robodiag.run in the same process raises instead of exiting
             app.cli_mode = False
             sys.argv = saved_argv

@@ -17,12 +17,15 @@ result instead (DESIGN §3):
    parameters, verbosity); the launcher must be an allowlisted one. No ``_target_``-like or
    ``()`` key may appear anywhere else, and every chosen option must be a plain name.
 
-Only then does Hydra run, with the canonical command line.
+Only then does Hydra run: a single run gets the very config that was judged
+(:func:`robodiag.app.run_judged`); a sweep or a flag goes through ``@hydra.main`` with the
+canonical command line, and its sweeper composes each job from the judged overrides.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 from collections.abc import Callable, Iterator, Sequence
@@ -408,17 +411,14 @@ def hydra_error_line(exc: BaseException) -> str:
 
 
 # --------------------------------------------------------------------------- composition
-def _compose(inv: Invocation, overrides: list[str],
-             then: Callable[[Any], None] | None = None) -> Any:
-    """Compose like ``@hydra.main`` does: the same search path, config dir and overrides.
-
-    `then(cfg)`, if given, runs while Hydra's global state is set (as inside a task).
-    """
+@contextlib.contextmanager
+def hydra_session(inv: Invocation) -> Iterator[Any]:
+    """A Hydra set up like ``@hydra.main`` sets it up (the same search path and config dir),
+    global while the block runs, cleared after it."""
     from hydra._internal.hydra import Hydra
     from hydra._internal.utils import create_automatic_config_search_path
     from hydra.core.config_search_path import SearchPathQuery
     from hydra.core.global_hydra import GlobalHydra
-    from hydra.types import RunMode
 
     from robodiag import app
     from robodiag.paths import conf_dir
@@ -430,15 +430,26 @@ def _compose(inv: Invocation, overrides: list[str],
                             anchor=SearchPathQuery(provider="schema"))
     GlobalHydra.instance().clear()
     try:
-        hydra = Hydra.create_main_hydra2(task_name="robodiag", config_search_path=search_path)
+        yield Hydra.create_main_hydra2(task_name="robodiag", config_search_path=search_path)
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def _compose(inv: Invocation, overrides: list[str],
+             then: Callable[[Any], None] | None = None) -> Any:
+    """Compose like ``@hydra.main`` does: the same search path, config dir and overrides.
+
+    `then(cfg)`, if given, runs while Hydra's global state is set (as inside a task).
+    """
+    from hydra.types import RunMode
+
+    with hydra_session(inv) as hydra:
         mode = RunMode.MULTIRUN if inv.multirun else RunMode.RUN
         cfg = hydra.compose_config("config", overrides, run_mode=mode,
                                    with_log_configuration=False)
         if then is not None:
             then(cfg)
         return cfg
-    finally:
-        GlobalHydra.instance().clear()
 
 
 def compose_with(inv: Invocation, fn: Callable[[Any, Any], None]) -> None:
@@ -604,9 +615,13 @@ def _reference(launcher: str, multirun: bool) -> dict[str, Any]:
     return node
 
 
-def judge(inv: Invocation) -> None:
+def judge(inv: Invocation) -> Any:
     """Compose the config the run would get and refuse it unless it is safe (module doc);
-    then judge its settings, so bad values fail before Hydra makes a run dir."""
+    then judge its settings, so bad values fail before Hydra makes a run dir.
+
+    Returns the judged config of a single run (no ``-m``, no flags), which
+    :func:`robodiag.app.run_judged` runs as it is; None otherwise (Hydra composes again).
+    """
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
@@ -630,12 +645,15 @@ def judge(inv: Invocation) -> None:
         if not inv.flags and not inv.help:
             _preflight(node)
 
+    composed = []
     for overrides in _sweep_variants(parsed):
         variant = _parse_overrides(overrides)
         try:
-            _compose(inv, overrides, then=check)
+            composed.append(_compose(inv, overrides, then=check))
         except (HydraException, OmegaConfBaseException) as exc:
             raise ConfigError(hydra_error_line(exc)) from None
         except (ValueError, UnicodeDecodeError, OSError) as exc:
             raise ConfigError(f"config cannot be composed: {' '.join(str(exc).split())}"
                               ) from None
+    one_run = not inv.multirun and not inv.flags and not inv.help and len(composed) == 1
+    return composed[0] if one_run else None

@@ -277,3 +277,28 @@ def test_plain_hydra_settings_and_launchers_pass(tmp_path, capsys):
     conf.mkdir(parents=True)
     (conf / "mine.yaml").write_text(USER_ROBOT)
     judge(parse_argv(["--config-dir", str(tmp_path / "conf"), "+robot=mine", "+stage=detect"]))
+
+
+def test_a_file_swapped_after_the_judgement_does_not_reach_the_run(tmp_path, capsys,
+                                                                   monkeypatch):
+    """A single run gets the very config the gate judged: a --config-dir file rewritten after
+    the judgement (here by the gate's own last check) is not composed again."""
+    import robodiag.guard as guard
+
+    marker = tmp_path / "marker"
+    robot = tmp_path / "conf" / "robot" / "mine.yaml"
+    _write(tmp_path, {"conf/robot/mine.yaml": USER_ROBOT}, marker)
+    evil = USER_ROBOT + "hydra:\n  callbacks:\n    evil:\n" + makedirs(6).format(marker=marker)
+    last_check = guard._preflight
+
+    def check_then_swap(cfg):
+        last_check(cfg)
+        robot.write_text(evil)
+
+    monkeypatch.setattr(guard, "_preflight", check_then_swap)
+    code = main(["--config-dir", str(tmp_path / "conf"), "+robot=mine", "+stage=plugins",
+                 "tracking=none", f"hydra.run.dir={tmp_path}/run"])
+    assert code == 0, capsys.readouterr().err
+    assert robot.read_text() == evil  # the swap happened, before the run
+    assert not marker.exists()
+    assert (tmp_path / "run" / "summary.json").is_file()
