@@ -48,6 +48,12 @@ def _task(cfg: DictConfig) -> dict[str, Any]:
         from robodiag.cli import report
 
         raise SystemExit(report(exc)) from None
+    except BrokenPipeError:  # the reader went away (`... | head`), as the CLI handles it,
+        if not cli_mode:  # before Hydra adds a line of its own
+            raise
+        from robodiag.cli import reader_gone
+
+        raise SystemExit(reader_gone()) from None
     _last_summary = summary
     return summary
 

@@ -39,6 +39,13 @@ def report(exc: BaseException) -> int:
     return code
 
 
+def reader_gone() -> int:
+    """The reader of stdout went away (``... | head``): nothing more to say; exit code 0.
+    Later writes and the final flush go to /dev/null instead of failing again."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return 0
+
+
 def _terminate(signum: int, frame: object) -> None:
     from robodiag.errors import Terminated
 
@@ -148,9 +155,8 @@ def _main(args: list[str]) -> int:
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"robodiag: error: {hydra_error_line(exc)}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # the reader went away (`... | head`): nothing more to say
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+    except BrokenPipeError:
+        return reader_gone()
     except OSError as exc:  # e.g. a run dir that cannot be created (after Hydra's errors:
         # its MissingConfigException is an OSError too)
         print(f"robodiag: error: {exc.strerror or exc}: {exc.filename or ''}; choose a writable "

@@ -150,3 +150,13 @@ def test_leave_waits_for_a_live_thread():
                   ").start()\nleave(4)")
     assert done.returncode == 4
     assert done.stdout.splitlines() == ["thread done", "exit handler ran"]
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path):
+    """`... | head -1`: exit 0, and no line of Hydra's about a failed job."""
+    command = (f"'{sys.executable}' -m robodiag +stage=plugins | head -1 > /dev/null; "
+               "exit ${PIPESTATUS[0]}")
+    done = subprocess.run(["bash", "-c", command], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.strip().splitlines() == ["robodiag: plugins: running core.plugins"]
