@@ -42,7 +42,7 @@ def test_startup_figures(tmp_path):
     print(f"warm +robot=beagle2 +stage=detect   best {warm[0]:.2f} s, median {warm[1]:.2f} s "
           f"({warm[0] / floor[0]:.1f}x the import floor)")
     # the README's start-up claims: the plugin listing in under 1.5 s (it composes the config
-    # four times: twice for robodiag's gate, twice in Hydra), a warm detect whose stage
+    # twice, both in robodiag's gate), a warm detect whose stage
     # results are reused within a few times the import floor
     assert listing[0] < 1.5, f"+stage=plugins took {listing[0]:.2f} s; the README says < 1.5 s"
     assert warm[0] < 4 * floor[0], f"warm detect {warm[0]:.2f} s > 4x the floor {floor[0]:.2f} s"

@@ -72,18 +72,35 @@ def _cli(args: list[str], tmp: Path, name: str) -> tuple[float, dict]:
     return took, json.loads(summary.read_text()) if summary.is_file() else {}
 
 
+#: What the CLI has loaded when the diagnose stage starts, then the model libraries.
+IMPORT_FLOOR = ("import time, hydra, omegaconf, numpy, pandas, mlflow, mlflow.tracking\n"
+                "start = time.perf_counter()\n"
+                "from robodiag.models import skops_io\n"
+                "skops_io()\n"
+                "print(time.perf_counter() - start)")
+
+
+def _model_libraries_import() -> float:
+    """Seconds to import scikit-learn and skops (as robodiag does) after what the CLI loads."""
+    done = subprocess.run([sys.executable, "-c", IMPORT_FLOOR], capture_output=True,
+                          text=True, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    assert done.returncode == 0, done.stderr[-2000:]
+    return float(done.stdout.split()[-1])
+
+
 def test_diagnose_wall_time_after_the_model_exists(tmp_path: Path) -> None:
     robot = ["+robot=delta_drv90l"]
     _cli([*robot, "+stage=diagnose"], tmp_path, "setup")  # simulate, train, register once
     # CLI start-up: compose, validate, open the store, query it, write summary.json; the two
     # commands alternate so that both see the same load of the shared machine
     # (shown, not judged: the start-up of the same command composing the robot's config too)
-    startups, robot_startups, runs = [], [], []
+    startups, robot_startups, runs, imports = [], [], [], []
     for k in range(3):
         startups.append(_cli(["+stage=compare", "compare.robot=none"], tmp_path, f"c{k}")[0])
         robot_startups.append(_cli([*robot, "+stage=compare"], tmp_path, f"r{k}")[0])
         runs.append(_cli([*robot, "+stage=diagnose", "fault=belt_looseness_j5"], tmp_path,
                          f"d{k}"))
+        imports.append(_model_libraries_import())
     startup = min(startups)
     assert all(summary["diagnosis"] == "belt_looseness_j5" for _, summary in runs)
     wall, summary = min(runs, key=lambda run: run[0])
@@ -93,6 +110,7 @@ def test_diagnose_wall_time_after_the_model_exists(tmp_path: Path) -> None:
           f"{startup:.2f} s (+stage=compare, best of 3): {beyond:.2f} s beyond start-up "
           f"({wall - min(robot_startups):.2f} s beyond {min(robot_startups):.2f} s for "
           f"{robot[0]} +stage=compare); "
-          f"stages of that run {stages}; load average {os.getloadavg()[0]:.1f}; "
-          f"target < {DIAGNOSE_TARGET_S} s beyond start-up")
+          f"stages of that run {stages}; importing scikit-learn and skops after what the CLI "
+          f"has loaded: {min(imports):.2f} s (best of 3); load average "
+          f"{os.getloadavg()[0]:.1f}; target < {DIAGNOSE_TARGET_S} s beyond start-up")
     assert beyond < DIAGNOSE_TARGET_S
