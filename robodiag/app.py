@@ -68,6 +68,9 @@ def run_judged(inv: Any, cfg: DictConfig) -> None:
     way ``@hydra.main`` runs one (``Hydra.run``): its logging set-up, callbacks, run dir and job
     runtime. Nothing is composed again, so the run gets exactly the config that was judged.
     """
+    import logging
+
+    import hydra._internal.hydra as hydra_module
     from hydra._internal.callbacks import Callbacks
     from hydra.core.utils import configure_log, run_job
     from hydra.types import HydraContext, RunMode
@@ -80,6 +83,10 @@ def run_judged(inv: Any, cfg: DictConfig) -> None:
         cfg.hydra.overrides.hydra.append("hydra.mode=RUN")
     with hydra_session(inv) as hydra:
         configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        # what Hydra.run's compose_config logs with hydra.verbose (it composes for the listing
+        # only; the run keeps `cfg`)
+        hydra_module.log = logging.getLogger(hydra_module.__name__)
+        hydra._print_debug_info("config", [*inv.overrides, "hydra.mode=RUN"], RunMode.RUN)
         callbacks = Callbacks(cfg)
         callbacks.on_run_start(config=cfg, config_name="config")
         done = run_job(hydra_context=HydraContext(config_loader=hydra.config_loader,

@@ -79,7 +79,8 @@ def leave(code: int) -> NoReturn:
     Freeing the modules of MLflow, Hydra, pandas and scikit-learn one by one takes 0.6-0.9 s
     and writes nothing. The exit handlers run first (logging's flush and close, temporary
     directories' cleanup, MLflow's own), then the standard streams are flushed and the process
-    ends. While a non-daemon thread is still alive the exit is the usual one, which waits for it.
+    ends; output that cannot be written is said on stderr and exits 120, as Python's own exit
+    does. While a non-daemon thread is still alive the exit is the usual one, which waits for it.
     """
     import atexit
     import threading
@@ -89,9 +90,16 @@ def leave(code: int) -> NoReturn:
            for t in threading.enumerate()):
         sys.exit(code)
     atexit._run_exitfuncs()
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError, ValueError):  # a closed pipe or stream
-            stream.flush()
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away, as reader_gone() says
+        pass
+    except (OSError, ValueError) as exc:  # e.g. a full disk: the output is lost
+        with contextlib.suppress(OSError, ValueError):
+            print(f"robodiag: error: the output could not be written ({exc})", file=sys.stderr)
+        code = code or 120  # what Python's own exit gives when the final flush fails
+    with contextlib.suppress(OSError, ValueError):
+        sys.stderr.flush()
     os._exit(code)
 
 

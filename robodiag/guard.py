@@ -416,7 +416,7 @@ def hydra_session(inv: Invocation) -> Iterator[Any]:
     """A Hydra set up like ``@hydra.main`` sets it up (the same search path and config dir),
     global while the block runs, cleared after it."""
     from hydra._internal.hydra import Hydra
-    from hydra._internal.utils import create_automatic_config_search_path
+    from hydra._internal.utils import create_automatic_config_search_path, detect_task_name
     from hydra.core.config_search_path import SearchPathQuery
     from hydra.core.global_hydra import GlobalHydra
 
@@ -430,7 +430,9 @@ def hydra_session(inv: Invocation) -> Iterator[Any]:
                             anchor=SearchPathQuery(provider="schema"))
     GlobalHydra.instance().clear()
     try:
-        yield Hydra.create_main_hydra2(task_name="robodiag", config_search_path=search_path)
+        # the job name @hydra.main gives the task (``app``), so a run and a sweep's jobs agree
+        yield Hydra.create_main_hydra2(task_name=detect_task_name(app.__file__, None),
+                                       config_search_path=search_path)
     finally:
         GlobalHydra.instance().clear()
 
@@ -655,5 +657,7 @@ def judge(inv: Invocation) -> Any:
         except (ValueError, UnicodeDecodeError, OSError) as exc:
             raise ConfigError(f"config cannot be composed: {' '.join(str(exc).split())}"
                               ) from None
-    one_run = not inv.multirun and not inv.flags and not inv.help and len(composed) == 1
+    # a sweep value without -m is Hydra's to refuse, even one whose values are all the same
+    one_run = (not inv.multirun and not inv.flags and not inv.help
+               and not any(ov.is_sweep_override() for ov in parsed))
     return composed[0] if one_run else None

@@ -160,3 +160,50 @@ def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path):
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stderr.strip().splitlines() == ["robodiag: plugins: running core.plugins"]
+
+
+def test_output_that_cannot_be_written_is_not_exit_0():
+    """The final flush fails (a full disk): said on stderr, exit 120 as Python's own exit
+    gives, never 0."""
+    script = ("import errno, io, sys\nfrom robodiag.cli import leave\n"
+              "class Full(io.StringIO):\n"
+              "    def flush(self):\n"
+              "        raise OSError(errno.ENOSPC, 'No space left on device')\n"
+              "sys.stdout = Full()\nleave(0)")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 120
+    assert "the output could not be written" in done.stderr
+    assert "No space left on device" in done.stderr
+
+
+@pytest.mark.parametrize("sweep", ["quiet=true,true", "quiet=choice(true)"])
+def test_a_sweep_value_without_m_is_refused_even_with_one_value(sweep, tmp_path, capsys):
+    from robodiag.cli import main
+
+    code = main(["+robot=beagle2", "+stage=plugins", "tracking=none",
+                 f"hydra.run.dir={tmp_path}/run", sweep])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "multirun" in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "run").exists()
+
+
+def test_hydra_verbose_prints_hydras_debug_information(tmp_path):
+    done = cli("+robot=beagle2", "+stage=plugins", "tracking=none", "quiet=true",
+               "hydra.verbose=true", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "Config search path" in done.stdout + done.stderr
+
+
+def test_a_run_and_a_sweeps_jobs_get_the_same_job_name(tmp_path):
+    import yaml
+
+    from robodiag.cli import main
+
+    assert main(["+robot=beagle2", "+stage=plugins", "tracking=none", "quiet=true",
+                 f"hydra.run.dir={tmp_path}/run"]) == 0
+    assert main(["-m", "+robot=beagle2", "+stage=plugins", "tracking=none", "quiet=true",
+                 f"hydra.sweep.dir={tmp_path}/sweep"]) == 0
+    run, job = (yaml.safe_load((tmp_path / d / ".hydra" / "hydra.yaml").read_text())
+                for d in ("run", "sweep/0"))
+    assert run["hydra"]["job"]["name"] == job["hydra"]["job"]["name"] == "app"
