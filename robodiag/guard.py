@@ -19,7 +19,9 @@ result instead (DESIGN §3):
 
 Only then does Hydra run: a single run gets the very config that was judged
 (:func:`robodiag.app.run_judged`); a sweep or a flag goes through ``@hydra.main`` with the
-canonical command line, and its sweeper composes each job from the judged overrides.
+canonical command line, and its sweeper composes each job again from the judged overrides.
+So a sweep (``-m``) is still exposed to a ``--config-dir`` file rewritten between the judgement
+and its jobs' composition; a single run is not.
 """
 
 from __future__ import annotations

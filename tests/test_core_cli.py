@@ -134,8 +134,9 @@ def test_robodiag_run_raises_the_one_line_bad_input():
 def _leave(body: str) -> subprocess.CompletedProcess:
     script = ("import atexit, sys, threading, time\nfrom robodiag.cli import leave\n"
               "atexit.register(lambda: print('exit handler ran'))\n" + body)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # buffered stdout
     return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60)
+                          timeout=60, env=env)
 
 
 def test_leave_runs_the_exit_handlers_flushes_and_keeps_the_code():
@@ -156,8 +157,9 @@ def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path):
     """`... | head -1`: exit 0, and no line of Hydra's about a failed job."""
     command = (f"'{sys.executable}' -m robodiag +stage=plugins | head -1 > /dev/null; "
                "exit ${PIPESTATUS[0]}")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # buffered stdout
     done = subprocess.run(["bash", "-c", command], cwd=tmp_path, capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stderr
     assert done.stderr.strip().splitlines() == ["robodiag: plugins: running core.plugins"]
 
