@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 import robodiag
+from robodiag.registry import get_stage
 
 
 def _size(root: Path) -> int:
@@ -31,7 +32,10 @@ def test_twenty_warm_detect_runs_grow_outputs_by_less_than_1_mb_each(tmp_path, m
     growth = []
     for _ in range(20):
         summary = robodiag.run(args)
-        assert all(info["reused"] for info in summary["stages"].values())
+        # every stage whose results can be reused is (the detection's diagnose follow-up,
+        # ``cache=False``, classifies the current robot on every run)
+        assert all(info["reused"] or not get_stage(info["plugin"]).cache
+                   for info in summary["stages"].values()), summary["stages"]
         after = _size(tmp_path / "outputs")
         growth.append(after - before)
         before = after
