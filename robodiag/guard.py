@@ -649,17 +649,17 @@ def judge(inv: Invocation) -> Any:
         if not inv.flags and not inv.help:
             _preflight(node)
 
-    composed = []
     for overrides in _sweep_variants(parsed):
         variant = _parse_overrides(overrides)
         try:
-            composed.append(_compose(inv, overrides, then=check))
+            judged = _compose(inv, overrides, then=check)
         except (HydraException, OmegaConfBaseException) as exc:
             raise ConfigError(hydra_error_line(exc)) from None
         except (ValueError, UnicodeDecodeError, OSError) as exc:
             raise ConfigError(f"config cannot be composed: {' '.join(str(exc).split())}"
                               ) from None
-    # a sweep value without -m is Hydra's to refuse, even one whose values are all the same
+    # a sweep value without -m is Hydra's to refuse, even one whose values are all the same;
+    # without one there is a single variant, the one just judged
     one_run = (not inv.multirun and not inv.flags and not inv.help
                and not any(ov.is_sweep_override() for ov in parsed))
-    return composed[0] if one_run else None
+    return judged if one_run else None
