@@ -244,7 +244,7 @@ def _joint(raw: Mapping[str, Any], index: int, next_offset: np.ndarray) -> Joint
             damping=_num(belt.get("damping", 0.0), f"{where}.belt.damping"),
             slack_torque=None if belt.get("slack_torque") is None else _num(
                 belt.get("slack_torque"), f"{where}.belt.slack_torque", 1e-9),
-            bearing_friction=_num(belt.get("bearing_friction", 0.0),
+            bearing_friction=_num(belt.get("bearing_friction", Belt.bearing_friction),
                                   f"{where}.belt.bearing_friction"),
         )
     gear = _num(raw.get("gear_ratio", 1.0), f"{where}.gear_ratio", 1e-9)
