@@ -133,6 +133,11 @@ def test_counts_per_rev_is_the_motor_encoder_resolution() -> None:
                                        "source": "link"}]}, robot, 0.006)
     assert [p["resolution"] for p in link] == pytest.approx([2 * math.pi / 1280000] * 6,
                                                             rel=1e-15)
+    # a q_motor channel reads the rotor whatever its source: the motor encoder's counts
+    rotor = channel_plan({"channels": [{"kind": "q_motor", "counts_per_rev": 1280000,
+                                        "source": "link"}]}, robot, 0.006)
+    assert [p["resolution"] for p in rotor] == pytest.approx([p["resolution"] for p in plan],
+                                                             rel=1e-15)
     # the configured delta encoders: readings on the count grid, within half a count
     twin = delta_twin(FIXED)
     rec = simulate_recording(twin, load("sensors", "delta_drv90l"), [], 1, seed=0, stream=0)

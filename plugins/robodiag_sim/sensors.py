@@ -71,25 +71,27 @@ def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[
             source = group.get("source", "motor")
             if source not in ("motor", "link"):
                 raise ConfigError(f"{where}.source must be 'motor' or 'link', got {source!r}")
+            signal = _joint_signal(kind, source)
+            counts = group.get("counts_per_rev")
+            if counts is not None:
+                if kind not in ("q_fb", "q_motor") or "resolution" in group:
+                    raise ConfigError(
+                        f"{where}: counts_per_rev is the motor encoder's resolution; use it "
+                        "on q_fb / q_motor channels, instead of resolution"
+                    )
+                if isinstance(counts, bool) or not isinstance(counts, int) or counts < 1:
+                    raise ConfigError(
+                        f"{where}.counts_per_rev must be an integer >= 1, got {counts!r}"
+                    )
             for joint in joints:
                 idx = robot.check_joint(joint, f"{where}.joints")
                 spec = ChannelSpec(f"{kind}_{joint}", kind, int(joint), CHANNEL_KINDS[kind])
                 scale = 1.0
                 resolution = common["resolution"]
-                counts = group.get("counts_per_rev")
                 if counts is not None:
-                    if kind not in ("q_fb", "q_motor") or "resolution" in group:
-                        raise ConfigError(
-                            f"{where}: counts_per_rev is the motor encoder's resolution; use it "
-                            "on q_fb / q_motor channels, instead of resolution"
-                        )
-                    if isinstance(counts, bool) or not isinstance(counts, int) or counts < 1:
-                        raise ConfigError(
-                            f"{where}.counts_per_rev must be an integer >= 1, got {counts!r}"
-                        )
-                    # a motor encoder counts motor turns (gear ratio per link turn), a link
-                    # encoder link turns
-                    gear = robot.chain.joints[idx].gear_ratio if source == "motor" else 1.0
+                    # an encoder on the motor counts motor turns (gear ratio per link turn), one
+                    # on the link link turns: the signal read says which
+                    gear = robot.chain.joints[idx].gear_ratio if signal == "q_motor" else 1.0
                     resolution = 2.0 * np.pi / (counts * gear)
                 if kind == "current":
                     kt = group.get("torque_constant")
@@ -102,7 +104,7 @@ def channel_plan(sensors_cfg: Any, robot: Any, sample_time: float) -> list[dict[
                 out.append(
                     {
                         "spec": spec,
-                        "signal": _joint_signal(kind, source),
+                        "signal": signal,
                         "col": idx,
                         "scale": scale,
                         **common,
