@@ -53,6 +53,10 @@ def test_a_slow_drift_alarms_a_fixed_centre_and_not_a_following_one() -> None:
     follow_alarms = sum(_alarmed(rules)({r: f[c : c + 1] for r, f in following.flags.items()})
                         for c in range(100))
     assert fixed_alarms > 50 and follow_alarms == 0
+    # the points beyond the Xbar limits are judged against the same moving centre (rule 1)
+    for mon in (fixed, following):
+        np.testing.assert_array_equal(mon.xbar_beyond, mon.flags[1])
+    assert fixed.xbar_beyond.sum() > following.xbar_beyond.sum()
     # each cycle's centre is the reference's moved by 0.1 towards every earlier (unalarmed) cycle
     center = model.chart.center_.T.copy()
     for c in range(3):

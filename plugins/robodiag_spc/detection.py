@@ -89,11 +89,9 @@ def monitor(model: SpcModel, y: np.ndarray, rules: Any, center_ewma: float | Non
     """
     chart = model.chart
     xbar, r = chart.groups(y)
-    out_x, out_r = chart.beyond(xbar, r)
     xbar_t = np.moveaxis(xbar, 2, 1)
     sigma = chart.sigma_.T
     center = np.broadcast_to(chart.center_.T, xbar_t.shape).copy()
-    out_x = np.moveaxis(out_x, 2, 1)
     if center_ewma is None or xbar_t.shape[0] == 0:
         flags = rules.flags(xbar_t, chart.center_.T, sigma)
     else:
@@ -108,7 +106,9 @@ def monitor(model: SpcModel, y: np.ndarray, rules: Any, center_ewma: float | Non
             if not alarmed(one):
                 current = (1.0 - center_ewma) * current + center_ewma * xbar_t[c]
         flags = {rule: np.concatenate([f[rule] for f in per_cycle]) for rule in per_cycle[0]}
-        out_x = (xbar_t > center + 3.0 * sigma) | (xbar_t < center - 3.0 * sigma)
+    # the chart's own limits, moved with the centre each cycle was judged against
+    out_x, out_r = chart.beyond(xbar - np.moveaxis(center, 1, 2) + chart.center_, r)
+    out_x = np.moveaxis(out_x, 2, 1)
     return Monitored(y, xbar_t, np.moveaxis(r, 2, 1), out_x, np.moveaxis(out_r, 2, 1), flags,
                      center)
 
