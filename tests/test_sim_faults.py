@@ -301,8 +301,7 @@ def test_accelerometer_matches_mujocos_own_sensor(delta) -> None:
     data = mujoco.MjData(ref_model)
     state = delta.initial_state(ref_model, data, TwinParams(6))
     steps = 6000
-    ctrl = delta.controls([], gains)[:steps]
-    ctrl = np.pad(ctrl, ((0, 0), (0, ref_model.nu - ctrl.shape[1])))[None]  # belt spans: 0
+    ctrl = delta.controls([], gains)[:steps][None]  # one column per actuator, spans included
     _, sens = rollout.rollout(ref_model, data, state[None], ctrl)
     sens = sens[0]
     acc_ref = sens[:, :3]

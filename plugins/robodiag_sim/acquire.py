@@ -78,9 +78,9 @@ def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Gener
 TWIN_KEYS = tuple(sorted(f.name for f in fields(TwinSettings)))
 
 
-def check_twin_settings(robot_cfg: Any) -> Variation:
-    """``robot.twin``'s keys and its variation model (of the robot config node), checked
-    before anything runs."""
+def check_twin_settings(robot_cfg: Any) -> tuple[Variation, float]:
+    """``robot.twin``'s keys, its variation model and its physics step (s), of the robot config
+    node, checked before anything runs."""
     twin_cfg = dict(plain((robot_cfg or {}).get("twin")) or {})
     unknown = set(twin_cfg) - set(TWIN_KEYS)
     if unknown:
@@ -95,7 +95,7 @@ def check_twin_settings(robot_cfg: Any) -> Variation:
             f"than a third of the physics step {step:g} s; the twin interpolates between "
             "neighbouring steps only: use a smaller jitter or robot.twin.timestep"
         )
-    return variation
+    return variation, step
 
 
 def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
@@ -106,9 +106,7 @@ def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
         raise ConfigError(
             "no task configured; the robot config selects one (e.g. task=delta_pick_place)"
         )
-    twin_cfg = dict(robot.config.get("twin") or {})
-    variation = check_twin_settings(robot.config)
-    timestep = float(twin_cfg.get("timestep", TwinSettings.timestep))
+    variation, timestep = check_twin_settings(robot.config)
     return Twin(
         robot,
         task_cfg,
@@ -116,7 +114,7 @@ def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
         timestep,
         variation,
         seed,
-        twin_cfg.get("torque_noise", 0.0),
+        (robot.config.get("twin") or {}).get("torque_noise", TwinSettings.torque_noise),
     )
 
 

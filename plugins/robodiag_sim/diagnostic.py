@@ -121,6 +121,7 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     settings = diagnostic_settings(cfg)
     twin, meta = sweep_twin(cfg, settings["joints"])
     seed = int((cfg.get("acquire") or {}).get("seed", AcquireSettings.seed))
+    start_min = start_minutes(acquire_settings(cfg))
     parts = []
     for k, (name, fault_cfg) in enumerate(settings["classes"].items()):
         faults = build_faults(fault_cfg, twin.robot)
@@ -128,7 +129,7 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         rec = simulate_recording(
             twin, cfg.sensors, faults, count, seed, OPERATIONS_STREAM + k, ctx,
             f"diagnostic operations, class {name} ({describe(faults)})", meta,
-            start_minutes(acquire_settings(cfg)),
+            start_min,
         )
         rec.labels["condition"] = np.full(count, str(name))
         parts.append(rec)

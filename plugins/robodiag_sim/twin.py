@@ -65,7 +65,8 @@ class Twin:
         robot: RobotModel; task_cfg: the task node; gains: controller gains;
         timestep: physics step (s), must divide the task's sample time;
         variation: the variation model; seed: the robot unit (its manufacturing draw);
-        torque_noise: motor torque ripple, N·m RMS per physics step (scalar or per joint).
+        torque_noise: random motor torque noise, N·m RMS per physics step (scalar or per
+            joint); the periodic ripple is part of `variation`.
     """
 
     def __init__(
