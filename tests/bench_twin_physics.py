@@ -42,11 +42,11 @@ def _load(group: str, name: str):
     return node.robot if group == "robot" else node
 
 
-def _belt_mode(twin, params, stretch: float | None) -> float:
+def _belt_mode(twin, params, stretch: float | None, start_min: float) -> float:
     """Damped frequency (Hz) of the joint-5 belt mode, linearised; nan if none oscillates."""
     import mujoco
 
-    m = twin.model(twin.gains, twin.friction_factors(60.0), params)
+    m = twin.model(twin.gains, twin.friction_factors(start_min), params)
     d = mujoco.MjData(m)
     mujoco.mj_setState(m, d, twin.initial_state(m, d, params), mujoco.mjtState.mjSTATE_FULLPHYSICS)
     link, rotor = (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("j5", "rotor5"))
@@ -70,10 +70,10 @@ def _belt_mode(twin, params, stretch: float | None) -> float:
     return float(abs(s[best].imag) / (2 * np.pi))
 
 
-def _coulomb5(twin, params) -> float:
+def _coulomb5(twin, params, start_min: float) -> float:
     import mujoco
 
-    m = twin.model(twin.gains, twin.friction_factors(60.0), params)
+    m = twin.model(twin.gains, twin.friction_factors(start_min), params)
     return float(m.actuator_forcerange[
         mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "friction5"), 1])
 
@@ -108,9 +108,10 @@ def _evaluation_lines() -> dict[str, np.ndarray]:
 
 @pytest.mark.benchmark
 def test_bench_twin_physics() -> None:
-    from robodiag_sim.acquire import build_twin, cycle_rngs, simulate_recording
+    from robodiag_sim.acquire import build_twin, cycle_rngs
     from robodiag_sim.faults import TwinParams, build_faults
     from robodiag_sim.mjcf_twin import belt_springs
+    from robodiag_sim.sensors import channel_plan, measure
     from robodiag_sim.settings import AcquireSettings
 
     started = time.perf_counter()
@@ -119,14 +120,15 @@ def test_bench_twin_physics() -> None:
     joint = twin.robot.chain.joints[4]
     q5 = twin.traj.q[None, :, 4]
     moving = np.abs(twin.traj.qd[:, 4]) > 0.05
-    sensors = _load("sensors", "delta_drv90l")
+    plan = channel_plan(_load("sensors", "delta_drv90l"), twin.robot, twin.sample_time)
     rms = lambda x: float(np.sqrt(np.mean(x**2)))  # noqa: E731
     rows = {}
     for name in CONDITIONS:
         node = _load("fault", name) if name != "none" else {"faults": []}
         faults = build_faults(node, twin.robot)
-        sig = twin.run(faults, cycle_rngs(0, 1, 3)[0], start_min=start_min)
-        rec = simulate_recording(twin, sensors, faults, 3, 0, 1, start_min=start_min)
+        rngs, _ = cycle_rngs(0, 1, 3)  # acquire.seed 0, the recordings' stream
+        sig = twin.run(faults, rngs, start_min=start_min)
+        measured = measure(sig, plan, rngs)  # the sensors, as simulate_recording measures them
         params = TwinParams(6)
         for f in faults:
             f.apply(params)
@@ -138,11 +140,11 @@ def test_bench_twin_physics() -> None:
             "tau5": float(np.abs(sig.tau[:, moving, 4]).mean()),
             "link": np.degrees(rms(sig.q_link[..., 4] - q5)) * 1e3,
             "motor": np.degrees(rms(sig.q_motor[..., 4] - q5)) * 1e3,
-            "cur": rms(rec.channel("tau_fb_5")),
-            "coulomb": _coulomb5(twin, params),
+            "cur": rms(measured["tau_fb_5"]),
+            "coulomb": _coulomb5(twin, params, start_min),
             "tension": float(tension[4]),
-            "mode_taut": _belt_mode(twin, params, taut),
-            "mode_slack": _belt_mode(twin, params, slack),
+            "mode_taut": _belt_mode(twin, params, taut, start_min),
+            "mode_slack": _belt_mode(twin, params, slack, start_min),
         }
     lines = _evaluation_lines()
     print(f"\n[bench] twin physics, delta_drv90l, acquire.seed 0, start_min {start_min:g}, "
