@@ -115,6 +115,31 @@ def test_belt_static_torque_two_spans(delta) -> None:
         belt_torque(x, joint, 1.0, band) - belt_torque(x, joint, 1.0, 0.0), -0.5 * k * band)
 
 
+@pytest.mark.parametrize(("tension", "backlash"), [(1.0, 0.0), (0.05, 0.002)])
+def test_the_mujoco_belt_carries_what_belt_torque_says(delta, tension, backlash) -> None:
+    """The model's belt (the taut span's tendon spring and the slackening span's actuator) puts
+    on the rotor, at rest, the torque `belt_torque` gives for its stretch: healthy and loose."""
+    import mujoco
+    from robodiag_sim.faults import TwinParams
+    from robodiag_sim.mjcf_twin import belt_torque
+
+    params = TwinParams(6)
+    params.belt_tension[4], params.backlash[4] = tension, backlash
+    model = delta.model(delta.gains, delta.friction_factors(WARM), params)
+    data = mujoco.MjData(model)
+    ids = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("j5", "rotor5")}
+    span = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "span5")
+    scale, band = delta.belt_state(params)
+    joint = delta.robot.chain.joints[4]
+    for stretch in (-0.01, -0.0025, -0.001, 0.0005, 0.0015, 0.003, 0.01):
+        mujoco.mj_resetData(model, data)
+        data.qpos[model.jnt_qposadr[ids["rotor5"]]] = stretch  # the link at 0
+        mujoco.mj_forward(model, data)
+        on_rotor = data.qfrc_passive[model.jnt_dofadr[ids["rotor5"]]] + data.actuator_force[span]
+        assert -on_rotor == pytest.approx(
+            float(belt_torque(stretch, joint, scale[4], band[4])), rel=1e-9, abs=1e-12)
+
+
 def test_inside_the_dead_band_only_the_residual_tension_carries(delta) -> None:
     """In the loose belt's dead band the teeth are not engaged (the taut span carries nothing);
     the residual pretension still transmits up to half the lowered slack torque (the slackening
