@@ -29,6 +29,10 @@ def seeds() -> list[int]:
 @pytest.mark.slow
 def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
     base = ["+robot=delta_drv90l", "+stage=detect", "tracking=none", "quiet=true"]
+    from robodiag_spc.rules import NelsonRules
+
+    # the default judge's rules keep the rule set's thresholds (spc=paper sets none)
+    thresholds = {f"rule{n}": t for n, t in NelsonRules.default_thresholds.items()}
     lines, alarmed, cycles, margins = [], 0, 0, []
     caught = {"friction": 0, "belt": 0}
     for seed in seeds():
@@ -37,7 +41,6 @@ def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
         friction = robodiag.run(run)
         belt = robodiag.run([*run, "fault=belt_looseness_j5"])
         worst = normal["rule_counts_max"]
-        thresholds = {"rule1": 50, "rule5": 100, "rule6": 300, "rule8": 200}
         margins.append(max(worst[r] / t for r, t in thresholds.items()))
         lines.append(
             f"  seed {seed:3d}: normal {normal['n_alarmed']:3d}/100 alarmed, Xbar>3s mean "
@@ -50,7 +53,8 @@ def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
         caught["friction"] += friction["n_alarmed"] == 4
         caught["belt"] += belt["n_alarmed"] == 4
     print(f"\nSPC false alarms, default judge ({normal['judge']}, centre EWMA "
-          f"{normal['center_ewma']}, thresholds R1 50 / R5 100 / R6 300 / R8 200):")
+          f"{normal['center_ewma']}, thresholds "
+          + " / ".join(f"R{r[4:]} {t}" for r, t in thresholds.items()) + "):")
     print("\n".join(lines))
     print(f"  total: {alarmed}/{cycles} normal cycles alarmed; worst normal cycle at "
           f"{max(margins):.2f} of a threshold; friction 4/4 on {caught['friction']}/"

@@ -13,12 +13,11 @@ from robodiag_spc.settings import parse_settings
 from robodiag.errors import ConfigError
 from robodiag.registry import create_from_config
 
-THRESHOLDS = {"rule1": 50, "rule5": 100, "rule6": 300, "rule8": 200}
 SAMPLES = 600
 
 
 def _rules():
-    return create_from_config("rules", {"name": "nelson", "thresholds": THRESHOLDS}, "rules")
+    return create_from_config("rules", {"name": "nelson"}, "rules")  # paper 001's thresholds
 
 
 def _model(rng):
