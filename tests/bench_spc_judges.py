@@ -3,8 +3,9 @@
 Run: python -m pytest tests/bench_spc_judges.py -m benchmark -s
 Seeds: SPC_JUDGE_SEEDS="101-110" (default) or any range. Per seed (a new robot unit): 30
 reference cycles from minute 60 of operation, then 100 normal cycles right after them (drift),
-4 friction_j5 and 4 belt_looseness_j5 cycles, simulated once; each judge runs the spc.baseline
-and spc.detect stages on the same recordings. Judges: the default (`spc=paper_ewma`), the
+4 friction_j5 and 4 belt_looseness_j5 cycles, simulated once; one spc.baseline per seed (the
+judges differ in `spc` alone, which it does not read) and each judge's spc.detect on the same
+recordings. Judges: the default (`spc=paper_ewma`), the
 paper's fixed centre (`spc=paper`), the batch-level multiway PCA with run rule and CUSUM
 (`spc=default`, judge mpca) and the per-sample T²/SPE count (`spc.judge=t2_spe`).
 """
@@ -30,52 +31,49 @@ def seeds() -> list[int]:
     return list(range(int(first), int(last or first) + 1))
 
 
-def _stage(name, inputs, cfg, tmp_path):
-    from robodiag import artifacts
-    from robodiag.context import StageContext
-    from robodiag.registry import get_stage
-
-    out = get_stage(name).fn(inputs, cfg, StageContext(stage=name, plugin=name,
-                                                       run_dir=tmp_path, quiet=True))
-    if name == "spc.baseline":  # through the artifact store, as the runner passes it on
-        path = artifacts.save(out["spc_baseline"], "spc_baseline", tmp_path, "spc_baseline")
-        return artifacts.load(path, "spc_baseline")
-    return out["summary"]
-
-
 @pytest.mark.benchmark
 @pytest.mark.slow
 def test_judges_side_by_side(tmp_path) -> None:
-    from robodiag_sim.acquire import build_twin, recordings_start, simulate_recording, start_minutes
+    from robodiag_sim.acquire import (
+        STREAMS,
+        build_twin,
+        recordings_start,
+        simulate_recording,
+        start_minutes,
+    )
     from robodiag_sim.faults import build_faults
+    from spc_support import run_baseline, run_detect
 
     from robodiag.testing import compose
 
     base = ["+robot=delta_drv90l", "+stage=detect"]
     counts = {j: {"normal": 0, "friction": 0, "belt": 0} for j in JUDGES}
+    # the judges' configs differ in `spc` alone, which spc.baseline does not read: one baseline
+    # per seed serves them all (the runner would reuse it likewise)
+    judges = {judge: OmegaConf.create(OmegaConf.to_container(compose([*base, *overrides]),
+                                                             resolve=True))
+              for judge, overrides in JUDGES.items()}
+    faults_cfg = {key: compose([*base, f"fault={fault}"]).fault
+                  for key, fault in (("friction", "friction_j5"), ("belt", "belt_looseness_j5"))}
     n_normal = 0
     for seed in seeds():
         cfg = compose([*base, f"acquire.seed={seed}"])
         twin = build_twin(cfg.robot, cfg.task, seed)
-        start = start_minutes(cfg.acquire)
+        ref = simulate_recording(twin, cfg.sensors, [], cfg.acquire.reference_cycles, seed,
+                                 STREAMS["reference"], start_min=start_minutes(cfg.acquire))
         after = recordings_start(cfg.acquire, twin)
-        ref = simulate_recording(twin, cfg.sensors, [], 30, seed, 0, start_min=start)
-        recs = {}
-        for key, fault, count in (("normal", "none", 100), ("friction", "friction_j5", 4),
-                                  ("belt", "belt_looseness_j5", 4)):
-            faults = build_faults(compose([*base, f"fault={fault}"]).fault, twin.robot)
-            recs[key] = simulate_recording(twin, cfg.sensors, faults, count, seed, 1,
-                                           start_min=after)
+        recs = {"normal": simulate_recording(twin, cfg.sensors, [], 100, seed,
+                                             STREAMS["recordings"], start_min=after)}
+        for key, fault_cfg in faults_cfg.items():
+            recs[key] = simulate_recording(twin, cfg.sensors, build_faults(fault_cfg, twin.robot),
+                                           4, seed, STREAMS["recordings"], start_min=after)
         n_normal += 100
+        baseline = run_baseline(ref, next(iter(judges.values())), tmp_path)
         line = [f"  seed {seed}:"]
-        for judge, overrides in JUDGES.items():
-            jcfg = compose([*base, f"acquire.seed={seed}", *overrides])
-            jcfg = OmegaConf.create(OmegaConf.to_container(jcfg, resolve=True))
-            baseline = _stage("spc.baseline", {"reference": ref}, jcfg, tmp_path)
+        for judge, jcfg in judges.items():
             for key, rec in recs.items():
-                summary = _stage("spc.detect", {"recordings": rec, "spc_baseline": baseline},
-                                 jcfg, tmp_path)
-                counts[judge][key] += summary["n_alarmed"]
+                counts[judge][key] += run_detect(rec, baseline, jcfg, tmp_path)["summary"][
+                    "n_alarmed"]
             line.append(f"{judge.split()[0]} {counts[judge]['normal']}")
         print(" ".join(line), flush=True)
     n_seeds = len(seeds())
