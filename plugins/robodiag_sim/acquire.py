@@ -61,6 +61,11 @@ def _check_keys(node: Mapping[str, Any], allowed: set[str], where: str) -> None:
         raise ConfigError(f"{where}.seed must be an integer >= 0, got {seed!r}")
 
 
+def acquire_seed(acquire: Mapping[str, Any] | None) -> int:
+    """``acquire.seed``: the robot unit every recording of the config is simulated on."""
+    return int((acquire or {}).get("seed", _ACQUIRE.seed))
+
+
 def _count(acquire: Mapping[str, Any], key: str, default: int, where: str = "acquire") -> int:
     value = acquire.get(key, default)
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -262,7 +267,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         reference, recordings = rec.select_cycles(np.flatnonzero(normal)), rec
         text = f"loaded {rec.n_cycles} cycles from {acq['path']} ({int(normal.sum())} normal)"
     else:
-        seed = int(acq.get("seed", _ACQUIRE.seed))
+        seed = acquire_seed(acq)
         twin = build_twin(cfg.robot, cfg.task, seed)
         faults = build_faults(cfg.get("fault"), twin.robot)
         task_name = str(cfg.task.get("name", "task"))
@@ -310,7 +315,7 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "channels": len(recordings.channels),
         },
         "tags": {"scenario": str(recordings.labels["fault"][0]) if recordings.n_cycles else "",
-                 "seed": str(acq.get("seed", _ACQUIRE.seed))},
+                 "seed": str(acquire_seed(acq))},
         "text": text,
     }
 
@@ -359,7 +364,7 @@ def sweep_twin(cfg: Any, joints: Any) -> tuple[Twin, dict[str, Any]]:
     """Twin running the sweep operation, and the Recording meta (task name, segments)."""
     acq = plain(cfg.get("acquire")) or {}
     task = sweep_task(acq, joints)
-    twin = build_twin(cfg.robot, task, int(acq.get("seed", _ACQUIRE.seed)))
+    twin = build_twin(cfg.robot, task, acquire_seed(acq))
     segments = {str(j): [int(a), int(b)] for j, (a, b) in twin.traj.segments.items()}
     return twin, {"task": str(task.get("name", "evaluation")), "segments": segments}
 
@@ -385,7 +390,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     _check_keys(ev, EVALUATION_KEYS, "acquire.evaluation")
     twin, meta = sweep_twin(cfg, ev.get("joints"))
     faults = build_faults(cfg.get("fault"), twin.robot)
-    seed = int(acq.get("seed", _ACQUIRE.seed))
+    seed = acquire_seed(acq)
     segments = meta["segments"]
     where = "acquire.evaluation"
     start = start_minutes(ev, where, _EVALUATION.start_min)

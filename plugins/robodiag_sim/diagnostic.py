@@ -30,6 +30,7 @@ from robodiag.registry import stage
 from robodiag_sim.acquire import (
     OPERATIONS_STREAM,
     STREAMS,
+    acquire_seed,
     acquire_settings,
     check_twin_settings,
     simulate_recording,
@@ -38,7 +39,6 @@ from robodiag_sim.acquire import (
     sweep_twin,
 )
 from robodiag_sim.faults import build_faults, describe
-from robodiag_sim.settings import AcquireSettings
 
 DIAGNOSTIC_KEYS = {"classes", "operations", "current", "joints"}
 DEFAULTS: dict[str, Any] = {"classes": {}, "operations": 120, "current": 3, "joints": None}
@@ -120,7 +120,7 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate labelled diagnostic operations of every configured class (training data)."""
     settings = diagnostic_settings(cfg)
     twin, meta = sweep_twin(cfg, settings["joints"])
-    seed = int((cfg.get("acquire") or {}).get("seed", AcquireSettings.seed))
+    seed = acquire_seed(cfg.get("acquire"))
     start_min = start_minutes(acquire_settings(cfg))
     parts = []
     for k, (name, fault_cfg) in enumerate(settings["classes"].items()):
@@ -160,7 +160,7 @@ def acquire_diagnostic_current(inputs: dict, cfg: Any, ctx: StageContext) -> dic
     settings = diagnostic_settings(cfg)
     twin, meta = sweep_twin(cfg, settings["joints"])
     faults = build_faults(cfg.get("fault"), twin.robot)
-    seed = int((cfg.get("acquire") or {}).get("seed", AcquireSettings.seed))
+    seed = acquire_seed(cfg.get("acquire"))
     current = simulate_recording(
         twin, cfg.sensors, faults, settings["current"], seed, STREAMS["diagnostic_current"],
         ctx, f"current diagnostic operations ({describe(faults)})", meta,

@@ -29,10 +29,16 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import stage
-from robodiag_sim.acquire import acquire_settings, build_twin, recordings_start, simulate_recording
+from robodiag_sim.acquire import (
+    acquire_seed,
+    acquire_settings,
+    build_twin,
+    recordings_start,
+    simulate_recording,
+)
 from robodiag_sim.config import plain
 from robodiag_sim.faults import build_faults
-from robodiag_sim.settings import AcquireSettings, ScenarioSettings
+from robodiag_sim.settings import ScenarioSettings
 
 KINDS = ("healthy", "joint", "link", "sensor", "multiple", "simultaneous")
 #: Seed streams of the scenario cycles (apart from sim.acquire's streams 0-3).
@@ -145,7 +151,7 @@ def scenarios(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Seeded random fault scenarios (healthy, joint, link, sensor, several) with truth."""
     settings = scenario_settings(cfg.get("scenarios"))
     acq = acquire_settings(cfg)
-    twin = build_twin(cfg.robot, cfg.task, int(acq.get("seed", AcquireSettings.seed)))  # ref's
+    twin = build_twin(cfg.robot, cfg.task, acquire_seed(acq))  # ref's
     start = recordings_start(acq, twin)  # the scenarios follow the reference
     drawn = draw_scenarios(settings, twin.robot.n_joints)
     cycles = []
