@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from robodiag.errors import ConfigError
 from robodiag.robot.schema import TaskSchema
 
 
@@ -43,6 +44,11 @@ class DriftSettings:
     friction_cold: float = 0.3
     time_constant_min: float = 30.0
 
+    def check(self, where: str) -> None:
+        """What a number >= 0 does not already make valid."""
+        if not self.time_constant_min > 0:
+            raise ConfigError(f"{where}.time_constant_min must be > 0 minutes")
+
 
 @dataclass
 class CycleVariationSettings:
@@ -70,6 +76,11 @@ class TorqueRippleSettings:
 
     fraction: float = 0.0
     periods: int = 24
+
+    def check(self, where: str) -> None:
+        """What a whole number >= 0 does not already make valid."""
+        if self.periods < 1:
+            raise ConfigError(f"{where}.periods must be a whole number >= 1 per revolution")
 
 
 @dataclass

@@ -65,13 +65,13 @@ def _settings(kind: type, node: Any, where: str) -> Any:
             math.isfinite(value) and value >= 0
         ):
             raise ConfigError(f"{where}.{key} must be a finite number >= 0, got {value!r}")
-        setattr(out, key, float(value))
-    if kind is DriftSettings and not out.time_constant_min > 0:
-        raise ConfigError(f"{where}.time_constant_min must be > 0 minutes")
-    if kind is TorqueRippleSettings:
-        if out.periods != int(out.periods) or out.periods < 1:
-            raise ConfigError(f"{where}.periods must be a whole number >= 1 per revolution")
-        out.periods = int(out.periods)
+        whole = isinstance(getattr(out, key), int)  # the field's type, from its default
+        if whole and value != int(value):
+            raise ConfigError(f"{where}.{key} must be a whole number, got {value!r}")
+        setattr(out, key, int(value) if whole else float(value))
+    check = getattr(out, "check", None)  # the kind's own further checks
+    if check is not None:
+        check(where)
     return out
 
 
