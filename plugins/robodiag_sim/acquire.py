@@ -32,7 +32,7 @@ from robodiag.registry import stage
 from robodiag.robot import controller_gains, load_robot
 from robodiag.robot.motion import task_samples
 from robodiag_sim import budget
-from robodiag_sim.config import plain
+from robodiag_sim.config import check_keys, plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
 from robodiag_sim.settings import AcquireSettings, EvaluationSettings, TwinSettings
@@ -51,11 +51,7 @@ _ACQUIRE, _EVALUATION = AcquireSettings(), EvaluationSettings()
 
 
 def _check_keys(node: Mapping[str, Any], allowed: set[str], where: str) -> None:
-    unknown = set(node) - allowed
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) {sorted(unknown)} in {where}; allowed: {', '.join(sorted(allowed))}"
-        )
+    check_keys(node, allowed, where)
     seed = node.get("seed", _ACQUIRE.seed)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"{where}.seed must be an integer >= 0, got {seed!r}")
@@ -87,11 +83,7 @@ def check_twin_settings(robot_cfg: Any) -> tuple[Variation, float]:
     """``robot.twin``'s keys, its variation model and its physics step (s), of the robot config
     node, checked before anything runs."""
     twin_cfg = dict(plain((robot_cfg or {}).get("twin")) or {})
-    unknown = set(twin_cfg) - set(TWIN_KEYS)
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) {sorted(unknown)} in robot.twin; allowed: {', '.join(TWIN_KEYS)}"
-        )
+    check_keys(twin_cfg, TWIN_KEYS, "robot.twin")
     variation = Variation.from_config(twin_cfg)
     step = float(twin_cfg.get("timestep", TwinSettings.timestep))
     if variation.per_cycle.timing_jitter > step / 3:

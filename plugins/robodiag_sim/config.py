@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from typing import Any
+
+from robodiag.errors import ConfigError
 
 
 def plain(node: Any) -> Any:
@@ -12,3 +15,13 @@ def plain(node: Any) -> Any:
     if isinstance(node, (DictConfig, ListConfig)):
         return OmegaConf.to_container(node, resolve=True)
     return node
+
+
+def check_keys(node: Mapping[str, Any], allowed: Iterable[str], where: str) -> None:
+    """ConfigError naming the keys of `node` (at `where`) that are not `allowed`."""
+    allowed = sorted(allowed)
+    unknown = set(node) - set(allowed)
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) {sorted(unknown)} in {where}; allowed: {', '.join(allowed)}"
+        )

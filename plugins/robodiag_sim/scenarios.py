@@ -36,7 +36,7 @@ from robodiag_sim.acquire import (
     recordings_start,
     simulate_recording,
 )
-from robodiag_sim.config import plain
+from robodiag_sim.config import check_keys, plain
 from robodiag_sim.faults import build_faults
 from robodiag_sim.settings import ScenarioSettings
 
@@ -105,10 +105,7 @@ def scenario_settings(node: Any) -> dict[str, Any]:
     """Checked ``scenarios`` settings: count, seed, onset range and the mix of kinds."""
     defaults = asdict(ScenarioSettings())
     values = dict(plain(node) or {})
-    unknown = set(values) - set(defaults)
-    if unknown:
-        raise ConfigError(f"unknown key(s) {sorted(unknown)} in scenarios; allowed: "
-                          f"{', '.join(sorted(defaults))}")
+    check_keys(values, defaults, "scenarios")
     values = {**defaults, **values}
     count = values["count"]
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:

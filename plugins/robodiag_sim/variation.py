@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
+from robodiag_sim.config import check_keys
 from robodiag_sim.settings import (
     CycleVariationSettings,
     DriftSettings,
@@ -54,11 +55,7 @@ class Variation:
 
 def _settings(kind: type, node: Any, where: str) -> Any:
     node = dict(node or {})
-    allowed = {f.name for f in fields(kind)}
-    unknown = set(node) - allowed
-    if unknown:
-        raise ConfigError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: "
-                          f"{', '.join(sorted(allowed))}")
+    check_keys(node, (f.name for f in fields(kind)), where)
     out = kind()
     for key, value in node.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
