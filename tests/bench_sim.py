@@ -26,11 +26,11 @@ def test_bench_delta_30_cycles() -> None:
     for label, fault in (("healthy", "none"), ("belt_looseness_j5", "belt_looseness_j5")):
         faults = build_faults(OmegaConf.load(config_file("fault", fault)), twin.robot)
         rngs, _ = cycle_rngs(0, 0, 30)
-        twin.run(faults, rngs[:1])  # warm-up: imports, first model compile
+        twin.run(faults, rngs[:1], start_min=0.0)  # warm-up: imports, first model compile
         walls = []
         for _ in range(3):  # other processes share the cores: report the best and the median
             start = time.perf_counter()
-            signals = twin.run(faults, rngs)
+            signals = twin.run(faults, rngs, start_min=0.0)
             walls.append(time.perf_counter() - start)
             assert np.isfinite(signals.tau).all()
         wall, median = min(walls), float(np.median(walls))

@@ -217,6 +217,7 @@ def test_payload_raises_shoulder_torque(delta, delta_healthy) -> None:
     heavy = delta.run(
         faults_of(delta, [{"name": "payload", "severity": 2.0, "onset": 7.0}]),
         cycle_rngs(0, 1, 1)[0],
+        start_min=WARM,  # the healthy cycles' minute, so the gearbox drift is the same
     )
     t = delta.traj.t
     before, after = t < 7.0, t >= 7.0
@@ -287,8 +288,8 @@ def test_torque_ripple_is_part_of_the_motor_torque(delta) -> None:
         torque_noise=[0, 0, 0, 0, 0.05, 0],
     )
     rngs = cycle_rngs(0, 0, 1)[0]
-    a = delta.run([], cycle_rngs(0, 0, 1)[0])
-    b = rippled.run([], rngs)
+    a = delta.run([], cycle_rngs(0, 0, 1)[0], start_min=WARM)
+    b = rippled.run([], rngs, start_min=WARM)
     diff = (b.tau - a.tau)[0]
     assert 0.02 < diff[:, 4].std() < 0.08  # white ripple, sampled at 6 ms
     assert np.abs(diff[:, :4]).max() < 0.05 * np.abs(a.tau[0, :, :4]).max()

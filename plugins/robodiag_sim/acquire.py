@@ -132,7 +132,7 @@ def simulate_recording(
     plan_ = channel_plan(sensors_cfg, twin.robot, twin.sample_time)
     rngs, labels = cycle_rngs(seed, stream, count)
     progress = (lambda items: ctx.progress(items, count, description)) if ctx else None
-    signals = twin.run(faults, rngs, progress, start_min)
+    signals = twin.run(faults, rngs, progress, start_min=start_min)
     values = measure(signals, plan_, rngs)
     t = signals.t
     for f in faults:

@@ -239,7 +239,7 @@ class Twin:
         return state
 
     def simulate(self, faults: list[Fault], rng: np.random.Generator,
-                 minutes: float = 0.0) -> np.ndarray:
+                 minutes: float) -> np.ndarray:
         """Sensordata of one cycle starting at `minutes` of operation, at the sample instants,
         (samples, 2, nsensordata): each sample instant and the physics step after it."""
         import mujoco
@@ -283,10 +283,12 @@ class Twin:
         faults: list[Fault],
         rngs: Iterable[np.random.Generator],
         progress: Callable[[Iterable[Any]], Iterable[Any]] | None = None,
-        start_min: float = 0.0,
+        *,
+        start_min: float,
     ) -> CycleSignals:
         """Simulate one cycle per generator, back to back from `start_min` minutes of
-        operation; true signals at the sample instants."""
+        operation (the caller's ``acquire`` setting: no default here); true signals at the
+        sample instants."""
         rngs = list(rngs)
         items = progress(rngs) if progress else rngs
         raw = np.stack([self.simulate(faults, rng, start_min + k * self.cycle_minutes)
