@@ -96,6 +96,20 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
         assert best < 50  # best of N: the cost without other processes' interference
 
 
+#: The figures plugins/robodiag_fpde/README.md states, per scenario seed and bounds (3 decimals):
+#: seed 7 is the table (strict: the `settle=0` precision), seed 11 the held-out line.
+README_FIGURES = {
+    7: {"kinematic": {"detection_precision": 1.0, "detection_recall": 0.902,
+                      "isolation_accuracy": 1.0, "strict_precision": 0.973},
+        "dynamic": {"detection_precision": 1.0, "detection_recall": 0.948,
+                    "isolation_accuracy": 1.0, "strict_precision": 0.974}},
+    11: {"kinematic": {"detection_precision": 1.0, "detection_recall": 0.906,
+                       "isolation_accuracy": 0.999},
+         "dynamic": {"detection_precision": 1.0, "detection_recall": 0.963,
+                     "isolation_accuracy": 0.999}},
+}
+
+
 def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
     """Scenario seed from FPDE_BENCH_SEED (default 7; the README's held-out figures: 11)."""
     from robodiag_fpde.evaluation import score
@@ -127,6 +141,10 @@ def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
         m = out["metrics"]
         assert strict["false_alarm_intervals"] == m["false_alarm_intervals"]
         assert strict["detection_precision"] <= m["detection_precision"]
+        stated = README_FIGURES.get(seed, {}).get(bounds, {})
+        found = {**m, "strict_precision": strict["detection_precision"]}
+        for key, value in stated.items():  # what the README says of this seed
+            assert round(found[key], 3) == value, (bounds, key, found[key], value)
     print(f"  ({scenarios.n_cycles} scenarios simulated in {took:.1f} s)")
     assert scenarios.n_cycles >= 200
     for out in results.values():
