@@ -81,7 +81,7 @@ def test_spc_throughput_vs_loop() -> None:
           f"{samples / t_stage / 1e6:6.2f} M samples/s ({t_stage * 1e3:.0f} ms)")
     print(f"    of which the 19 channels and their PCA scores:        "
           f"{samples / t_pre / 1e6:6.2f} M samples/s ({t_pre * 1e3:.0f} ms)")
-    print(f"  all of spc.detect's charts, default judge (+ T2/SPE, MPCA, its contributions): "
+    print(f"  all of spc.detect's charts, judge mpca (+ T2/SPE, MPCA, its contributions): "
           f"{samples / t_default / 1e6:6.2f} M samples/s ({t_default * 1e3:.0f} ms)")
     print(f"  the same + per-sample contributions (judges t2_spe, xbar_r, any): "
           f"{samples / t_all / 1e6:6.2f} M samples/s ({t_all * 1e3:.0f} ms)")
