@@ -19,17 +19,22 @@ import pytest
 import robodiag
 
 
-def seeds() -> list[int]:
-    text = os.environ.get("SPC_SEEDS", "101-120")
-    first, _, last = text.partition("-")
+def seed_range(variable: str, default: str) -> list[int]:
+    """The seeds `first-last` (or one) the environment variable names, else `default`'s."""
+    first, _, last = os.environ.get(variable, default).partition("-")
     return list(range(int(first), int(last or first) + 1))
+
+
+def seeds() -> list[int]:
+    return seed_range("SPC_SEEDS", "101-120")
 
 
 @pytest.mark.benchmark
 @pytest.mark.slow
 def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
-    base = ["+robot=delta_drv90l", "+stage=detect", "tracking=none", "quiet=true"]
     from robodiag_spc.rules import NelsonRules
+
+    base = ["+robot=delta_drv90l", "+stage=detect", "tracking=none", "quiet=true"]
 
     # the default judge's rules keep the rule set's thresholds (spc=paper sets none)
     thresholds = {f"rule{n}": t for n, t in NelsonRules.default_thresholds.items()}

@@ -12,9 +12,8 @@ paper's fixed centre (`spc=paper`), the batch-level multiway PCA with run rule a
 
 from __future__ import annotations
 
-import os
-
 import pytest
+from bench_spc_false_alarms import seed_range
 from omegaconf import OmegaConf
 
 JUDGES = {
@@ -26,9 +25,7 @@ JUDGES = {
 
 
 def seeds() -> list[int]:
-    text = os.environ.get("SPC_JUDGE_SEEDS", "101-110")
-    first, _, last = text.partition("-")
-    return list(range(int(first), int(last or first) + 1))
+    return seed_range("SPC_JUDGE_SEEDS", "101-110")
 
 
 @pytest.mark.benchmark
