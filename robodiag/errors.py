@@ -1,4 +1,4 @@
-"""Exceptions that the CLI turns into exit codes (DESIGN §9)."""
+"""Exceptions that the CLI turns into exit codes."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 Hydra imports and calls what a config names in ``hydra.callbacks``, ``hydra.job_logging``
 (``()`` factories), the launcher and the sweeper, and it unpickles ``--experimental-rerun``
 files. A list of forbidden inputs always misses a route, so robodiag judges the *composed*
-result instead (DESIGN §3):
+result instead:
 
 1. robodiag parses the flags itself (exact names only, no abbreviations) and hands Hydra a
    canonical command line; ``-cp``, ``-cn``, ``--experimental-rerun`` and shell completion are

@@ -1,7 +1,7 @@
 """The Recording: cycles x samples x channels with channel specs, labels and ground truth.
 
 A Recording is what every data source and the digital twin produce and what every pipeline
-consumes (DESIGN §2). It is saved as NPZ with a schema version and validated on load.
+consumes. It is saved as NPZ with a schema version and validated on load.
 """
 
 from __future__ import annotations

@@ -111,7 +111,7 @@ README_FIGURES = {
 
 
 def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
-    """Scenario seed from FPDE_BENCH_SEED (default 7; the README's held-out figures: 11)."""
+    """Scenario seed from FPDE_BENCH_SEED (default 7; held-out figures: 11)."""
     from robodiag_fpde.evaluation import score
     from robodiag_fpde.stages import detect_recording
     from test_fpde_stages import run
@@ -143,7 +143,7 @@ def test_bench_evaluation_on_seeded_twin_scenarios(tmp_path):
         assert strict["detection_precision"] <= m["detection_precision"]
         stated = README_FIGURES.get(seed, {}).get(bounds, {})
         found = {**m, "strict_precision": strict["detection_precision"]}
-        for key, value in stated.items():  # what the README says of this seed
+        for key, value in stated.items():  # what the FPDE README says of this seed
             assert round(found[key], 3) == value, (bounds, key, found[key], value)
     print(f"  ({scenarios.n_cycles} scenarios simulated in {took:.1f} s)")
     assert scenarios.n_cycles >= 200

@@ -4,7 +4,7 @@ For each learning problem P, the feature set is the candidate with the best mean
 cross-validated accuracy on the OTHER four problems (leave-one-problem-out), so no instance of
 P, in a test fold or not, takes part in choosing P's features. P is then scored by its own
 stratified, seeded k-fold CV (`+robot=uci_lpN +stage=evaluate`: k = 5, LP3 3), beside the plain
-baseline in the same folds (90 raw values standardised + SVC). Prints the README table.
+baseline in the same folds (90 raw values standardised + SVC). Prints the table of docs/results.md.
 
     python -m pytest tests/bench_io_uci.py -m benchmark -s
 """
@@ -58,5 +58,5 @@ def test_uci_features_by_leave_one_problem_out_cv(tracking_args, tmp_path):
         print(f"| {p.upper()} | {int(s['n_test'])} | {chosen} | {s['accuracy']:.3f} | "
               f"{s['macro_f1']:.3f} | {s['baseline_accuracy']:.3f} | "
               f"{s['baseline_macro_f1']:.3f} |")
-    for p, _, s in rows:  # the issue's target: above the plain baseline on every problem
+    for p, _, s in rows:  # the target: above the plain baseline on every problem
         assert s["accuracy"] > s["baseline_accuracy"], p

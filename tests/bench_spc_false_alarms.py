@@ -1,7 +1,7 @@
 """Study: false alarms of the default SPC judge on held-out normal cycles of the twin.
 
 Run: python -m pytest tests/bench_spc_false_alarms.py -m benchmark -s
-Seeds: SPC_SEEDS="101-120" (default, the README's held-out seeds) or any range. Each seed is a
+Seeds: SPC_SEEDS="101-120" (default, the held-out seeds) or any range. Each seed is a
 new robot (its own manufacturing draw) and runs what a user would (`+robot=delta_drv90l
 +stage=detect fault=none acquire.cycles=100 acquire.seed=S`, then the default friction fault
 and 4 cycles of belt_looseness_j5 with the same seed): its own 30 reference cycles from minute
@@ -64,6 +64,6 @@ def test_held_out_normal_cycles_false_alarms(tmp_path) -> None:
     print(f"  total: {alarmed}/{cycles} normal cycles alarmed; worst normal cycle at "
           f"{max(margins):.2f} of a threshold; friction 4/4 on {caught['friction']}/"
           f"{len(margins)} seeds, belt 4/4 on {caught['belt']}/{len(margins)}")
-    # the README's table: 0 normal cycles alarmed, friction and looseness 4/4 on every seed
-    assert alarmed == 0, f"{alarmed}/{cycles} normal cycles alarmed; the README states 0"
+    # docs/results.md: 0 normal cycles alarmed, friction and looseness 4/4 on every seed
+    assert alarmed == 0, f"{alarmed}/{cycles} normal cycles alarmed; docs/results.md states 0"
     assert caught["friction"] == len(margins) and caught["belt"] == len(margins)

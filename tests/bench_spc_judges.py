@@ -81,6 +81,6 @@ def test_judges_side_by_side(tmp_path) -> None:
     for judge, c in counts.items():
         print(f"| {judge} | {c['normal']} / {n_normal} | {c['friction']} / {4 * n_seeds} | "
               f"{c['belt']} / {4 * n_seeds} |")
-    # what the README states of the default: no normal cycle alarmed, every faulty one
+    # what docs/results.md states of the default: no normal cycle alarmed, every faulty one
     default = counts["paper_ewma (default)"]
     assert default == {"normal": 0, "friction": 4 * n_seeds, "belt": 4 * n_seeds}

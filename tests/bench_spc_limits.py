@@ -1,5 +1,4 @@
-"""Study of the batch-chart decision rules on the earlier twin (the MPCA study; its figures left the
-README with issue 12, the bench stays for re-running it on any twin).
+"""Study of the batch-chart decision rules (the MPCA judge, its run rule and CUSUM) on the twin.
 
 Run: python -m pytest tests/bench_spc_limits.py -m benchmark -s      (about 6 min, one core)
 Development seeds 0-20 (SPC_SEEDS to change): per seed its own 30 reference cycles (stream 0)

@@ -1,4 +1,4 @@
-"""The twin-physics figures of the README (issue 12): healthy vs friction_j5 vs belt_looseness_j5.
+"""The twin-physics figures of docs/results.md: healthy vs friction_j5 vs belt_looseness_j5.
 
 Run: python -m pytest tests/bench_twin_physics.py -m benchmark -s
 

@@ -1,4 +1,4 @@
-"""Bad config input: one line, exit 2, the key or file named, fast, no traceback (issue 10).
+"""Bad config input: one line, exit 2, the key or file named, fast, no traceback.
 
 Config-dir YAML that would crash or hang the config loader (duplicate keys, other encodings,
 malformed headers, recursive aliases, alias bombs) and settings whose old messages misled.

@@ -1,5 +1,5 @@
 """Bad settings, recording files and robot descriptions: one line naming the key or the file,
-exit 2, no traceback, under 5 s, no memory blow-up (issue #10, reliability part).
+exit 2, no traceback, under 5 s, no memory blow-up.
 
 Most cases run the CLI in-process (`robodiag.cli.main`) and fail before any simulation. Cases
 that would hang (a FIFO, /dev/zero) or grow memory (huge cycle counts, a tiny physics step) if

@@ -1,4 +1,4 @@
-"""Values that can be judged from the config fail before anything runs (issue 15).
+"""Values that can be judged from the config fail before anything runs.
 
 Each case: exit 2, one line naming the key, within 2 s of starting the process, no run dir,
 no tracking store opened (so no FAILED run), no stage started (so no simulation).

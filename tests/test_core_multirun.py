@@ -45,7 +45,7 @@ def test_three_parallel_jobs_on_a_new_store(tmp_path):
 
 @pytest.mark.slow
 def test_new_store_race_repeated_then_eight_jobs_on_existing_store(tmp_path):
-    """Issue 10's parallel guarantees: 3 jobs on a new store, five times; then 8 jobs on an
+    """The parallel guarantees: 3 jobs on a new store, five times; then 8 jobs on an
     existing store, three times; no run is lost and every stage run finished."""
     for attempt in range(5):
         store = tmp_path / f"store-{attempt}"

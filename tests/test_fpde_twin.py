@@ -28,7 +28,7 @@ def test_default_case_study_is_detected_in_its_intervals_and_isolated(tmp_path):
     report = json.loads((tmp_path / "run" / "stages" / "report" / "files" / "fpde_report.json")
                         .read_text())
     faults = {i["interval"]: i["faults"] for i in report["cycles"][0]["faulty_intervals"]}
-    # the README's case-study line: settling carries J1 into 13 and J3 (with Myv) into 18
+    # the case-study line of docs/results.md: settling carries J1 into 13 and J3 (with Myv) into 18
     assert faults == {2: ["J2"], 7: ["L2"], 12: ["J1"], 13: ["J1"], 16: ["J3"], 17: ["J3"],
                       18: ["J3", "Myv"]}
     text = (tmp_path / "run" / "stages" / "report" / "files" / "output.txt").read_text()

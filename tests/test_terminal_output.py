@@ -1,4 +1,4 @@
-"""Every stage's terminal output fits 100 columns and reads without Python reprs (issue 15).
+"""Every stage's terminal output fits 100 columns and reads without Python reprs.
 
 The fpde pipeline (beagle2: acquire, baseline, detect, report, scenarios, evaluate) and the spc
 pipeline (delta_drv90l: acquire, baseline, detect, acquire_evaluation, health_baseline, health)

@@ -1,4 +1,4 @@
-"""FPDE stages: bounds (baseline), detect, report, evaluate (DESIGN §5, paper 000)."""
+"""FPDE stages: bounds (baseline), detect, report, evaluate (paper 000)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Run rules on a control-chart series: Nelson rules 1-8 and the Western Electric rules.
 
-Conventions (Minitab, DESIGN §6 item 4): strict comparisons of the deviation from the centre
+Conventions (Minitab): strict comparisons of the deviation from the centre
 line with k·sigma; a point on the centre line breaks a
 same-side run; a tie breaks trend and alternation runs; the point that completes a pattern is
 flagged, and every further point while the pattern continues; the "m of n beyond a zone" rules

@@ -44,7 +44,7 @@ class SpcSettings:
     # is one point, so its limits include the twin's cycle-to-cycle spread (per-cycle friction
     # and mass), which per-sample limits pooled over all cycles miss. Chosen as the default
     # because on seed 0 it caught friction_j5 4/4 and raised no alarm on 100 normal cycles (its
-    # settings fixed a priori, before any held-out seed); see the README's MPCA section.
+    # settings fixed a priori, before any held-out seed); see docs/results.md, the judges.
     judge: str = "mpca"  # xbar_r (paper 001) | t2_spe (per sample) | mpca (per cycle) | any
     segments: Any = None  # null | number of equal sub-tasks | [[start, stop], ...] sample ranges
     scale_thresholds: bool = True  # thresholds scale with a segment's share of the cycle

@@ -1,4 +1,4 @@
-"""Stages ``spc.baseline`` and ``spc.detect`` (paper 001 §3.1, DESIGN §6 items 1-4)."""
+"""Stages ``spc.baseline`` and ``spc.detect`` (paper 001 §3.1)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Robot description: a serial chain parsed from the `robot` config node (YAML chain or URDF).
 
-One description feeds both the Pinocchio model and the MuJoCo model (DESIGN §2), so every
+One description feeds both the Pinocchio model and the MuJoCo model, so every
 geometric and inertial number lives here, in link (output) units:
 
 - ``offset`` / ``rpy``: placement of joint i's frame in joint i-1's frame (joint 1: in the base).
