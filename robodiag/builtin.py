@@ -3,36 +3,80 @@
 from __future__ import annotations
 
 import re
+import textwrap
+from dataclasses import dataclass
 from typing import Any
 
 from omegaconf import DictConfig
 
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError
-from robodiag.registry import broken, describe, groups, kinds, stage
+from robodiag.registry import broken, config_group, describe, groups, kinds, stage
+
+WIDTH = 100
 
 
-@stage("core.plugins", cache=False)
+@dataclass
+class PluginsSettings:
+    """``plugins``: how `+stage=plugins` lists the plugins."""
+
+    verbose: bool = False  # every entry's full description and its parameters
+
+
+def _origin(origin: str) -> str:
+    """``spc`` for a plugin of the robodiag distribution, ``plugin, distribution`` otherwise."""
+    plugin, _, package = origin.partition(", ")
+    return plugin if package in ("", "robodiag") else origin
+
+
+def _clip(text: str, width: int) -> str:
+    return text if len(text) <= width else text[:max(width - 3, 0)].rstrip() + "..."
+
+
+def _entry_lines(name: str, params: str, doc: str, origin: str, verbose: bool,
+                 name_width: int) -> list[str]:
+    """One line per entry (`verbose`: its whole description and parameters, wrapped)."""
+    tag = f"[{_origin(origin)}]"
+    lead = f"  {name:<{name_width}}  "
+    if not verbose:
+        room = WIDTH - len(lead) - len(tag) - 2
+        if room < 20:  # a long name: the description on the next line
+            return [f"  {name}  {tag}", "      " + _clip(doc, WIDTH - 6)]
+        return [f"{lead}{_clip(doc, room):<{room}}  {tag}".rstrip()]
+    indent = " " * 6
+    lines = [f"  {name}  {tag}"]
+    lines += textwrap.wrap(doc, WIDTH, initial_indent=indent, subsequent_indent=indent)
+    if params:
+        lines += textwrap.wrap(params, WIDTH, initial_indent=indent + "- ",
+                               subsequent_indent=indent + "  ")
+    return lines
+
+
+@stage("core.plugins", config=("plugins",), cache=False)
 def list_plugins(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
-    """Every declared kind and registered plugin entry, with its parameters and its package."""
+    """Every declared kind and registered plugin entry, with its package (and parameters)."""
+    verbose = bool(cfg.get("plugins", {}).get("verbose", False))
     listing = describe()
     declared = kinds()
+    name_width = min(28, max((len(e[0]) for v in listing.values() for e in v), default=8))
     lines = []
     for name, definition in declared.items():
         entries = listing.get(name, [])
-        lines.append(f"{name} ({definition.description}; kind of {definition.plugin}): "
-                     f"{len(entries)}")
-        for entry_name, params, doc, origin in entries:
-            lines.append(f"  {entry_name:<28} {doc}  [{origin}]")
-            if params:
-                lines.append(f"  {'':<28}   {params}")
+        lines += textwrap.wrap(f"{name} ({definition.description}; kind of {definition.plugin})"
+                               f": {len(entries)}", WIDTH, subsequent_indent="    ")
+        for entry in entries:
+            lines += _entry_lines(*entry, verbose=verbose, name_width=name_width)
     config_groups = groups()
     if config_groups:
-        lines.append("config groups: "
-                     + ", ".join(f"{g} [{d.plugin}]" for g, d in sorted(config_groups.items())))
+        lines += textwrap.wrap("config groups: " + ", ".join(
+            f"{g} [{d.plugin}]" for g, d in sorted(config_groups.items())), WIDTH,
+            subsequent_indent="    ")
     failed = broken()
     for plugin, reason in sorted(failed.items()):
-        lines.append(f"BROKEN plugin {plugin}: {reason}")
+        lines += textwrap.wrap(f"BROKEN plugin {plugin}: {reason}", WIDTH,
+                               subsequent_indent="    ")
+    if not verbose:
+        lines.append("(plugins.verbose=true: every description and parameter)")
     counts = {name: len(listing.get(name, [])) for name in declared}
     return {"text": "\n".join(lines),
             "summary": {"plugins": counts, "broken_plugins": sorted(failed)}}
@@ -97,18 +141,20 @@ def compare(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, Any]:
         return {"text": "no tracked runs match (compare.robot / compare.stage / compare.where)",
                 "summary": {"leaderboard_runs": 0}}
     header, cells, keys = lb.table(rows, metric)
-    lines = lb.render(header, cells)
-    shown = lines[0].split()
-    hidden = [k for k in keys if lb._short(k) not in shown]
-    if hidden:
-        lines.append(f"(also differ, in leaderboard.json: {', '.join(hidden)})")
+    first = len(header) - len(keys)  # run, stage, status and the metrics: always shown
+    lines, kept = lb.render(header, cells, fixed=first)
+    hidden = [k for i, k in enumerate(keys) if first + i not in kept]
+    lines += lb.hidden_note(hidden)
     if not keys:
         lines.append("(the compared runs have the same configuration)")
     table = [{"run_id": r.run_id, "name": r.name, "status": r.status,
               "config": {k: r.config.get(k) for k in keys}, "metrics": r.metrics} for r in rows]
     files: dict[str, Any] = {"leaderboard.json": table}
     if metric:
-        labels = [" ".join(c[1:1 + len(keys)]) or c[0] for c in cells]
+        labels = [" ".join(c[first:first + 3]) or c[0] for c in cells]
         files[f"compare_{metric}.png"] = lb.metric_figure(rows, metric, labels)
     return {"text": "\n".join(lines), "files": files,
             "summary": {"leaderboard_runs": len(rows), "differing_keys": keys}}
+
+
+config_group("plugins", schema=PluginsSettings)

@@ -1,8 +1,9 @@
 """The leaderboard of `+stage=compare`: which configuration of the compared runs is best.
 
-A row is a tracked stage run. Its columns say what differs between the compared runs (the
-config choices and the settings the stage read, from the run's tags and params: only keys
-whose values differ are shown), then the chosen metric and a few others.
+A row is a tracked stage run. Its columns are the run, its stage, its status and the chosen
+metric (or the metrics most of the runs share) first, then what differs between the compared
+runs (the config choices and the settings the stage read, from the run's tags and params: only
+keys whose values differ), as many as fit the width; the others are named under the table.
 """
 
 from __future__ import annotations
@@ -21,13 +22,14 @@ NOISE = ("seconds", "tracking.", "hydra.", "quiet", "force", "fail_on_fault", "r
 
 @dataclass
 class RunRow:
-    """One run: its id, name, status, what it was configured with, and its metrics."""
+    """One run: its id, name, status, what it was configured with, its metrics and stage."""
 
     run_id: str
     name: str
     status: str
     config: dict[str, str]
     metrics: dict[str, float]
+    stage: str = ""
 
 
 def from_mlflow(run: Any) -> RunRow:
@@ -36,7 +38,7 @@ def from_mlflow(run: Any) -> RunRow:
               if k.startswith("choice.")}
     config.update(run.data.params)
     return RunRow(run.info.run_id, run.info.run_name or "", run.info.status, config,
-                  dict(run.data.metrics))
+                  dict(run.data.metrics), run.data.tags.get("stage", ""))
 
 
 def parse_where(where: Any) -> dict[str, str]:
@@ -103,36 +105,67 @@ def _short(key: str) -> str:
     return ".".join(parts[-2:]) if len(parts) > 2 else key
 
 
-def table(rows: Sequence[RunRow], metric: str | None, max_metrics: int = 3
-          ) -> tuple[list[str], list[list[str]], list[str]]:
-    """(header, cells, differing keys) of the leaderboard; the full key list is returned so
-    that keys that do not fit are named under the table."""
-    keys = differing_keys(rows)
-    names = sorted({m for r in rows for m in r.metrics if not m.startswith(NOISE)})
+def shown_metrics(rows: Sequence[RunRow], metric: str | None, most: int = 2) -> list[str]:
+    """`metric` alone when given; else the `most` metrics logged by the most runs."""
     if metric:
-        names = [metric] + [m for m in names if m != metric]
-    shown_metrics = names[:max_metrics]
-    header = ["run", *(_short(k) for k in keys), "status", *shown_metrics]
+        return [metric]
+    counts: dict[str, int] = {}
+    for r in rows:
+        for m in r.metrics:
+            if not m.startswith(NOISE):
+                counts[m] = counts.get(m, 0) + 1
+    return sorted(counts, key=lambda m: (-counts[m], m))[:most]
+
+
+def table(rows: Sequence[RunRow], metric: str | None
+          ) -> tuple[list[str], list[list[str]], list[str]]:
+    """(header, cells, differing keys) of the leaderboard: run, stage, status and the metrics
+    first, then the differing keys (`render` keeps those that fit)."""
+    keys = differing_keys(rows)
+    metrics = shown_metrics(rows, metric)
+    header = ["run", "stage", "status", *metrics, *(_short(k) for k in keys)]
     cells = []
     for r in rows:
-        values = [r.metrics.get(m) for m in shown_metrics]
-        cells.append([r.run_id[:8], *(r.config.get(k, "-").strip('"') for k in keys),
-                      r.status.lower(), *("-" if v is None else f"{v:.4g}" for v in values)])
+        values = [r.metrics.get(m) for m in metrics]
+        cells.append([r.run_id[:8], r.stage or "-", r.status.lower(),
+                      *("-" if v is None else f"{v:.4g}" for v in values),
+                      *(r.config.get(k, "-").strip('"') for k in keys)])
     return header, cells, keys
 
 
-def render(header: list[str], cells: list[list[str]], width: int = WIDTH) -> list[str]:
-    """Aligned lines; columns that would pass `width` are left out (and named by the caller)."""
+def render(header: list[str], cells: list[list[str]], width: int = WIDTH, fixed: int = 0
+           ) -> tuple[list[str], list[int]]:
+    """Aligned lines and the indices of the columns kept: the first `fixed` columns always,
+    then each further one that still fits `width`."""
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(header)]
     keep, used = [], 0
     for i, w in enumerate(widths):
-        if used + w + (2 if keep else 0) > width and i > 0:
+        if used + w + (2 if keep else 0) > width and i >= fixed:
             continue
         keep.append(i)
         used += w + (2 if len(keep) > 1 else 0)
     lines = ["  ".join(header[i].ljust(widths[i]) for i in keep).rstrip()]
     lines += ["  ".join(c[i].ljust(widths[i]) for i in keep).rstrip() for c in cells]
-    return lines
+    return lines, keep
+
+
+def hidden_note(hidden: Sequence[str], width: int = WIDTH, max_lines: int = 3) -> list[str]:
+    """The differing keys left out of the table, in at most `max_lines` lines of `width`."""
+    import textwrap
+
+    if not hidden:
+        return []
+    head = f"(also differ: {len(hidden)} more keys, all in leaderboard.json: "
+
+    def wrapped(n: int) -> list[str]:
+        rest = len(hidden) - n
+        text = head + ", ".join(hidden[:n]) + (f", ... {rest} more)" if rest else ")")
+        return textwrap.wrap(text, width, subsequent_indent="    ")
+
+    n = len(hidden)
+    while n > 0 and len(wrapped(n)) > max_lines:
+        n -= 1
+    return wrapped(n)
 
 
 def metric_figure(rows: Sequence[RunRow], metric: str, labels: Sequence[str]) -> Any:
