@@ -1,4 +1,4 @@
-"""The README's "Use your own robot's logs": its files and three commands, as written, work.
+"""The README's "Your own logs": its files and three commands, as written, work.
 
 The section's ``yaml <path>`` blocks are written to those paths in a fresh directory, a
 two-joint CSV log with the columns the map names is generated there (20 ok cycles, 3 with
@@ -17,7 +17,7 @@ import numpy as np
 import robodiag
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-SECTION = "## Use your own robot's logs"
+SECTION = "## Your own logs"
 
 
 def section_blocks() -> tuple[dict[str, str], list[list[str]]]:

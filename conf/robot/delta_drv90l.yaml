@@ -1,6 +1,6 @@
 # @package _global_
-# Delta Electronics DRV90L 6-axis arm (paper 001). Geometry of the public DRV90L description
-# (docs/architecture.md, "The robot model"); masses, inertias, limits and transmissions are assumptions:
+# Delta Electronics DRV90L 6-axis arm (paper 001). Geometry of the public DRV90L description;
+# masses, inertias, limits and transmissions are assumptions:
 # - link masses 6.0 / 5.0 / 3.0 / 2.0 / 0.8 / 0.5 kg (tool included in link 6), solid cylinders
 #   along each segment, com at mid-segment; tool point 0.08 m past joint 6;
 # - gear ratios 100/100/80/60/50/50, rotor inertias 4e-5/4e-5/1.5e-5/5e-6/5e-6/5e-6 kg m^2;
