@@ -1,30 +1,76 @@
-"""Session set-up shared by tests/ and examples/plugin_template/tests/."""
+"""Set-up shared by tests/ and examples/plugin_template/tests/.
+
+The separately packaged example plugin (examples/plugin_template) is made visible to the test
+process and its subprocesses by path, as an installed distribution would be: a temporary
+``*.dist-info`` directory with its entry points, and its source directory, go first on
+``sys.path`` and ``PYTHONPATH``. Nothing is installed into the environment running pytest, and
+the temporary directory is removed at the end of the run.
+"""
 
 from __future__ import annotations
 
+import os
+import shutil
+import sys
+import tempfile
 from pathlib import Path
 
 import pytest
 
-#: The separately packaged example plugin, installed into the test venv for the whole session.
 PLUGIN_TEMPLATE = Path(__file__).resolve().parent / "examples" / "plugin_template"
-PLUGIN_TEMPLATE_DIST = "robodiag-plugin-template"
+_added: list[str] = []
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        from pip._vendor import tomli as tomllib
+    return tomllib.loads(path.read_text())
+
+
+def dist_info(project_dir: Path, into: Path) -> Path:
+    """A ``<name>-<version>.dist-info`` directory for `project_dir`'s pyproject.toml in `into`:
+    its METADATA and its entry points, what importlib.metadata reads of an installed one."""
+    project = _read_toml(project_dir / "pyproject.toml")["project"]
+    name, version = project["name"], project["version"]
+    info = into / f"{name.replace('-', '_')}-{version}.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
+    lines = []
+    for group, entries in project.get("entry-points", {}).items():
+        lines.append(f"[{group}]")
+        lines += [f"{key} = {value}" for key, value in entries.items()]
+    (info / "entry_points.txt").write_text("\n".join(lines) + "\n")
+    return info
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Install examples/plugin_template (``pip install --no-deps -e``) once, before collection:
-    the suite exercises it as any user would, through its entry point and its config dir."""
-    import importlib.metadata
-    import subprocess
-    import sys
+    """Put the template plugin on the path (first, so that it is this checkout's copy)."""
+    where = Path(tempfile.mkdtemp(prefix="robodiag-template-"))
+    dist_info(PLUGIN_TEMPLATE, where)
+    config.stash[_TEMP] = where
+    paths = [str(where), str(PLUGIN_TEMPLATE)]
+    sys.path[:0] = paths
+    _added[:] = paths
+    old = os.environ.get("PYTHONPATH")
+    config.stash[_OLD_PYTHONPATH] = old
+    os.environ["PYTHONPATH"] = os.pathsep.join([*paths, *([old] if old else [])])
 
-    try:
-        dist = importlib.metadata.distribution(PLUGIN_TEMPLATE_DIST)
-        installed = str(PLUGIN_TEMPLATE.as_uri()) in (dist.read_text("direct_url.json") or "")
-    except importlib.metadata.PackageNotFoundError:
-        installed = False
-    if not installed:
-        subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--quiet", "-e",
-                        str(PLUGIN_TEMPLATE)], check=True, capture_output=True)
-    if str(PLUGIN_TEMPLATE) not in sys.path:  # this process started before the install
-        sys.path.append(str(PLUGIN_TEMPLATE))
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    for path in _added:
+        if path in sys.path:
+            sys.path.remove(path)
+    old = config.stash.get(_OLD_PYTHONPATH, None)
+    if old is None:
+        os.environ.pop("PYTHONPATH", None)
+    else:
+        os.environ["PYTHONPATH"] = old
+    temp = config.stash.get(_TEMP, None)
+    if temp is not None:
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+_TEMP = pytest.StashKey[Path]()
+_OLD_PYTHONPATH = pytest.StashKey["str | None"]()

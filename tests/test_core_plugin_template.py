@@ -1,7 +1,8 @@
-"""The separately packaged example plugin (examples/plugin_template), installed into the test
-venv by conftest: its new kind, its component of an existing kind, its stage and config groups
-are used by name from the command line, with no --config-dir and no '+', listed with the
-package that registered them, and tracked in MLflow like first-party runs."""
+"""The separately packaged example plugin (examples/plugin_template), seen by path as an
+installed distribution (conftest.py): its new kind, its component of an existing kind, its
+stage and config groups are used by name from the command line, with no --config-dir and no
+'+', listed with the package that registered them, and tracked in MLflow like first-party
+runs."""
 
 from __future__ import annotations
 
