@@ -3,13 +3,18 @@
 A stage hands the runner a model as its ``model`` output (a :class:`ModelSpec` dict); the
 runner passes it to the tracker, which calls :func:`log_and_register`. A stage reads a model
 back through ``ctx.load_model`` (:func:`load_registered`). Only scikit-learn estimators in the
-``skops`` format are supported: never a pickle. Loading trusts only the skops types listed in
-:data:`TRUSTED_SKOPS_TYPES` (fixed here in code, never read from the model's own files).
-``import mlflow`` and ``import skops.io`` (through :func:`skops_io`) happen inside the functions.
+``skops`` format are supported: never a pickle. What is trusted is decided in code, never
+read from the model's own files (:func:`_refused`): scikit-learn's own classes (an estimator
+and its fitted internals, restored from their state), and the types that an installed
+component declares in its ``fitted_types`` attribute (a component whose fitted model holds
+types of another library). ``import mlflow`` and ``import skops.io`` (through
+:func:`skops_io`) happen inside the functions.
 """
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import json
 import sys
 import tempfile
@@ -19,27 +24,20 @@ from io import BytesIO
 from pathlib import Path
 from typing import Any
 
-from robodiag.errors import ConfigError, DataError
+from robodiag.errors import ConfigError, DataError, RobodiagError
 
-#: Every scikit-learn type a robodiag model may hold (the estimators the ``classifier`` kinds
-#: build and their fitted internals): the only scikit-learn types robodiag stores and loads
-#: (:func:`_refused`). numpy and builtin types are left to skops's own defaults.
-TRUSTED_SKOPS_TYPES = frozenset({
-    "sklearn.pipeline.Pipeline",
-    "sklearn.preprocessing._data.StandardScaler",
-    "sklearn.svm._classes.SVC",
-    "sklearn.ensemble._forest.RandomForestClassifier",
-    "sklearn.tree._classes.DecisionTreeClassifier",
-    "sklearn.tree._tree.Tree",
-    "sklearn.neighbors._classification.KNeighborsClassifier",
-    "sklearn.neighbors._kd_tree.KDTree",
-    "sklearn.neighbors._ball_tree.BallTree",
-    "sklearn.metrics._dist_metrics.EuclideanDistance64",
-    "sklearn.metrics._dist_metrics.ManhattanDistance64",
-    "sklearn.metrics._dist_metrics.MinkowskiDistance64",
-    "sklearn.metrics._dist_metrics.ChebyshevDistance64",
-    "sklearn.linear_model._logistic.LogisticRegression",
-})
+#: skops loaders that restore an object from its state (no function reference, no call): the
+#: only nodes through which a scikit-learn class is trusted without a declaration.
+STATE_LOADERS = frozenset({"ObjectNode", "TreeNode", "LossNode", "SGDNode", "BunchNode"})
+#: The attribute of a component naming the types (``module.Class``) of its fitted model that
+#: are not scikit-learn's, e.g. ``("xgboost.sklearn.XGBClassifier", "xgboost.core.Booster")``.
+FITTED_TYPES_ATTR = "fitted_types"
+
+
+class ModelTypesError(RobodiagError):
+    """A fitted model holds types that robodiag does not store or load (exit 1: a component
+    that does not declare what its model holds)."""
+
 
 METRIC_TAG = "robodiag.validation_metric"
 VALUE_TAG = "robodiag.validation_value"
@@ -75,7 +73,7 @@ def skops_io() -> Any:
     scikit-learn estimator, found by ``sklearn.utils.all_estimators()``, which imports every
     scikit-learn estimator module; and every ``scipy.special`` ufunc, each located by a scan
     of all of ``sys.modules`` (in the CLI, with MLflow and Hydra loaded, over a second).
-    robodiag checks each model's types against :data:`TRUSTED_SKOPS_TYPES` and passes them
+    robodiag decides each model's types itself (:func:`_refused`) and passes them
     explicitly as ``trusted=``, so both lists are emptied while skops is imported (the walk
     answers no estimators, ``scipy.special`` lists no names): trust only shrinks. numpy's,
     builtin and skops's other defaults stay. If other code imported skops.io first, its
@@ -96,25 +94,59 @@ def skops_io() -> Any:
     return sys.modules["skops.io"]
 
 
-def _sklearn_types(node: Any, found: set[str]) -> set[str]:
-    """Every ``sklearn`` type or function a skops schema names (``__module__.__class__``)."""
+def _named_types(node: Any, found: dict[str, set[str]]) -> dict[str, set[str]]:
+    """Every type a skops schema names (``__module__.__class__``) with the loaders of its nodes."""
     if isinstance(node, dict):
         module, name = node.get("__module__"), node.get("__class__")
-        if isinstance(module, str) and isinstance(name, str) and module.split(".")[0] == "sklearn":
-            found.add(f"{module}.{name}")
+        if isinstance(module, str) and isinstance(name, str):
+            found.setdefault(f"{module}.{name}", set()).add(str(node.get("__loader__")))
         for value in node.values():
-            _sklearn_types(value, found)
+            _named_types(value, found)
     elif isinstance(node, list):
         for value in node:
-            _sklearn_types(value, found)
+            _named_types(value, found)
     return found
 
 
-def _refused(archive: bytes | Path) -> tuple[list[str], list[str]]:
+def _is_sklearn_class(full: str) -> bool:
+    """Whether `full` (``module.Class``) is a class defined in a scikit-learn module."""
+    module, _, name = full.rpartition(".")
+    if module.split(".")[0] != "sklearn":
+        return False
+    try:
+        obj = getattr(importlib.import_module(module), name, None)
+    except Exception:  # noqa: BLE001 - no such scikit-learn module: not trusted
+        return False
+    return inspect.isclass(obj) and obj.__module__ == module
+
+
+def declared_types() -> frozenset[str]:
+    """The types the installed components declare their fitted models hold (``fitted_types``)."""
+    from robodiag import registry
+
+    found: set[str] = set()
+    for kind_name in registry.kinds():
+        for name in registry.names(kind_name):
+            declared = getattr(registry.get(kind_name, name).obj, FITTED_TYPES_ATTR, ())
+            found.update(str(t) for t in declared)
+    return frozenset(found)
+
+
+def trusted_types(named: Mapping[str, set[str]], declared: frozenset[str]) -> set[str]:
+    """The types of `named` robodiag trusts: scikit-learn classes restored from their state,
+    and the `declared` ones."""
+    return {t for t, loaders in named.items() if t in declared or (
+        loaders <= STATE_LOADERS and _is_sklearn_class(t))}
+
+
+def _refused(archive: bytes | Path, declared: frozenset[str] | None = None
+             ) -> tuple[list[str], list[str]]:
     """(types skops does not trust, the ones robodiag refuses) of a skops archive.
 
-    Refused: a type skops does not trust that is not in :data:`TRUSTED_SKOPS_TYPES`, and any
-    scikit-learn type named in the archive outside that list, whatever skops trusts by default.
+    Refused: a type skops does not trust by default that robodiag does not trust
+    (:func:`trusted_types`), and any scikit-learn type named in the archive that is not a
+    scikit-learn class restored from its state (a function reference, a reduce call) unless
+    declared, whatever skops trusts by default. `declared` defaults to :func:`declared_types`.
     """
     sio = skops_io()
     if isinstance(archive, bytes):
@@ -124,8 +156,11 @@ def _refused(archive: bytes | Path) -> tuple[list[str], list[str]]:
         untrusted = sio.get_untrusted_types(file=archive)
         source = archive
     with zipfile.ZipFile(source) as zf:
-        named = _sklearn_types(json.loads(zf.read("schema.json")), set())
-    return sorted(untrusted), sorted((set(untrusted) | named) - TRUSTED_SKOPS_TYPES)
+        named = _named_types(json.loads(zf.read("schema.json")), {})
+    declared = declared_types() if declared is None else declared
+    trusted = trusted_types(named, declared)
+    sklearn_named = {t for t in named if t.split(".")[0] == "sklearn"}
+    return sorted(untrusted), sorted((set(untrusted) | sklearn_named) - trusted)
 
 
 def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[str, Any]
@@ -145,7 +180,10 @@ def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[st
     estimator = spec["estimator"]
     untrusted, refused = _refused(skops_io().dumps(estimator))
     if refused:
-        raise ValueError(f"estimator holds types skops does not trust: {refused}")
+        raise ModelTypesError(
+            f"the model for '{spec['registered_name']}' holds types robodiag does not store: "
+            f"{', '.join(refused)}; the component that builds it must declare them in its "
+            f"'{FITTED_TYPES_ATTR}' (docs/plugins.md, \"Trained models\")")
     example = spec["input_example"]
     mlflow.set_tracking_uri(uri)
     mlflow.set_experiment(experiment_id=experiment_id)

@@ -1,4 +1,6 @@
-"""Which skops types robodiag stores and loads: its own list, not skops's default trust."""
+"""Which skops types robodiag stores and loads: scikit-learn's own classes without a
+declaration, other types only when an installed component declares them, never skops's default
+trust of scikit-learn functions."""
 
 from __future__ import annotations
 
@@ -12,7 +14,13 @@ import pytest
 
 from robodiag import registry
 from robodiag.errors import DataError
-from robodiag.models import TRUSTED_SKOPS_TYPES, _refused, log_and_register, skops_io
+from robodiag.models import (
+    ModelTypesError,
+    _refused,
+    declared_types,
+    log_and_register,
+    skops_io,
+)
 
 X = pd.DataFrame(np.random.default_rng(0).normal(size=(30, 2)), columns=["a.mean", "b.fft_38hz"])
 Y = np.array(["n", "f", "b"] * 10)
@@ -43,18 +51,17 @@ print(json.dumps({
 
 
 @pytest.mark.parametrize("name", ["svm_ovo", "random_forest", "knn", "logistic"])
-def test_every_classifier_round_trips_with_robodiag_s_list_alone(name) -> None:
+def test_every_classifier_round_trips_with_no_declaration(name) -> None:
     fitted = registry.create("classifier", name).pipeline().fit(X, Y)
     data = skops_io().dumps(fitted)
-    untrusted, refused = _refused(data)
-    assert refused == []
-    assert {t for t in untrusted if t.startswith("sklearn.")} <= TRUSTED_SKOPS_TYPES
+    untrusted, refused = _refused(data, declared=frozenset())
+    assert refused == [] and any(t.startswith("sklearn.") for t in untrusted)
     back = skops_io().loads(data, trusted=untrusted)
     np.testing.assert_array_equal(back.predict(X), fitted.predict(X))
 
 
-def _outside_the_list() -> dict[str, object]:
-    from sklearn.ensemble import GradientBoostingClassifier
+def _scikit_learn_only() -> dict[str, object]:
+    from sklearn.ensemble import GradientBoostingClassifier, HistGradientBoostingClassifier
     from sklearn.neighbors import KNeighborsClassifier
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import MinMaxScaler
@@ -62,22 +69,61 @@ def _outside_the_list() -> dict[str, object]:
     return {
         "minmax": Pipeline([("s", MinMaxScaler()), ("k", KNeighborsClassifier())]).fit(X, Y),
         "boosting": GradientBoostingClassifier(n_estimators=2).fit(X, Y),
+        "hist": HistGradientBoostingClassifier(max_iter=3).fit(X, Y),
     }
 
 
-def test_scikit_learn_types_outside_the_list_are_refused_whatever_skops_trusts() -> None:
-    models = _outside_the_list()
-    _, refused = _refused(skops_io().dumps(models["minmax"]))
-    assert refused == ["sklearn.preprocessing._data.MinMaxScaler"]
-    _, refused = _refused(skops_io().dumps(models["boosting"]))
-    # skops trusts its loss internals by default in every case; robodiag does not
-    assert "sklearn.ensemble._gb.GradientBoostingClassifier" in refused
-    assert "sklearn._loss.loss.HalfMultinomialLoss" in refused
-    with pytest.raises(ValueError, match="MinMaxScaler"):  # refused before anything is logged
-        log_and_register("sqlite:///nowhere.db", "0", "run", {
-            "estimator": models["minmax"], "registered_name": "x", "input_example": X.iloc[:2],
+@pytest.mark.parametrize("name", ["minmax", "boosting", "hist"])
+def test_any_scikit_learn_estimator_is_stored_and_loaded_without_declaration(name) -> None:
+    model = _scikit_learn_only()[name]
+    data = skops_io().dumps(model)
+    untrusted, refused = _refused(data, declared=frozenset())
+    assert refused == []
+    back = skops_io().loads(data, trusted=untrusted)
+    np.testing.assert_array_equal(back.predict(X), model.predict(X))
+
+
+def _third_party() -> object:
+    from toy_estimators import NearestCentroidToy
+
+    return NearestCentroidToy().fit(X, Y)
+
+
+def test_other_types_are_refused_unless_a_component_declares_them() -> None:
+    from toy_estimators import FITTED_TYPES
+
+    model = _third_party()
+    data = skops_io().dumps(model)
+    _, refused = _refused(data, declared=frozenset())
+    assert refused == sorted(FITTED_TYPES)
+    _, refused = _refused(data, declared=frozenset(FITTED_TYPES[:1]))
+    assert refused == ["toy_estimators.Centroids"]  # every type must be declared
+    untrusted, refused = _refused(data, declared=frozenset(FITTED_TYPES))
+    assert refused == []
+    back = skops_io().loads(data, trusted=untrusted)
+    np.testing.assert_array_equal(back.predict(X), model.predict(X))
+    with pytest.raises(ModelTypesError, match=r"toy_estimators.Centroids.*fitted_types"):
+        log_and_register("sqlite:///nowhere.db", "0", "run", {  # refused before any logging
+            "estimator": model, "registered_name": "x", "input_example": X.iloc[:2],
             "pip_requirements": [], "metric": "accuracy", "value": 1.0, "alias": "champion",
             "tags": {}})
+
+
+def test_a_scikit_learn_function_reference_is_refused_whatever_skops_trusts() -> None:
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import FunctionTransformer, normalize
+
+    model = Pipeline([("f", FunctionTransformer(normalize)), ("k", _scikit_learn_only()[
+        "minmax"].steps[1][1])]).fit(X, Y)
+    _, refused = _refused(skops_io().dumps(model), declared=frozenset())
+    assert refused == ["sklearn.preprocessing._data.normalize"]
+
+
+def test_declared_types_come_from_the_installed_components(monkeypatch) -> None:
+    knn = registry.get("classifier", "knn").obj
+    assert "toy_estimators.Centroids" not in declared_types()
+    monkeypatch.setattr(knn, "fitted_types", ("toy_estimators.Centroids",), raising=False)
+    assert "toy_estimators.Centroids" in declared_types()
 
 
 @pytest.mark.slow  # ~5 s: logs and registers one model straight through MLflow
@@ -91,8 +137,8 @@ def test_a_registered_model_with_an_untrusted_type_is_not_loaded(store_dir) -> N
 
     uri, exp = prepare_store({"backend": "sqlite", "path": str(store_dir / "mlflow.db"),
                               "artifacts": str(store_dir / "mlartifacts")})
-    model = _outside_the_list()["minmax"]
-    untrusted, _ = _refused(skops_io().dumps(model))
+    model = _third_party()
+    untrusted, _ = _refused(skops_io().dumps(model), declared=frozenset())
     client = MlflowClient(tracking_uri=uri)
     run = client.create_run(exp)
     mlflow.set_tracking_uri(uri)
@@ -102,8 +148,8 @@ def test_a_registered_model_with_an_untrusted_type_is_not_loaded(store_dir) -> N
     client.set_terminated(run.info.run_id)
     client.create_registered_model("ml-test-untrusted")
     client.create_model_version("ml-test-untrusted", info.model_uri, run_id=run.info.run_id)
-    with pytest.raises(DataError, match=r"holds untrusted types \['sklearn.preprocessing."
-                                        r"_data.MinMaxScaler'\]; refusing to load it"):
+    with pytest.raises(DataError, match=r"holds untrusted types \['toy_estimators.Centroids', "
+                                        r"'toy_estimators.NearestCentroidToy'\]; refusing"):
         load_registered(uri, "ml-test-untrusted", version=1)
 
 
