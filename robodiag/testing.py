@@ -7,12 +7,19 @@ A plugin author tests a stage the way the runner runs it, without MLflow or a ru
     cfg = compose(["+robot=delta_drv90l", "rules=my_rules"])
     out = run_stage("my_plugin.detect", {"recordings": synthetic_recording(4)}, cfg)
 
+and checks every registered component against its kind's contract, in the style of
+scikit-learn's ``check_estimator`` (:func:`check_contract`): built from the composed config,
+checked against the kind's protocol, then exercised by the check the kind's plugin declares
+with :func:`contract` (fit on synthetic recordings, a round trip through the model store,
+predict).
+
 Everything here uses only the core and numpy at import time.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -174,3 +181,146 @@ def synthetic_recording(
                      labels=labels,
                      meta={"robot": robot, "source": f"synthetic[{fault}, seed {seed}]"}
                      ).validate()
+
+
+def synthetic_operations(per_class: int = 12, seed: int = 0,
+                         faults: Sequence[str] = ("none", "friction", "belt")
+                         ) -> tuple[Recording, np.ndarray]:
+    """Labelled operations of `faults` (`synthetic_recording` cycles, `per_class` each) and
+    their classes (``labels['condition']``): training data for a diagnosis component."""
+    recs = [synthetic_recording(per_class, fault, seed=seed + i) for i, fault in enumerate(faults)]
+    rec = Recording.concat(recs)
+    return rec, np.asarray(rec.labels["condition"]).astype(str)
+
+
+def store_round_trip(estimator: Any) -> Any:
+    """`estimator` written and read back as the model store does (skops, robodiag's trust
+    rules): a model whose types the store would refuse raises ``ModelTypesError`` here."""
+    from robodiag.models import ModelTypesError, _refused, skops_io
+
+    data = skops_io().dumps(estimator)
+    untrusted, refused = _refused(data)
+    if refused:
+        raise ModelTypesError(f"{type(estimator).__name__} holds types the model store refuses: "
+                              f"{', '.join(refused)}; declare them in the component's "
+                              "fitted_types")
+    return skops_io().loads(data, trusted=untrusted)
+
+
+#: kind -> the check its plugin declared (:func:`contract`).
+_CONTRACTS: dict[str, Callable[[Any], None]] = {}
+
+
+def contract(kind_name: str) -> Callable[[Callable[[Any], None]], Callable[[Any], None]]:
+    """Declare the contract check of kind `kind_name`: ``fn(component)`` exercises a component
+    built from config (fit on synthetic data, round trip, predict) and raises AssertionError
+    (or a robodiag error) when it breaks the kind's contract. The plugin that declares the
+    kind declares its check; :func:`check_contract` runs it on every component of the kind."""
+    def register(fn: Callable[[Any], None]) -> Callable[[Any], None]:
+        _CONTRACTS[kind_name] = fn
+        return fn
+
+    return register
+
+
+@dataclass(frozen=True)
+class ContractReport:
+    """What :func:`check_contract` did: how the component was built (``<group>=<option>``, or
+    its constructor's defaults when no group selects the kind; None when it has required
+    parameters that no config supplies, so only its class was checked), and whether its
+    kind's contract check exercised it."""
+
+    kind: str
+    name: str
+    built_from: str | None
+    exercised: bool
+
+
+def components() -> list[tuple[str, str]]:
+    """Every registered (kind, name) but stages, third-party plugins' included."""
+    from robodiag import registry
+
+    return [(k, n) for k in registry.kinds() if k != "stage" for n in registry.names(k)]
+
+
+def _options(group: str, name: str, default: str | None) -> list[str]:
+    """Options of `group` that may build component `name`, as users run them: the group's
+    default, its YAML presets (a preset supplies what the constructor's defaults do not),
+    then the option generated from the constructor's defaults."""
+    from robodiag.schema import config_dirs
+
+    presets = sorted({p.stem for root in config_dirs() for p in (root / group).glob("*.yaml")})
+    first = [default] if default is not None else []
+    return list(dict.fromkeys([*first, *presets, name]))
+
+
+def _from_config(kind_name: str, name: str, group: str, default: str | None,
+                 overrides: Sequence[str]) -> tuple[Any, str] | None:
+    """The component built from the first option of `group` that composes to it."""
+    from omegaconf import OmegaConf
+
+    from robodiag import registry
+    from robodiag.errors import ConfigError
+
+    prefix = "" if default is not None else "+"
+    for option in _options(group, name, default):
+        key = (group, option, tuple(overrides))
+        if key not in _COMPOSED:
+            try:
+                node = compose([f"{prefix}{group}={option}", *overrides])[group]
+                _COMPOSED[key] = OmegaConf.to_container(node, resolve=True)
+            except ConfigError:
+                _COMPOSED[key] = None
+        params = _COMPOSED[key]
+        if not isinstance(params, dict) or params.get("name") != name:
+            continue
+        try:
+            return registry.create_from_config(kind_name, params, f"'{group}'"), (
+                f"{group}={option}")
+        except ConfigError:
+            continue
+    return None
+
+
+#: (group, option, overrides) -> the composed group node (None: it does not compose).
+_COMPOSED: dict[tuple[str, str, tuple[str, ...]], Any] = {}
+
+
+def check_contract(kind_name: str, name: str, overrides: Sequence[str] = ()) -> ContractReport:
+    """Check component `name` of kind `kind_name` as robodiag will use it.
+
+    1. build it from the config robodiag composes for ``<group>=<option>`` (the group whose
+       kind it is; the first of the group's default, its presets and its generated option
+       that names it), as a stage would; or
+       from its constructor's defaults when no group selects the kind;
+    2. check it against the kind's protocol (:func:`robodiag.registry.check_component`);
+    3. run the kind's contract check (:func:`contract`), if its plugin declares one.
+
+    A component that none of these builds (required parameters no config supplies) has its
+    class checked against the protocol only (``built_from`` None); one of a kind with a
+    contract check must be buildable, or AssertionError.
+    """
+    import inspect
+
+    from robodiag import registry
+
+    registry.load_plugins()
+    entry = registry.get(kind_name, name)
+    group = next((g for g, d in registry.groups().items() if d.kind == kind_name), None)
+    built: tuple[Any, str] | None = None
+    if group is not None:
+        built = _from_config(kind_name, name, group, registry.groups()[group].default, overrides)
+    elif not any(p.default is inspect.Parameter.empty
+                 for p in registry.parameters(kind_name, name).values()):
+        built = registry.create(kind_name, name), "constructor defaults"
+    check = _CONTRACTS.get(kind_name)
+    if built is None:
+        assert check is None, (f"{kind_name} '{name}': no option of group '{group}' builds it, "
+                               "so its kind's contract check cannot run; ship a preset")
+        registry.check_component(kind_name, entry.obj)
+        return ContractReport(kind_name, name, None, False)
+    component, how = built
+    registry.check_component(kind_name, type(component))
+    if check is not None:
+        check(component)
+    return ContractReport(kind_name, name, how, check is not None)
