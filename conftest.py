@@ -21,36 +21,13 @@ PLUGIN_TEMPLATE = Path(__file__).resolve().parent / "examples" / "plugin_templat
 _added: list[str] = []
 
 
-def _read_toml(path: Path) -> dict:
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        from pip._vendor import tomli as tomllib
-    return tomllib.loads(path.read_text())
-
-
-def dist_info(project_dir: Path, into: Path) -> Path:
-    """A ``<name>-<version>.dist-info`` directory for `project_dir`'s pyproject.toml in `into`:
-    its METADATA and its entry points, what importlib.metadata reads of an installed one."""
-    project = _read_toml(project_dir / "pyproject.toml")["project"]
-    name, version = project["name"], project["version"]
-    info = into / f"{name.replace('-', '_')}-{version}.dist-info"
-    info.mkdir(parents=True)
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
-    lines = []
-    for group, entries in project.get("entry-points", {}).items():
-        lines.append(f"[{group}]")
-        lines += [f"{key} = {value}" for key, value in entries.items()]
-    (info / "entry_points.txt").write_text("\n".join(lines) + "\n")
-    return info
-
-
 def pytest_configure(config: pytest.Config) -> None:
     """Put the template plugin on the path (first, so that it is this checkout's copy)."""
+    from robodiag.testing import plugin_on_path
+
     where = Path(tempfile.mkdtemp(prefix="robodiag-template-"))
-    dist_info(PLUGIN_TEMPLATE, where)
     config.stash[_TEMP] = where
-    paths = [str(where), str(PLUGIN_TEMPLATE)]
+    paths = plugin_on_path(PLUGIN_TEMPLATE, where)
     sys.path[:0] = paths
     _added[:] = paths
     old = os.environ.get("PYTHONPATH")

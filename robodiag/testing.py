@@ -324,3 +324,27 @@ def check_contract(kind_name: str, name: str, overrides: Sequence[str] = ()) -> 
     if check is not None:
         check(component)
     return ContractReport(kind_name, name, how, check is not None)
+
+
+def plugin_on_path(project_dir: str | Path, into: str | Path) -> list[str]:
+    """Make the plugin whose source tree is `project_dir` (a ``pyproject.toml`` beside its
+    package) visible as if installed, without installing it: writes a
+    ``<name>-<version>.dist-info`` with its metadata and entry points into `into`, and returns
+    the directories to put first on ``sys.path`` (and ``PYTHONPATH`` for subprocesses)."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        from pip._vendor import tomli as tomllib
+
+    project_dir, into = Path(project_dir).resolve(), Path(into)
+    project = tomllib.loads((project_dir / "pyproject.toml").read_text())["project"]
+    name, version = project["name"], project["version"]
+    info = into / f"{name.replace('-', '_')}-{version}.dist-info"
+    info.mkdir(parents=True, exist_ok=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
+    lines = []
+    for group, entries in project.get("entry-points", {}).items():
+        lines.append(f"[{group}]")
+        lines += [f"{key} = {value}" for key, value in entries.items()]
+    (info / "entry_points.txt").write_text("\n".join(lines) + "\n")
+    return [str(into), str(project_dir)]
