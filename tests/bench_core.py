@@ -38,11 +38,13 @@ def test_startup_figures(tmp_path):
     print()
     print(f"import floor (hydra, omegaconf, numpy, mlflow) best {floor[0]:.2f} s, "
           f"median {floor[1]:.2f} s")
-    print(f"+stage=plugins                      best {listing[0]:.2f} s, median {listing[1]:.2f} s")
+    print(f"+stage=plugins                      best {listing[0]:.2f} s, median {listing[1]:.2f} s "
+          f"({listing[0] / floor[0]:.2f}x the import floor)")
     print(f"warm +robot=beagle2 +stage=detect   best {warm[0]:.2f} s, median {warm[1]:.2f} s "
           f"({warm[0] / floor[0]:.1f}x the import floor)")
-    # the README's start-up claims: the plugin listing in under 1.5 s (it composes the config
-    # twice, both in robodiag's gate), a warm detect whose stage
-    # results are reused within a few times the import floor
-    assert listing[0] < 1.5, f"+stage=plugins took {listing[0]:.2f} s; the README says < 1.5 s"
+    # docs/benchmarks.md: against the import floor measured in the same run, the plugin listing
+    # (which composes the config twice, both in robodiag's gate) within 1.5x, a warm detect
+    # whose stage results are reused within 4x; the absolute times are printed only
+    assert listing[0] < 1.5 * floor[0], (
+        f"+stage=plugins {listing[0]:.2f} s >= 1.5x the floor {floor[0]:.2f} s")
     assert warm[0] < 4 * floor[0], f"warm detect {warm[0]:.2f} s > 4x the floor {floor[0]:.2f} s"

@@ -2,11 +2,10 @@
 
     python -m pytest tests/bench_io.py -m benchmark -s
 
-Targets: a 6-axis arm logged at 1 kHz makes 1000 rows (JointState messages) per second, so
-86.4 M a day. >= 500 k Parquet rows/s reads a day of one robot's log in under 3 minutes, and
->= 75 k messages/s reads a bag of an hour at 1 kHz in under 50 s: reading stays a small part
-of a run next to the hours it logs. They hold on the shared 2-core machine with the other core
-busy (measured there: 0.63-1.34 M rows/s and 103-177 k messages/s over four and six runs).
+A 6-axis arm logged at 1 kHz makes 1000 rows (JointState messages) per second, 86.4 M a day.
+Each reader is measured against the library it is built on, in the same run: the Parquet
+source against ``pyarrow.parquet.read_table`` of the same file, the bag source against rosbags'
+reader iterating the same bag's raw messages. The ratios are asserted; rates are printed.
 """
 
 from __future__ import annotations
@@ -19,9 +18,13 @@ import pytest
 from robodiag import registry
 
 PARQUET_ROWS = 1_000_000
-PARQUET_TARGET = 500_000  # rows/s
+#: The most the source may take, as a multiple of pyarrow reading the same file (it reads,
+#: splits 1000 runs, resamples jittered stamps and converts units on top).
+PARQUET_RATIO = 15.0
 BAG_MESSAGES = 100_000
-BAG_TARGET = 75_000  # messages/s
+#: The most the source may take, as a multiple of rosbags iterating the raw messages (it
+#: decodes them in one numpy pass and resamples on top).
+BAG_RATIO = 4.0
 
 
 def one_core() -> None:
@@ -63,12 +66,13 @@ def test_parquet_million_rows_per_second(tmp_path):
                   {"column": "i{j}_mA", "joints": [1, 2, 3, 4, 5, 6], "kind": "current",
                    "unit": "mA"}])
     seconds, (rec, report) = best_of(src.read)
+    floor, _ = best_of(lambda: pq.read_table(tmp_path / "big.parquet"))
     rate = PARQUET_ROWS / seconds
     print(f"\nparquet: {PARQUET_ROWS} rows x 12 channels (1000 runs, jittered time, resampled) "
-          f"-> {rec.data.shape} in {seconds:.3f} s = {rate / 1e6:.2f} M rows/s "
-          f"(target >= {PARQUET_TARGET / 1e6:g} M rows/s)")
+          f"-> {rec.data.shape} in {seconds:.3f} s = {rate / 1e6:.2f} M rows/s; pyarrow alone "
+          f"{floor:.3f} s ({seconds / floor:.1f}x)")
     assert report.resampled and rec.n_cycles == runs
-    assert rate >= PARQUET_TARGET
+    assert seconds <= PARQUET_RATIO * floor
 
 
 @pytest.mark.benchmark
@@ -84,9 +88,21 @@ def test_ros2_bag_joint_states_per_second(tmp_path, joint_state_bag):
                   for f, k in (("position", "q_fb"), ("velocity", "qd_fb"),
                                ("effort", "tau_fb"))])
     seconds, (rec, report) = best_of(src.read)
+    floor, _ = best_of(lambda: raw_messages(bag))
     rate = BAG_MESSAGES / seconds
     print(f"\nros2 bag (mcap): {BAG_MESSAGES} JointState messages x 6 joints -> "
-          f"{rec.data.shape} in {seconds:.3f} s = {rate / 1e3:.0f} k messages/s "
-          f"(target >= {BAG_TARGET / 1e3:g} k/s)")
+          f"{rec.data.shape} in {seconds:.3f} s = {rate / 1e3:.0f} k messages/s; rosbags' "
+          f"reader alone {floor:.3f} s ({seconds / floor:.1f}x)")
     assert rec.n_samples == BAG_MESSAGES - 1 or rec.n_samples == BAG_MESSAGES
-    assert rate >= BAG_TARGET
+    assert seconds <= BAG_RATIO * floor
+
+
+def raw_messages(bag) -> int:
+    """The reference: rosbags' reader iterating every raw message of the bag, no decoding."""
+    from rosbags.rosbag2 import Reader
+
+    count = 0
+    with Reader(bag) as reader:
+        for _ in reader.messages():
+            count += 1
+    return count

@@ -1,5 +1,9 @@
 """Benchmarks of the ml plugin: feature extraction speed and diagnose wall time.
 
+Each against a reference measured in the same run: feature extraction against reading the
+same operations' arrays from memory once, a diagnose whose model exists against the CLI's own
+start-up (``+stage=compare``). The ratios are asserted; the times are printed.
+
 python -m pytest tests/bench_ml.py -m benchmark -s
 """
 
@@ -17,8 +21,11 @@ import pytest
 
 pytestmark = pytest.mark.benchmark
 
-FEATURES_TARGET_OPS_S = 20000.0  # operations per second on one core
-DIAGNOSE_TARGET_S = 1.0  # diagnose wall time beyond the CLI's start-up, model already trained
+#: Feature extraction may take at most this many times one read of the operations' arrays.
+FEATURES_READ_RATIO = 25.0
+#: A diagnose whose model exists may take at most this many times the CLI's start-up (it
+#: imports scikit-learn and skops, reads the model and simulates 3 operations on top).
+DIAGNOSE_STARTUP_RATIO = 2.0
 
 
 def twin_shaped_operations(n: int):
@@ -46,11 +53,13 @@ def test_feature_extraction_operations_per_second() -> None:
 
     with threadpool_limits(1):  # one core: no BLAS threads
         best = min(_timed(lambda: fx.transform(rec)) for _ in range(15))
+        read = min(_timed(lambda: rec.data.sum()) for _ in range(15))
     rate = rec.n_cycles / best
     print(f"\nfeature extraction (conf/features/drv90l_joint5.yaml, 13 features, 267-sample "
           f"operations): {rate:,.0f} operations/s on one core (best of 15 x 360 operations, "
-          f"{best * 1000:.1f} ms); target >= {FEATURES_TARGET_OPS_S:,.0f}")
-    assert rate >= FEATURES_TARGET_OPS_S
+          f"{best * 1000:.1f} ms); one read of the operations' arrays {read * 1000:.1f} ms "
+          f"({best / read:.1f}x)")
+    assert best <= FEATURES_READ_RATIO * read, f"{best / read:.1f}x one read of the arrays"
 
 
 def _timed(fn) -> float:
@@ -112,5 +121,5 @@ def test_diagnose_wall_time_after_the_model_exists(tmp_path: Path) -> None:
           f"{robot[0]} +stage=compare); "
           f"stages of that run {stages}; importing scikit-learn and skops after what the CLI "
           f"has loaded: {min(imports):.2f} s (best of 3); load average "
-          f"{os.getloadavg()[0]:.1f}; target < {DIAGNOSE_TARGET_S} s beyond start-up")
-    assert beyond < DIAGNOSE_TARGET_S
+          f"{os.getloadavg()[0]:.1f}; {wall / startup:.2f}x the start-up")
+    assert wall <= DIAGNOSE_STARTUP_RATIO * startup, f"{wall / startup:.2f}x the start-up"

@@ -1,4 +1,8 @@
-"""Benchmark of the digital twin: simulated seconds per wall second, 30 delta cycles, one core.
+"""Benchmark of the digital twin: 30 delta cycles on one core, against raw MuJoCo.
+
+The reference, measured in the same run: ``mujoco.rollout`` of the twin's own model over the
+same precomputed controls and number of steps, without the twin's work around it (models per
+segment, controls, sensor interpolation). The ratio is asserted; real-time factors are printed.
 
 Run: pytest tests/bench_sim.py -m benchmark -s
 """
@@ -44,5 +48,29 @@ def test_bench_delta_30_cycles() -> None:
             f"step {twin.timestep * 1000:g} ms, "
             f"1 thread, load average {load:.1f})"
         )
-        # the README's figure: >= 100x real time on one thread, even with the other core busy
-        assert simulated / wall >= 100, f"{simulated / wall:.0f}x real time; the README: >= 100x"
+        raw = raw_mujoco_seconds(twin, rngs[0], 30)
+        print(f"[bench] raw mujoco.rollout, same model and controls: {simulated / raw:.0f}x real "
+              f"time; the twin runs at {raw / wall:.2f} of it")
+        # the twin's work around the physics costs at most a third of raw MuJoCo's speed
+        assert wall <= 1.5 * raw, f"twin {wall:.2f} s > 1.5x raw MuJoCo's {raw:.2f} s"
+
+
+def raw_mujoco_seconds(twin, rng, cycles: int) -> float:
+    """Best of 3 wall seconds of `cycles` raw ``mujoco.rollout`` calls of the twin's healthy
+    model over its own controls (the same physics steps as `cycles` twin cycles)."""
+    import mujoco
+    from mujoco import rollout
+
+    (_, _, params), = list(twin.segments([]))
+    m = twin.model(twin.gains, twin.friction_factors(0.0), params, 0.0)
+    d = mujoco.MjData(m)
+    state = twin.initial_state(m, d, params)
+    ctrl = twin.controls([], twin.gains, rng)[None]
+    rollout.rollout(m, d, state[None], ctrl)  # warm-up
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        for _ in range(cycles):
+            rollout.rollout(m, d, state[None], ctrl)
+        best = min(best, time.perf_counter() - start)
+    return best

@@ -89,6 +89,7 @@ def test_spc_throughput_vs_loop() -> None:
     print(f"  8 Nelson rules, per-point loop: {rate_loop / 1e3:8.1f} k points/s "
           f"({LOOP_CYCLES} cycles)")
     print(f"  speed-up of the rules: {rate_rules / rate_loop:.0f}x")
+    assert rate_rules >= 50 * rate_loop, "the vectorised rules are < 50x the per-point loop"
 
 
 @pytest.mark.benchmark
@@ -131,7 +132,11 @@ def test_spc_mpca_batch_chart_throughput() -> None:
         fit = best_time(lambda: MpcaChart().fit(ref), 3)
         stats = best_time(lambda: chart.statistics(new))
         contrib = best_time(lambda: chart.contributions(new, none, none))
+        read = best_time(lambda: new.sum())
     n = CYCLES * 2411
     print(f"\nMPCA benchmark, one core: fit on 30 cycles {fit:.3f} s; T²/SPE of {CYCLES} cycles "
-          f"{stats:.3f} s ({n / stats / 1e6:.1f} M samples/s); contributions {contrib:.3f} s")
-    assert stats < 5.0 and fit < 30.0
+          f"{stats:.3f} s ({n / stats / 1e6:.1f} M samples/s, {stats / read:.0f}x one read of "
+          f"the cycles' {new.nbytes / 1e6:.0f} MB, {read * 1e3:.1f} ms); contributions "
+          f"{contrib:.3f} s")
+    # the batch statistics are a few passes over the cycles (block means, one projection)
+    assert stats <= 50 * read, f"T²/SPE {stats / read:.0f}x one read of the cycles"

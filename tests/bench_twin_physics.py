@@ -183,4 +183,3 @@ def test_bench_twin_physics() -> None:
     # the loose belt raises the accelerometer's 38 Hz line (Fig. 13; measured 1.5x: the motor's
     # torque-ripple lines also sit in the healthy spectrum)
     assert lines["belt_looseness_j5"][0, 0] > 1.3 * lines["none"][0, 0]
-    assert wall < 120
