@@ -138,7 +138,8 @@ def render(header: list[str], cells: list[list[str]], width: int = WIDTH, fixed:
     """Aligned lines and the indices of the columns kept: the first `fixed` columns always,
     then each further one that still fits `width`."""
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(header)]
-    keep, used = [], 0
+    keep: list[int] = []
+    used = 0
     for i, w in enumerate(widths):
         if used + w + (2 if keep else 0) > width and i >= fixed:
             continue

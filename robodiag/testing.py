@@ -18,6 +18,7 @@ Everything here uses only the core and numpy at import time.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -80,6 +81,7 @@ def stage_config(name: str, cfg: Any) -> Any:
     sd = get_stage(name)
     node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
     resolved = OmegaConf.create(OmegaConf.to_container(node, resolve=True))
+    assert isinstance(resolved, DictConfig)
     return OmegaConf.masked_copy(resolved, [k for k in sd.config if k in resolved])
 
 
@@ -331,9 +333,9 @@ def plugin_on_path(project_dir: str | Path, into: str | Path) -> list[str]:
     package) visible as if installed, without installing it: writes a
     ``<name>-<version>.dist-info`` with its metadata and entry points into `into`, and returns
     the directories to put first on ``sys.path`` (and ``PYTHONPATH`` for subprocesses)."""
-    try:
+    if sys.version_info >= (3, 11):
         import tomllib
-    except ModuleNotFoundError:  # Python 3.10
+    else:  # Python 3.10
         from pip._vendor import tomli as tomllib
 
     project_dir, into = Path(project_dir).resolve(), Path(into)
