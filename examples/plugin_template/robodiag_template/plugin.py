@@ -5,7 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numpy as np
+
 from robodiag.registry import config_group, kind
+from robodiag.testing import contract
 
 
 class Smoother(Protocol):
@@ -24,6 +27,19 @@ class DriftSettings:
 
 
 kind("smoother", "smooths a series along its last axis", Smoother)
+
+
+@contract("smoother")
+def check_smoother(smoother: Any) -> None:
+    """The kind's contract (robodiag.testing.check_contract runs it on every smoother): the
+    same shape back, a constant series unchanged, and no wider range than the input's."""
+    x = np.random.default_rng(0).normal(size=(3, 200))
+    y = np.asarray(smoother.smooth(x))
+    assert y.shape == x.shape, f"{type(smoother).__name__}: shape {y.shape}, not {x.shape}"
+    np.testing.assert_allclose(smoother.smooth(np.full((2, 50), 4.0)), 4.0, atol=1e-12)
+    assert y.min() >= x.min() - 1e-12 and y.max() <= x.max() + 1e-12
+
+
 config_group("smoother", kind="smoother", default="moving_average")
 config_group("drift", schema=DriftSettings)
 
