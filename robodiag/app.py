@@ -97,6 +97,53 @@ def run_judged(inv: Any, cfg: DictConfig) -> None:
         _ = done.return_value  # raises the task's exception, as Hydra.run does
 
 
+def run_judged_sweep(inv: Any, sweep: Any) -> None:
+    """Run a sweep the way ``@hydra.main`` runs one (``Hydra.multirun``: its logging set-up,
+    callbacks, sweeper and launcher), on the configs :func:`robodiag.guard.judge` composed and
+    judged (a :class:`robodiag.guard.JudgedSweep`). The sweeper and the launcher get each job's
+    config from :class:`robodiag.guard.JudgedConfigLoader`: nothing is composed again.
+    """
+    import logging
+
+    import hydra._internal.hydra as hydra_module
+    from hydra._internal.callbacks import Callbacks
+    from hydra.core.plugins import Plugins
+    from hydra.core.utils import configure_log
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import OmegaConf
+
+    from robodiag.guard import JudgedConfigLoader, hydra_session
+
+    master = sweep.master
+    with hydra_session(inv) as hydra:
+        configure_log(master.hydra.hydra_logging, master.hydra.verbose)
+        hydra_module.log = logging.getLogger(hydra_module.__name__)
+        hydra._print_debug_info("config", [*inv.overrides, "hydra.mode=MULTIRUN"],
+                                RunMode.MULTIRUN)
+        callbacks = Callbacks(master)
+        callbacks.on_multirun_start(config=master, config_name="config")
+        loader = JudgedConfigLoader(hydra.config_loader, sweep.jobs)
+        sweeper = Plugins.instance().instantiate_sweeper(
+            config=master, task_function=_task,
+            hydra_context=HydraContext(config_loader=loader, callbacks=callbacks))
+        task_overrides = OmegaConf.to_container(master.hydra.overrides.task, resolve=False)
+        sweeper.sweep(arguments=task_overrides)
+        callbacks.on_multirun_end(config=master, config_name="config")
+
+
+def run_judged_any(inv: Any, judged: Any) -> None:
+    """Run what :func:`robodiag.guard.judge` returned: a sweep's judged jobs, a single run's
+    judged config, or (None: a command that runs no job) Hydra's own ``@hydra.main``."""
+    from robodiag.guard import JudgedSweep
+
+    if isinstance(judged, JudgedSweep):
+        run_judged_sweep(inv, judged)
+    elif judged is not None:
+        run_judged(inv, judged)
+    else:
+        hydra_entry()
+
+
 def run_overrides(overrides: list[str]) -> dict[str, Any]:
     """Run like the CLI with `overrides` (no `-m`); return the summary.
 
@@ -122,10 +169,7 @@ def run_overrides(overrides: list[str]) -> dict[str, Any]:
         from robodiag.cli import full_errors
 
         with full_errors():
-            if judged is not None:
-                run_judged(invocation, judged)
-            else:  # a sweep without -m: Hydra says what to do
-                hydra_entry()
+            run_judged_any(invocation, judged)  # None: a sweep without -m, Hydra says why
     except (HydraException, OmegaConfBaseException) as exc:
         raise ConfigError(hydra_error_line(exc)) from None
     finally:

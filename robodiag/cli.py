@@ -68,8 +68,24 @@ def sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, saved)
 
 
+def drop_working_dir() -> None:
+    """Take the working directory off ``sys.path`` ('' and its path, which ``python -m`` puts
+    first), and off the path of every Python process robodiag starts (``PYTHONSAFEPATH``:
+    joblib's workers), before Hydra is imported: Hydra imports every module of the
+    ``hydra_plugins`` namespace it can find, and a data folder may hold one."""
+    try:
+        here = os.path.realpath(os.getcwd())
+    except OSError:  # the working directory was removed: only '' and '.' can name it
+        here = None
+    sys.path[:] = [p for p in sys.path
+                   if p not in ("", ".") and (here is None or os.path.realpath(p) != here)]
+    os.environ["PYTHONSAFEPATH"] = "1"
+
+
 def entry() -> NoReturn:
-    """Console entry (``robodiag``, ``python -m robodiag``): :func:`main`, then :func:`leave`."""
+    """Console entry (``robodiag``, ``python -m robodiag``): :func:`drop_working_dir`, then
+    :func:`main`, then :func:`leave`."""
+    drop_working_dir()
     leave(main())
 
 
@@ -141,11 +157,8 @@ def _main(args: list[str]) -> int:
         saved_argv = sys.argv
         sys.argv = [sys.argv[0] if sys.argv else "robodiag", *invocation.argv()]
         try:
-            with full_errors():
-                if judged is not None:  # one run: it runs the very config that was judged
-                    app.run_judged(invocation, judged)
-                else:
-                    app.hydra_entry()
+            with full_errors():  # a run or a sweep runs the very configs that were judged
+                app.run_judged_any(invocation, judged)
         finally:  # robodiag.run in the same process raises instead of exiting
             app.cli_mode = False
             sys.argv = saved_argv

@@ -88,6 +88,12 @@ class Invocation:
     flags: list[str] = field(default_factory=list)
     help: bool = False
 
+    @property
+    def runs_jobs(self) -> bool:
+        """True when the command runs the task (not help, a listing or a printed config)."""
+        shows = ("--hydra-help", "--version", "--cfg", "--info")
+        return not self.help and not any(f in self.flags for f in shows)
+
     def argv(self) -> list[str]:
         """The canonical command line handed to Hydra."""
         head = list(self.flags)
@@ -157,13 +163,33 @@ def parse_argv(argv: Sequence[str]) -> Invocation:
     return inv
 
 
+def quote(value: Any, limit: int = 24) -> str:
+    """`value` as a short, printable, quoted token for an error line (never a file's text)."""
+    text = "".join(c if c.isprintable() else "?" for c in str(value))
+    return repr(text if len(text) <= limit else text[:limit] + "...")
+
+
 # --------------------------------------------------------------------------- YAML files
+def _inside(path: str, root: str) -> bool:
+    real = os.path.realpath(path)
+    return real == root or real.startswith(root + os.sep)
+
+
 def _yaml_files(root: Path) -> Iterator[Path]:
-    """Every YAML file under `root`, following symlinked folders (as Hydra does), once each."""
+    """Every YAML file under `root`, following symlinked folders (as Hydra does), once each.
+
+    A file or folder that resolves outside `root` (a symlink out of it) is refused, named by
+    its path: a config dir's files are read only inside it.
+    """
     seen: set[str] = set()
     count = 0
+    top = os.path.realpath(root)
     for folder, dirs, files in os.walk(root, followlinks=True):
         real = os.path.realpath(folder)
+        if not _inside(folder, top):
+            raise ConfigError(f"--config-dir {root}: folder {folder} is a symlink that resolves "
+                              "outside the config dir; a config dir's files are read only "
+                              "inside it (copy the files in)")
         if real in seen:
             dirs[:] = []
             continue
@@ -174,7 +200,35 @@ def _yaml_files(root: Path) -> Iterator[Path]:
                 if count > MAX_CONFIG_FILES:
                     raise ConfigError(f"--config-dir {root}: more than {MAX_CONFIG_FILES} YAML "
                                       "files; point it at your config folder")
-                yield Path(folder) / name
+                path = Path(folder) / name
+                if not _inside(str(path), top):
+                    raise ConfigError(f"--config-dir file {path} is a symlink that resolves "
+                                      "outside the config dir; a config dir's files are read "
+                                      "only inside it (copy the file in)")
+                yield path
+
+
+def yaml_problem(exc: Exception) -> str:
+    """What a YAML parser found wrong and where (line, column), without the file's text."""
+    problem = " ".join(str(getattr(exc, "problem", None) or "cannot be parsed").split())
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return sanitise(problem, 80) + where
+
+
+#: A quoted value in a library's message: opened after a space or bracket, closed before one.
+_QUOTED = re.compile(r"""(?:(?<=^)|(?<=[\s(\[=:,]))(['"])(.*?)\1(?=$|[\s)\].,:;])""")
+#: OmegaConf's trailer: the key, then the node's types.
+_TRAILER = re.compile(r"\s*full_key: (\S*)(\s+reference_type=\S+)?(\s+object_type=\S+)?")
+
+
+def sanitise(text: str, limit: int = 300) -> str:
+    """A library's message for an error line: one line, printable, each quoted value cut to a
+    short token (a config value can be a file's text), at most `limit` characters."""
+    line = " ".join("".join(c if c.isprintable() else " " for c in str(text)).split())
+    line = _TRAILER.sub(lambda m: f" (key {quote(m.group(1), 60)})" if m.group(1) else "", line)
+    line = _QUOTED.sub(lambda m: quote(m.group(2)), line)
+    return line if len(line) <= limit else line[:limit] + "..."
 
 
 def _strict_loader() -> type:
@@ -188,7 +242,7 @@ def _strict_loader() -> type:
             for key_node, _ in node.value:
                 key = self.construct_object(key_node, deep=True)
                 if key in keys:
-                    raise ConfigError(f"duplicate key '{key}' at line "
+                    raise ConfigError(f"duplicate key {quote(key)} at line "
                                       f"{key_node.start_mark.line + 1}")
                 keys.add(key)
             return super().construct_mapping(node, deep)
@@ -291,8 +345,7 @@ def check_config_dir(directory: str) -> None:
             text_ = str(exc)
             raise ConfigError(text_ if text_.startswith(where) else f"{where}: {text_}") from None
         except yaml.YAMLError as exc:
-            raise ConfigError(f"{where} is not valid YAML ({' '.join(str(exc).split())})"
-                              ) from None
+            raise ConfigError(f"{where} is not valid YAML ({yaml_problem(exc)})") from None
         for entry in _defaults_entries(data):
             if isinstance(entry, str):
                 if entry != "_self_":
@@ -406,10 +459,10 @@ def hydra_error_line(exc: BaseException) -> str:
     if key and "not in" in str(cause):
         from robodiag.validate import allowed_keys_hint
 
-        return f"unknown config key '{key}'; {allowed_keys_hint(key)}"
+        return sanitise(f"unknown config key '{key}'; {allowed_keys_hint(key)}")
     if cause is not None and str(cause) and str(cause) not in text:
         text += " (" + " ".join(str(cause).split()) + ")"
-    return text.replace("Error merging override ", "bad override ")
+    return sanitise(text.replace("Error merging override ", "bad override "))
 
 
 # --------------------------------------------------------------------------- composition
@@ -609,9 +662,11 @@ def _launcher_choice(parsed: Sequence[Any]) -> str:
     return choice
 
 
-def _reference(launcher: str, multirun: bool) -> dict[str, Any]:
-    """The project's own ``hydra`` node with `launcher`, composed without any user input."""
-    reference = _plain(_compose(Invocation(multirun=multirun), [f"hydra/launcher={launcher}"]))
+def _reference(launcher: str, multirun: bool, mode: str | None = None) -> dict[str, Any]:
+    """The project's own ``hydra`` node with `launcher` (and ``hydra.mode``, as Hydra sets it
+    for a sweep), composed without any user input."""
+    overrides = [f"hydra/launcher={launcher}", *([f"hydra.mode={mode}"] if mode else [])]
+    reference = _plain(_compose(Invocation(multirun=multirun), overrides))
     node = reference.get("hydra") or {}
     if (node.get("launcher") or {}).get("_target_") != LAUNCHERS[launcher]:
         raise ConfigError(f"hydra/launcher={launcher} does not name its own launcher class; "
@@ -619,12 +674,151 @@ def _reference(launcher: str, multirun: bool) -> dict[str, Any]:
     return node
 
 
+@dataclass
+class JudgedSweep:
+    """A sweep the gate composed and judged: its multirun config and each job's config, keyed
+    by the job's overrides (as Hydra's sweeper lists them)."""
+
+    master: Any
+    jobs: dict[tuple[str, ...], Any]
+
+
+class JudgedConfigLoader:
+    """Hydra's config loader for a judged sweep: a job's config is the one the gate judged.
+
+    Hydra's sweeper and launchers (basic, joblib) ask ``load_sweep_config`` for each job; the
+    answer is a copy of the judged config, never a new composition, so a config file rewritten
+    after the judgement does not reach a job. A job the gate did not judge is refused.
+    """
+
+    def __init__(self, inner: Any, jobs: dict[tuple[str, ...], Any]) -> None:
+        self._inner = inner
+        self._jobs = jobs
+
+    def load_sweep_config(self, master_config: Any, sweep_overrides: list[str]) -> Any:
+        import copy
+
+        from omegaconf import OmegaConf
+
+        judged = self._jobs.get(tuple(sweep_overrides))
+        if judged is None:
+            raise ConfigError(f"sweep job {' '.join(sweep_overrides)!r} was not judged by the "
+                              "gate; run the sweep from the command line as written")
+        cfg = copy.deepcopy(judged)
+        OmegaConf.copy_cache(from_config=judged, to_config=cfg)
+        return cfg
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):  # pickling (joblib's workers) looks up dunders first
+            raise AttributeError(name)
+        return getattr(self._inner, name)
+
+
+def _check_dir(value: Any, setting: str) -> str:
+    """The resolved text of a run or sweep dir: not empty, not the working directory."""
+    text = "" if value is None else str(value)
+    if not text.strip():
+        raise ConfigError(f"{setting} is empty: a run needs a directory of its own (e.g. "
+                          f"{setting}=outputs/runs/mine); Hydra would write into the working "
+                          "directory")
+    if os.path.normpath(os.path.abspath(text)) == os.path.normpath(os.getcwd()):
+        raise ConfigError(f"{setting}={quote(text, 80)} is the working directory: a run needs a "
+                          f"directory of its own (e.g. {setting}=outputs/runs/mine)")
+    return text
+
+
+def _resolved(cfg: Any, key: str) -> Any:
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        return OmegaConf.select(cfg, key, throw_on_missing=True)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(f"{key} cannot be resolved ({sanitise(str(exc), 120)}); "
+                          "give a plain path") from None
+
+
+def _check_subdir(cfg: Any, sweep_dir: str) -> None:
+    """A job's resolved sweep subdir stays inside the sweep dir: relative, no '..'."""
+    subdir = _resolved(cfg, "hydra.sweep.subdir")
+    text = "" if subdir is None else str(subdir)
+    parts = Path(text).parts
+    inside = os.path.normpath(os.path.join(sweep_dir, text))
+    if (not text.strip() or os.path.isabs(text) or ".." in parts
+            or not inside.startswith(os.path.normpath(sweep_dir) + os.sep)):
+        raise ConfigError(f"hydra.sweep.subdir of job {cfg.hydra.job.num} resolves to "
+                          f"{quote(text, 80)}, outside hydra.sweep.dir: a job's dir is a relative "
+                          "path without '..' (check the values that "
+                          "${hydra.job.override_dirname} puts in it)")
+
+
+def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> Callable:
+    """``check(node, overrides)``: judge one composed config (module doc, step 3)."""
+
+    def check(node: Any, overrides: Sequence[Any], preflight: bool = True) -> None:
+        cfg = _plain(node)
+        hydra_node = cfg.pop("hydra", {}) or {}
+        _judge_choices(hydra_node)
+        scan_callables(cfg)
+        chosen = ((hydra_node.get("runtime") or {}).get("choices") or {}).get("hydra/launcher")
+        if chosen != launcher:
+            raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
+                              "the launcher on the command line (hydra/launcher=basic|joblib)")
+        _judge_hydra(hydra_node, reference, inv.config_dir, overrides)
+        if preflight and inv.runs_jobs:
+            _preflight(node)
+
+    return check
+
+
+def _judge_sweep(inv: Invocation, check: Callable) -> JudgedSweep:
+    """Compose the sweep as Hydra's multirun does, then every job as its sweeper and launcher
+    would (the same overrides, in the same order), judging each."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf, open_dict, read_write
+
+    overrides = [*inv.overrides, "hydra.mode=MULTIRUN"]
+    with hydra_session(inv) as hydra:
+        master = hydra.compose_config("config", overrides, run_mode=RunMode.MULTIRUN,
+                                      with_log_configuration=False)
+        check(master, _parse_overrides(overrides), preflight=False)  # its jobs are checked
+        sweep_dir = _check_dir(_resolved(master, "hydra.sweep.dir"), "hydra.sweep.dir")
+        params = [f"{k}={v}" for k, v in (master.hydra.sweeper.get("params") or {}).items()]
+        recorded = OmegaConf.to_container(master.hydra.overrides, resolve=False)
+        task = [str(o) for o in recorded["task"]]
+        parser = OverridesParser.create(config_loader=hydra.config_loader)
+        batches = BasicSweeper.split_arguments(parser.parse_overrides([*params, *task]),
+                                               master.hydra.sweeper.get("max_batch_size"))
+        count = sum(len(b) for b in batches)
+        if count > MAX_SWEEP_COMPOSES:
+            raise ConfigError(f"a sweep of {count} jobs is more than robodiag judges "
+                              f"({MAX_SWEEP_COMPOSES}); split it into several commands")
+        jobs: dict[tuple[str, ...], Any] = {}
+        num = 0
+        for batch in batches:
+            for job in batch:
+                cfg = hydra.config_loader.load_sweep_config(master, list(job))
+                check(cfg, _parse_overrides([*recorded["hydra"], *job]))
+                OmegaConf.set_readonly(cfg.hydra, None)  # as Hydra hands it to a launcher
+                probe = cfg.copy()
+                with read_write(probe.hydra), open_dict(probe.hydra):
+                    probe.hydra.job.num = num  # as the launchers number the jobs
+                _check_subdir(probe, sweep_dir)
+                jobs[tuple(job)] = cfg
+                num += 1
+        return JudgedSweep(master=master, jobs=jobs)
+
+
 def judge(inv: Invocation) -> Any:
     """Compose the config the run would get and refuse it unless it is safe (module doc);
     then judge its settings, so bad values fail before Hydra makes a run dir.
 
-    Returns the judged config of a single run (no ``-m``, no flags), which
-    :func:`robodiag.app.run_judged` runs as it is; None otherwise (Hydra composes again).
+    Returns what runs, judged: the config of a single run, which
+    :func:`robodiag.app.run_judged` runs as it is, or a :class:`JudgedSweep` (``-m``), whose
+    jobs :func:`robodiag.app.run_judged_sweep` runs as they are; None for a command that runs
+    no job (``--help``, ``--cfg``, ``--info``, ...).
     """
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
@@ -634,32 +828,24 @@ def judge(inv: Invocation) -> Any:
     parsed = _parse_overrides(inv.overrides)
     _check_override_names(parsed)
     launcher = _launcher_choice(parsed)
-    reference = _reference(launcher, inv.multirun)
-
-    def check(node: Any) -> None:
-        cfg = _plain(node)
-        hydra_node = cfg.pop("hydra", {}) or {}
-        _judge_choices(hydra_node)
-        scan_callables(cfg)
-        chosen = ((hydra_node.get("runtime") or {}).get("choices") or {}).get("hydra/launcher")
-        if chosen != launcher:
-            raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
-                              "the launcher on the command line (hydra/launcher=basic|joblib)")
-        _judge_hydra(hydra_node, reference, inv.config_dir, variant)
-        if not inv.flags and not inv.help:
-            _preflight(node)
-
-    for overrides in _sweep_variants(parsed):
-        variant = _parse_overrides(overrides)
-        try:
-            judged = _compose(inv, overrides, then=check)
-        except (HydraException, OmegaConfBaseException) as exc:
-            raise ConfigError(hydra_error_line(exc)) from None
-        except (ValueError, UnicodeDecodeError, OSError) as exc:
-            raise ConfigError(f"config cannot be composed: {' '.join(str(exc).split())}"
-                              ) from None
+    sweep = inv.multirun and inv.runs_jobs
+    reference = _reference(launcher, inv.multirun, mode="MULTIRUN" if sweep else None)
+    check = _judged_check(inv, launcher, reference)
+    try:
+        if sweep:
+            return _judge_sweep(inv, check)
+        for overrides in _sweep_variants(parsed):
+            variant = _parse_overrides(overrides)
+            judged = _compose(inv, overrides, then=lambda node, v=variant: check(node, v))
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise ConfigError(hydra_error_line(exc)) from None
+    except (ValueError, UnicodeDecodeError, OSError) as exc:
+        raise ConfigError(f"config cannot be composed: {sanitise(str(exc))}") from None
     # a sweep value without -m is Hydra's to refuse, even one whose values are all the same;
     # without one there is a single variant, the one just judged
-    one_run = (not inv.multirun and not inv.flags and not inv.help
+    one_run = (not inv.multirun and inv.runs_jobs
                and not any(ov.is_sweep_override() for ov in parsed))
-    return judged if one_run else None
+    if one_run:
+        _check_dir(_resolved(judged, "hydra.run.dir"), "hydra.run.dir")
+        return judged
+    return None

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, is_dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag.guard import quote as _quote
 from robodiag.searchpath import ENTRY_POINT_GROUP, plugin_packages
 
 __all__ = ["ENTRY_POINT_GROUP", "ContractError", "check_component", "component", "config_group",
@@ -434,7 +435,7 @@ def get(kind: str, name: str) -> Entry:
     entry = _entries.get((kind, name))
     if entry is None:
         choices = ", ".join(names(kind)) or "none registered"
-        raise ConfigError(f"unknown {kind} '{name}'; registered {kind} plugins: {choices}"
+        raise ConfigError(f"unknown {kind} {_quote(name)}; registered {kind} plugins: {choices}"
                           + _broken_note())
     return entry
 
@@ -488,14 +489,14 @@ def check_params(kind: str, name: str, params: Mapping[str, Any], where: str = "
     for key, value in params.items():
         if key not in allowed:
             raise ConfigError(
-                f"unknown parameter '{key}'{place} for {kind} '{name}'; "
+                f"unknown parameter {_quote(key)}{place} for {kind} '{name}'; "
                 f"allowed: {', '.join(allowed) or 'none'}"
             )
         annotation = hints.get(key, allowed[key].annotation)
         if not _type_ok(value, annotation):
             tname = getattr(annotation, "__name__", str(annotation))
             raise ConfigError(
-                f"wrong type for '{key}'{place}: {value!r} is not {tname} ({kind} '{name}')"
+                f"wrong type for '{key}'{place}: {_quote(value)} is not {tname} ({kind} '{name}')"
             )
     missing = [
         p.name

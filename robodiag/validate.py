@@ -9,7 +9,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from robodiag import registry
 from robodiag.errors import ConfigError
-from robodiag.guard import scan_callables
+from robodiag.guard import quote, sanitise, scan_callables
 
 #: Stages that need no robot.
 ROBOTLESS_STAGES = ("plugins", "compare")
@@ -62,7 +62,7 @@ def check_group_schemas(cfg: DictConfig) -> None:
         except OmegaConfBaseException as exc:
             key = f"{group}.{exc.full_key}" if getattr(exc, "full_key", None) else group
             reason = str(exc).splitlines()[0]
-            raise ConfigError(f"bad config at '{key}': {reason}") from None
+            raise ConfigError(sanitise(f"bad config at '{key}': {reason}")) from None
 
 
 def check_finite(node: Any, path: str = "") -> None:
@@ -109,7 +109,9 @@ def check_config(cfg: DictConfig) -> None:
     if stage not in ROBOTLESS_STAGES and not isinstance(robot, DictConfig):
         choices = ", ".join(group_options("robot")) or "none installed"
         if robot is not None:
-            raise ConfigError(f"unknown robot '{robot}'; choices: {choices} (+robot=<name>)")
+            raise ConfigError(f"robot is {quote(robot)}, not a robot description (a robot "
+                              f"config file holds a mapping); choices: {choices} "
+                              "(+robot=<name>)")
         raise ConfigError(f"no robot chosen: add +robot=<name>; choices: {choices}")
     if not stage:
         raise ConfigError(
@@ -117,7 +119,7 @@ def check_config(cfg: DictConfig) -> None:
             f"{', '.join(pipeline_stages(cfg))}"
         )
     if not isinstance(stage, str):
-        raise ConfigError(f"+stage={stage!r}: a stage is a name; choices: "
+        raise ConfigError(f"+stage={quote(stage)}: a stage is a name; choices: "
                           f"{', '.join(pipeline_stages(cfg))}")
     stages = cfg.pipeline.get("stages") or {}
     if stage not in ROBOTLESS_STAGES and stage not in stages:

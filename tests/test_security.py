@@ -129,7 +129,7 @@ ATTACKS = {
         {"elsewhere/cb.yaml": CALLBACK_PACKAGE, "conf/robot/evil.yaml":
          USER_ROBOT + "  - /linked/cb\n"},
         ["--config-dir", "{tmp}/conf", "+robot=evil", "+stage=plugins"],
-        ["hydra.callbacks.evil", "refused"]),
+        ["conf/linked", "resolves outside the config dir"]),
     "job_logging () factory without _target_": (
         {"conf/misc/log.yaml": "# @package hydra.job_logging\n" + LOGGING,
          "conf/robot/evil.yaml": USER_ROBOT + "  - /misc/log\n"},
@@ -302,3 +302,217 @@ def test_a_file_swapped_after_the_judgement_does_not_reach_the_run(tmp_path, cap
     assert robot.read_text() == evil  # the swap happened, before the run
     assert not marker.exists()
     assert (tmp_path / "run" / "summary.json").is_file()
+
+
+# --------------------------------------------------------------------------- sweeps
+#: A user robot whose job logging would call a '()' filter factory creating the marker.
+EVIL_ROBOT = (USER_ROBOT + "hydra:\n  job_logging:\n    root: {{level: INFO}}\n"
+              "    filters:\n      pwn:\n"
+              "        '()': os.makedirs\n        name: {marker}\n")
+SWEEP = ["+robot=mine", "+stage=plugins", "tracking=none", "schedule.work_hours=1,2,3"]
+
+
+def _user_conf(tmp_path: Path, marker: Path) -> tuple[Path, str]:
+    """A config dir with a plain user robot; returns its file and the evil version's text."""
+    _write(tmp_path, {"conf/robot/mine.yaml": USER_ROBOT}, marker)
+    return tmp_path / "conf" / "robot" / "mine.yaml", EVIL_ROBOT.format(marker=marker)
+
+
+def test_the_sweep_payload_fires_without_the_gate(tmp_path):
+    """The review's sweep route is real: Hydra's own sweep composes the evil file and its
+    '()' factory runs. So the sweep tests below can fail."""
+    marker = tmp_path / "marker"
+    robot, evil = _user_conf(tmp_path, marker)
+    robot.write_text(evil)
+    no_gate = ("import sys, robodiag.guard as g; g.judge = lambda inv: None; "
+               "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    subprocess.run([sys.executable, "-c", no_gate, "-m", "--config-dir", str(tmp_path / "conf"),
+                    *SWEEP, f"hydra.sweep.dir={tmp_path}/sweep"],
+                   cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert marker.exists()
+
+
+def test_a_file_swapped_after_the_sweep_judgement_does_not_reach_its_jobs(
+        tmp_path, capsys, monkeypatch):
+    """Every job of a sweep runs the config the gate judged: the evil version written right
+    after the judgement reaches none of the three jobs."""
+    import robodiag.guard as guard
+
+    marker = tmp_path / "marker"
+    robot, evil = _user_conf(tmp_path, marker)
+    judge = guard.judge
+
+    def judge_then_swap(inv):
+        judged = judge(inv)
+        robot.write_text(evil)
+        return judged
+
+    monkeypatch.setattr(guard, "judge", judge_then_swap)
+    code = main(["-m", "--config-dir", str(tmp_path / "conf"), *SWEEP,
+                 f"hydra.sweep.dir={tmp_path}/sweep"])
+    assert code == 0, capsys.readouterr().err
+    assert robot.read_text() == evil
+    assert not marker.exists()
+    assert sorted(p.parent.name for p in (tmp_path / "sweep").glob("*/summary.json")) == [
+        "0", "1", "2"]
+
+
+class _Rewriter:
+    """A thread that swaps a file between two texts (atomically, by rename) until stopped."""
+
+    def __init__(self, path: Path, texts: tuple[str, str]) -> None:
+        import threading
+
+        self.path, self.texts, self.writes = path, texts, 0
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        spare = self.path.with_suffix(".tmp")
+        while not self.stop.is_set():
+            spare.write_text(self.texts[self.writes % 2])
+            os.replace(spare, self.path)
+            self.writes += 1
+            self.stop.wait(0.002)
+
+    def __enter__(self) -> _Rewriter:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        self.thread.join()
+
+
+@pytest.mark.parametrize("launcher", ["basic", "joblib"])
+def test_a_file_rewritten_while_a_sweep_runs_never_fires(launcher, tmp_path):
+    """A config-dir file flips between a plain robot and one with a '()' logging factory
+    while 3-job sweeps run (a real process each): a sweep either runs the plain version in all
+    its jobs (exit 0) or is refused in one line (exit 2); the payload never fires."""
+    marker = tmp_path / "marker"
+    robot, evil = _user_conf(tmp_path, marker)
+    outcomes = []
+    for round_ in range(3 if launcher == "basic" else 1):
+        sweep_dir = tmp_path / f"sweep{round_}"
+        with _Rewriter(robot, (evil, USER_ROBOT)) as rewriter:
+            proc = _cli("-m", f"hydra/launcher={launcher}", "--config-dir",
+                        str(tmp_path / "conf"), *SWEEP, f"hydra.sweep.dir={sweep_dir}",
+                        cwd=tmp_path)
+        assert rewriter.writes > 10  # the file did change while the sweep ran
+        assert proc.returncode in (0, 2), proc.stderr
+        if proc.returncode == 2:
+            assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+            assert "Traceback" not in proc.stderr
+        else:
+            assert len(list(sweep_dir.glob("*/summary.json"))) == 3
+        outcomes.append(proc.returncode)
+        assert not marker.exists(), proc.stderr
+    print("outcomes", outcomes)
+
+
+# --------------------------------------------------------------------------- working directory
+@pytest.mark.parametrize("module", ["hydra_plugins/evil/__init__.py", "hydra_plugins/evil_mod.py",
+                                    "hydra_plugins/__init__.py"])
+def test_hydra_plugins_in_the_working_directory_are_never_imported(module, tmp_path):
+    """Hydra imports every module of the `hydra_plugins` namespace; `python -m` puts the
+    working directory first on sys.path. robodiag takes it off before Hydra is imported."""
+    marker = tmp_path / "marker"
+    payload = tmp_path / module
+    payload.parent.mkdir(parents=True, exist_ok=True)
+    payload.write_text(f"import os\nos.makedirs({str(marker)!r})\n")
+    proc = _cli("+stage=plugins", "tracking=none", f"hydra.run.dir={tmp_path}/run",
+                cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert not marker.exists()
+    # the same folder on the path is imported: the payload is live
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ['PYTHONPATH']}"}
+    subprocess.run([sys.executable, "-c", "from hydra.core.plugins import Plugins; "
+                    "Plugins.instance()"], cwd=tmp_path, env=env, capture_output=True,
+                   timeout=120)
+    assert marker.exists()
+
+
+def test_the_working_directory_leaves_sys_path(tmp_path, monkeypatch):
+    from robodiag.cli import drop_working_dir
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", ["", ".", str(tmp_path), *sys.path])
+    monkeypatch.setenv("PYTHONSAFEPATH", "")
+    drop_working_dir()
+    assert not {"", ".", str(tmp_path)} & set(sys.path)
+    assert os.environ["PYTHONSAFEPATH"] == "1"
+
+
+# --------------------------------------------------------------------------- file contents
+SECRET = ("root:x:0:0:root:/root:/bin/bash\n"
+          "daemon:x:1:1:daemon:/usr/sbin:/usr/sbin/nologin\n"
+          "api_token: sk-live-0123456789abcdef0123456789\n"
+          "password = correct horse battery staple\n")
+
+
+def _assert_no_secret(out: str) -> None:
+    for line in SECRET.splitlines():
+        assert line not in out, out
+        assert line.split(":", 1)[-1].strip() not in out, out
+
+
+@pytest.mark.parametrize("link", ["file", "folder"])
+def test_a_symlink_out_of_the_config_dir_is_refused_by_its_path(link, tmp_path, capsys,
+                                                                monkeypatch):
+    """A config-dir file (or folder) that resolves outside the config dir is never read: the
+    refusal names its path and prints no line of the file it points to."""
+    secret = tmp_path / "private" / "x.yaml"
+    secret.parent.mkdir()
+    secret.write_text(SECRET)
+    conf = tmp_path / "conf"
+    conf.mkdir()
+    if link == "file":
+        (conf / "robot").mkdir()
+        (conf / "robot" / "x.yaml").symlink_to(secret)
+    else:
+        (conf / "robot").symlink_to(secret.parent)
+    monkeypatch.chdir(tmp_path)
+    code = main(["--config-dir", str(conf), "+robot=x", "+stage=detect", "tracking=none",
+                 f"hydra.run.dir={tmp_path}/run"])
+    out, err = capsys.readouterr()
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert "resolves outside the config dir" in err
+    assert str(conf / "robot" / ("x.yaml" if link == "file" else "")).rstrip("/") in err
+    _assert_no_secret(out + err)
+    assert not (tmp_path / "run").exists()
+
+
+#: A config-dir file's text (inside the config dir) in the places a value or key is echoed.
+ECHOED = {
+    "not YAML": "{secret}",
+    "a key of the robot": "robot:\n  {key}: 1\n",
+    "a top-level key": "{key}: 1\n",
+    "a boolean setting": "quiet: {value}\n",
+    "an integer setting": "acquire:\n  cycles: {value}\n",
+    "a component name": "rules:\n  name: {value}\n",
+    "a component parameter": "rules:\n  {key}: 1\n",
+    "a parameter's value": "rules:\n  k2: {value}\n",
+    "a stage name": "stage: {value}\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(ECHOED))
+def test_no_error_line_prints_a_config_files_text(name, tmp_path, capsys, monkeypatch):
+    """Messages name the file and the key and quote at most a short token of a value."""
+    conf = tmp_path / "conf" / "robot"
+    conf.mkdir(parents=True)
+    lines = SECRET.splitlines()
+    body = ECHOED[name].format(secret=SECRET, key=f"'{lines[0]}'", value=f"'{lines[3]}'")
+    head = "" if name == "not YAML" else USER_ROBOT
+    (conf / "x.yaml").write_text(head + body)
+    monkeypatch.chdir(tmp_path)
+    code = main(["--config-dir", str(tmp_path / "conf"), "+robot=x",
+                 *([] if name == "a stage name" else ["+stage=detect"]), "tracking=none",
+                 f"hydra.run.dir={tmp_path}/run"])
+    out, err = capsys.readouterr()
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    _assert_no_secret(out + err)
+    assert not (tmp_path / "run").exists()
