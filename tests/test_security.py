@@ -516,3 +516,36 @@ def test_no_error_line_prints_a_config_files_text(name, tmp_path, capsys, monkey
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     _assert_no_secret(out + err)
     assert not (tmp_path / "run").exists()
+
+
+# --------------------------------------------------------------------------- resolved paths
+@pytest.mark.parametrize(("argv", "fragments"), [
+    (["-m", "hydra.sweep.subdir=${{hydra.job.override_dirname}}",
+      "tracking.experiment=x/../../../escaped,y"], ["hydra.sweep.subdir of job 0", "outside"]),
+    (["-m", "hydra.sweep.subdir=${{tracking.experiment}}",
+      "tracking.experiment=../../../escaped,y"], ["hydra.sweep.subdir"]),
+    (["-m", "hydra.sweep.subdir=/{tmp}/escaped", "quiet=true,false"], ["hydra.sweep.subdir"]),
+    (["-m", "hydra.sweep.dir=", "quiet=true,false"], ["hydra.sweep.dir is empty"]),
+    (["hydra.run.dir="], ["hydra.run.dir is empty"]),
+    (["hydra.run.dir=."], ["hydra.run.dir='.' is the working directory"]),
+    (["hydra.run.dir=${{hydra.job.chdir}}/.."], ["hydra.run.dir"]),
+])
+def test_resolved_run_and_job_dirs_stay_where_they_belong(argv, fragments, tmp_path, capsys,
+                                                         monkeypatch):
+    """The run dir, the sweep dir and each job's dir are judged as Hydra resolves them."""
+    work = tmp_path / "a" / "b"
+    work.mkdir(parents=True)
+    monkeypatch.chdir(work)
+    before = sorted(tmp_path.rglob("*"))
+    args = [a.format(tmp=tmp_path) for a in argv]
+    dirs = [] if any(a.startswith("hydra.run.dir") for a in args) else [
+        f"hydra.run.dir={tmp_path}/run"]
+    sweep = [] if any(a.startswith("hydra.sweep.dir") for a in args) else [
+        f"hydra.sweep.dir={work}/sweep"]
+    code = main(["+stage=plugins", "tracking=none", *dirs, *sweep, *args])
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for fragment in fragments:
+        assert fragment in err, err
+    assert sorted(tmp_path.rglob("*")) == before  # nothing written anywhere
