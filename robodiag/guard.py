@@ -217,9 +217,10 @@ def yaml_problem(exc: Exception) -> str:
 
 
 #: A quoted value in a library's message: opened after a space or bracket, closed before one.
-_QUOTED = re.compile(r"""(?:(?<=^)|(?<=[\s(\[=:,]))(['"])(.*?)\1(?=$|[\s)\].,:;])""")
+_QUOTED = re.compile(r"""(?:(?<=^)|(?<=[\s(\[{=:,]))(['"])((?:(?!\1).)*)\1(?=$|[\s)\]}.,:;])""")
 #: OmegaConf's trailer: the key, then the node's types.
-_TRAILER = re.compile(r"\s*full_key: (\S*)(\s+reference_type=\S+)?(\s+object_type=\S+)?")
+_TRAILER = re.compile(r"\s*full_key: ([^\s)]*)(\s+reference_type=[^\s)]+)?"
+                      r"(\s+object_type=[^\s)]+)?")
 
 
 def sanitise(text: str, limit: int = 300) -> str:
@@ -492,6 +493,29 @@ def hydra_session(inv: Invocation) -> Iterator[Any]:
         GlobalHydra.instance().clear()
 
 
+@contextlib.contextmanager
+def strict_booleans() -> Iterator[None]:
+    """While the block runs, a boolean setting takes only true or false: OmegaConf would read
+    any integer (``quiet=2``) or 'yes'/'off' as a boolean. The gate composes inside it."""
+    from omegaconf.errors import ValidationError
+    from omegaconf.nodes import BooleanNode
+
+    def convert(node: Any, value: Any) -> bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "false"):
+            return value.lower() == "true"
+        raise ValidationError("Value '$VALUE' is not a valid bool (type $VALUE_TYPE): a boolean "
+                              "setting takes true or false")
+
+    saved = BooleanNode.__dict__["_validate_and_convert_impl"]
+    BooleanNode._validate_and_convert_impl = convert  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        BooleanNode._validate_and_convert_impl = saved  # type: ignore[method-assign]
+
+
 def _compose(inv: Invocation, overrides: list[str],
              then: Callable[[Any], None] | None = None) -> Any:
     """Compose like ``@hydra.main`` does: the same search path, config dir and overrides.
@@ -500,7 +524,7 @@ def _compose(inv: Invocation, overrides: list[str],
     """
     from hydra.types import RunMode
 
-    with hydra_session(inv) as hydra:
+    with strict_booleans(), hydra_session(inv) as hydra:
         mode = RunMode.MULTIRUN if inv.multirun else RunMode.RUN
         cfg = hydra.compose_config("config", overrides, run_mode=mode,
                                    with_log_configuration=False)
@@ -635,7 +659,7 @@ def _preflight(cfg: Any) -> None:
 
     from robodiag.runner import Runner
     from robodiag.tracking import check_settings
-    from robodiag.validate import check_config
+    from robodiag.validate import check_components, check_config
 
     HydraConfig.instance().set_config(cfg)
     task = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
@@ -644,7 +668,8 @@ def _preflight(cfg: Any) -> None:
     if isinstance(task.get("tracking"), DictConfig):
         check_settings(task.tracking)
     if task.get("stage"):
-        Runner(task, Path("."))
+        runner = Runner(task, Path("."))
+        check_components(task, {key for ps in runner.order for key in ps.definition.config})
 
 
 def _launcher_choice(parsed: Sequence[Any]) -> str:
@@ -780,7 +805,7 @@ def _judge_sweep(inv: Invocation, check: Callable) -> JudgedSweep:
     from omegaconf import OmegaConf, open_dict, read_write
 
     overrides = [*inv.overrides, "hydra.mode=MULTIRUN"]
-    with hydra_session(inv) as hydra:
+    with strict_booleans(), hydra_session(inv) as hydra:
         master = hydra.compose_config("config", overrides, run_mode=RunMode.MULTIRUN,
                                       with_log_configuration=False)
         check(master, _parse_overrides(overrides), preflight=False)  # its jobs are checked

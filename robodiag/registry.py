@@ -38,6 +38,8 @@ class KindDef:
     description: str
     protocol: type | None
     plugin: str
+    #: judges a constructed component before any work; raises ValueError (or ConfigError)
+    check: Callable[[Any], None] | None = None
 
 
 @dataclass(frozen=True)
@@ -144,16 +146,20 @@ def _owner() -> str:
     return _plugin_of(frame.f_globals.get("__name__", ""))
 
 
-def kind(name: str, description: str, protocol: type | None = None) -> None:
+def kind(name: str, description: str, protocol: type | None = None,
+         check: Callable[[Any], None] | None = None) -> None:
     """Declare a component kind: a short description and the typing.Protocol of its interface.
 
     Components registered under it are checked against the protocol (`check_component`).
+    `check(component)`, if given, judges each configured component before any work (its
+    parameters against the constraints of what it builds, e.g.
+    :func:`robodiag.validate.check_estimator`); a ValueError becomes one config error line.
     """
     plugin = _owner()
     existing = _kinds.get(name)
     if existing is not None and existing.plugin != plugin:
         raise ValueError(f"kind '{name}' declared twice (plugins {existing.plugin}, {plugin})")
-    _kinds[name] = KindDef(name, description, protocol, plugin)
+    _kinds[name] = KindDef(name, description, protocol, plugin, check)
     waiting = [p for p in _pending if p[0] == name]
     _pending[:] = [p for p in _pending if p[0] != name]
     for kind_name, entry_name, obj in waiting:

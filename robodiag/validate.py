@@ -145,3 +145,44 @@ def check_config(cfg: DictConfig) -> None:
         component = registry.get(kind, name).obj
         if hasattr(component, "validate_config"):
             component(**params).validate_config()
+
+
+def check_components(cfg: DictConfig, groups: set[str]) -> None:
+    """Build the components configured in `groups` (those the planned stages read), so their
+    constructors judge their parameters, then run their kinds' own checks (e.g.
+    scikit-learn's parameter constraints, which import a library): before any work."""
+    from robodiag.schema import component_groups
+
+    for group, kind in component_groups().items():
+        node = cfg.get(group)
+        if group in groups and isinstance(node, DictConfig):
+            params = OmegaConf.to_container(node, resolve=True)
+            check_component(group, kind, params.pop("name"), params)
+
+
+def check_component(group: str, kind: str, name: str, params: dict[str, Any]) -> None:
+    """Build one configured component and run its kind's check; a ValueError as one line."""
+    check = registry.kinds()[kind].check
+    try:
+        component = registry.get(kind, name).obj(**params)
+        if check is not None:
+            check(component)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"bad parameter in '{group}' ({kind} '{name}'): "
+                          f"{sanitise(str(exc), 240)}; set {group}.<parameter>=<allowed value>"
+                          ) from None
+
+
+def check_estimator(estimator: Any) -> None:
+    """Check a scikit-learn estimator's parameters, and those of every estimator nested in it
+    (a Pipeline's steps), against their ``_parameter_constraints``, as ``fit`` would first.
+
+    Raises scikit-learn's InvalidParameterError (a ValueError) naming the parameter.
+    """
+    nested = [v for v in estimator.get_params(deep=True).values()
+              if hasattr(v, "_validate_params")]
+    for est in [estimator, *nested]:
+        if hasattr(est, "_validate_params"):
+            est._validate_params()

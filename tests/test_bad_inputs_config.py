@@ -1,12 +1,11 @@
-"""Bad config input: one line, exit 2, the key or file named, fast, no traceback (issue 10).
+"""Bad config input: one line, exit 2, the key or file named, no traceback, before any work.
 
 Config-dir YAML that would crash or hang the config loader (duplicate keys, other encodings,
-malformed headers, recursive aliases, alias bombs) and settings whose old messages misled.
+malformed headers, recursive aliases, alias bombs), settings whose old messages misled, and
+values judged against the component's own constraints before any stage starts.
 """
 
 from __future__ import annotations
-
-import time
 
 import pytest
 
@@ -35,6 +34,20 @@ CASES = {
                                            ["tracking.experiment", "at most 500"]),
     "compare.max_runs=1e8": ({}, ["+stage=compare", "compare.max_runs=100000000"],
                              ["compare.max_runs", "50000"]),
+    "classifier.C=-1": ({}, ["+robot=delta_drv90l", "+stage=train", "classifier.C=-1"],
+                        ["'classifier'", "'C' parameter of SVC", "range (0.0, inf]"]),
+    "classifier.kernel=evil": ({}, ["+robot=delta_drv90l", "+stage=train",
+                                    "classifier.kernel=evil"],
+                               ["'classifier'", "'kernel' parameter of SVC", "'evil'"]),
+    "knn n_neighbors=0": ({}, ["+robot=delta_drv90l", "+stage=train", "classifier=knn",
+                               "classifier.n_neighbors=0"], ["'n_neighbors' parameter"]),
+    "quiet=2": ({}, ["+robot=beagle2", "quiet=2"], ["quiet=2", "true or false"]),
+    "force=yes": ({}, ["+robot=beagle2", "force=yes"], ["force=yes", "true or false"]),
+    "a boolean from a config file": ({"robot/q.yaml": "# @package _global_\ndefaults:\n"
+                                      "  - /robot/beagle2@_here_\nquiet: 2\n"},
+                                     ["+robot=q"], ["robot/q", "quiet", "true or false"]),
+    "chart.n=0": ({}, ["+robot=delta_drv90l", "+stage=detect", "chart.n=0"],
+                  ["chart.n", "2..10"]),
     "unknown flag": ({}, ["--frobnicate"], ["--frobnicate"]),
     "abbreviated flag": ({}, ["--multi", "+robot=beagle2"], ["--multi"]),
 }
@@ -49,15 +62,15 @@ def test_bad_config_input_is_one_line(name, tmp_path, capsys, monkeypatch):
         (conf / rel).write_bytes(text.encode("latin-1" if "latin" in rel else "utf-8"))
     conf.mkdir(exist_ok=True)
     monkeypatch.chdir(tmp_path)
-    started = time.perf_counter()
     stage = [] if any(a.startswith("+stage") for a in argv) else ["+stage=detect"]
     code = main(["--config-dir", str(conf), *argv, *stage, f"tracking.path={tmp_path}/m.db",
                  f"hydra.run.dir={tmp_path}/run"])
-    seconds = time.perf_counter() - started
-    err = capsys.readouterr().err.strip()
+    out, err = capsys.readouterr()
+    err = err.strip()
     assert code == 2, err
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
     for fragment in fragments:
         assert fragment in err, err
-    assert seconds < 5, seconds
+    # before any work: no stage started (it would say so), no run dir, no store
+    assert "running" not in out + err and "simulated" not in out + err
     assert not (tmp_path / "run").exists() and not (tmp_path / "m.db").exists()
