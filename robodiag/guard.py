@@ -3,25 +3,29 @@
 Hydra imports and calls what a config names in ``hydra.callbacks``, ``hydra.job_logging``
 (``()`` factories), the launcher and the sweeper, and it unpickles ``--experimental-rerun``
 files. A list of forbidden inputs always misses a route, so robodiag judges the *composed*
-result instead (DESIGN §3):
+result instead (docs/security.md):
 
 1. robodiag parses the flags itself (exact names only, no abbreviations) and hands Hydra a
    canonical command line; ``-cp``, ``-cn``, ``--experimental-rerun`` and shell completion are
    refused.
 2. Every option name, on the command line and in the defaults lists of a ``--config-dir``, is
    made of ``[A-Za-z0-9_-]``; ``--config-dir`` files are read as strict YAML first (UTF-8, no
-   duplicate keys, no alias bombs), so composing them cannot hang or crash.
-3. The config is composed with Hydra's own loader and the same search path and overrides
-   (each value of a sweep once). Its ``hydra`` node must equal the project's own, composed
-   without any user input, except for a few plain settings (run and sweep dirs, the launcher's
-   parameters, verbosity); the launcher must be an allowlisted one. No ``_target_``-like or
-   ``()`` key may appear anywhere else, and every chosen option must be a plain name.
+   duplicate keys, no alias bombs, nothing that resolves outside the config dir), so composing
+   them cannot hang, crash or read another file.
+3. The config is composed with Hydra's own loader and the same search path and overrides: a
+   single run's config, or a sweep's multirun config and every one of its jobs, as Hydra's
+   sweeper lists them. Its ``hydra`` node must equal the project's own, composed without any
+   user input, except for a few plain settings (run and sweep dirs, the launcher's
+   parameters, verbosity); the launcher must be an allowlisted one; the run dir, the sweep
+   dir and each job's resolved dir must be where they belong. No ``_target_``-like or ``()``
+   key may appear anywhere else, every chosen option must be a plain name, and a boolean is
+   true or false.
 
-Only then does Hydra run: a single run gets the very config that was judged
-(:func:`robodiag.app.run_judged`); a sweep or a flag goes through ``@hydra.main`` with the
-canonical command line, and its sweeper composes each job again from the judged overrides.
-So a sweep (``-m``) is still exposed to a ``--config-dir`` file rewritten between the judgement
-and its jobs' composition; a single run is not.
+Then the judged configs run as they are, never composed again: a single run through
+:func:`robodiag.app.run_judged`, a sweep through :func:`robodiag.app.run_judged_sweep`, whose
+sweeper and launcher get each job's judged config from :class:`JudgedConfigLoader`. Only
+commands that run no job (``--cfg``, ``--info``, ``--help``) go through ``@hydra.main``.
+Error lines quote at most a short token of a value (:func:`quote`, :func:`sanitise`).
 """
 
 from __future__ import annotations
@@ -95,7 +99,10 @@ class Invocation:
         return not self.help and not any(f in self.flags for f in shows)
 
     def argv(self) -> list[str]:
-        """The canonical command line handed to Hydra."""
+        """The canonical command line handed to Hydra. ``--hydra-help`` describes Hydra itself
+        and composes with logging set up: it gets neither the config dir nor the overrides."""
+        if "--hydra-help" in self.flags:
+            return ["--hydra-help"]
         head = list(self.flags)
         if self.config_dir is not None:
             head += ["--config-dir", self.config_dir]
