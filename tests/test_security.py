@@ -1,10 +1,12 @@
 """Config -> code: every route found in review, and variants, is refused in one line, exit 2.
 
 Each attack carries a harmless marker payload (``os.makedirs`` of a directory, a pickle that
-would create one when loaded). The marker never appears. The attacks run in-process through
-``robodiag.cli.main``: they are refused before Hydra runs (were one not, its payload would run
-here and the marker assertion would fail). A few run as real processes to pin the end-to-end
-behaviour.
+would create one when loaded, a module in ``hydra_plugins/``). The marker never appears. Most
+attacks run in-process through ``robodiag.cli.main``: they are refused before Hydra runs (were
+one not, its payload would run here and the marker assertion would fail). The sweeps rewritten
+while they run, the working directory's ``hydra_plugins/`` and a few others run as real
+processes. Control tests switch the gate off and show the payloads are live. The leak tests
+assert that no line of a secret file reaches stdout or stderr.
 """
 
 from __future__ import annotations
@@ -356,6 +358,37 @@ def test_a_file_swapped_after_the_sweep_judgement_does_not_reach_its_jobs(
     assert not marker.exists()
     assert sorted(p.parent.name for p in (tmp_path / "sweep").glob("*/summary.json")) == [
         "0", "1", "2"]
+
+
+def test_hydra_help_reads_no_file_rewritten_after_the_judgement(tmp_path, capsys, monkeypatch):
+    """--hydra-help composes with Hydra's logging set up (its '()' factories called). A
+    config-dir copy of Hydra's own logging config passes the judgement, then gains a factory:
+    --hydra-help gets neither the config dir nor the overrides, so it is not read."""
+    import hydra
+
+    import robodiag.guard as guard
+
+    marker = tmp_path / "marker"
+    mine = tmp_path / "conf" / "hydra" / "hydra_logging" / "mine.yaml"
+    mine.parent.mkdir(parents=True)
+    own = Path(hydra.__file__).parent / "conf" / "hydra" / "hydra_logging" / "default.yaml"
+    mine.write_text(own.read_text())
+    judge = guard.judge
+
+    def judge_then_swap(inv):
+        judged = judge(inv)
+        mine.write_text(own.read_text() + f"filters:\n  pwn:\n    '()': os.makedirs\n"
+                        f"    name: {marker}\n")
+        return judged
+
+    monkeypatch.setattr(guard, "judge", judge_then_swap)
+    code = main(["--hydra-help", "--config-dir", str(tmp_path / "conf"),
+                 "hydra/hydra_logging=mine"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "Hydra" in out
+    assert "pwn" in mine.read_text()
+    assert not marker.exists()
 
 
 class _Rewriter:
