@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, is_dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag.guard import quote as _quote
 from robodiag.searchpath import ENTRY_POINT_GROUP, plugin_packages
 
 __all__ = ["ENTRY_POINT_GROUP", "ContractError", "check_component", "component", "config_group",
@@ -37,6 +38,8 @@ class KindDef:
     description: str
     protocol: type | None
     plugin: str
+    #: judges a constructed component before any work; raises ValueError (or ConfigError)
+    check: Callable[[Any], None] | None = None
 
 
 @dataclass(frozen=True)
@@ -143,16 +146,20 @@ def _owner() -> str:
     return _plugin_of(frame.f_globals.get("__name__", ""))
 
 
-def kind(name: str, description: str, protocol: type | None = None) -> None:
+def kind(name: str, description: str, protocol: type | None = None,
+         check: Callable[[Any], None] | None = None) -> None:
     """Declare a component kind: a short description and the typing.Protocol of its interface.
 
     Components registered under it are checked against the protocol (`check_component`).
+    `check(component)`, if given, judges each configured component before any work (its
+    parameters against the constraints of what it builds, e.g.
+    :func:`robodiag.validate.check_estimator`); a ValueError becomes one config error line.
     """
     plugin = _owner()
     existing = _kinds.get(name)
     if existing is not None and existing.plugin != plugin:
         raise ValueError(f"kind '{name}' declared twice (plugins {existing.plugin}, {plugin})")
-    _kinds[name] = KindDef(name, description, protocol, plugin)
+    _kinds[name] = KindDef(name, description, protocol, plugin, check)
     waiting = [p for p in _pending if p[0] == name]
     _pending[:] = [p for p in _pending if p[0] != name]
     for kind_name, entry_name, obj in waiting:
@@ -434,7 +441,7 @@ def get(kind: str, name: str) -> Entry:
     entry = _entries.get((kind, name))
     if entry is None:
         choices = ", ".join(names(kind)) or "none registered"
-        raise ConfigError(f"unknown {kind} '{name}'; registered {kind} plugins: {choices}"
+        raise ConfigError(f"unknown {kind} {_quote(name)}; registered {kind} plugins: {choices}"
                           + _broken_note())
     return entry
 
@@ -488,14 +495,14 @@ def check_params(kind: str, name: str, params: Mapping[str, Any], where: str = "
     for key, value in params.items():
         if key not in allowed:
             raise ConfigError(
-                f"unknown parameter '{key}'{place} for {kind} '{name}'; "
+                f"unknown parameter {_quote(key)}{place} for {kind} '{name}'; "
                 f"allowed: {', '.join(allowed) or 'none'}"
             )
         annotation = hints.get(key, allowed[key].annotation)
         if not _type_ok(value, annotation):
             tname = getattr(annotation, "__name__", str(annotation))
             raise ConfigError(
-                f"wrong type for '{key}'{place}: {value!r} is not {tname} ({kind} '{name}')"
+                f"wrong type for '{key}'{place}: {_quote(value)} is not {tname} ({kind} '{name}')"
             )
     missing = [
         p.name

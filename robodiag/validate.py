@@ -9,7 +9,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from robodiag import registry
 from robodiag.errors import ConfigError
-from robodiag.guard import scan_callables
+from robodiag.guard import quote, sanitise, scan_callables
 
 #: Stages that need no robot.
 ROBOTLESS_STAGES = ("plugins", "compare")
@@ -62,7 +62,7 @@ def check_group_schemas(cfg: DictConfig) -> None:
         except OmegaConfBaseException as exc:
             key = f"{group}.{exc.full_key}" if getattr(exc, "full_key", None) else group
             reason = str(exc).splitlines()[0]
-            raise ConfigError(f"bad config at '{key}': {reason}") from None
+            raise ConfigError(sanitise(f"bad config at '{key}': {reason}")) from None
 
 
 def check_finite(node: Any, path: str = "") -> None:
@@ -109,7 +109,9 @@ def check_config(cfg: DictConfig) -> None:
     if stage not in ROBOTLESS_STAGES and not isinstance(robot, DictConfig):
         choices = ", ".join(group_options("robot")) or "none installed"
         if robot is not None:
-            raise ConfigError(f"unknown robot '{robot}'; choices: {choices} (+robot=<name>)")
+            raise ConfigError(f"robot is {quote(robot)}, not a robot description (a robot "
+                              f"config file holds a mapping); choices: {choices} "
+                              "(+robot=<name>)")
         raise ConfigError(f"no robot chosen: add +robot=<name>; choices: {choices}")
     if not stage:
         raise ConfigError(
@@ -117,7 +119,7 @@ def check_config(cfg: DictConfig) -> None:
             f"{', '.join(pipeline_stages(cfg))}"
         )
     if not isinstance(stage, str):
-        raise ConfigError(f"+stage={stage!r}: a stage is a name; choices: "
+        raise ConfigError(f"+stage={quote(stage)}: a stage is a name; choices: "
                           f"{', '.join(pipeline_stages(cfg))}")
     stages = cfg.pipeline.get("stages") or {}
     if stage not in ROBOTLESS_STAGES and stage not in stages:
@@ -143,3 +145,44 @@ def check_config(cfg: DictConfig) -> None:
         component = registry.get(kind, name).obj
         if hasattr(component, "validate_config"):
             component(**params).validate_config()
+
+
+def check_components(cfg: DictConfig, groups: set[str]) -> None:
+    """Build the components configured in `groups` (those the planned stages read), so their
+    constructors judge their parameters, then run their kinds' own checks (e.g.
+    scikit-learn's parameter constraints, which import a library): before any work."""
+    from robodiag.schema import component_groups
+
+    for group, kind in component_groups().items():
+        node = cfg.get(group)
+        if group in groups and isinstance(node, DictConfig):
+            params = OmegaConf.to_container(node, resolve=True)
+            check_component(group, kind, params.pop("name"), params)
+
+
+def check_component(group: str, kind: str, name: str, params: dict[str, Any]) -> None:
+    """Build one configured component and run its kind's check; a ValueError as one line."""
+    check = registry.kinds()[kind].check
+    try:
+        component = registry.get(kind, name).obj(**params)
+        if check is not None:
+            check(component)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"bad parameter in '{group}' ({kind} '{name}'): "
+                          f"{sanitise(str(exc), 240)}; set {group}.<parameter>=<allowed value>"
+                          ) from None
+
+
+def check_estimator(estimator: Any) -> None:
+    """Check a scikit-learn estimator's parameters, and those of every estimator nested in it
+    (a Pipeline's steps), against their ``_parameter_constraints``, as ``fit`` would first.
+
+    Raises scikit-learn's InvalidParameterError (a ValueError) naming the parameter.
+    """
+    nested = [v for v in estimator.get_params(deep=True).values()
+              if hasattr(v, "_validate_params")]
+    for est in [estimator, *nested]:
+        if hasattr(est, "_validate_params"):
+            est._validate_params()
