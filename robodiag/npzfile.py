@@ -12,8 +12,6 @@ swapped arrays, or any change that keeps the file valid, are refused with the fi
 from __future__ import annotations
 
 import hashlib
-import os
-import stat
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from robodiag import filecheck
 from robodiag.atomic import atomic_path
 from robodiag.errors import DataError
 
@@ -46,28 +45,10 @@ def write(path: Path, arrays: Mapping[str, np.ndarray]) -> Path:
     return path
 
 
-def check_regular_file(path: Path, what: str) -> int:
-    """Size in bytes of `path`; DataError unless it is an existing, non-empty regular file."""
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        raise DataError(f"{what} '{path}' does not exist") from None
-    except OSError as exc:
-        raise DataError(f"{what} '{path}' cannot be read ({exc.strerror or exc})") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise DataError(f"{what} '{path}' is not a regular file (a device, FIFO or folder); "
-                        "give the path of an .npz file")
-    if info.st_size == 0:
-        raise DataError(f"{what} '{path}' is empty (0 bytes); re-save or re-acquire it")
-    return info.st_size
-
-
-def _human(size: float) -> str:
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
-        if size < 1024 or unit == "PiB":
-            return f"{size:.3g} {unit}"
-        size /= 1024
-    return f"{size:.3g} B"
+def check_regular_file(path: Path, what: str, max_bytes: float | None = None) -> int:
+    """Size in bytes of `path`; DataError unless it is an existing, non-empty regular file
+    (``robodiag.filecheck``), not above `max_bytes`."""
+    return filecheck.check_regular_file(path, what, max_bytes)
 
 
 def _npy_header(fh: Any) -> tuple[tuple[int, ...], np.dtype, int]:
@@ -92,24 +73,26 @@ def _check_members(path: Path, what: str, kind: str) -> None:
                 with zf.open(info) as fh:
                     shape, dtype, header_end = _npy_header(fh)
                 if dtype.hasobject:
-                    raise DataError(f"{what} '{path}': array '{name}' holds Python objects "
-                                    "(pickles are never loaded); re-save it with plain arrays")
+                    raise DataError(f"{what} '{path}': array {filecheck.token(name)} holds "
+                                    "Python objects (pickles are never loaded); re-save it with "
+                                    "plain arrays")
                 claimed = int(np.prod(shape, dtype=object)) * dtype.itemsize
                 if claimed > info.file_size - header_end:
+                    stored = filecheck.human_size(info.file_size - header_end)
                     raise DataError(
-                        f"{what} '{path}': array '{name}' claims {_human(claimed)} "
-                        f"(shape {tuple(shape)}, {dtype}) but the file stores "
-                        f"{_human(info.file_size - header_end)} for it; the file is damaged "
-                        "or forged"
+                        f"{what} '{path}': array {filecheck.token(name)} claims "
+                        f"{filecheck.human_size(claimed)} (shape {tuple(shape)}, {dtype}) but "
+                        f"the file stores {stored} for it; the file is damaged or forged"
                     )
     except DataError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, NotImplementedError) as exc:
         raise DataError(f"{what} '{path}' is not {kind} (unreadable member: "
-                        f"{' '.join(str(exc).split())[:200]})") from None
+                        f"{filecheck.library_reason(exc)})") from None
 
 
-def read(path: Path, what: str, kind: str, require_digest: bool) -> dict[str, np.ndarray]:
+def read(path: Path, what: str, kind: str, require_digest: bool,
+         max_bytes: float | None = None) -> dict[str, np.ndarray]:
     """All arrays of the NPZ at `path`, after the checks above; `what` names the file's role
     (``recording file``, ``artifact``) and `kind` what it should be (``an NPZ Recording``).
 
@@ -117,7 +100,7 @@ def read(path: Path, what: str, kind: str, require_digest: bool) -> dict[str, np
     cannot be verified is not reused).
     """
     path = Path(path)
-    check_regular_file(path, what)
+    check_regular_file(path, what, max_bytes)
     if not zipfile.is_zipfile(path):
         raise DataError(f"{what} '{path}' is not {kind} (not an NPZ/zip archive); give a file "
                         "written by robodiag")
@@ -126,7 +109,7 @@ def read(path: Path, what: str, kind: str, require_digest: bool) -> dict[str, np
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise DataError(f"{what} '{path}' is corrupt ({' '.join(str(exc).split())[:200]}); "
+        raise DataError(f"{what} '{path}' is corrupt ({filecheck.library_reason(exc)}); "
                         "re-save or recompute it") from None
     stored = arrays.pop(DIGEST_KEY, None)
     if stored is None:

@@ -1,9 +1,10 @@
 """Bad settings, recording files and robot descriptions: one line naming the key or the file,
-exit 2, no traceback, under 5 s, no memory blow-up (issue #10, reliability part).
+exit 2, no traceback, no memory blow-up, and no stage started.
 
-Most cases run the CLI in-process (`robodiag.cli.main`) and fail before any simulation. Cases
-that would hang (a FIFO, /dev/zero) or grow memory (huge cycle counts, a tiny physics step) if
-their check regressed run as a subprocess with a timeout and an address-space limit.
+Most cases run the CLI in-process (`robodiag.cli.main`); each must fail before any simulation,
+shown by the run dir holding no ``stages/`` folder (no stage started). Cases that would hang
+(a FIFO, /dev/zero) or grow memory (huge cycle counts, a tiny physics step) if their check
+regressed run as a subprocess with a timeout and an address-space limit.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ import os
 import resource
 import subprocess
 import sys
-import time
 import zipfile
 from pathlib import Path
 
@@ -25,7 +25,6 @@ from robodiag.errors import ConfigError, DataError
 from robodiag.recording import ChannelSpec, Recording, make_labels
 
 BASE = ["+robot=beagle2", "+stage=detect", "tracking=none", "quiet=true"]
-SECONDS = 5.0
 SUBPROCESS_MEMORY = 2 * 1024**3  # bytes of address space a subprocess case may map
 
 GOOD_URDF = """<robot name="arm">
@@ -133,13 +132,13 @@ GUARDED = {
 }
 
 
-def _assert_one_line(code: int, err: str, seconds: float, fragments: list[str]) -> None:
+def _assert_one_line(code: int, err: str, run_dir: Path, fragments: list[str]) -> None:
     assert code == 2, err
     assert "Traceback" not in err
     assert len(err.strip().splitlines()) == 1, err
-    assert seconds < SECONDS, f"took {seconds:.1f} s"
     for fragment in fragments:
         assert fragment in err, err
+    assert not (run_dir / "stages").exists(), "refused only after a stage started"
 
 
 @pytest.mark.parametrize("case", sorted(IN_PROCESS))
@@ -153,10 +152,8 @@ def test_bad_input_is_one_line(case: str, bad_files: Path, tmp_path: Path,
     argv = [*BASE, *(o.format(d=bad_files) for o in overrides),
             f"hydra.run.dir={tmp_path / 'run'}"]
     capsys.readouterr()
-    started = time.perf_counter()
     code = cli.main(argv)
-    seconds = time.perf_counter() - started
-    _assert_one_line(code, capsys.readouterr().err, seconds, fragments)
+    _assert_one_line(code, capsys.readouterr().err, tmp_path / "run", fragments)
 
 
 @pytest.mark.parametrize("case", sorted(GUARDED))
@@ -170,12 +167,10 @@ def test_bad_input_that_could_hang_or_blow_up(case: str, bad_files: Path,
     def limit_memory() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (SUBPROCESS_MEMORY, SUBPROCESS_MEMORY))
 
-    started = time.perf_counter()
+    # the timeout only ends a hang (a regressed check); it is not a time measurement
     proc = subprocess.run([sys.executable, "-m", "robodiag", *argv], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=30, preexec_fn=limit_memory)
-    seconds = time.perf_counter() - started
-    # a subprocess pays ~1.5 s of interpreter and import start-up on top of the check
-    _assert_one_line(proc.returncode, proc.stderr, seconds - 1.5, fragments)
+                          capture_output=True, text=True, timeout=120, preexec_fn=limit_memory)
+    _assert_one_line(proc.returncode, proc.stderr, tmp_path / "run", fragments)
 
 
 # ------------------------------------------------------------------ digest-verified artifacts

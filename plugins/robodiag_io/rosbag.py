@@ -19,11 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from robodiag import filecheck
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
 from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
-from robodiag_io.source_base import MappedSource, existing_file
+from robodiag_io.source_base import MappedSource
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 JOINT_STATE_ARRAYS = ("position", "velocity", "effort")
@@ -115,7 +116,8 @@ class Ros2BagSource(MappedSource):
         topic: the topic to read (default ``/joint_states``).
         time: ``header`` (header.stamp) or ``receive`` (the bag's time stamp).
         labels: one class name per bag; None: class 'unknown'.
-        sample_time, samples, duplicates, gap_factor, max_gap, classes, normal: as ``parquet``.
+        sample_time, samples, duplicates, gap_factor, max_gap, classes, normal, sanity,
+            max_file_mb: as ``parquet`` (each file of a bag is checked against max_file_mb).
     """
 
     source_key = "field"
@@ -125,10 +127,11 @@ class Ros2BagSource(MappedSource):
         labels: list | None = None, sample_time: float | None = None, samples: int | None = None,
         duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR, max_gap: float | None = None,
         classes: dict | None = None, normal: list | None = None,
-        recordings: str | list = "others",
+        recordings: str | list = "others", sanity: dict | None = None,
+        max_file_mb: float = filecheck.LIMITS.max_file_mb,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings)
+                         classes, normal, recordings, sanity, max_file_mb)
         self.path = path
         self.topic = topic
         self.time = time
@@ -170,19 +173,34 @@ class Ros2BagSource(MappedSource):
         )
         return self.assemble(table, {"source_kind": "ros2bag", "topic": self.topic})
 
+    def _checked_bag(self, bag: str) -> Path:
+        """The bag's path after the file checks of each of its files (metadata and storage)."""
+        path = Path(bag)
+        limit = self.limits_.max_file_mb * 2**20
+        if not path.is_dir():
+            filecheck.check_regular_file(bag, "ros2 bag", limit)
+            return path
+        files = [f for f in path.iterdir() if f.suffix in (".yaml", ".db3", ".mcap")]
+        if not files:
+            raise DataError(f"ros2 bag '{bag}' is a folder without metadata.yaml, .db3 or .mcap "
+                            "files; give the bag's folder or its storage file")
+        for f in sorted(files):
+            filecheck.check_regular_file(f, "ros2 bag file", limit)
+        return path
+
     def _read_bag(self, bag: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(values (messages, channels), time s, message index) of the topic in one bag."""
         from rosbags.rosbag2 import Reader
-        from rosbags.rosbag2.errors import ReaderError
 
-        path = existing_file(bag, "ros2 bag")
+        path = self._checked_bag(bag)
         try:
             with Reader(path) as reader:
                 conns = [c for c in reader.connections if c.topic == self.topic]
                 if not conns:
                     topics = sorted({c.topic for c in reader.connections})
+                    shown = ", ".join(filecheck.token(t) for t in topics[:8])
                     raise DataError(f"ros2 bag '{bag}' has no topic {self.topic} (message 0); "
-                                    f"its topics: {', '.join(topics) or 'none'}; set data.topic")
+                                    f"its topics: {shown or 'none'}; set data.topic")
                 msgtype = conns[0].msgtype
                 stamps, raws = [], []
                 for _, stamp, raw in reader.messages(connections=conns):
@@ -190,10 +208,11 @@ class Ros2BagSource(MappedSource):
                     raws.append(raw)
         except DataError:
             raise
-        except (ReaderError, OSError, ValueError, KeyError) as exc:
+        except Exception as exc:  # noqa: BLE001 - rosbags and sqlite raise many types on bad bags
             raise DataError(
                 f"ros2 bag '{bag}' topic {self.topic} cannot be read (message 0: "
-                f"{' '.join(str(exc).split())[:160]}); is it a complete sqlite3/MCAP bag?"
+                f"{type(exc).__name__}: {filecheck.library_reason(exc)}); is it a complete "
+                "sqlite3/MCAP bag?"
             ) from None
         if not raws:
             raise DataError(f"ros2 bag '{bag}' topic {self.topic} has no messages (message 0)")
@@ -212,16 +231,17 @@ class Ros2BagSource(MappedSource):
         if ch.source not in arrays:
             raise DataError(f"ros2 bag '{bag}' topic {self.topic}: message field '{ch.source}' "
                             f"named in the channel map does not exist (message 0); fields: "
-                            f"{', '.join(arrays)}")
+                            f"{', '.join(filecheck.token(a) for a in arrays)}")
         arr = arrays[ch.source]
         if arr.ndim == 1:
             return arr
         element = ch.element
         if isinstance(element, str):
             if element not in decoded["names"]:
+                shown = ", ".join(filecheck.token(n) for n in decoded["names"][:12])
                 raise DataError(
                     f"ros2 bag '{bag}' topic {self.topic}: joint '{element}' is not in the "
-                    f"messages' names (message 0: {', '.join(decoded['names'])})"
+                    f"messages' names (message 0: {shown})"
                 )
             element = decoded["names"].index(element)
         if element is None or not 0 <= int(element) < arr.shape[1]:
@@ -252,8 +272,9 @@ class Ros2BagSource(MappedSource):
             if names is None:
                 names = msg_names
             elif msg_names and msg_names != names:
-                raise DataError(f"ros2 bag '{bag}' topic {self.topic} message {i}: joint names "
-                                f"{msg_names} differ from message 0's {names}")
+                raise DataError(f"ros2 bag '{bag}' topic {self.topic} message {i}: its joint "
+                                f"names ({len(msg_names)}) differ from message 0's "
+                                f"({len(names)}); give one layout per topic")
             for f in fields:
                 value: Any = msg
                 for part in f.split("."):

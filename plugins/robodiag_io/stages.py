@@ -21,6 +21,7 @@ from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import create_from_config, names, stage
 from robodiag_io.assemble import Report
+from robodiag_io.sanity import robot_joint_limits
 
 
 def data_node(cfg: Any) -> dict[str, Any]:
@@ -81,6 +82,7 @@ def check_robot(rec: Recording, robot: Any) -> None:
 
 def read_source(cfg: Any, ctx: StageContext) -> tuple[Recording, Report]:
     source = build_source(cfg)
+    source.joint_limits_ = robot_joint_limits(cfg.get("robot"))
     rec, report = source.read()
     check_robot(rec, cfg.get("robot"))
     robot = cfg.get("robot")

@@ -13,12 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from robodiag.errors import DataError
+from robodiag import filecheck
+from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
 from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
 from robodiag_io.channel_map import time_factor
-from robodiag_io.source_base import MappedSource, existing_file
+from robodiag_io.source_base import MappedSource
 
 
 class TableSource(MappedSource):
@@ -54,21 +55,31 @@ class TableSource(MappedSource):
     def _columns(self, path: Path) -> list[str]:
         raise NotImplementedError
 
+    def _cut_line(self, path: Path) -> int | None:
+        """The number of a last line without a newline (text tables), else None."""
+        return None
+
     def read(self) -> tuple[Recording, Report]:
-        path = existing_file(str(self.path), f"{self.kind_name} file")
-        if path.stat().st_size == 0:
+        what = f"{self.kind_name} file"
+        size = filecheck.check_regular_file(str(self.path), what,
+                                            self.limits_.max_file_mb * 2**20, allow_empty=True)
+        path = Path(str(self.path))
+        if size == 0:
             raise DataError(f"{self.kind_name} file '{path}' is empty (0 bytes: no "
                             f"{self.header_at}, no {self.row_name} {self.first_row}); give a "
                             "file with a header and data rows")
         have = self._columns(path)
         missing = [c for c in self.needed() if c not in have]
         if missing:
-            more = " ..." if len(have) > 12 else ""
+            shown = [filecheck.token(h) for h in have[:6]]
+            more = ", ..." if len(have) > 6 else ""
             raise DataError(
                 f"{self.kind_name} file '{path}': column(s) {', '.join(map(repr, missing))} "
-                f"named in the channel map are missing from its {self.header_at}; "
-                f"it has {len(have)} columns: {', '.join(have[:12])}{more}"
+                f"named in the channel map are missing from its {self.header_at}, which has "
+                f"{len(have)} column(s) ({', '.join(shown)}{more}); check data.channels and the "
+                "file's header"
             )
+        cut = self._cut_line(path)
         table = self._read_table(path, self.needed())
         n = table.num_rows
         values = np.empty((n, len(self.mapped_)), dtype=np.float64, order="F")  # by column
@@ -97,7 +108,7 @@ class TableSource(MappedSource):
             names={"row": self.row_name, "time": self.time or "time",
                    "label": self.label or "label", "run": self.run or "run"},
         )
-        return self.assemble(t, {"source_kind": self.kind_name})
+        return self.assemble(t, {"source_kind": self.kind_name}, cut_line=cut)
 
     def _numeric(self, table: Any, name: str, path: Path) -> np.ndarray:
         """A column as float64; DataError naming the first cell that is not a number."""
@@ -119,8 +130,8 @@ class TableSource(MappedSource):
             bad = _first_non_numeric(strings)
             raise DataError(
                 f"{self.kind_name} file '{path}': column {name!r} {self.row_name} "
-                f"{bad + self.first_row}: {strings[bad]!r} is not a number; fix the cell or map "
-                "another column"
+                f"{bad + self.first_row}: {filecheck.token(strings[bad])} is not a number; fix "
+                "the cell or map another column"
             ) from None
         return number.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
 
@@ -178,6 +189,8 @@ class ParquetSource(TableSource):
         max_gap: a gap longer than this (s) is an error; None: any gap is interpolated.
         classes: label value -> class name; None: the values as they are.
         normal: the class names of normal runs (default ``[normal]``).
+        sanity: the data checks (``robodiag_io.sanity``: gap share, time step, joint limits).
+        max_file_mb: the largest file read (MiB).
     """
 
     kind_name = "parquet"
@@ -187,10 +200,11 @@ class ParquetSource(TableSource):
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
-        recordings: str | list = "others",
+        recordings: str | list = "others", sanity: dict | None = None,
+        max_file_mb: float = filecheck.LIMITS.max_file_mb,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings)
+                         classes, normal, recordings, sanity, max_file_mb)
         self._setup(path, run, label, time, time_unit)
 
     def _columns(self, path: Path) -> list[str]:
@@ -201,8 +215,8 @@ class ParquetSource(TableSource):
             return list(pq.read_schema(path).names)
         except (pa.ArrowException, OSError) as exc:
             raise DataError(
-                f"parquet file '{path}' cannot be read ({_first_line(exc)}) at row 0 (its "
-                "footer: the file is truncated or not Parquet); re-export it"
+                f"parquet file '{path}' cannot be read ({filecheck.library_reason(exc)}) at row "
+                "0 (its footer: the file is truncated or not Parquet); re-export it"
             ) from None
 
     def _read_table(self, path: Path, columns: list[str]) -> Any:
@@ -213,8 +227,8 @@ class ParquetSource(TableSource):
             return pq.read_table(path, columns=columns)
         except (pa.ArrowException, OSError) as exc:
             raise DataError(
-                f"parquet file '{path}' cannot be read ({_first_line(exc)}) at row 0; the file "
-                "is truncated or corrupt; re-export it"
+                f"parquet file '{path}' cannot be read ({filecheck.library_reason(exc)}) at row "
+                "0; the file is truncated or corrupt; re-export it"
             ) from None
 
 
@@ -235,38 +249,109 @@ class CsvSource(TableSource):
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
-        delimiter: str = ",", recordings: str | list = "others",
+        delimiter: str = ",", recordings: str | list = "others", sanity: dict | None = None,
+        max_file_mb: float = filecheck.LIMITS.max_file_mb,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings)
+                         classes, normal, recordings, sanity, max_file_mb)
         self._setup(path, run, label, time, time_unit)
+        if not isinstance(delimiter, str) or len(delimiter) != 1 or delimiter in "\r\n\"":
+            raise ConfigError(f"data.delimiter must be one character (not a quote or newline), "
+                              f"got {delimiter!r}")
         self.delimiter = delimiter
 
     def _columns(self, path: Path) -> list[str]:
-        with open(path, encoding="utf-8", errors="replace") as fh:
-            header = fh.readline().rstrip("\r\n")
+        limit = self.limits_.max_line_bytes
+        try:
+            with open(path, "rb") as fh:
+                raw = fh.readline(limit + 1)
+        except OSError as exc:
+            raise DataError(f"csv file '{path}' cannot be read ({exc.strerror or exc})") from None
+        if len(raw) > limit:
+            raise DataError(f"csv file '{path}' line 1 (the header) is longer than "
+                            f"{filecheck.human_size(limit)}; it is not a CSV table")
+        header = raw.decode("utf-8", errors="replace").rstrip("\r\n")
         if not header.strip():
             raise DataError(f"csv file '{path}' has no header (line 1 is empty); the first line "
                             "must name the columns")
+        if "\x00" in header:
+            raise DataError(f"csv file '{path}' line 1 holds NUL bytes; it is not a text table")
         import csv
 
-        return [h.strip() for h in next(csv.reader([header], delimiter=self.delimiter))]
+        try:
+            names = next(csv.reader([header], delimiter=self.delimiter))
+        except csv.Error as exc:
+            raise DataError(f"csv file '{path}' line 1 (the header) cannot be parsed "
+                            f"({filecheck.library_reason(exc)}); check data.delimiter") from None
+        return [h.strip() for h in names]
+
+    def _cut_line(self, path: Path) -> int | None:
+        with open(path, "rb") as fh:
+            fh.seek(-1, 2)
+            if fh.read(1) == b"\n":
+                return None
+        return _count_lines(path) if self.sanity_.complete_lines else None
 
     def _read_table(self, path: Path, columns: list[str]) -> Any:
+        import pyarrow as pa
+        from pyarrow import csv
+
+        bad: list[Any] = []
+
+        def invalid(row: Any) -> str:
+            bad.append(row)
+            return "error"
+
+        try:
+            return csv.read_csv(
+                path,
+                read_options=csv.ReadOptions(block_size=self.limits_.max_line_bytes),
+                parse_options=csv.ParseOptions(delimiter=self.delimiter,
+                                               invalid_row_handler=invalid),
+                convert_options=csv.ConvertOptions(include_columns=columns,
+                                                   strings_can_be_null=True),
+            )
+        except (pa.ArrowException, OSError) as exc:
+            if bad:
+                row = bad[0]
+                at = f" line {row.number}" if row.number is not None else ""
+                raise DataError(f"csv file '{path}'{at} has {row.actual_columns} field(s), "
+                                f"expected {row.expected_columns} (the header's); fix the line "
+                                "or check data.delimiter") from None
+            text = str(exc)
+            if "straddl" in text:
+                raise DataError(f"csv file '{path}' has a line (or a quoted field) longer than "
+                                f"{filecheck.human_size(self.limits_.max_line_bytes)}; it is not "
+                                "a table of this kind, or a quote is not closed") from None
+            if "conversion error" in text:
+                return self._read_as_text(path, columns)
+            raise DataError(f"csv file '{path}' cannot be parsed "
+                            f"({filecheck.library_reason(exc)}); fix the line it names") from None
+
+    def _read_as_text(self, path: Path, columns: list[str]) -> Any:
+        """The columns as text (a later block held a value the first did not): the numbers are
+        then converted by `_numeric`, which names the cell."""
         import pyarrow as pa
         from pyarrow import csv
 
         try:
             return csv.read_csv(
                 path,
+                read_options=csv.ReadOptions(block_size=self.limits_.max_line_bytes),
                 parse_options=csv.ParseOptions(delimiter=self.delimiter),
-                convert_options=csv.ConvertOptions(include_columns=columns,
-                                                   strings_can_be_null=True),
+                convert_options=csv.ConvertOptions(
+                    include_columns=columns, strings_can_be_null=True,
+                    column_types={c: pa.string() for c in columns}),
             )
         except (pa.ArrowException, OSError) as exc:
-            raise DataError(f"csv file '{path}' cannot be parsed ({_first_line(exc)}); fix "
-                            "the line it names") from None
+            raise DataError(f"csv file '{path}' cannot be parsed "
+                            f"({filecheck.library_reason(exc)})") from None
 
 
-def _first_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())[:200]
+def _count_lines(path: Path) -> int:
+    """Number of lines of a text file (read in blocks: bounded memory)."""
+    count = 0
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 20):
+            count += block.count(b"\n")
+    return count + 1

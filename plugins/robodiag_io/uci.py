@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
+from robodiag import filecheck
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
 from robodiag_io.assemble import Report, Table
-from robodiag_io.source_base import MappedSource, existing_file
+from robodiag_io.source_base import MappedSource
 
 COLUMNS = ("Fx", "Fy", "Fz", "Tx", "Ty", "Tz")
 ROWS_PER_INSTANCE = 15
@@ -54,8 +55,8 @@ def parse_uci(text: str, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
         k = int(wrong[0])
         raise DataError(
             f"uci file '{where}' line {int(heads[k]) + 1}: instance {k + 1} "
-            f"('{stripped[heads[k]]}') has {int(counts[k])} rows of {' '.join(COLUMNS)}, "
-            f"expected {ROWS_PER_INSTANCE}; the file is truncated or edited"
+            f"({filecheck.token(stripped[heads[k]])}) has {int(counts[k])} rows of "
+            f"{' '.join(COLUMNS)}, expected {ROWS_PER_INSTANCE}; the file is truncated or edited"
         )
     tokens = " ".join(stripped[rows].tolist()).split()
     if len(tokens) != rows.size * len(COLUMNS):
@@ -70,10 +71,20 @@ def parse_uci(text: str, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray
             try:
                 [float(v) for v in s.split()]
             except ValueError:
-                raise DataError(f"uci file '{where}' line {int(rows[i]) + 1}: {s!r} holds a "
-                                "value that is not a number") from None
+                bad = next(v for v in s.split() if not _is_number(v))
+                raise DataError(f"uci file '{where}' line {int(rows[i]) + 1}: "
+                                f"{filecheck.token(bad)} is not a number; expected "
+                                f"{len(COLUMNS)} integers ({' '.join(COLUMNS)})") from None
         raise
     return values, stripped[heads][block], rows + 1
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 @component("source", "uci")
@@ -87,15 +98,18 @@ class UciSource(MappedSource):
         sample_time: 0.021 s (15 samples over 315 ms).
         classes: class-line value -> class name; None: as in the file.
         normal: the class names of normal instances (lp3 calls them ``ok``).
+        sanity: the data checks (``robodiag_io.sanity``).
+        max_file_mb: the largest file read (MiB).
     """
 
     def __init__(
         self, channels: list, problem: str | None = None, path: str | None = None,
         sample_time: float = 0.021, classes: dict | None = None, normal: list | None = None,
-        recordings: str | list = "others",
+        recordings: str | list = "others", sanity: dict | None = None,
+        max_file_mb: float = filecheck.LIMITS.max_file_mb,
     ) -> None:
         super().__init__(channels, sample_time=sample_time, classes=classes, normal=normal,
-                         recordings=recordings)
+                         recordings=recordings, sanity=sanity, max_file_mb=max_file_mb)
         self.problem = problem
         self.path = path
         if path is None and problem is None:
@@ -111,11 +125,18 @@ class UciSource(MappedSource):
         return [str(self.path) if self.path else str(shipped_file(str(self.problem)))]
 
     def read(self) -> tuple[Recording, Report]:
-        path = existing_file(self.files()[0], "uci file")
+        path = Path(self.files()[0])
+        raw = filecheck.read_bytes(path, "uci file", self.limits_)
         try:
-            text = path.read_text(encoding="ascii")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise DataError(f"uci file '{path}' cannot be read as text ({exc})") from None
+            text = raw.decode("ascii")
+        except UnicodeDecodeError as exc:
+            line = raw.count(b"\n", 0, exc.start) + 1
+            raise DataError(f"uci file '{path}' line {line} holds a byte that is not ASCII "
+                            f"(0x{raw[exc.start]:02x}); it is not a UCI text file") from None
+        if "\x00" in text:
+            line = raw.count(b"\n", 0, raw.index(b"\x00")) + 1
+            raise DataError(f"uci file '{path}' line {line} holds NUL bytes; it is not a UCI "
+                            "text file")
         values, classes, lines = parse_uci(text, str(path))
         block = np.repeat(np.arange(values.shape[0] // ROWS_PER_INSTANCE), ROWS_PER_INSTANCE)
         cols = [COLUMNS.index(m.source) for m in self.mapped_]
