@@ -19,6 +19,7 @@ from io import BytesIO
 from pathlib import Path
 from typing import Any
 
+from robodiag import model_digest
 from robodiag.errors import ConfigError, DataError
 
 #: Every scikit-learn type a robodiag model may hold (the estimators the ``classifier`` kinds
@@ -169,6 +170,7 @@ def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[st
             VALUE_TAG: repr(value)}
     version = client.create_model_version(name, info.model_uri, run_id=run_id, tags=tags,
                                           model_id=info.model_id)  # a server asks for it
+    model_digest.record(client, uri, name, version.version, run_id)
     alias = str(spec["alias"])
     holder = _alias_holder(client, name, alias)
     best = None
@@ -276,6 +278,7 @@ def load_registered(uri: str, name: str, alias: str | None = None, version: int 
                             f"({type(exc).__name__}); train it again") from None
         if refused:
             raise DataError(f"{where} holds untrusted types {refused}; refusing to load it")
+        model_digest.verify(client, mv, path, where)
         estimator = skops_io().load(path, trusted=untrusted)
     info = {
         "model_name": name,

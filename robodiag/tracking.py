@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 import os
+import socket
+import stat
 import sys
 import tempfile
 import time
@@ -27,6 +29,51 @@ DIGEST_TAG = "robodiag.digest"
 
 #: MLflow's limit on an experiment name.
 MAX_EXPERIMENT_NAME = 500
+#: Tags naming the process that owns a run: a RUNNING run whose process is gone is reaped.
+HOST_TAG = "robodiag.host"
+PID_TAG = "robodiag.pid"
+PROCESS_START_TAG = "robodiag.process_start"
+REAPED_TAG = "robodiag.reaped"
+REAPED_BY_TAG = "robodiag.reaped_by"
+
+
+def process_start(pid: int) -> str:
+    """When process `pid` started, as ``<boot id>:<clock ticks since boot>`` (Linux ``/proc``);
+    '' where that is not known (then only the PID is compared)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            fields = fh.read().rsplit(b")", 1)[1].split()
+        with open("/proc/sys/kernel/random/boot_id") as fh:
+            boot = fh.read().strip()
+        return f"{boot}:{int(fields[19])}"
+    except (OSError, IndexError, ValueError):
+        return ""
+
+
+def process_tags() -> dict[str, str]:
+    """The host, PID and start time of this process, as run tags."""
+    pid = os.getpid()
+    return {HOST_TAG: socket.gethostname(), PID_TAG: str(pid),
+            PROCESS_START_TAG: process_start(pid)}
+
+
+def process_gone(pid_text: str, started: str) -> bool:
+    """Whether the process a run's tags name no longer exists on this host: its PID is gone,
+    or now belongs to a process with another start time."""
+    try:
+        pid = int(pid_text)
+    except ValueError:
+        return False
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        pass  # another user's process: alive
+    now = process_start(pid)
+    return bool(started and now and now != started)
 
 
 class TrackingLost(BadInput):
@@ -199,11 +246,37 @@ def _recover_sqlite_store(db: Path, uri: str, experiment: str,
                    f"{uri}', or set tracking.path to a new file")
 
 
+def check_store_file(db: Path) -> None:
+    """An existing SQLite store must be a readable, writable, non-empty regular file; a
+    missing one is created later. BadInput (one line) otherwise."""
+    try:
+        info = os.stat(db)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise BadInput(f"tracking store {db} cannot be used ({exc.strerror or exc}); set "
+                       "tracking.path to another file") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise ConfigError(f"tracking.path '{db}' is a folder; give a file in it, e.g. "
+                          f"tracking.path={db / 'mlflow.db'}")
+    if not stat.S_ISREG(info.st_mode):
+        raise ConfigError(f"tracking.path '{db}' is not a regular file (a device, FIFO or "
+                          "socket); give the path of an SQLite file")
+    if info.st_size == 0:
+        raise BadInput(f"tracking store {db} is empty (0 bytes): the runs it held are gone; "
+                       "restore it from a backup, or delete the file to start a new store")
+    if not os.access(db, os.R_OK | os.W_OK):
+        raise BadInput(f"tracking store {db} cannot be read and written (permission denied); "
+                       "fix its permissions or set tracking.path to another file")
+
+
 def check_settings(cfg: Mapping[str, Any]) -> None:
     """Judge the `tracking` settings that need no store (before anything runs)."""
     if cfg.get("backend", "sqlite") == "none":
         return
     store_uri(cfg)
+    if cfg.get("backend", "sqlite") == "sqlite":
+        check_store_file(sqlite_path(cfg))
     experiment = str(cfg.get("experiment") or "robodiag")
     if len(experiment) > MAX_EXPERIMENT_NAME:
         raise ConfigError(f"tracking.experiment is {len(experiment)} characters long; MLflow "
@@ -332,32 +405,45 @@ class MlflowTracker:
             links["ui_run"] = f"{base}/#/experiments/{self.experiment_id}/runs/{run_id}"
         return links
 
-    def reap_stale(self) -> int:
-        """Mark runs left RUNNING for longer than `stale_after_hours` (killed) FAILED."""
-        if self.stale_after_hours is None:
-            return 0
+    def reap_stale(self, by: str | None = None) -> int:
+        """Mark FAILED the runs left RUNNING by a killed process: at once when that process
+        was on this host and is gone (its PID tag names no process, or one with another
+        start time); after `stale_after_hours` for runs of other hosts. `by` is the run that
+        reaps them (tagged on each)."""
         from mlflow.entities import RunTag
 
-        cutoff = int((time.time() - float(self.stale_after_hours) * 3600) * 1000)
-        query = f"attributes.status = 'RUNNING' and attributes.start_time < {cutoff}"
-        runs = self._call(self.client.search_runs, [self.experiment_id], query,
+        host = socket.gethostname()
+        quoted = host.replace("'", "\\'")
+        mine = self._call(self.client.search_runs, [self.experiment_id],
+                          f"attributes.status = 'RUNNING' and tags.`{HOST_TAG}` = '{quoted}'",
                           max_results=1000)
-        for run in runs:
-            self._call(self.client.log_batch, run.info.run_id, tags=[RunTag(
-                "robodiag.reaped", f"still RUNNING after {self.stale_after_hours} h "
-                "(tracking.stale_after_hours): its process was killed")])
+        reaped = [(run, f"its process (pid {run.data.tags.get(PID_TAG)} on {host}) no "
+                        "longer exists: it was killed") for run in mine
+                  if process_gone(run.data.tags.get(PID_TAG, ""),
+                                  run.data.tags.get(PROCESS_START_TAG, ""))]
+        if self.stale_after_hours is not None:
+            cutoff = int((time.time() - float(self.stale_after_hours) * 3600) * 1000)
+            query = f"attributes.status = 'RUNNING' and attributes.start_time < {cutoff}"
+            old = self._call(self.client.search_runs, [self.experiment_id], query,
+                             max_results=1000)
+            reaped += [(run, f"still RUNNING after {self.stale_after_hours} h "
+                             "(tracking.stale_after_hours): its process was killed")
+                       for run in old if run.data.tags.get(HOST_TAG) != host]
+        for run, why in reaped:
+            tags = [RunTag(REAPED_TAG, why)] + ([RunTag(REAPED_BY_TAG, by)] if by else [])
+            self._call(self.client.log_batch, run.info.run_id, tags=tags)
             self._call(self.client.set_terminated, run.info.run_id, status="FAILED")
-        return len(runs)
+        return len(reaped)
 
     def start_parent(self, name: str, tags: Mapping[str, str], params: Mapping[str, str],
                      config_yaml: str) -> str:
         from mlflow.entities import Param
 
-        self.reap_stale()
         run = self._call(self.client.create_run, self.experiment_id, run_name=name,
-                         tags=dict(tags))
+                         tags={**tags, **process_tags()})
         self.parent_id = run.info.run_id
         try:
+            self.reap_stale(by=self.parent_id)
             items = [Param(k, str(v)[:6000]) for k, v in params.items()]
             for start in range(0, len(items), 100):
                 self._call(self.client.log_batch, self.parent_id,
@@ -375,7 +461,7 @@ class MlflowTracker:
                     params: Mapping[str, str] | None = None) -> str:
         from mlflow.entities import Param
 
-        all_tags = dict(tags)
+        all_tags = {**tags, **process_tags()}
         if self.parent_id:
             all_tags["mlflow.parentRunId"] = self.parent_id
         run = self._call(self.client.create_run, self.experiment_id, run_name=name,
