@@ -101,10 +101,10 @@ def longest_line(raw: bytes) -> tuple[int, int]:
 def read_bytes(path: Path | str, what: str, limits: FileLimits = LIMITS,
                limit_name: str = "data.max_file_mb") -> bytes:
     """The bytes of a text file after the checks above; DataError on a line that is too long."""
-    check_regular_file(path, what, limits.max_file_mb * 2**20, limit_name)
+    size = check_regular_file(path, what, limits.max_file_mb * 2**20, limit_name)
     try:
         with open(path, "rb") as fh:
-            raw = fh.read(int(limits.max_file_mb * 2**20) + 1)
+            raw = fh.read(size)  # read(n) allocates n bytes first: the size, not the limit
     except OSError as exc:
         raise DataError(f"{what} '{path}' cannot be read ({exc.strerror or exc})") from None
     length, line = longest_line(raw)

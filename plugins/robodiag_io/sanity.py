@@ -205,7 +205,7 @@ def _check_angles(table: Table, channels: list[MappedChannel], settings: Sanity,
             what = (f"+-{bound:.4g} rad ({settings.max_turns:g} turns, "
                     "data.sanity.max_turns; the robot gives no joint limits)")
         col = table.values[:, k]
-        out = (col < low) | (col > high)
+        out = np.isfinite(col) & ((col < low) | (col > high))  # assembly names non-finite
         if out.any():
             i = int(np.flatnonzero(out)[0])
             raise DataError(

@@ -314,7 +314,9 @@ class CsvSource(TableSource):
         except (pa.ArrowException, OSError) as exc:
             if bad:
                 row = bad[0]
-                at = f" line {row.number}" if row.number is not None else ""
+                number = row.number if row.number is not None else self._bad_line(
+                    path, row.expected_columns)
+                at = f" line {number}" if number is not None else ""
                 raise DataError(f"csv file '{path}'{at} has {row.actual_columns} field(s), "
                                 f"expected {row.expected_columns} (the header's); fix the line "
                                 "or check data.delimiter") from None
@@ -327,6 +329,21 @@ class CsvSource(TableSource):
                 return self._read_as_text(path, columns)
             raise DataError(f"csv file '{path}' cannot be parsed "
                             f"({filecheck.library_reason(exc)}); fix the line it names") from None
+
+    def _bad_line(self, path: Path, expected: int) -> int | None:
+        """The number of the first line with another field count than `expected` (error
+        path only: the parser does not always tell it)."""
+        import csv
+
+        with open(path, encoding="utf-8", errors="replace", newline="") as fh:
+            reader = csv.reader(fh, delimiter=self.delimiter)
+            try:
+                for fields in reader:
+                    if fields and len(fields) != expected:
+                        return reader.line_num
+            except csv.Error:
+                return reader.line_num
+        return None
 
     def _read_as_text(self, path: Path, columns: list[str]) -> Any:
         """The columns as text (a later block held a value the first did not): the numbers are
