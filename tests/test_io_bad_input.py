@@ -140,3 +140,89 @@ def test_the_cli_prints_one_line_and_exits_2(tmp_path, capsys, monkeypatch, run_
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and "column 'q1' line 5" in err[0] and "Traceback" not in err[0]
+
+
+# ------------------------------------------------------------------ data sanity and opt-outs
+def _source(tmp, text: str, **over):
+    from robodiag.registry import create_from_config
+
+    (tmp / "log.csv").write_text(text)
+    return create_from_config("source", {**CSV_MAP, "path": str(tmp / "log.csv"), **over})
+
+
+def _lines(t, q=None) -> str:
+    q = np.zeros(len(t)) if q is None else q
+    return "t,cycle,label,q1,q2\n" + "".join(
+        f"{float(ti)!r},1,normal,{float(qi)!r},0.0\n" for ti, qi in zip(t, q, strict=True))
+
+
+def test_millisecond_stamps_are_refused_and_read_right_with_time_unit_ms(tmp_path):
+    text = _lines(np.arange(50) * 10.0)
+    with pytest.raises(DataError, match="the stamps look like milliseconds: set time_unit: ms"):
+        _source(tmp_path, text).read()
+    rec, report = _source(tmp_path, text, time_unit="ms").read()
+    assert rec.n_samples == 50 and not report.resampled and rec.sample_time == 0.01
+
+
+def test_a_long_gap_is_refused_unless_its_check_is_turned_off(tmp_path):
+    t = np.concatenate([np.arange(30), np.arange(50, 70)]) * 0.01  # 20 of 70 samples missing
+    with pytest.raises(DataError, match=r"between lines 31 and 32 is 30% of its run"):
+        _source(tmp_path, _lines(t)).read()
+    rec, report = _source(tmp_path, _lines(t), sanity={"max_gap_share": None}).read()
+    assert report.gaps == 1 and rec.n_samples == 70  # accepted on request, and reported
+
+
+def test_a_stamp_at_minus_1e9_s_is_refused_even_with_the_gap_check_off(tmp_path):
+    t = np.concatenate([[-1e9], np.arange(1, 50) * 0.01])
+    with pytest.raises(DataError, match=r"is 100% of its run .*max_gap_share=null"):
+        _source(tmp_path, _lines(t)).read()
+    with pytest.raises(DataError, match=r"1e\+11 samples at 0.01 s; resampling 1 run\(s\) "
+                                        r"would take 1.46 TiB"):
+        _source(tmp_path, _lines(t), sanity={"max_gap_share": None}).read()
+
+
+def test_degrees_labelled_radians_are_refused_unless_turned_off(tmp_path):
+    q = np.full(50, 170.0)  # degrees, but the map says rad
+    channels = [{"column": "q{j}", "joints": [1, 2], "kind": "q_fb", "unit": "rad"}]
+    text = _lines(np.arange(50) * 0.01, q)
+    with pytest.raises(DataError, match=r"'q1' \(q_fb_1\) at line 2 is 170 rad, beyond"):
+        _source(tmp_path, text, channels=channels).read()
+    rec, _ = _source(tmp_path, text, channels=channels, sanity={"joint_limits": False}).read()
+    assert rec.data.max() == 170.0
+    rec, _ = _source(tmp_path, text).read()  # the same values as degrees: within 2 turns
+    assert np.isclose(rec.data.max(), np.radians(170.0))
+
+
+def test_the_robot_joint_limits_bound_the_angles(tmp_path):
+    from robodiag_io.sanity import robot_joint_limits
+
+    limits = robot_joint_limits({"joints": [{"limits_deg": [-90, 90]}, {}]})
+    assert limits == {1: (-np.pi / 2, np.pi / 2)}
+    q = np.full(50, 100.0)
+    source = _source(tmp_path, _lines(np.arange(50) * 0.01, q))
+    source.joint_limits_ = limits
+    with pytest.raises(DataError, match=r"robot joint 1's limits \[-90, 90\] deg"):
+        source.read()
+    source = _source(tmp_path, _lines(np.arange(50) * 0.01, q),
+                     sanity={"limit_margin_deg": 15})
+    source.joint_limits_ = limits
+    assert source.read()[0].n_cycles == 1
+
+
+def test_a_cut_last_line_is_refused_unless_turned_off(tmp_path):
+    text = _lines(np.arange(50) * 0.01)[:-3]  # "0.0\n" cut to "0"
+    with pytest.raises(DataError, match=r"last line \(line 51\) does not end with a newline"):
+        _source(tmp_path, text).read()
+    rec, _ = _source(tmp_path, text, sanity={"complete_lines": False}).read()
+    assert rec.n_samples == 50
+
+
+def test_no_message_quotes_a_line_of_the_file(tmp_path):
+    secret = "root:x:0:0:root-secret:/root:/bin/bash"
+    for text, pattern in [(secret + "\n", "which has 1 column\\(s\\) \\(a 38-character value\\)"),
+                          (_lines(np.arange(5) * 0.01).replace("\n0.02,1,normal,0.0",
+                                                               f"\n0.02,1,normal,{secret}"),
+                           "line 4: a 38-character value is not a number")]:
+        with pytest.raises(DataError, match=pattern) as caught:
+            _source(tmp_path, text).read()
+        assert "secret" not in str(caught.value)

@@ -139,7 +139,8 @@ def test_duplicates_first_keeps_the_first_row_and_reports_it_and_max_gap_refuses
         "t,q\n0.00,1\n0.01,2\n0.01,9\n0.02,3\n0.03,4\n0.08,9\n0.09,10\n")
     common = {"path": str(tmp_path / "log.csv"), "time": "t", "sample_time": 0.01,
               "channels": [{"column": "q", "kind": "other"}]}
-    rec, report = registry.create("source", "csv", duplicates="first", **common).read()
+    rec, report = registry.create("source", "csv", duplicates="first",  # a 56 % gap: opt in
+                                  sanity={"max_gap_share": None}, **common).read()
     assert report.duplicates == 1 and "1 duplicated time stamp(s) dropped" in report.text()
     assert report.gaps == 1 and report.largest_gap == pytest.approx(0.05)
     assert "lines 6-7" in report.gap_at

@@ -6,7 +6,8 @@ Run on every source's rows before they are assembled (:func:`check`, from
 message (``data.sanity.<key>``, null or false turns the check off):
 
 - ``max_gap_share``: a gap in the time stamps longer than this share of its run (one row at
-  t = -1e9 s would make the rest of the run an interpolated line);
+  t = -1e9 s would make the rest of the run an interpolated line); not applied when
+  ``data.max_gap`` (seconds) is given;
 - ``max_step_ratio``: a median time step this many times larger or smaller than
   ``data.sample_time`` (millisecond stamps read as seconds); the message names the
   ``data.time_unit`` that fits;
@@ -26,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
+from robodiag import filecheck
 from robodiag.errors import ConfigError, DataError
-from robodiag_io.assemble import Table
+from robodiag_io.assemble import Table, Timing
 from robodiag_io.channel_map import TIME_UNITS, MappedChannel
 
 #: Largest magnitude of a time stamp in seconds (Unix time of the year 2286); beyond it a
@@ -35,6 +37,9 @@ from robodiag_io.channel_map import TIME_UNITS, MappedChannel
 MAX_TIME_S = 1e10
 #: Channel kinds that are joint angles (rad).
 ANGLE_KINDS = ("q_cmd", "q_fb", "q_motor")
+#: Largest array resampling may make (bytes); beyond it the time stamps, not the memory, are
+#: wrong (one stamp at -1e9 s makes 1e11 samples of a 1 s run).
+MAX_RESAMPLED_BYTES = 1 << 30
 _UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
 
 
@@ -101,7 +106,7 @@ def robot_joint_limits(robot: Any) -> dict[int, tuple[float, float]] | None:
 
 
 def check(table: Table, channels: list[MappedChannel], settings: Sanity,
-          sample_time: float | None, time_unit: str | None = None,
+          timing: Timing, time_unit: str | None = None,
           joint_limits: Mapping[int, tuple[float, float]] | None = None,
           cut_line: int | None = None) -> None:
     """DataError on the first insane part of `table` (see the module docstring).
@@ -116,7 +121,7 @@ def check(table: Table, channels: list[MappedChannel], settings: Sanity,
             "complete or drop that line, or set data.sanity.complete_lines=false"
         )
     if table.time is not None:
-        _check_time(table, settings, sample_time, time_unit)
+        _check_time(table, settings, timing, time_unit)
     if settings.joint_limits:
         _check_angles(table, channels, settings, joint_limits)
 
@@ -125,8 +130,8 @@ def _row(table: Table, i: int) -> int:
     return int(table.rows[i]) if table.rows is not None else int(i)
 
 
-def _check_time(table: Table, settings: Sanity, sample_time: float | None,
-                time_unit: str | None) -> None:
+def _check_time(table: Table, settings: Sanity, timing: Timing, time_unit: str | None) -> None:
+    sample_time = timing.sample_time
     time = np.asarray(table.time, dtype=np.float64)
     if time.size == 0:
         return
@@ -155,21 +160,47 @@ def _check_time(table: Table, settings: Sanity, sample_time: float | None,
             raise DataError(f"{table.where}: the median step of {table.name('time')!r} is "
                             f"{median:.4g} s, {ratio:.3g} times data.sample_time={sample_time:g}"
                             f" s; {_unit_hint(median, sample_time, time_unit)}")
-    if settings.max_gap_share is None:
-        return
     first = np.flatnonzero(np.concatenate([[True], ~same]))
     last = np.concatenate([first[1:] - 1, [t.size - 1]])
+    duplicated = timing.duplicates == "error" and bool((steps == 0).any())
+    # assembly names duplicated stamps first; a data.max_gap given is the run's gap rule
+    if settings.max_gap_share is not None and not duplicated and timing.max_gap is None:
+        _check_gaps(table, settings, t, order, same, first, last, sample_time or median)
+    _check_grid(table, t, first, last, sample_time or median)
+
+
+def _check_gaps(table: Table, settings: Sanity, t: np.ndarray, order: np.ndarray,
+                same: np.ndarray, first: np.ndarray, last: np.ndarray, step: float) -> None:
+    """No gap longer than ``max_gap_share`` of its run (`t` sorted by run, then time)."""
     span = np.repeat(t[last] - t[first], np.diff(np.concatenate([first, [t.size]])))
     gap = np.where(same, np.diff(t), 0.0)
     share = np.divide(gap, span[1:], out=np.zeros_like(gap), where=span[1:] > 0)
     k = int(np.argmax(share))
-    if share[k] > settings.max_gap_share and gap[k] > 1.5 * (sample_time or median):
+    if share[k] > float(settings.max_gap_share or 0.0) and gap[k] > 1.5 * step:
         rows = (_row(table, int(order[k])), _row(table, int(order[k + 1])))
         raise DataError(
             f"{table.where}: a gap of {gap[k]:.6g} s in {table.name('time')!r} between "
             f"{table.name('row')}s {min(rows)} and {max(rows)} is {share[k]:.0%} of its run "
             f"(more than data.sanity.max_gap_share={settings.max_gap_share:g}); cut the run "
             "there, or set data.sanity.max_gap_share=null to interpolate across it"
+        )
+
+
+def _check_grid(table: Table, t: np.ndarray, first: np.ndarray, last: np.ndarray,
+                step: float) -> None:
+    """Resampling onto `step` must fit :data:`MAX_RESAMPLED_BYTES` (always checked)."""
+    if not step > 0:
+        return
+    spans = t[last] - t[first]
+    k = int(np.argmin(spans))
+    grid = float(spans[k]) / step + 1.0
+    need = grid * first.size * table.values.shape[1] * 8.0
+    if need > MAX_RESAMPLED_BYTES:
+        raise DataError(
+            f"{table.where}: the shortest run spans {spans[k]:.6g} s ({table.name('time')!r}), "
+            f"{grid:.3g} samples at {step:g} s; resampling {first.size} run(s) would take "
+            f"{filecheck.human_size(need)}; check the time stamps (one far from the others?) "
+            "and data.time_unit"
         )
 
 

@@ -88,7 +88,7 @@ class MappedSource:
     def assemble(self, table: Table, meta: Mapping[str, Any],
                  cut_line: int | None = None) -> tuple[Recording, Report]:
         """The Recording of `table`, after the data sanity checks (`robodiag_io.sanity`)."""
-        data_sanity.check(table, self.mapped_, self.sanity_, self.timing_.sample_time,
+        data_sanity.check(table, self.mapped_, self.sanity_, self.timing_,
                           self.time_unit, self.joint_limits_, cut_line)
         return assemble(table, self.mapped_, self.timing_, self.classes, self.normal_, meta)
 
