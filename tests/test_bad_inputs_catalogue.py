@@ -134,9 +134,12 @@ def write_files(d: Path) -> None:
     (d / "good.csv").write_text(_csv(_rows()))
     _parquet(d / "good.parquet", _rows())
     (d / "good.data").write_text(_uci([("normal", 15), ("collision", 15)]))
-    sys.path.insert(0, str(TESTS))
-    from conftest import write_joint_state_bag
+    import importlib.util
 
+    spec = importlib.util.spec_from_file_location("catalogue_bags", TESTS / "conftest.py")
+    bags = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bags)
+    write_joint_state_bag = bags.write_joint_state_bag
     stamps = np.arange(60) * 10_000_000
     write_joint_state_bag(d / "bag", stamps, np.zeros((60, 1)))
     write_joint_state_bag(d / "bag_ms", stamps * 1000, np.zeros((60, 1)))  # 10 s steps
