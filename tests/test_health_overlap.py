@@ -74,3 +74,17 @@ def test_bad_shapes_and_values_are_data_errors():
             create("index", "overlap", sigma_floor=floor).fit(np.zeros((5, 2)), np.ones((5, 2)))
     with pytest.raises(ConfigError, match="wrong type for 'sigma_floor'"):
         create("index", "overlap", sigma_floor="big")
+
+
+def test_relative_floor_scales_with_each_joints_own_signal():
+    mean = np.array([[1.0, 10.0], [-1.0, 10.0], [3.0, -30.0]])
+    mask = np.array([[True, True], [True, True], [False, True]])  # joint 1 judged on 2 samples
+    index = create("index", "overlap", relative_floor=0.1).fit(mean, np.full((3, 2), 1e-3), mask)
+    rms = [1.0, np.sqrt((100 + 100 + 900) / 3)]  # RMS of the original mean over own samples
+    np.testing.assert_allclose(index.sigma_, np.broadcast_to(0.1 * np.array(rms), (3, 2)))
+    # a unit with a 10x larger signal needs a 10x larger deviation for the same index
+    small = create("index", "overlap", relative_floor=0.1).fit(mean, np.zeros((3, 2)), mask)
+    large = create("index", "overlap", relative_floor=0.1).fit(10 * mean, np.zeros((3, 2)), mask)
+    np.testing.assert_allclose(small.index(mean + 0.05, mask), large.index(10 * mean + 0.5, mask))
+    with pytest.raises(DataError, match="relative_floor must be finite and >= 0"):
+        create("index", "overlap", relative_floor=-0.1).fit(mean, np.ones((3, 2)))

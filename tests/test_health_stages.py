@@ -103,7 +103,8 @@ def test_indices_follow_eq_14_on_each_joints_segment(original, baseline, tmp_pat
     from scipy.stats import norm
 
     current = operations(10, seed=2, angle_shift=1.0, torque_shift=3.0)
-    out = run_evaluate(current, baseline, config(), tmp_path)
+    paper = config(index={"name": "overlap", "relative_floor": 0.0})  # the paper's formula
+    out = run_evaluate(current, baseline, paper, tmp_path)
     result = out["health_result"]
     own = slice(*SEGMENTS["5"])
     mo = (original.channel("tau_fb_5")[:, own]).mean(axis=0)
@@ -115,6 +116,12 @@ def test_indices_follow_eq_14_on_each_joints_segment(original, baseline, tmp_pat
     assert result["jti"][4] == pytest.approx(expected, rel=1e-9)
     assert result["rti"] == pytest.approx(result["jti"].min())
     assert result["raei"] == pytest.approx(result["jaei"].min())
+    # the default floors sigma at 5 % of the joint's RMS original torque over its own samples
+    floored = np.maximum(sd, 0.05 * np.sqrt(np.mean(mo**2)))
+    assert (floored > sd).all()  # the synthetic torque's spread lies below the floor
+    default = run_evaluate(current, baseline, config(), tmp_path)["health_result"]
+    expected = np.mean(2 * norm.cdf((mo + mc) / 2, loc=mu, scale=floored))
+    assert default["jti"][4] == pytest.approx(expected, rel=1e-9)
 
 
 def test_fault_on_joint_5_lowers_rhi_and_names_joint_5(baseline, tmp_path):

@@ -10,8 +10,9 @@ from robodiag.registry import kind
 class HealthIndex(Protocol):
     """Health index of one signal: how far the current operations are from the original."""
 
-    def fit(self, mean: Any, sigma: Any) -> Any:
-        """Per-sample mean and sigma of the original operations (samples, joints)."""
+    def fit(self, mean: Any, sigma: Any, mask: Any = ...) -> Any:
+        """Per-sample mean and sigma of the original operations (samples, joints); `mask`:
+        each joint's own samples."""
 
     def index(self, current_mean: Any, mask: Any = ...) -> Any:
         """Index per joint in [0, 1] (1: unchanged) of the current per-sample mean."""

@@ -1,9 +1,18 @@
-"""The robot health index (RHI): a Mamdani fuzzy system RAEI, RTI -> RHI (paper 001 §3.3).
+"""The robot health index (RHI): a fuzzy system RAEI, RTI -> RHI (paper 001 §3.3).
 
-Min AND, min implication, max aggregation, centroid defuzzification. Universes, sets and the rule
-base are data (this package's ``conf/fuzzy/rhi_mamdani.yaml``). `evaluate` is vectorised over
-points; `reference_evaluate` runs scikit-fuzzy's ControlSystemSimulation on the same rule base,
-point by point, for equivalence tests and the benchmark.
+Two inference schemes, chosen in config:
+
+- ``defuzzification: centroid`` (the paper's Mamdani system, ``conf/fuzzy/rhi_mamdani.yaml``):
+  min AND, min implication, max aggregation, centroid of the aggregated set.
+- ``defuzzification: weighted_average`` (the default, ``conf/fuzzy/rhi_monotone.yaml``): each
+  rule's firing strength weighs the centroid of its output set. With ``conjunction: product``,
+  input sets that form a partition (memberships summing to 1, only neighbours overlapping) and
+  a rule table whose output never falls when an input rises, RHI interpolates the table
+  between the set cores and never rises as RAEI or RTI falls.
+
+Universes, sets and the rule base are data. `evaluate` is vectorised over points;
+`reference_evaluate` computes the same system point by point with scikit-fuzzy (its
+ControlSystemSimulation for the centroid scheme), for equivalence tests and the benchmark.
 """
 
 from __future__ import annotations
@@ -20,6 +29,8 @@ from robodiag_health.membership import MembershipFunction, parse_set, uncovered
 WHERE = "fuzzy"
 #: Points per block in `evaluate` (bounds memory to block x resolution floats).
 BLOCK = 256
+CONJUNCTIONS = ("min", "product")
+DEFUZZIFICATIONS = ("centroid", "weighted_average")
 
 
 def _universe(spec: Any, where: str) -> tuple[float, float]:
@@ -61,7 +72,7 @@ def _variable(spec: Any, where: str, grid_size: int) -> tuple[tuple[float, float
 
 @component("fuzzy", "rhi_mamdani")
 class RhiMamdani:
-    """Mamdani robot health index RHI(RAEI, RTI): min AND/implication, max aggregation, centroid.
+    """Fuzzy robot health index RHI(RAEI, RTI) (module docstring: the two schemes).
 
     Parameters:
         inputs: ``{raei: {universe: [0, 1], sets: {low: {shape, points}, ...}}, rti: {...}}``.
@@ -69,15 +80,21 @@ class RhiMamdani:
         rules: ``[{raei: high, rti: high, rhi: good}, ...]``; each names one set per input and
             the output set it implies.
         resolution: points of the discretised output universe (and of scikit-fuzzy's universes).
+        conjunction: ``min`` (the paper's AND) or ``product``.
+        defuzzification: ``centroid`` (min implication, max aggregation, centroid: the paper's)
+            or ``weighted_average`` (firing strengths weigh the output sets' centroids).
     """
 
     input_names = ("raei", "rti")
 
-    def __init__(self, inputs: dict, output: dict, rules: list, resolution: int = 1001) -> None:
+    def __init__(self, inputs: dict, output: dict, rules: list, resolution: int = 1001,
+                 conjunction: str = "min", defuzzification: str = "centroid") -> None:
         self.inputs = inputs
         self.output = output
         self.rules = rules
         self.resolution = resolution
+        self.conjunction = conjunction
+        self.defuzzification = defuzzification
 
     # ----------------------------------------------------------------- fit
     def fit(self, X: Any = None, y: Any = None) -> RhiMamdani:
@@ -85,6 +102,11 @@ class RhiMamdani:
         self._reference = None  # the scikit-fuzzy twin of the rule base is rebuilt on demand
         if not isinstance(self.resolution, int) or self.resolution < 11:
             raise ConfigError(f"{WHERE}.resolution must be an integer >= 11, got {self.resolution}")
+        for key, allowed in (("conjunction", CONJUNCTIONS),
+                             ("defuzzification", DEFUZZIFICATIONS)):
+            if getattr(self, key) not in allowed:
+                raise ConfigError(f"{WHERE}.{key} '{getattr(self, key)}' is unknown; choose "
+                                  f"{' or '.join(allowed)}")
         if not isinstance(self.inputs, Mapping) or set(self.inputs) != set(self.input_names):
             got = sorted(self.inputs) if isinstance(self.inputs, Mapping) else self.inputs
             raise ConfigError(
@@ -107,6 +129,9 @@ class RhiMamdani:
         self.centroid_weights_ = np.stack(centroid_weights(self.output_universe_), axis=1)
         support = [np.flatnonzero(g > 0) for g in self.output_grid_]
         self.output_support_ = np.array([[s[0], s[-1] + 1] for s in support], dtype=np.intp)
+        area, moment = (self.output_grid_ @ self.centroid_weights_).T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.output_centroids_ = moment / area  # each output set's centroid in the universe
         grids = zip(out_sets, self.output_grid_, strict=True)
         empty = [mf.label for mf, g in grids if g.max() <= 0]
         if empty:
@@ -173,7 +198,12 @@ class RhiMamdani:
         strength = None
         for j, name in enumerate(self.input_names):
             mu = self.memberships(name, columns[j])[:, self.rule_table_[:, j]]
-            strength = mu if strength is None else np.minimum(strength, mu)
+            if strength is None:
+                strength = mu
+            elif self.conjunction == "product":
+                strength = strength * mu
+            else:
+                strength = np.minimum(strength, mu)
         return strength
 
     def _checked_inputs(self, raei: Any, rti: Any) -> tuple[list[np.ndarray], tuple[int, ...]]:
@@ -202,6 +232,11 @@ class RhiMamdani:
         if not hasattr(self, "rule_table_"):
             self.fit()
         columns, shape = self._checked_inputs(raei, rti)
+        if self.defuzzification == "weighted_average":
+            strength = self._rule_strengths(columns)
+            centroids = self.output_centroids_[self.rule_table_[:, -1]]
+            result = ((strength @ centroids) / strength.sum(axis=1)).reshape(shape)
+            return float(result) if result.ndim == 0 else result
         n = columns[0].size
         out = np.empty(n)
         x = self.output_universe_
@@ -257,7 +292,13 @@ class RhiMamdani:
         return self._reference
 
     def reference_evaluate(self, raei: Any, rti: Any) -> np.ndarray | float:
-        """RHI from scikit-fuzzy's ControlSystemSimulation, one point at a time (slow)."""
+        """RHI computed with scikit-fuzzy, one point at a time (slow): its
+        ControlSystemSimulation for the centroid scheme, its membership functions and
+        centroid for the weighted average."""
+        if not hasattr(self, "rule_table_"):
+            self.fit()
+        if self.defuzzification == "weighted_average":
+            return self._reference_weighted_average(raei, rti)
         from skfuzzy import control as ctrl
 
         from robodiag_health.skfuzzy_compat import quiet_skfuzzy
@@ -272,6 +313,31 @@ class RhiMamdani:
                     simulation.input[name] = float(values[k])
                 simulation.compute()
                 out[k] = simulation.output[self.output_name_]
+        result = out.reshape(shape)
+        return float(result) if result.ndim == 0 else result
+
+    def _reference_weighted_average(self, raei: Any, rti: Any) -> np.ndarray | float:
+        import skfuzzy as fuzz
+
+        columns, shape = self._checked_inputs(raei, rti)
+        grids = {n: np.linspace(*self.input_universes_[n], self.resolution)
+                 for n in self.input_names}
+        x = self.output_universe_
+        centroids = [fuzz.defuzz(x, fuzz.trapmf(x, list(mf.corners)), "centroid")
+                     for mf in self.output_sets_]
+        out = np.empty(columns[0].size)
+        for k in range(out.size):
+            num = den = 0.0
+            for row in self.rule_table_:
+                grades = []
+                for j, name in enumerate(self.input_names):
+                    mf = self.input_sets_[name][row[j]]
+                    grades.append(fuzz.interp_membership(
+                        grids[name], fuzz.trapmf(grids[name], list(mf.corners)),
+                        float(columns[j][k])))
+                w = float(np.prod(grades)) if self.conjunction == "product" else min(grades)
+                num, den = num + w * centroids[row[-1]], den + w
+            out[k] = num / den
         result = out.reshape(shape)
         return float(result) if result.ndim == 0 else result
 

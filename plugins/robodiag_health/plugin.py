@@ -4,5 +4,5 @@ from robodiag.registry import config_group
 from robodiag_health import kinds, mamdani, overlap, stages  # noqa: F401  (registrations)
 from robodiag_health.settings import HealthConfig
 
-config_group("fuzzy", kind="fuzzy", default="rhi_mamdani")
+config_group("fuzzy", kind="fuzzy", default="rhi_monotone")
 config_group("health", schema=HealthConfig)

@@ -25,9 +25,14 @@ class HealthConfig:
     # life (the baseline) and >= 10 current ones, averaged
     min_original: int = 30
     min_current: int = 10
-    # JAEI/JTI index: mean over each joint's samples of 2 Phi(-|mo - mc| / (2 sigma));
-    # sigma_floor (signal units) bounds the original sigma from below; 0 is the paper's formula
-    index: dict[str, Any] = field(default_factory=lambda: {"name": "overlap"})
+    # JAEI/JTI index: mean over each joint's samples of 2 Phi(-|mo - mc| / (2 sigma)).
+    # relative_floor bounds the original sigma from below by that fraction of the joint's RMS
+    # signal over its own samples in the original operations (the robot's own commissioning):
+    # a deviation counts by its size against the robot's signal, not against a cycle-to-cycle
+    # spread of a fraction of an encoder count. 0 (and sigma_floor, in signal units, 0) is the
+    # paper's formula: health.index.relative_floor=0.
+    index: dict[str, Any] = field(
+        default_factory=lambda: {"name": "overlap", "relative_floor": 0.05})
     plots: bool = True  # Fig. 14 surface and Fig. 7 membership-function plots as PNG artifacts
     surface_points: int = 51
 
