@@ -7,6 +7,8 @@
 defaults:
   - /data: uci_lp2
   - override /pipeline: data_diagnosis
+  - override /features: channel_statistics
+  - override /classifier: nested_selection
   - _self_
 
 robot:
@@ -14,15 +16,13 @@ robot:
   channels: [Fx, Fy, Fz, Tx, Ty, Tz]
   classes: [normal, front_col, back_col, right_col, left_col]
 
-# Diagnosis wing settings: stratified, seeded k-fold cross-validation, k = min(5, smallest
-# class), and in the same folds the plain baseline: the 90 raw values
-# standardised + SVC (evaluate.baseline: raw).
+# Diagnosis wing settings (docs/uci.md): the per-channel statistics (mean, std, min, max, rms,
+# ptp, skew, kurtosis, slope, first, last of each of the 6 channels: 66 features) and the
+# classifier chosen by nested cross-validation: inside each outer training fold, a stratified
+# 3-fold inner cross-validation picks the random forest (500 trees) or gradient boosting by
+# macro F1. The outer folds are StratifiedKFold(k=5, shuffle, random_state=0), and in the
+# same folds the baseline: a 500-tree random forest on the same 66 statistics.
 evaluate:
   cv_folds: 5
-  baseline: raw
-
-# Features: mean, std, min, max, rms, ptp of each channel (36), chosen by cross-validation on
-# the other four learning problems only (tests/bench_io_uci.py: of three candidate sets fixed
-# beforehand, the best mean CV accuracy on the others; it is this set for every problem).
-features:
-  stats: [mean, std, min, max, rms, ptp]
+  baseline: stats_forest
+  importance_repeats: 0  # permutation importance off (evaluate.importance_repeats=10 turns it on)

@@ -15,7 +15,7 @@ from typing import Any
 from robodiag.errors import ConfigError
 
 METRICS = ("accuracy", "macro_f1")
-BASELINES = ("none", "raw")
+BASELINES = ("none", "raw", "stats_forest")
 
 
 
@@ -40,7 +40,9 @@ class EvaluateConfig:
     """``evaluate`` (ml.evaluate): scores on held-out operations. ``cv_folds`` 0: one seeded
     stratified holdout of ``test_size``; k >= 2: seeded stratified k-fold (every operation
     tested once). Features and classifier are fitted inside each training fold only.
-    ``baseline: raw`` also scores a standardised SVC on the flattened raw samples of
+    ``baseline: stats_forest`` scores a 500-tree random forest on the channel statistics
+    of ``robodiag_ml.statistics`` (every channel) in the same folds, and
+    ``baseline: raw`` a standardised SVC on the flattened raw samples of
     ``baseline_channels`` (null: the features' channels) in the same folds;
     ``importance_repeats``: permutation importance repeats per fold (0: off)."""
 

@@ -180,6 +180,14 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     base_sel = settings.baseline_channels or list(dict.fromkeys(
         list(spec.get("stats_channels") or []) + list(spec.get("fft_channels") or [])))
     raw = _raw(rec, base_sel) if settings.baseline == "raw" else None
+    if settings.baseline == "stats_forest":
+        from robodiag_ml.statistics import forest_baseline
+
+        raw, baseline_model, baseline_what = forest_baseline(rec)
+    elif raw is not None:
+        baseline_model = _baseline_model
+        baseline_what = (f"raw {raw.shape[1]} values of {', '.join(base_sel)}, standardised "
+                         "+ SVC")
     truth, pred, base_pred = [], [], []
     pair_votes: dict[tuple[str, str], list[np.ndarray]] = {}
     importance: dict[str, list[float]] = {}
@@ -203,7 +211,7 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             for name, drops in zip(names, result.importances, strict=True):
                 importance.setdefault(name, []).extend(drops.tolist())
         if raw is not None:
-            base = _baseline_model().fit(raw[tr], y[tr])
+            base = baseline_model().fit(raw[tr], y[tr])
             base_pred.append(np.asarray(base.predict(raw[te])).astype(str))
         n_folds += 1
     y_true, y_pred = np.concatenate(truth), np.concatenate(pred)
@@ -239,8 +247,9 @@ def evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         scores["baseline_macro_f1"] = macro_f1(b_matrix)
         summary["baseline_accuracy"] = scores["baseline_accuracy"]
         files["confusion_baseline.csv"] = matrix_csv(classes, b_matrix)
-        lines.append(f"baseline (raw {raw.shape[1]} values of {', '.join(base_sel)}, "
-                     f"standardised + SVC, same folds): accuracy {scores['baseline_accuracy']:.4f}"
+        summary["baseline_macro_f1"] = scores["baseline_macro_f1"]
+        lines.append(f"baseline ({baseline_what}, same folds): accuracy "
+                     f"{scores['baseline_accuracy']:.4f}"
                      f", macro F1 {scores['baseline_macro_f1']:.4f}")
     if imp_names:
         order = np.argsort(-imp_mean)
