@@ -2,11 +2,14 @@
 
 from robodiag.registry import config_group
 from robodiag_ml import (  # noqa: F401  (registrations)
+    boosting,
     classifiers,
     contracts,
     features,
     kinds,
+    selection,
     stages,
+    statistics,
 )
 from robodiag_ml.settings import DiagnoseConfig, EvaluateConfig, TrainConfig
 
