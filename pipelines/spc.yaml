@@ -14,6 +14,9 @@ stages:
   train: ml.train
   evaluate: ml.evaluate
   diagnose: ml.diagnose
+  feed: live.feed
+  publish: live.publish
+  monitor: spc.monitor
 # After detection (paper 001 Fig. 1): an alarm leads to diagnosis; otherwise health evaluation
 # runs once schedule.work_hours reaches schedule.health_every_work_hours (or on +stage=health).
 follow_ups:

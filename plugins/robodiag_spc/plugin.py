@@ -4,6 +4,7 @@ from robodiag.registry import config_group
 from robodiag_spc import (  # noqa: F401  (imported for their registrations)
     charts,
     kinds,
+    monitor,
     preprocess,
     projection,
     rules,

@@ -1,0 +1,1 @@
+"""robodiag_live: live sources, transports and the resident monitoring session."""

@@ -1,0 +1,64 @@
+"""The ``monitor`` config group: how long a session runs, how alarms and verdicts go out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+from robodiag.errors import ConfigError
+
+
+@dataclass
+class MonitorSettings:
+    """Settings of a monitoring session (``+stage=monitor``), the ``monitor`` group.
+
+    Attributes:
+        cycles: stop after judging this many cycles (null: until the stream ends or a signal).
+        duration: stop after this many seconds of wall time (null: no limit).
+        fault_cycle: twin feed: the fault of ``fault=`` starts at this cycle (healthy before).
+        window: cycles of verdict history kept in memory per robot (older ones are only in
+            the verdict log).
+        metrics_every: seconds between two flushes of the per-cycle metrics to MLflow.
+        idle_timeout: seconds without any sample after which a stream counts as ended
+            (null: wait for ever).
+        quiet: no terminal line per verdict.
+    """
+
+    cycles: int | None = None  # null: until the stream ends, SIGINT or SIGTERM
+    duration: float | None = None  # seconds of wall time (null: no limit)
+    fault_cycle: int = 10  # twin feed: first cycle under `fault`
+    window: int = 100  # verdicts kept in memory per robot
+    metrics_every: float = 2.0  # seconds between metric flushes to MLflow
+    idle_timeout: float | None = 30.0  # seconds without samples that end a stream
+    quiet: bool = False  # no terminal line per verdict
+
+
+def monitor_settings(node: Any) -> MonitorSettings:
+    """The ``monitor`` node as settings; ConfigError naming a bad key or value."""
+    from omegaconf import DictConfig, OmegaConf
+
+    if node is None:
+        return MonitorSettings()
+    values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+    if not isinstance(values, dict):
+        raise ConfigError(f"monitor: expected a mapping of settings, got {values!r}")
+    allowed = {f.name for f in fields(MonitorSettings)}
+    for key in values:
+        if key not in allowed:
+            raise ConfigError(f"unknown key 'monitor.{key}'; allowed: {', '.join(sorted(allowed))}")
+    out = MonitorSettings(**values)
+    for key in ("cycles", "fault_cycle", "window"):
+        value = getattr(out, key)
+        if value is None and key == "cycles":
+            continue
+        if isinstance(value, bool) or not isinstance(value, int) or value < (
+                1 if key in ("cycles", "window") else 0):
+            raise ConfigError(f"monitor.{key}: must be a whole number >= "
+                              f"{1 if key in ('cycles', 'window') else 0}, got {value!r}")
+    for key in ("duration", "metrics_every", "idle_timeout"):
+        value = getattr(out, key)
+        if value is None and key != "metrics_every":
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ConfigError(f"monitor.{key}: must be a number of seconds > 0, got {value!r}")
+    return out

@@ -1,0 +1,120 @@
+"""Stage ``spc.monitor``: the resident monitor; each cycle judged as it completes by
+`CycleJudge` (``spc.detect``'s code), an alarm diagnosed in the same process."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from robodiag.context import StageContext
+from robodiag.recording import ChannelSpec, Recording
+from robodiag.registry import create, create_from_config, get_stage, stage
+from robodiag_spc.model import from_bundle
+from robodiag_spc.settings import parse_settings
+from robodiag_spc.stages import _component_nodes, robot_name
+from robodiag_spc.streaming import CycleJudge
+
+
+def channel_specs(names: list[str], feed: Recording | None) -> tuple[ChannelSpec, ...]:
+    """Specs of the stream's channels: the feed's own, else from the names (``q_fb_5``)."""
+    if feed is not None:
+        return tuple(feed.channels[feed.index(n)] for n in names)
+    out = []
+    for name in names:
+        head, _, tail = name.rpartition("_")
+        joint = int(tail) if tail.isdigit() else None
+        out.append(ChannelSpec(name, head if joint is not None else name, joint))
+    return tuple(out)
+
+
+class CachedModels:
+    """The run's model registry, each model loaded once for the session."""
+
+    def __init__(self, models: Any) -> None:
+        self.models = models
+        self.loaded: dict[tuple, Any] = {}
+
+    def load_model(self, name: str, alias: str | None = None, version: int | None = None
+                   ) -> tuple[Any, dict[str, Any]]:
+        key = (name, alias, version)
+        if key not in self.loaded:
+            self.loaded[key] = self.models.load_model(name, alias, version)
+        return self.loaded[key]
+
+
+def diagnoser(cfg: Any, inputs: dict, ctx: StageContext) -> Any:
+    """The pipeline's diagnose stage bound to the trained model, loaded once (a first
+    diagnosis at start-up loads it); None when the pipeline has no diagnosis."""
+    from omegaconf import OmegaConf
+
+    name = cfg.pipeline.stages.get("diagnose")
+    if name is None or "ml_model" not in inputs:
+        return None
+    definition = get_stage(str(name))
+    sub = OmegaConf.masked_copy(cfg, [k for k in definition.config if k in cfg])
+    quiet = StageContext(stage="diagnose", plugin=str(name), run_dir=ctx.run_dir, quiet=True,
+                         models=CachedModels(ctx.models))
+    needed = {k: inputs[k] for k in definition.needs}
+
+    def diagnose(verdict: dict) -> dict:
+        out = definition.fn(needed, sub, quiet)["summary"]
+        return {"diagnosis": out.get("diagnosis"),
+                "confidence": round(float(out.get("diagnosis_confidence", 0.0)), 4)}
+
+    diagnose({})  # loads the model and the features once, before the first cycle
+    return diagnose
+
+
+@stage(
+    "spc.monitor",
+    needs={"spc_baseline": "spc_baseline", "live_feed": "recording",
+           "ml_model": "ml_model", "diagnostic_current": "recording"},
+    makes={},
+    config=("robot", "preprocess", "projection", "chart", "rules", "spc", "monitor", "live",
+            "features", "diagnose", "pipeline"),
+    cache=False,
+    judges=True,
+)
+def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Judge each cycle of a live stream as it completes; diagnose and publish alarms."""
+    from omegaconf import OmegaConf
+
+    model = from_bundle(inputs["spc_baseline"])
+    nodes = _component_nodes(cfg, "spc.monitor", ("rules",))
+    settings = parse_settings(cfg.get("spc"))
+    rules = create_from_config("rules", nodes["rules"], "rules")
+    judge = CycleJudge(model, rules, settings)
+    feed = inputs.get("live_feed")
+    live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
+    names = list(model.preprocess.input_channels_)
+    specs = channel_specs(names, feed if live and live.get("name") == "twin" else None)
+    robot = robot_name(cfg) or model.robot
+    t0 = time.perf_counter()
+    diagnose = diagnoser(cfg, inputs, ctx)
+    if diagnose is not None:
+        ctx.log(f"diagnosis model loaded in {time.perf_counter() - t0:.2f} s")
+
+    def verdict(cycle: Any) -> dict:
+        rec = Recording(cycle.values[None], specs, model.sample_time, meta={"robot": robot})
+        out = judge.judge(rec, cycle.cycle)
+        row = out["row"]
+        alarmed = bool(out["alarms"])
+        first = out["alarms"][0] if alarmed else None
+        return {"robot": robot, "cycle": cycle.cycle,
+                "verdict": "alarm" if alarmed else "normal",
+                "joint": row["top_joint"] or None,
+                "source": row["alarm"] or None,
+                "detail": "" if first is None else f"{first['source']} "
+                f"(count {first['count']} > {first['threshold']})",
+                "metrics": {k: float(row[k]) for k in ("t2_beyond", "spe_beyond", "mpca_t2",
+                                                       "mpca_spe", "mpca_cusum")},
+                "row": row}
+
+    session = create("session", "resident", live=live,
+                     monitor=OmegaConf.to_container(cfg.monitor, resolve=True)
+                     if cfg.get("monitor") else None,
+                     robot=robot, channels=tuple(names), n_samples=model.n_samples,
+                     sample_time=float(model.sample_time), feed=feed)
+    out = session.run(verdict, diagnose or (lambda v: None), ctx)
+    out["summary"]["judge"] = settings.judge
+    return out
