@@ -8,3 +8,6 @@ stages:
   report: fpde.report
   scenarios: sim.scenarios
   evaluate: fpde.evaluate
+  feed: live.feed
+  publish: live.publish
+  monitor: fpde.monitor

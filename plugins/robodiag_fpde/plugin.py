@@ -6,6 +6,7 @@ from robodiag_fpde import (  # noqa: F401  (imported for their registrations)
     bounds_kinematic,
     interval_filter,
     kinds,
+    monitor,
     reaction,
     reasoning,
     sensors,
