@@ -47,8 +47,10 @@ def diagnoser(cfg: Any, inputs: dict, ctx: StageContext) -> Any:
     diagnosis at start-up loads it); None when the pipeline has no diagnosis."""
     from omegaconf import OmegaConf
 
+    if "ml_model" not in inputs or cfg.get("pipeline") is None:
+        return None
     name = cfg.pipeline.stages.get("diagnose")
-    if name is None or "ml_model" not in inputs:
+    if name is None:
         return None
     definition = get_stage(str(name))
     sub = OmegaConf.masked_copy(cfg, [k for k in definition.config if k in cfg])
