@@ -1,0 +1,134 @@
+"""MQTT against a real broker (Debian's mosquitto, started here on a free loopback port):
+a recording published batch by batch, the broker killed and restarted mid-stream; every cycle
+is judged once, in order, and the cycles lost while it was down are reported."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from robodiag_live.stream import PUBLISHER, StreamSpec
+from robodiag_live.twin import feed_batches
+
+from robodiag.context import StageContext
+from robodiag.errors import ConfigError, DataError
+from robodiag.registry import create
+from robodiag.testing import synthetic_recording
+
+MOSQUITTO = shutil.which("mosquitto") or (
+    "/usr/sbin/mosquitto" if Path("/usr/sbin/mosquitto").exists() else None)
+pytestmark = pytest.mark.skipif(
+    MOSQUITTO is None, reason="mosquitto is not installed (apt-get install -y mosquitto)")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Broker:
+    def __init__(self, tmp: Path, port: int) -> None:
+        self.port = port
+        self.conf = tmp / "mosquitto.conf"
+        self.conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous true\n"
+                             "persistence false\n")
+        self.proc: subprocess.Popen | None = None
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen([MOSQUITTO, "-c", str(self.conf)],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        for _ in range(100):
+            try:
+                socket.create_connection(("127.0.0.1", self.port), 0.1).close()
+                return
+            except OSError:
+                time.sleep(0.05)
+        raise RuntimeError("mosquitto did not start")
+
+    def kill(self) -> None:
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait()
+            self.proc = None
+
+
+@pytest.fixture
+def broker(tmp_path):
+    b = Broker(tmp_path, free_port())
+    b.start()
+    yield b
+    b.kill()
+
+
+def _session(live, rec, tmp_path, judged):
+    session = create("session", "resident", live=live,
+                     monitor={"quiet": True, "idle_timeout": 4.0},
+                     robot="delta_drv90l", channels=rec.channel_names,
+                     n_samples=rec.n_samples, sample_time=rec.sample_time)
+
+    def judge(cycle):
+        judged.append(cycle.cycle)
+        return {"robot": "delta_drv90l", "cycle": cycle.cycle, "verdict": "normal",
+                "joint": None}
+
+    ctx = StageContext(stage="monitor", plugin="test", run_dir=tmp_path, quiet=True)
+    return session.run(judge, lambda v: None, ctx)
+
+
+def test_broker_restart_mid_stream_judges_each_cycle_once_in_order(broker, tmp_path):
+    rec = synthetic_recording(12, seed=4)
+    live = {"name": "mqtt", "port": broker.port, "timeout": 5.0}
+    judged: list[int] = []
+    result: dict = {}
+    monitor = threading.Thread(target=lambda: result.update(
+        _session(live, rec, tmp_path, judged)))
+    monitor.start()
+    time.sleep(1.0)  # the monitor subscribes
+    spec = StreamSpec("delta_drv90l", rec.channel_names, rec.n_samples, rec.sample_time)
+    publisher = create("live_source", "mqtt", port=broker.port, client_id="test-publisher")
+    publisher.open(spec, PUBLISHER)
+    restarted = False
+    for batch in feed_batches(rec, spec, 50):
+        publisher.send(batch)
+        time.sleep(0.004)
+        if batch.cycle == 6 and batch.start == 0 and not restarted:
+            broker.kill()  # mid-stream: the broker dies ...
+            time.sleep(0.5)
+            broker.start()  # ... and comes back on the same port
+            restarted = True
+    publisher.close()
+    monitor.join(timeout=60)
+    assert not monitor.is_alive()
+    lines = [json.loads(x) for x in (tmp_path / "verdicts.jsonl").read_text().splitlines()]
+    events = [x for x in lines if "event" in x]
+    verdicts = [x["cycle"] for x in lines if "verdict" in x]
+    assert verdicts == judged
+    assert verdicts == sorted(set(verdicts)), "each cycle judged once, in order"
+    missing = set(range(rec.n_cycles)) - set(verdicts)
+    reported = {e["cycle"] for e in events if e["event"] == "gap"}
+    # every cycle not judged is one the report names (set aside, or before a reported gap)
+    for cycle in missing:
+        assert cycle in reported or any(
+            e["event"] == "gap" and e["cycle"] > cycle for e in events), (cycle, events)
+    assert missing, "the broker's restart lost samples, and the monitor must say so"
+    assert verdicts[0] == 0 and verdicts[-1] == rec.n_cycles - 1
+    assert result["summary"]["cycles_judged"] == len(verdicts)
+
+
+def test_unreachable_broker_and_missing_credentials_are_one_line_errors(tmp_path, monkeypatch):
+    spec = StreamSpec("r", ("a",), 10, 0.01)
+    src = create("live_source", "mqtt", port=free_port(), timeout=0.5)
+    with pytest.raises(DataError, match=r"cannot reach MQTT broker 127.0.0.1:\d+ within "
+                                        r"live.timeout=0.5 s"):
+        src.open(spec)
+    monkeypatch.delenv("ROBODIAG_TEST_MQTT_PASSWORD", raising=False)
+    src = create("live_source", "mqtt", username="plc", password_env="ROBODIAG_TEST_MQTT_PASSWORD")
+    with pytest.raises(ConfigError, match="ROBODIAG_TEST_MQTT_PASSWORD"):
+        src.open(spec)
