@@ -3,6 +3,7 @@ batches and clock jumps reported, the affected cycle set aside."""
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,7 @@ class CycleAssembler:
         self.last_done = -1  # last cycle completed or set aside
         self.aside = False  # the current cycle is set aside (skip its remaining batches)
         self.completed = False  # the current cycle was judged (a batch of it is a duplicate)
+        self.seen: deque[int] = deque(maxlen=1024)  # recent cycles started (bounded)
 
     def _start(self, batch: Batch) -> list[Event]:
         events = []
@@ -64,6 +66,7 @@ class CycleAssembler:
                                 f"{missed} cycle(s) before it never arrived "
                                 f"({self.last_done + 1}..{batch.cycle - 1})"))
         self.cycle, self.filled, self.aside, self.completed = batch.cycle, 0, False, False
+        self.seen.append(batch.cycle)
         self.t0 = batch.t0 - batch.start * self.spec.sample_time
         if batch.start != 0:
             events.append(Event(batch.robot, "gap", batch.cycle,
@@ -81,9 +84,14 @@ class CycleAssembler:
         done: list[Complete] = []
         n = batch.values.shape[0]
         if batch.cycle <= self.last_done and batch.cycle != self.cycle:
-            events.append(Event(batch.robot, "duplicate", batch.cycle,
-                                f"samples {batch.start}..{batch.start + n - 1} of a cycle "
-                                "already judged or set aside; dropped"))
+            if batch.cycle in self.seen:
+                events.append(Event(batch.robot, "duplicate", batch.cycle,
+                                    f"samples {batch.start}..{batch.start + n - 1} of a cycle "
+                                    "already judged or set aside; dropped"))
+            else:
+                events.append(Event(batch.robot, "out_of_order", batch.cycle,
+                                    f"samples {batch.start}..{batch.start + n - 1} arrived after "
+                                    "a later cycle; set aside"))
             return done, events
         if self.cycle is None or batch.cycle > self.cycle:
             if self.cycle is not None and not self.aside and self.filled < self.spec.n_samples:
