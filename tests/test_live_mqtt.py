@@ -92,23 +92,25 @@ def test_broker_restart_mid_stream_judges_each_cycle_once_in_order(broker, tmp_p
     monitor.start()
     time.sleep(1.0)  # the monitor subscribes
     spec = StreamSpec("delta_drv90l", rec.channel_names, rec.n_samples, rec.sample_time)
-    publisher = create("live_source", "mqtt", port=broker.port, client_id="test-publisher")
+    # QoS 0 on the publisher's side: what it sends while the broker is down is lost for sure
+    publisher = create("live_source", "mqtt", port=broker.port, client_id="test-publisher",
+                       qos=0)
     publisher.open(spec, PUBLISHER)
-    restarted = False
     for batch in feed_batches(rec, spec, 50):
+        if (batch.cycle, batch.start) == (6, 0):
+            broker.kill()  # mid-stream: the broker dies while cycle 6 is sent ...
+        if (batch.cycle, batch.start) == (7, 0):
+            broker.start()  # ... and comes back on the same port before cycle 7
+            time.sleep(2.0)  # both clients reconnect (the monitor resubscribes)
         publisher.send(batch)
         time.sleep(0.004)
-        if batch.cycle == 6 and batch.start == 0 and not restarted:
-            broker.kill()  # mid-stream: the broker dies ...
-            time.sleep(0.5)
-            broker.start()  # ... and comes back on the same port
-            restarted = True
     publisher.close()
     monitor.join(timeout=60)
     assert not monitor.is_alive()
     lines = [json.loads(x) for x in (tmp_path / "verdicts.jsonl").read_text().splitlines()]
     events = [x for x in lines if "event" in x]
     verdicts = [x["cycle"] for x in lines if "verdict" in x]
+    print(f"judged {verdicts}; reported {[(e['event'], e['cycle']) for e in events]}")
     assert verdicts == judged
     assert verdicts == sorted(set(verdicts)), "each cycle judged once, in order"
     missing = set(range(rec.n_cycles)) - set(verdicts)

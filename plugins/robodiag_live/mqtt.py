@@ -20,8 +20,9 @@ class MqttSource:
     and `password`, or the password from the environment variable named by `password_env`.
 
     `topic` is the root of the topic tree; `qos` 1 (at least once: a redelivered batch is
-    recognised and dropped). `timeout` seconds to connect. `batch` / `rate`: what
-    ``+stage=publish`` sends (samples per message, x real time; null as fast as it can).
+    recognised and dropped). `timeout` seconds to connect. `batch` / `rate` / `repeat`: what
+    ``+stage=publish`` sends (samples per message, x real time or null for as fast as it can,
+    times over).
     `channels`: payload key -> channel name (or a data-map list; null: keys are the names).
     """
 
@@ -29,13 +30,13 @@ class MqttSource:
                  qos: int = 1, timeout: float = 5.0, username: str | None = None,
                  password: str | None = None, password_env: str | None = None,
                  tls: bool = False, ca_certs: str | None = None, client_id: str | None = None,
-                 batch: int = 100, rate: float | None = None, channels: Any = None,
-                 queue_size: int = 10000) -> None:
+                 batch: int = 100, rate: float | None = None, repeat: int = 1,
+                 channels: Any = None, queue_size: int = 10000) -> None:
         self.host, self.port, self.topic = host, port, topic
         self.qos, self.timeout = qos, timeout
         self.username, self.password, self.password_env = username, password, password_env
         self.tls, self.ca_certs, self.client_id = tls, ca_certs, client_id
-        self.batch, self.rate, self.channels = batch, rate, channels
+        self.batch, self.rate, self.repeat, self.channels = batch, rate, repeat, channels
         self.queue_size = queue_size
         self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
         self._connected = threading.Event()
@@ -95,7 +96,7 @@ class MqttSource:
 
         def on_message(_cl: Any, _u: Any, msg: Any) -> None:
             try:
-                self._queue.put_nowait(msg.payload)
+                self._queue.put_nowait((msg.payload, time.perf_counter()))
             except queue.Full:
                 self.dropped += 1
 
@@ -118,15 +119,15 @@ class MqttSource:
     def receive(self, timeout: float) -> list[Batch]:
         out: list[Batch] = []
         try:
-            payload = self._queue.get(timeout=timeout)
+            payload, arrived = self._queue.get(timeout=timeout)
         except queue.Empty:
             return out
         while True:
             b = decode(payload, self._spec, self._names, self.where)
-            b.received = time.perf_counter()
+            b.received = arrived  # when the message arrived in this process
             out.append(b)
             try:
-                payload = self._queue.get_nowait()
+                payload, arrived = self._queue.get_nowait()
             except queue.Empty:
                 return out
 

@@ -16,10 +16,21 @@ from robodiag.errors import ConfigError
 from robodiag.registry import component, create_from_config
 from robodiag_live.assembler import CycleAssembler
 from robodiag_live.settings import monitor_settings
-from robodiag_live.stream import StreamSpec
+from robodiag_live.stream import StreamSpec, check_sample_time
 
 Judge = Callable[[Any], dict]
 Diagnose = Callable[[dict], dict | None]
+
+
+def rss_mb() -> float:
+    """Resident memory of this process, MB (Linux /proc; 0 where unavailable)."""
+    import os
+
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except (OSError, ValueError, IndexError):
+        return 0.0
 
 
 def verdict_line(v: dict) -> str:
@@ -112,8 +123,13 @@ class ResidentSession:
         status, reason = "FAILED", "error"
         assembler = CycleAssembler(self.spec)
         started = last_flush = last_data = time.perf_counter()
+        cpu0 = time.process_time()
+        memory = {"rss_mb_after_window": None, "rss_mb_max": rss_mb()}
+        from threadpoolctl import threadpool_limits
+
         try:
-            with Stopper() as stop, log_path.open("w", buffering=1) as out:
+            with Stopper() as stop, log_path.open("w", buffering=1) as out, \
+                    threadpool_limits(limits=s.blas_threads):
                 source.open(self.spec, self.feed)
                 reason = "stream ended"
                 while True:
@@ -136,8 +152,6 @@ class ResidentSession:
                     for batch in batches:
                         if batch.robot != self.spec.robot:
                             continue
-                        from robodiag_live.stream import check_sample_time
-
                         check_sample_time(batch, self.spec, f"live source {self.live['name']}")
                         cycles, events = assembler.add(batch)
                         for ev in events:
@@ -166,6 +180,10 @@ class ResidentSession:
                                 source.publish({k: v[k] for k in v if k != "row"})
                             counts["cycles"] += 1
                             window.append(v)
+                            if counts["cycles"] % 100 == 0 or counts["cycles"] == s.window:
+                                memory["rss_mb_max"] = max(memory["rss_mb_max"], rss_mb())
+                                if counts["cycles"] == s.window:
+                                    memory["rss_mb_after_window"] = rss_mb()
                             out.write(json.dumps({k: v[k] for k in v if k != "metrics"},
                                                  default=str) + "\n")
                             if not s.quiet:
@@ -201,6 +219,7 @@ class ResidentSession:
                 if run_id is not None:
                     tracker.end(run_id, status)
         lat = sorted(latencies)
+        cpu = time.process_time() - cpu0
         summary = {
             "fault_detected": counts["alarms"] > 0,
             "cycles_judged": counts["cycles"],
@@ -210,7 +229,11 @@ class ResidentSession:
             "stream_events": counts["events"],
             "ended_by": reason,
             "latency_p50_ms": lat[len(lat) // 2] if lat else None,
+            "latency_p99_ms": lat[int(0.99 * (len(lat) - 1))] if lat else None,
             "latency_max_ms": lat[-1] if lat else None,
+            "cpu_ms_per_cycle": round(1000 * cpu / max(counts["cycles"], 1), 3),
+            "rss_mb_after_window": memory["rss_mb_after_window"],
+            "rss_mb_max": round(max(memory["rss_mb_max"], rss_mb()), 1),
             "verdict_log": str(log_path),
             "session_run_id": run_id,
         }

@@ -22,6 +22,8 @@ class MonitorSettings:
         idle_timeout: seconds without any sample after which a stream counts as ended
             (null: wait for ever).
         quiet: no terminal line per verdict.
+        blas_threads: threads of the linear-algebra library while the session runs (1: one
+            core per robot, no thread contention in the latency).
     """
 
     cycles: int | None = None  # null: until the stream ends, SIGINT or SIGTERM
@@ -31,6 +33,7 @@ class MonitorSettings:
     metrics_every: float = 2.0  # seconds between metric flushes to MLflow
     idle_timeout: float | None = 30.0  # seconds without samples that end a stream
     quiet: bool = False  # no terminal line per verdict
+    blas_threads: int = 1  # BLAS threads during the session (null: the library's default)
 
 
 def monitor_settings(node: Any) -> MonitorSettings:
@@ -47,14 +50,14 @@ def monitor_settings(node: Any) -> MonitorSettings:
         if key not in allowed:
             raise ConfigError(f"unknown key 'monitor.{key}'; allowed: {', '.join(sorted(allowed))}")
     out = MonitorSettings(**values)
-    for key in ("cycles", "fault_cycle", "window"):
+    for key in ("cycles", "fault_cycle", "window", "blas_threads"):
         value = getattr(out, key)
-        if value is None and key == "cycles":
+        if value is None and key in ("cycles", "blas_threads"):
             continue
         if isinstance(value, bool) or not isinstance(value, int) or value < (
-                1 if key in ("cycles", "window") else 0):
+                0 if key == "fault_cycle" else 1):
             raise ConfigError(f"monitor.{key}: must be a whole number >= "
-                              f"{1 if key in ('cycles', 'window') else 0}, got {value!r}")
+                              f"{0 if key == 'fault_cycle' else 1}, got {value!r}")
     for key in ("duration", "metrics_every", "idle_timeout"):
         value = getattr(out, key)
         if value is None and key != "metrics_every":

@@ -82,7 +82,8 @@ def publish(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     source.open(spec, PUBLISHER)
     try:
         started = time.perf_counter()
-        for batch in feed_batches(rec, spec, int(live.get("batch", 100))):
+        for batch in feed_batches(rec, spec, int(live.get("batch", 100)),
+                                  int(live.get("repeat", 1))):
             if rate:
                 wait = started + (batch.t0 + batch.values.shape[0] * batch.dt) / rate \
                     - time.perf_counter()

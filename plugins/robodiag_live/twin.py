@@ -19,8 +19,9 @@ from robodiag.registry import component
 from robodiag_live.stream import Batch, StreamSpec
 
 
-def feed_batches(feed: Any, spec: StreamSpec, batch: int, first_cycle: int = 0):
-    """The feed Recording cut into batches of `batch` samples, in the spec's channel order."""
+def feed_batches(feed: Any, spec: StreamSpec, batch: int, repeat: int = 1):
+    """The feed Recording cut into batches of `batch` samples, in the spec's channel order,
+    `repeat` times over (cycle numbers and controller time running on)."""
     names = list(spec.channels)
     missing = [c for c in names if not feed.has(c)]
     if missing:
@@ -28,8 +29,8 @@ def feed_batches(feed: Any, spec: StreamSpec, batch: int, first_cycle: int = 0):
     data = feed.select_channels(names).data
     s, dt = feed.n_samples, float(feed.sample_time)
     period = s * dt
-    for c in range(feed.n_cycles):
-        cycle = first_cycle + c
+    for cycle in range(feed.n_cycles * repeat):
+        c = cycle % feed.n_cycles
         for start in range(0, s, batch):
             stop = min(start + batch, s)
             yield Batch(spec.robot, cycle, start, cycle * period + start * dt, dt, s,
@@ -39,12 +40,14 @@ def feed_batches(feed: Any, spec: StreamSpec, batch: int, first_cycle: int = 0):
 @component("live_source", "twin")
 class TwinSource:
     """The twin feed streamed in-process: `batch` samples per message, at `rate` x real time
-    (null: as fast as the monitor takes them); `queue_size` messages in flight at most."""
+    (null: as fast as the monitor takes them); `queue_size` messages in flight at most;
+    `repeat`: the feed played this many times over (a long stream fast-forwarded)."""
 
     def __init__(self, batch: int = 100, rate: float | None = None, queue_size: int = 64,
-                 alarms_kept: int = 1000) -> None:
+                 alarms_kept: int = 1000, repeat: int = 1) -> None:
         self.batch = batch
         self.rate = rate
+        self.repeat = repeat
         self.queue_size = queue_size
         self.alarms: deque[dict] = deque(maxlen=alarms_kept)
         self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
@@ -60,7 +63,9 @@ class TwinSource:
         if not isinstance(self.batch, int) or self.batch < 1:
             raise DataError(f"live.batch: must be a whole number of samples >= 1, got "
                             f"{self.batch!r}")
-        batches = feed_batches(feed, spec, self.batch)
+        if not isinstance(self.repeat, int) or self.repeat < 1:
+            raise DataError(f"live.repeat: must be a whole number >= 1, got {self.repeat!r}")
+        batches = feed_batches(feed, spec, self.batch, self.repeat)
         self._thread = threading.Thread(target=self._publish, args=(batches,), daemon=True,
                                         name="twin-publisher")
         self._thread.start()
@@ -84,23 +89,18 @@ class TwinSource:
         self._queue.put(None)
 
     def receive(self, timeout: float) -> list[Batch] | None:
+        """The next batch (one per call: each is stamped when the monitor takes it)."""
         if self._ended:
             return None
-        out: list[Batch] = []
         try:
             item = self._queue.get(timeout=timeout)
         except queue.Empty:
-            return out
-        while True:
-            if item is None:
-                self._ended = True
-                return out or None
-            item.received = time.perf_counter()
-            out.append(item)
-            try:
-                item = self._queue.get_nowait()
-            except queue.Empty:
-                return out
+            return []
+        if item is None:
+            self._ended = True
+            return None
+        item.received = time.perf_counter()
+        return [item]
 
     def publish(self, alarm: dict) -> None:
         self.alarms.append(alarm)
