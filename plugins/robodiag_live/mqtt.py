@@ -16,8 +16,9 @@ from robodiag_live.stream import PUBLISHER, Batch, StreamSpec, channel_names, de
 
 @component("live_source", "mqtt")
 class MqttSource:
-    """A broker at `host`:`port` (TLS with `tls`, CA file `ca_certs`); credentials `username`
-    and `password`, or the password from the environment variable named by `password_env`.
+    """A broker at `host`:`port` (TLS with `tls`, CA file `ca_certs`); user `username` with the
+    password read from the environment variable named by `password_env` or from the file
+    `password_file` (never from the config itself, which every run records).
 
     `topic` is the root of the topic tree; `qos` 1 (at least once: a redelivered batch is
     recognised and dropped). `timeout` seconds to connect. `batch` / `rate` / `repeat`: what
@@ -28,13 +29,14 @@ class MqttSource:
 
     def __init__(self, host: str = "127.0.0.1", port: int = 1883, topic: str = "robodiag",
                  qos: int = 1, timeout: float = 5.0, username: str | None = None,
-                 password: str | None = None, password_env: str | None = None,
+                 password_env: str | None = None, password_file: str | None = None,
                  tls: bool = False, ca_certs: str | None = None, client_id: str | None = None,
                  batch: int = 100, rate: float | None = None, repeat: int = 1,
                  channels: Any = None, queue_size: int = 10000) -> None:
         self.host, self.port, self.topic = host, port, topic
         self.qos, self.timeout = qos, timeout
-        self.username, self.password, self.password_env = username, password, password_env
+        self.username, self.password_env = username, password_env
+        self.password_file = password_file
         self.tls, self.ca_certs, self.client_id = tls, ca_certs, client_id
         self.batch, self.rate, self.repeat, self.channels = batch, rate, repeat, channels
         self.queue_size = queue_size
@@ -47,16 +49,23 @@ class MqttSource:
         self.dropped = 0
 
     def _credentials(self) -> tuple[str | None, str | None]:
-        password = self.password
+        password = None
+        if self.password_file:
+            try:
+                with open(self.password_file) as f:
+                    password = f.read().strip()
+            except OSError as exc:
+                raise ConfigError(f"live.password_file: cannot read the {self.where} password "
+                                  f"file '{self.password_file}' ({exc.strerror})") from None
         if self.password_env:
             password = os.environ.get(self.password_env)
             if password is None:
                 raise ConfigError(f"live.password_env: the environment variable "
                                   f"'{self.password_env}' holding the {self.where} password is "
-                                  "not set; export it or set live.password")
+                                  "not set; export it")
         if self.username and password is None:
             raise ConfigError(f"live: user '{self.username}' on {self.where} has no password; "
-                              "set live.password_env=<VARIABLE> (or live.password)")
+                              "set live.password_env=<VARIABLE> or live.password_file=<path>")
         return self.username, password
 
     def _topics(self, robot: str) -> tuple[str, str]:
