@@ -4,6 +4,7 @@ from robodiag.registry import config_group
 from robodiag_live import (  # noqa: F401  (imported for their registrations)
     kinds,
     mqtt,
+    opcua,
     session,
     stages,
     twin,
