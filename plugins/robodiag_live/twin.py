@@ -118,3 +118,27 @@ class TwinSource:
                 except queue.Empty:
                     break
             self._thread.join(timeout=2.0)
+
+
+@component("live_source", "replay")
+class ReplaySource(TwinSource):
+    """A recorded log replayed as if live: `data` is a data-source node like ``data=`` (e.g.
+    ``{name: ros2bag, path: ..., channels: [...]}``, read by the registered source of that
+    name), each of its runs one cycle, played at `rate` x its own rate (1: as recorded; null:
+    as fast as the monitor takes it), `repeat` times over."""
+
+    def __init__(self, data: Any = None, batch: int = 100, rate: float | None = 1.0,
+                 queue_size: int = 64, alarms_kept: int = 1000, repeat: int = 1) -> None:
+        super().__init__(batch=batch, rate=rate, queue_size=queue_size,
+                         alarms_kept=alarms_kept, repeat=repeat)
+        self.data = data
+        self.alarm_target = "in-process alarm channel (ReplaySource.alarms)"
+
+    def open(self, spec: Any, feed: Any = None) -> None:
+        from robodiag.registry import create_from_config
+
+        if not isinstance(self.data, dict) or "name" not in self.data:
+            raise DataError("live.data: name the log to replay, e.g. {name: ros2bag, path: "
+                            "run.mcap, channels: [...]} (a data source of data=)")
+        rec, _report = create_from_config("source", self.data, "live.data").read()
+        super().open(spec, rec)
