@@ -103,7 +103,100 @@ class ResidentSession:
         self.spec = StreamSpec(robot, tuple(channels), int(n_samples), float(sample_time))
         self.feed = feed
 
+    def _events(self, events: list, out: Any) -> None:
+        for ev in events:
+            self.counts["events"] += 1
+            self.counts["set_aside"] += "set aside" in ev.detail
+            out.write(json.dumps(ev.as_dict()) + "\n")
+            if not self.settings.quiet:
+                print(f"  cycle {ev.cycle:>5}  {ev.kind.upper()}: {ev.detail}", flush=True)
+
+    def _verdict(self, cyc: Any, judge: Judge, diagnose: Diagnose, source: Any,
+                 out: Any) -> None:
+        """Judge one complete cycle; diagnose and publish an alarm; log the verdict."""
+        s, counts = self.settings, self.counts
+        v = judge(cyc)
+        v["latency_ms"] = round(1000 * (time.perf_counter() - cyc.received), 3)
+        self.latencies.append(v["latency_ms"])
+        if v["verdict"] == "alarm":
+            counts["alarms"] += 1
+            if self.first_alarm is None:
+                self.first_alarm = cyc.cycle
+            t = time.perf_counter()
+            d = diagnose(v)
+            if d:
+                v.update(d)
+                v["diagnosis_ms"] = round(1000 * (time.perf_counter() - t), 3)
+            v["published"] = str(getattr(source, "alarm_target", self.live["name"]))
+            source.publish({k: v[k] for k in v if k != "row"})
+        counts["cycles"] += 1
+        self.recent.append((cyc.cycle, v["verdict"]))
+        if v["verdict"] == "alarm":
+            self.last_alarm = v
+        if counts["cycles"] % 100 == 0 or counts["cycles"] == s.window:
+            self.memory["rss_mb_max"] = max(self.memory["rss_mb_max"], rss_mb())
+            if counts["cycles"] == s.window:
+                self.memory["rss_mb_after_window"] = rss_mb()
+        out.write(json.dumps({k: v[k] for k in v if k != "metrics"}, default=str) + "\n")
+        if not s.quiet:
+            print(verdict_line(v), flush=True)
+        self.metrics.add(cyc.cycle, {"alarm": float(v["verdict"] == "alarm"),
+                                     "latency_ms": v["latency_ms"], **v.get("metrics", {})})
+
+    def _loop(self, source: Any, judge: Judge, diagnose: Diagnose, out: Any,
+              stop: Stopper) -> str:
+        """Receive, assemble and judge until something ends the session; say what did."""
+        s = self.settings
+        assembler = CycleAssembler(self.spec)
+        started = last_flush = last_data = time.perf_counter()
+        where = f"live source {self.live['name']}"
+        while True:
+            if stop.signal:
+                return stop.signal
+            if s.duration is not None and time.perf_counter() - started >= s.duration:
+                return f"monitor.duration={s.duration:g} s"
+            batches = source.receive(0.2)
+            if batches is None:
+                return "stream ended"
+            now = time.perf_counter()
+            if batches:
+                last_data = now
+            elif s.idle_timeout is not None and now - last_data > s.idle_timeout:
+                return f"no sample for monitor.idle_timeout={s.idle_timeout:g} s"
+            for batch in batches:
+                if batch.robot != self.spec.robot:
+                    continue
+                check_sample_time(batch, self.spec, where)
+                cycles, events = assembler.add(batch)
+                self._events(events, out)
+                for cyc in cycles:
+                    self._verdict(cyc, judge, diagnose, source, out)
+                    if s.cycles is not None and self.counts["cycles"] >= s.cycles:
+                        return f"monitor.cycles={s.cycles}"
+            if time.perf_counter() - last_flush >= s.metrics_every:
+                self.metrics.flush()
+                last_flush = time.perf_counter()
+
+    def _finish(self, tracker: Any, run_id: str | None, status: str, reason: str,
+                log_path: Path) -> None:
+        """Flush the metrics, log the verdict history and end the session run."""
+        try:
+            self.metrics.flush()
+            if run_id is not None:
+                tracker.log_stage(run_id, {"cycles": self.counts["cycles"],
+                                           "alarms": self.counts["alarms"]},
+                                  None, {"ended_by": reason})
+                folder = log_path.parent / "session"
+                folder.mkdir(exist_ok=True)
+                (folder / "verdicts.jsonl").write_bytes(log_path.read_bytes())
+                tracker.log_stage(run_id, {}, folder)
+        finally:
+            if run_id is not None:
+                tracker.end(run_id, status)
+
     def run(self, judge: Judge, diagnose: Diagnose, ctx: Any) -> dict:
+        from threadpoolctl import threadpool_limits
+
         s = self.settings
         source = create_from_config("live_source", self.live, "live")
         log_path = Path(ctx.run_dir) / "verdicts.jsonl"
@@ -115,116 +208,33 @@ class ResidentSession:
                 f"monitor session · {self.spec.robot}",
                 {"robodiag.kind": "monitor_session", "robot": self.spec.robot,
                  "live": str(self.live["name"])})
-        metrics = MetricLog(tracker, run_id)
-        window: deque[dict] = deque(maxlen=s.window)
-        counts = {"cycles": 0, "alarms": 0, "set_aside": 0, "events": 0}
-        first_alarm: int | None = None
-        latencies: deque[float] = deque(maxlen=10000)
-        status, reason = "FAILED", "error"
-        assembler = CycleAssembler(self.spec)
-        started = last_flush = last_data = time.perf_counter()
+        self.metrics = MetricLog(tracker, run_id)
+        self.counts = {"cycles": 0, "alarms": 0, "set_aside": 0, "events": 0}
+        self.first_alarm: int | None = None
+        self.last_alarm: dict | None = None
+        self.recent: deque[tuple[int, str]] = deque(maxlen=s.window)  # bounded history
+        self.latencies: deque[float] = deque(maxlen=10000)
+        self.memory = {"rss_mb_after_window": None, "rss_mb_max": rss_mb()}
         cpu0 = time.process_time()
-        memory = {"rss_mb_after_window": None, "rss_mb_max": rss_mb()}
-        from threadpoolctl import threadpool_limits
-
+        status, reason = "FAILED", "error"
         try:
             with Stopper() as stop, log_path.open("w", buffering=1) as out, \
                     threadpool_limits(limits=s.blas_threads):
                 source.open(self.spec, self.feed)
-                reason = "stream ended"
-                while True:
-                    if stop.signal:
-                        reason = stop.signal
-                        break
-                    if s.duration is not None and time.perf_counter() - started >= s.duration:
-                        reason = f"monitor.duration={s.duration:g} s"
-                        break
-                    batches = source.receive(0.2)
-                    if batches is None:
-                        break
-                    now = time.perf_counter()
-                    if batches:
-                        last_data = now
-                    elif s.idle_timeout is not None and now - last_data > s.idle_timeout:
-                        reason = f"no sample for monitor.idle_timeout={s.idle_timeout:g} s"
-                        break
-                    done_all = False
-                    for batch in batches:
-                        if batch.robot != self.spec.robot:
-                            continue
-                        check_sample_time(batch, self.spec, f"live source {self.live['name']}")
-                        cycles, events = assembler.add(batch)
-                        for ev in events:
-                            counts["events"] += 1
-                            counts["set_aside"] += "set aside" in ev.detail
-                            out.write(json.dumps(ev.as_dict()) + "\n")
-                            if not s.quiet:
-                                print(f"  cycle {ev.cycle:>5}  {ev.kind.upper()}: {ev.detail}",
-                                      flush=True)
-                        for cyc in cycles:
-                            v = judge(cyc)
-                            v["latency_ms"] = round(1000 * (time.perf_counter() - cyc.received),
-                                                    3)
-                            latencies.append(v["latency_ms"])
-                            if v["verdict"] == "alarm":
-                                counts["alarms"] += 1
-                                first_alarm = cyc.cycle if first_alarm is None else first_alarm
-                                t = time.perf_counter()
-                                d = diagnose(v)
-                                if d:
-                                    v.update(d)
-                                    v["diagnosis_ms"] = round(1000 * (time.perf_counter() - t),
-                                                              3)
-                                v["published"] = str(getattr(source, "alarm_target",
-                                                             self.live["name"]))
-                                source.publish({k: v[k] for k in v if k != "row"})
-                            counts["cycles"] += 1
-                            window.append(v)
-                            if counts["cycles"] % 100 == 0 or counts["cycles"] == s.window:
-                                memory["rss_mb_max"] = max(memory["rss_mb_max"], rss_mb())
-                                if counts["cycles"] == s.window:
-                                    memory["rss_mb_after_window"] = rss_mb()
-                            out.write(json.dumps({k: v[k] for k in v if k != "metrics"},
-                                                 default=str) + "\n")
-                            if not s.quiet:
-                                print(verdict_line(v), flush=True)
-                            metrics.add(cyc.cycle, {"alarm": float(v["verdict"] == "alarm"),
-                                                    "latency_ms": v["latency_ms"],
-                                                    **v.get("metrics", {})})
-                            if s.cycles is not None and counts["cycles"] >= s.cycles:
-                                done_all = True
-                                break
-                        if done_all:
-                            break
-                    if done_all:
-                        reason = f"monitor.cycles={s.cycles}"
-                        break
-                    if time.perf_counter() - last_flush >= s.metrics_every:
-                        metrics.flush()
-                        last_flush = time.perf_counter()
+                reason = self._loop(source, judge, diagnose, out, stop)
             status = "FINISHED"
         finally:
             source.close()
-            try:
-                metrics.flush()
-                if run_id is not None:
-                    tracker.log_stage(run_id, {"cycles": counts["cycles"],
-                                               "alarms": counts["alarms"]},
-                                      None, {"ended_by": reason})
-                    with_log = log_path.parent / "session"
-                    with_log.mkdir(exist_ok=True)
-                    (with_log / "verdicts.jsonl").write_bytes(log_path.read_bytes())
-                    tracker.log_stage(run_id, {}, with_log)
-            finally:
-                if run_id is not None:
-                    tracker.end(run_id, status)
-        lat = sorted(latencies)
-        cpu = time.process_time() - cpu0
+            self._finish(tracker, run_id, status, reason, log_path)
+        return self._outputs(reason, time.process_time() - cpu0, log_path, run_id)
+
+    def _outputs(self, reason: str, cpu: float, log_path: Path, run_id: str | None) -> dict:
+        counts, lat = self.counts, sorted(self.latencies)
         summary = {
             "fault_detected": counts["alarms"] > 0,
             "cycles_judged": counts["cycles"],
             "alarmed_cycles": counts["alarms"],
-            "first_alarm_cycle": first_alarm,
+            "first_alarm_cycle": self.first_alarm,
             "set_aside_cycles": counts["set_aside"],
             "stream_events": counts["events"],
             "ended_by": reason,
@@ -232,19 +242,19 @@ class ResidentSession:
             "latency_p99_ms": lat[int(0.99 * (len(lat) - 1))] if lat else None,
             "latency_max_ms": lat[-1] if lat else None,
             "cpu_ms_per_cycle": round(1000 * cpu / max(counts["cycles"], 1), 3),
-            "rss_mb_after_window": memory["rss_mb_after_window"],
-            "rss_mb_max": round(max(memory["rss_mb_max"], rss_mb()), 1),
+            "rss_mb_after_window": self.memory["rss_mb_after_window"],
+            "rss_mb_max": round(max(self.memory["rss_mb_max"], rss_mb()), 1),
             "verdict_log": str(log_path),
             "session_run_id": run_id,
+            "recent_alarmed_cycles": [c for c, v in self.recent if v == "alarm"],
         }
-        last = [v for v in window if v["verdict"] == "alarm"][-1:] or [None]
-        if last[0] is not None and last[0].get("diagnosis"):
-            summary["diagnosis"] = last[0]["diagnosis"]
+        if self.last_alarm is not None and self.last_alarm.get("diagnosis"):
+            summary["diagnosis"] = self.last_alarm["diagnosis"]
+        first = self.first_alarm
         text = (f"monitor: {counts['cycles']} cycle(s) judged, {counts['alarms']} alarmed"
-                + (f" (first at cycle {first_alarm})" if first_alarm is not None else "")
+                + (f" (first at cycle {first})" if first is not None else "")
                 + f", {counts['set_aside']} set aside, {counts['events']} stream event(s); "
                 f"ended by {reason}; verdicts in {log_path}")
         return {"summary": summary, "text": text,
                 "metrics": {"cycles_judged": float(counts["cycles"]),
-                            "alarmed_cycles": float(counts["alarms"])},
-                "files": {"verdicts.jsonl": log_path.read_text()}}
+                            "alarmed_cycles": float(counts["alarms"])}}
