@@ -110,3 +110,21 @@ def test_forest_baseline_uses_every_statistic_of_every_channel():
     values, model, what = forest_baseline(rec)
     assert values.shape == (5, 66) and "500 trees" in what and "F5" in what
     assert model().n_estimators == 500 and model().random_state == 0
+
+
+def test_one_standard_error_rule_keeps_the_earlier_candidate_unless_clearly_beaten():
+    from robodiag_ml.selection import within_one_standard_error
+
+    def results(means, stds):
+        return {"mean_test_score": means, "std_test_score": stds,
+                "split0_test_score": means, "split1_test_score": means,
+                "split2_test_score": means, "split3_test_score": means}
+
+    # 4 inner folds: the best's standard error is std / 2
+    assert within_one_standard_error(results([0.80, 0.84], [0.1, 0.1])) == 0  # 0.04 < 0.05
+    assert within_one_standard_error(results([0.80, 0.86], [0.1, 0.1])) == 1  # 0.06 > 0.05
+    assert within_one_standard_error(results([0.70, 0.90, 0.88], [0.0, 0.1, 0.0])) == 1
+    with pytest.raises(ConfigError, match="rule 'median' is unknown"):
+        create_from_config("classifier", {"name": "nested_selection", "rule": "median",
+                                          "candidates": [{"name": "random_forest"},
+                                                         {"name": "knn"}]}).validate_config()

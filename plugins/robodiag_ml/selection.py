@@ -3,9 +3,12 @@
 ``candidates`` are classifier configs (``{name: random_forest, n_estimators: 500}``, ...). The
 pipeline is a scikit-learn GridSearchCV over them: fitted on a training set, it scores every
 candidate by a seeded stratified ``inner_folds``-fold cross-validation of that set alone
-(``scoring``, default macro F1), refits the best on the whole set and predicts with it. Inside
-``ml.evaluate``'s folds this is nested cross-validation: the test fold never takes part in the
-choice. Ties go to the earlier candidate.
+(``scoring``, default macro F1), refits the chosen one on the whole set and predicts with it.
+Inside ``ml.evaluate``'s folds this is nested cross-validation: the test fold never takes part
+in the choice. ``rule``: ``best`` takes the highest mean inner score (ties: the earlier
+candidate); ``one_standard_error`` (default) the earliest candidate whose mean lies within one
+standard error of the best one's, so a later candidate must beat the earlier ones by more than
+the inner folds' noise. List the candidate to keep unless beaten first.
 """
 
 from __future__ import annotations
@@ -17,6 +20,19 @@ from robodiag.errors import ConfigError
 from robodiag.registry import component, create_from_config
 
 SCORINGS = ("f1_macro", "accuracy", "balanced_accuracy")
+RULES = ("best", "one_standard_error")
+
+
+def within_one_standard_error(cv_results: Mapping[str, Any]) -> int:
+    """Index of the earliest candidate whose mean inner score is within one standard error
+    (std / sqrt(folds)) of the best mean (GridSearchCV's ``refit`` callable)."""
+    import numpy as np
+
+    mean = np.asarray(cv_results["mean_test_score"], float)
+    folds = sum(1 for key in cv_results if key.startswith("split") and key.endswith("_test_score"))
+    error = np.asarray(cv_results["std_test_score"], float) / np.sqrt(max(folds, 1))
+    best = int(np.argmax(mean))
+    return int(np.flatnonzero(mean >= mean[best] - error[best])[0])
 
 
 @component("classifier", "nested_selection")
@@ -24,10 +40,12 @@ class NestedSelection:
     """The candidate with the best inner cross-validated score on the training data."""
 
     def __init__(self, candidates: list | None = None, inner_folds: int = 3,
-                 scoring: str = "f1_macro", seed: int = 0) -> None:
+                 scoring: str = "f1_macro", rule: str = "one_standard_error",
+                 seed: int = 0) -> None:
         self.candidates = candidates or []
         self.inner_folds = inner_folds
         self.scoring = scoring
+        self.rule = rule
         self.seed = seed
 
     def _built(self) -> list[Any]:
@@ -54,6 +72,9 @@ class NestedSelection:
         if self.scoring not in SCORINGS:
             raise ConfigError(f"classifier.scoring '{self.scoring}' is unknown; choose "
                               f"{', '.join(SCORINGS)}")
+        if self.rule not in RULES:
+            raise ConfigError(f"classifier.rule '{self.rule}' is unknown; choose "
+                              f"{', '.join(RULES)}")
 
     def pipeline(self) -> Any:
         from sklearn.model_selection import GridSearchCV, StratifiedKFold
@@ -64,5 +85,6 @@ class NestedSelection:
         inner = StratifiedKFold(n_splits=self.inner_folds, shuffle=True, random_state=self.seed)
         search = GridSearchCV(Pipeline([("model", models[0])]),
                               [{"model": [m]} for m in models], cv=inner,
-                              scoring=self.scoring, refit=True, n_jobs=1, error_score="raise")
+                              scoring=self.scoring, n_jobs=1, error_score="raise",
+                              refit=True if self.rule == "best" else within_one_standard_error)
         return Pipeline([("select", search)])
