@@ -5,7 +5,7 @@ Units 10-19 (``acquire.seed``) were not used to choose the default sets and floo
 were; docs/health.md). Per unit: 30 original evaluation operations, then 10 current ones per
 fault size, all through the stages health.baseline and health.evaluate with the defaults.
 
-    python -m pytest -m slow tests/test_health_fault_sizes.py      # about 4 minutes
+    python -m pytest -m slow tests/test_health_fault_sizes.py   # 1,400 operations, minutes
 """
 
 from __future__ import annotations
