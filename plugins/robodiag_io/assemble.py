@@ -49,6 +49,7 @@ class Table:
     label: np.ndarray | None = None
     rows: np.ndarray | None = None
     names: dict[str, str] = field(default_factory=dict)
+    extra: dict[str, np.ndarray] = field(default_factory=dict)  # per-row columns (cycle marks)
 
     def name(self, part: str) -> str:
         return self.names.get(part, part)
@@ -98,17 +99,20 @@ class Report:
     duplicates: int = 0
     trimmed: int = 0
     median_step: float | None = None
+    cycles: Any = None  # the segmentation (robodiag_io.segment.Segmentation) of continuous runs
 
     def summary(self) -> dict[str, Any]:
+        cut = {} if self.cycles is None else {"segmentation": self.cycles.summary()}
         return {
-            "rows": self.rows, "runs": self.runs, "samples": self.samples,
+            **cut, "rows": self.rows, "runs": self.runs, "samples": self.samples,
             "sample_time": self.sample_time, "resampled": self.resampled, "gaps": self.gaps,
             "largest_gap_s": round(self.largest_gap, 9), "duplicated_timestamps": self.duplicates,
             "trimmed_samples": self.trimmed,
         }
 
     def text(self) -> str:
-        parts = [
+        parts = [] if self.cycles is None else [self.cycles.text()]
+        parts += [
             f"{self.rows} rows -> {self.runs} runs x {self.samples} samples at "
             f"{self.sample_time * 1000:g} ms"
         ]

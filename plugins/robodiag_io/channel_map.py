@@ -121,10 +121,16 @@ def parse_channels(
             raise ConfigError(f"{where}.channels[{i}] must be a mapping {{{source_key}, kind}}")
         for entry in _entries(raw, i, where):
             mapped.append(_channel(entry, i, where, source_key))
-    names = [m.spec.name for m in mapped]
-    dupes = sorted({n for n in names if names.count(n) > 1})
-    if dupes:
-        raise ConfigError(f"{where}.channels: channel name(s) {', '.join(dupes)} given twice")
+    seen: dict[str, MappedChannel] = {}
+    for m in mapped:
+        first = seen.setdefault(m.spec.name, m)
+        if first is not m:
+            same = "the same " + source_key if first.source == m.source else \
+                f"{source_key}s {first.source!r} and"
+            raise ConfigError(
+                f"{where}.channels: channel {m.spec.name} given twice ({same} "
+                f"{m.source!r}); map each channel once, or give one entry its own 'name:'"
+            )
     return mapped
 
 

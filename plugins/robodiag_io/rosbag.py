@@ -23,7 +23,8 @@ from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
 from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
-from robodiag_io.source_base import MappedSource, existing_file
+from robodiag_io.bagfiles import bag_reader, ros1_errors, ros1_to_cdr
+from robodiag_io.source_base import MappedSource, existing_file, expand_paths
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 JOINT_STATE_ARRAYS = ("position", "velocity", "effort")
@@ -125,17 +126,15 @@ class Ros2BagSource(MappedSource):
         labels: list | None = None, sample_time: float | None = None, samples: int | None = None,
         duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR, max_gap: float | None = None,
         classes: dict | None = None, normal: list | None = None,
-        recordings: str | list = "others",
+        recordings: str | list = "others", cycles: dict | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings)
+                         classes, normal, recordings, cycles)
         self.path = path
         self.topic = topic
         self.time = time
         self.labels = labels
-        self.paths_ = [str(p) for p in ([path] if isinstance(path, str) else list(path))]
-        if not self.paths_:
-            raise ConfigError("data.path: give a bag or a list of bags")
+        self.paths_ = expand_paths(path, "bag")
         if time not in TIME_SOURCES:
             raise ConfigError(f"data.time '{time}' is not one of {', '.join(TIME_SOURCES)}")
         if labels is not None and len(labels) != len(self.paths_):
@@ -172,12 +171,12 @@ class Ros2BagSource(MappedSource):
 
     def _read_bag(self, bag: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(values (messages, channels), time s, message index) of the topic in one bag."""
-        from rosbags.rosbag2 import Reader
         from rosbags.rosbag2.errors import ReaderError
 
         path = existing_file(bag, "ros2 bag")
+        reader_class, ros1 = bag_reader(path)
         try:
-            with Reader(path) as reader:
+            with reader_class(path) as reader:
                 conns = [c for c in reader.connections if c.topic == self.topic]
                 if not conns:
                     topics = sorted({c.topic for c in reader.connections})
@@ -190,7 +189,7 @@ class Ros2BagSource(MappedSource):
                     raws.append(raw)
         except DataError:
             raise
-        except (ReaderError, OSError, ValueError, KeyError) as exc:
+        except (ReaderError, *ros1_errors(), OSError, ValueError, KeyError) as exc:
             raise DataError(
                 f"ros2 bag '{bag}' topic {self.topic} cannot be read (message 0: "
                 f"{' '.join(str(exc).split())[:160]}); is it a complete sqlite3/MCAP bag?"
@@ -198,6 +197,8 @@ class Ros2BagSource(MappedSource):
         if not raws:
             raise DataError(f"ros2 bag '{bag}' topic {self.topic} has no messages (message 0)")
         receive = np.asarray(stamps, dtype=np.int64)
+        if ros1:
+            raws = ros1_to_cdr(raws, msgtype, bag, self.topic)
         decoded = decode_joint_states(raws) if msgtype == JOINT_STATE else None
         if decoded is None:
             decoded = self._deserialise(raws, msgtype, bag)

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import glob
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
+
+import numpy as np
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table, Timing, assemble
 from robodiag_io.channel_map import MappedChannel, parse_channels
+from robodiag_io.segment import CycleSettings, cut
 
 
 class Source(Protocol):
@@ -41,8 +45,11 @@ class MappedSource:
         classes: dict | None = None,
         normal: list | None = None,
         recordings: str | list = "others",
+        cycles: dict | None = None,
     ) -> None:
         self.channels = channels
+        self.cycles = cycles  # cut continuous runs into cycles (robodiag_io.segment)
+        self.cycles_ = CycleSettings.parse(cycles, f"{self.where}.cycles")
         # which runs io.acquire hands to detect: 'others' (not normal), 'all', or [classes]
         self.recordings = recordings
         self.sample_time = sample_time
@@ -64,7 +71,82 @@ class MappedSource:
         self.normal_ = tuple(str(n) for n in (normal if normal is not None else ["normal"]))
 
     def assemble(self, table: Table, meta: Mapping[str, Any]) -> tuple[Recording, Report]:
-        return assemble(table, self.mapped_, self.timing_, self.classes, self.normal_, meta)
+        if self.cycles_ is None:
+            return assemble(table, self.mapped_, self.timing_, self.classes, self.normal_, meta)
+        table, cycles = cut(table, self.mapped_, self.cycles_, self.timing_.sample_time)
+        rec, report = assemble(table, self.mapped_, self.timing_, self.classes, self.normal_,
+                               meta)
+        report.cycles = cycles
+        rec.labels["cycle_s"] = cycles.lengths * (report.median_step or report.sample_time)
+        rec.labels["start_s"] = np.asarray(cycles.starts_s, dtype=np.float64)
+        rec.meta["time_report"] = report.summary()
+        return rec, report
+
+
+def expand_paths(path: Any, what: str) -> list[str]:
+    """The files of ``path``: one path, a glob pattern, or a list of them (globs sorted)."""
+    items = [path] if isinstance(path, (str, Path)) else list(path or [])
+    if not items:
+        raise ConfigError(f"data.path: give a {what}, a glob pattern or a list of them")
+    out: list[str] = []
+    for item in items:
+        text = str(item)
+        if any(ch in text for ch in "*?["):
+            found = sorted(glob.glob(text))
+            if not found:
+                raise DataError(f"data.path pattern '{text}' matches no {what}; check it "
+                                "(relative paths are from the current directory)")
+            out += found
+        else:
+            out.append(text)
+    return out
+
+
+def check_column_names(columns: Any) -> None:
+    """ConfigError unless ``columns`` is a list of distinct names (a headerless CSV's)."""
+    if isinstance(columns, str) or not isinstance(columns, Sequence) or not columns:
+        raise ConfigError("data.columns must be the list of the CSV's column names, in order")
+    seen: dict[str, int] = {}
+    for i, c in enumerate(columns):
+        if str(c) in seen:
+            raise ConfigError(f"data.columns names column '{c}' twice (positions {seen[str(c)]} "
+                              f"and {i}); give each column its own name")
+        seen[str(c)] = i
+
+
+def join_tables(tables: Sequence[Table], labels: Sequence[str] | None, what: str) -> Table:
+    """One Table of several files: a file is a run (or its runs are), ``labels`` one per file."""
+    if labels is not None and len(labels) != len(tables):
+        raise ConfigError(f"data.labels has {len(labels)} classes for {len(tables)} {what}s; "
+                          "give one per file")
+    if len(tables) == 1 and labels is None:
+        return tables[0]
+    sizes = [t.values.shape[0] for t in tables]
+    file_of_row = np.repeat(np.arange(len(tables)), sizes)
+    wheres = np.asarray([t.where for t in tables])
+    first = tables[0]
+    if len(tables) == 1:
+        run = first.run
+    elif first.run is None:
+        run = wheres[file_of_row]
+    else:
+        run = np.char.add(np.char.add(wheres[file_of_row], ":"),
+                          np.concatenate([np.asarray(t.run).astype(str) for t in tables]))
+    if labels is not None:
+        label = np.asarray([str(x) for x in labels])[file_of_row]
+    elif first.label is not None:
+        label = np.concatenate([np.asarray(t.label) for t in tables])
+    else:
+        label = None
+    time = None if first.time is None else np.concatenate([t.time for t in tables])
+    extra = {k: np.concatenate([t.extra[k] for t in tables]) for k in first.extra}
+    return Table(
+        where=first.where if len(tables) == 1 else f"{len(tables)} {what}s ({first.where}, ...)",
+        values=np.concatenate([t.values for t in tables]), run=run, time=time, label=label,
+        rows=np.concatenate([t.rows if t.rows is not None else np.arange(n)
+                             for t, n in zip(tables, sizes, strict=True)]),
+        names={**first.names, "run": first.names.get("run", "file")}, extra=extra,
+    )
 
 
 def existing_file(path: str, what: str) -> Path:

@@ -22,6 +22,9 @@ from robodiag.recording import Recording
 from robodiag.registry import create_from_config, names, stage
 from robodiag_io.assemble import Report
 
+#: Fewest normal cycles a reference needs (every baseline fits a spread).
+MIN_REFERENCE_CYCLES = 2
+
 
 def data_node(cfg: Any) -> dict[str, Any]:
     """The composed ``data`` node: the source's name and parameters."""
@@ -123,6 +126,14 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         raise DataError(
             f"{rec.meta.get('source')}: data.recordings={sel!r} selects no run; classes: "
             + ", ".join(f"{k} ({v})" for k, v in _classes(rec).items())
+        )
+    if report.cycles is not None and normal.sum() < MIN_REFERENCE_CYCLES:
+        raise DataError(
+            f"{rec.meta.get('source')}: data.cycles (by {report.cycles.method}) found "
+            f"{int(normal.sum())} reference cycle(s) of the normal classes; at least "
+            f"{MIN_REFERENCE_CYCLES} are needed; per run: " + ", ".join(
+                f"{k} {v['cycles']} kept of {v['pieces']}" for k, v in report.cycles.runs.items())
+            + "; record more normal cycles or loosen data.cycles"
         )
     reference = rec.select_cycles(np.flatnonzero(normal))
     recordings = rec.select_cycles(np.flatnonzero(chosen))

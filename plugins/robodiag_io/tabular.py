@@ -16,9 +16,15 @@ import numpy as np
 from robodiag.errors import DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
-from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
+from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table, check_finite
 from robodiag_io.channel_map import time_factor
-from robodiag_io.source_base import MappedSource, existing_file
+from robodiag_io.source_base import (
+    MappedSource,
+    check_column_names,
+    existing_file,
+    expand_paths,
+    join_tables,
+)
 
 
 class TableSource(MappedSource):
@@ -29,9 +35,10 @@ class TableSource(MappedSource):
     first_row = 0
     header_at = "schema (before row 0)"
 
-    def _setup(self, path: str, run: str | None, label: str | None, time: str | None,
-               time_unit: str) -> None:
+    def _setup(self, path: Any, run: str | None, label: str | None, time: str | None,
+               time_unit: str, labels: list | None = None) -> None:
         self.path = path
+        self.labels = labels  # one class per file (a continuous log per condition)
         self.run = run
         self.label = label
         self.time = time
@@ -39,11 +46,11 @@ class TableSource(MappedSource):
         self.time_factor_ = time_factor(time_unit, f"{self.where}.time_unit")
 
     def files(self) -> list[str]:
-        return [str(self.path)]
+        return expand_paths(self.path, f"{self.kind_name} file")
 
     def needed(self) -> list[str]:
-        cols = [c.source for c in self.mapped_]
-        for extra in (self.run, self.label, self.time):
+        cols = list(dict.fromkeys(c.source for c in self.mapped_))  # a column read once
+        for extra in (self.run, self.label, self.time, *self.extra_columns()):
             if extra and extra not in cols:
                 cols.append(extra)
         return cols
@@ -54,8 +61,25 @@ class TableSource(MappedSource):
     def _columns(self, path: Path) -> list[str]:
         raise NotImplementedError
 
+    def extra_columns(self) -> list[str]:
+        """Columns read besides the channels: the cycle column of ``cycles: {by: column}``."""
+        c = self.cycles_
+        mapped = {m.source for m in self.mapped_}
+        return [c.column] if c is not None and c.by == "column" and c.column not in mapped \
+            else []
+
     def read(self) -> tuple[Recording, Report]:
-        path = existing_file(str(self.path), f"{self.kind_name} file")
+        tables = []
+        for path in self.files():
+            table = self.read_file(path)
+            check_finite(table, self.mapped_)
+            tables.append(table)
+        joined = join_tables(tables, self.labels, f"{self.kind_name} file")
+        return self.assemble(joined, {"source_kind": self.kind_name})
+
+    def read_file(self, path_text: str) -> Table:
+        """The rows of one file."""
+        path = existing_file(path_text, f"{self.kind_name} file")
         if path.stat().st_size == 0:
             raise DataError(f"{self.kind_name} file '{path}' is empty (0 bytes: no "
                             f"{self.header_at}, no {self.row_name} {self.first_row}); give a "
@@ -96,8 +120,9 @@ class TableSource(MappedSource):
             rows=rows,
             names={"row": self.row_name, "time": self.time or "time",
                    "label": self.label or "label", "run": self.run or "run"},
+            extra={c: _plain(table.column(c)) for c in self.extra_columns()},
         )
-        return self.assemble(t, {"source_kind": self.kind_name})
+        return t
 
     def _numeric(self, table: Any, name: str, path: Path) -> np.ndarray:
         """A column as float64; DataError naming the first cell that is not a number."""
@@ -183,15 +208,15 @@ class ParquetSource(TableSource):
     kind_name = "parquet"
 
     def __init__(
-        self, path: str, channels: list, run: str | None = None, label: str | None = None,
+        self, path: Any, channels: list, run: str | None = None, label: str | None = None,
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
-        recordings: str | list = "others",
+        recordings: str | list = "others", cycles: dict | None = None, labels: list | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings)
-        self._setup(path, run, label, time, time_unit)
+                         classes, normal, recordings, cycles)
+        self._setup(path, run, label, time, time_unit, labels)
 
     def _columns(self, path: Path) -> list[str]:
         import pyarrow as pa
@@ -231,18 +256,25 @@ class CsvSource(TableSource):
     header_at = "header (line 1)"
 
     def __init__(
-        self, path: str, channels: list, run: str | None = None, label: str | None = None,
+        self, path: Any, channels: list, run: str | None = None, label: str | None = None,
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
-        delimiter: str = ",", recordings: str | list = "others",
+        delimiter: str = ",", recordings: str | list = "others", cycles: dict | None = None,
+        labels: list | None = None, columns: list | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings)
-        self._setup(path, run, label, time, time_unit)
+                         classes, normal, recordings, cycles)
+        self._setup(path, run, label, time, time_unit, labels)
         self.delimiter = delimiter
+        self.columns = columns  # the column names of a CSV without a header line
+        if columns is not None:
+            check_column_names(columns)
+            self.first_row, self.header_at = 1, "data.columns"
 
     def _columns(self, path: Path) -> list[str]:
+        if self.columns is not None:
+            return [str(c) for c in self.columns]
         with open(path, encoding="utf-8", errors="replace") as fh:
             header = fh.readline().rstrip("\r\n")
         if not header.strip():
@@ -260,6 +292,8 @@ class CsvSource(TableSource):
             return csv.read_csv(
                 path,
                 parse_options=csv.ParseOptions(delimiter=self.delimiter),
+                read_options=csv.ReadOptions(column_names=None if self.columns is None
+                                             else [str(c) for c in self.columns]),
                 convert_options=csv.ConvertOptions(include_columns=columns,
                                                    strings_can_be_null=True),
             )
