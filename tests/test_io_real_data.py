@@ -70,8 +70,7 @@ def test_voraus_baseline_on_normal_runs_and_detect_on_the_friction_run(
     assert read["resampled"] is True and read["gaps"] == 0
     assert read["trimmed_samples"] == 2 and read["channels"] == 42  # the mapped raw channels
     assert summary["stages"]["baseline"]["summary"]["channels"] == 18  # the SPC channels
-    # the README's stated result: with 3 reference runs the batch limits are far too wide to
-    # alarm (default judge mpca), while 61 of the friction run's 99 samples are beyond the
-    # per-sample SPE limit (the normal runs: 0, in-sample)
-    assert summary["fault_detected"] is False
-    assert summary["spe_beyond_mean"] == 61
+    # 3 reference runs: below spc.few_references the leave-one-out judge loo_rms decides and
+    # alarms the friction run on joint 1 (docs/own-data.md)
+    assert summary["fault_detected"] is True and summary["judge"] == "loo_rms"
+    assert summary["most_responsible_joint"] == 1

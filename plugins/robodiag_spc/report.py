@@ -21,7 +21,7 @@ def _labels(rec: Any, key: str, default: Any) -> list[Any]:
 #: Width of the terminal the stage text is laid out for.
 WIDTH = 100
 #: Alarm sources computed once per cycle (known when the cycle is complete).
-BATCH_SOURCES = ("mpca_t2", "mpca_spe", "mpca_cusum")
+BATCH_SOURCES = ("mpca_t2", "mpca_spe", "mpca_cusum", "loo_rms")
 
 
 def _joint_of_cycles(shares: np.ndarray, joints: list[int]) -> np.ndarray:

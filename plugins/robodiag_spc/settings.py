@@ -8,7 +8,7 @@ from typing import Any
 from robodiag.errors import ConfigError
 from robodiag_spc.mpca import check_share
 
-JUDGES = ("xbar_r", "t2_spe", "mpca", "any")
+JUDGES = ("xbar_r", "t2_spe", "mpca", "any", "loo_rms")
 
 
 @dataclass
@@ -19,7 +19,9 @@ class SpcSettings:
         judge: chart family that decides an alarm: ``mpca`` (batch-level T² / SPE of whole
             cycles, multiway PCA, default), ``t2_spe`` (per-sample Hotelling T² / SPE),
             ``xbar_r`` (paper 001: Xbar chart with the rule set's warning thresholds) or
-            ``any`` (any of the three).
+            ``any`` (any of the three), ``loo_rms`` (run-level leave-one-out limits of the
+            per-joint RMS torque residual, for few references; chosen by itself below
+            ``few_references``).
         segments: sub-tasks alarmed on their own: null (whole cycle), a number of equal
             segments, or a list of [start, stop) sample ranges.
         scale_thresholds: scale warning thresholds by a segment's share of the cycle.
@@ -38,6 +40,12 @@ class SpcSettings:
         center_ewma: λ of the Xbar chart's centre line following slow drift (each cycle the
             Xbar rules do not alarm moves it by λ towards that cycle); null: the reference
             centre for every cycle (paper 001).
+        few_references: below this many reference cycles judge ``loo_rms`` decides.
+        loo_factor: its limit, a multiple of the largest leave-one-out residual RMS.
+        threshold_samples: the cycle length the count thresholds are for (shorter cycles
+            scale them down); null: never scaled.
+        motion_duration_tolerance, motion_path_tolerance: how far a cycle's duration and
+            path may differ from the reference's before it is reported "motion differs".
     """
 
     # The default judge is batch-level multiway PCA (Nomikos & MacGregor 1994/1995): each cycle
@@ -79,6 +87,21 @@ class SpcSettings:
     # long before a fault would. λ 0.1: a memory of about 10 cycles (2.4 min on the DRV90L),
     # short against the warm-up (30 min time constant), long against one cycle's noise.
     center_ewma: float | None = None  # null: fixed reference centre (paper 001)
+    # Few, short references: below this many reference cycles the batch and per-sample limits
+    # cannot be estimated, and the run-level leave-one-out judge loo_rms decides (0: never).
+    few_references: int = 10
+    # loo_rms limit: this multiple of the largest leave-one-out per-joint RMS torque residual
+    # of the references (3: the voraus-AD excerpt's friction run is 1.9x-3.3x its limit, its
+    # normal runs at most 0.8x, docs/own-data.md).
+    loo_factor: float = 3.0
+    # The per-sample count thresholds (t2/spe_threshold, the rule set's) are for cycles of this
+    # many samples; shorter cycles scale them down by their length (null: never scaled).
+    threshold_samples: int | None = 2411
+    # A cycle whose motion differs from the reference's after alignment is not judged: its
+    # duration differs by more than this share, or its path by more than this share of the
+    # reference's travel (RMS).
+    motion_duration_tolerance: float = 0.1
+    motion_path_tolerance: float = 0.05
 
 
 def parse_settings(node: Any) -> SpcSettings:
@@ -133,7 +156,14 @@ def parse_settings(node: Any) -> SpcSettings:
         isinstance(lam, bool) or not isinstance(lam, (int, float)) or not 0 < lam <= 1
     ):
         raise ConfigError(f"spc.center_ewma: must be a number in (0, 1] or null, got {lam!r}")
-    for key in ("t2_threshold", "spe_threshold", "plot_cycles"):
+    for key in ("loo_factor", "motion_duration_tolerance", "motion_path_tolerance"):
+        value = getattr(settings, key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ConfigError(f"spc.{key}: must be a number > 0, got {value!r}")
+    thr = settings.threshold_samples
+    if thr is not None and (isinstance(thr, bool) or not isinstance(thr, int) or thr < 1):
+        raise ConfigError(f"spc.threshold_samples: must be an integer >= 1 or null, got {thr!r}")
+    for key in ("t2_threshold", "spe_threshold", "plot_cycles", "few_references"):
         value = getattr(settings, key)
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise ConfigError(f"spc.{key}: must be an integer >= 0, got {value!r}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -10,6 +11,14 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
 from robodiag.registry import create_from_config, stage
 from robodiag_spc import report
+from robodiag_spc.compare import (
+    add_comparison,
+    compare,
+    few_judge,
+    loo_alarms,
+    loo_contributions,
+    reference_bundle,
+)
 from robodiag_spc.detection import (
     batch_alarms,
     cusum,
@@ -67,6 +76,7 @@ def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         )
     nodes = _component_nodes(cfg, "spc.baseline", ("preprocess", "projection", "chart"))
     robot = robot_name(cfg) or str(ref.meta.get("robot", ""))
+    ref, motion = reference_bundle(ref)  # aligned in time to the reference's own motion
     model = fit_model(ref, nodes, robot)
     ratio = model.projection.explained_variance_ratio_
     ctx.log(
@@ -74,8 +84,11 @@ def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         f"{len(model.preprocess.channel_names_)} channels, {model.projection.n_components_} "
         f"component(s): {100 * ratio.sum():.1f} % of the variance"
     )
+    bundle = to_bundle(model)
+    if motion:
+        bundle["motion"] = motion
     return {
-        "spc_baseline": to_bundle(model),
+        "spc_baseline": bundle,
         "metrics": {
             "reference_cycles": float(ref.n_cycles),
             "explained_variance_ratio": float(ratio.sum()),
@@ -120,6 +133,15 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     rules = create_from_config("rules", nodes["rules"], "rules")
     rec = inputs["recordings"]
     check_compatible(model, rec, robot_name(cfg))
+    motion = inputs["spc_baseline"].get("motion")
+    comparison = compare(rec, motion, settings)  # aligned to the reference's motion
+    rec = comparison.rec
+    differs = comparison.differs()
+    few_why, loo = few_judge(rec, motion, model.n_reference_cycles, settings)
+    if few_why:
+        ctx.log(few_why)
+    scale = 1.0 if settings.threshold_samples is None else \
+        min(1.0, rec.n_samples / settings.threshold_samples)  # count thresholds per cycle length
     segments = parse_segments(settings.segments, rec.n_samples)
     model.t2_spe.set_alpha(settings.alpha)
     mpca = model.mpca
@@ -129,8 +151,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     scanned = scan(model, rec, sample_contributions=settings.judge != "mpca")
     k = model.projection.n_components_
     prefix = [f"pc{c + 1}." if k > 1 else "" for c in range(k)]
-    rule_thr = {f"{prefix[c]}rule{r}": float(t) for r, t in rules.alarm_thresholds().items()
-                for c in range(k)}
+    rule_thr = {f"{prefix[c]}rule{r}": float(t) * scale
+                for r, t in rules.alarm_thresholds().items() for c in range(k)}
     n = model.chart.n
 
     def named(flags: dict[int, np.ndarray]) -> dict[str, np.ndarray]:
@@ -149,7 +171,7 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
                                  settings.scale_thresholds)
     t2_alarms = segment_alarms(
         {"t2": t2_beyond, "spe": spe_beyond},
-        {"t2": float(settings.t2_threshold), "spe": float(settings.spe_threshold)},
+        {"t2": settings.t2_threshold * scale, "spe": settings.spe_threshold * scale},
         segments, 0, rec.n_samples, settings.scale_thresholds,
     )
     batch_t2, batch_spe = scanned.batch_t2, scanned.batch_spe
@@ -164,8 +186,15 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
               "t2_spe": (t2_alarms, xbar_alarms + mpca_alarms),
               "mpca": (mpca_alarms, xbar_alarms + t2_alarms),
               "any": (xbar_alarms + t2_alarms + mpca_alarms, [])}
-    alarms, other_alarms = judged[settings.judge]
-    alarms = sorted(alarms, key=lambda a: (a["cycle"], a["sample"]))
+    judged["loo_rms"] = ([], xbar_alarms + t2_alarms + mpca_alarms)
+    shown = settings
+    if loo is not None:
+        judged["loo_rms"] = (loo_alarms(loo, rec.n_samples), judged["loo_rms"][1])
+        shown = replace(settings, judge="loo_rms")
+    alarms, other_alarms = judged[shown.judge]
+    other_alarms = other_alarms + [a for a in alarms if differs[a["cycle"]]]
+    alarms = sorted((a for a in alarms if not differs[a["cycle"]]),
+                    key=lambda a: (a["cycle"], a["sample"]))
     for alarm in alarms + other_alarms:
         alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
     contributions, batch_contributions = scanned.contributions, scanned.batch_contributions
@@ -174,7 +203,10 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     if settings.judge == "any":  # cycles only the batch chart alarmed: its contributions
         by_batch &= ~(t2_beyond.sum(axis=1) > settings.t2_threshold)
         by_batch &= ~(spe_beyond.sum(axis=1) > settings.spe_threshold)
-    if settings.judge == "mpca":
+    if loo is not None:
+        contributions = loo_contributions(loo, list(model.preprocess.channel_joints_),
+                                          list(model.preprocess.channel_names_))
+    elif settings.judge == "mpca":
         contributions = batch_contributions
     elif settings.judge == "any":
         contributions = np.where(by_batch[:, None], batch_contributions, contributions)
@@ -186,7 +218,8 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         rec=rec, model=model, mon=mon, rules=rules, rule_flags=rule_flags, t2=t2, spe=spe,
         t2_beyond=t2_beyond, spe_beyond=spe_beyond, alarms=alarms,
         other_alarms=other_alarms,
-        contributions=contributions, settings=settings, segments=segments, batch=batch,
+        contributions=contributions, settings=shown, segments=segments, batch=batch,
     )
-    result["tags"] = {"judge": settings.judge}  # which chart decided, on the run
+    add_comparison(result, rec, comparison, few_why, loo)
+    result["tags"] = {"judge": shown.judge}  # which chart decided, on the run
     return result

@@ -1,0 +1,130 @@
+"""Compare like with like: cycles aligned in time to the reference's motion, and motion checks.
+
+The motion is the commanded joint angles (``q_cmd``), else the measured ones (``q_fb``). Each
+cycle is shifted by the whole number of samples (within ``max_shift``) that brings its motion
+closest to the reference's mean motion; ends are held. After alignment a cycle whose duration
+or path differs from the reference's beyond the tolerances is not judged: its motion differs.
+Vectorised over cycles and samples; one pass per candidate shift.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from robodiag.recording import Recording
+
+MOTION_KINDS = ("q_cmd", "q_fb")
+
+
+def motion_kind(rec: Recording) -> str | None:
+    """The channel kind of the motion: commanded angles, else measured ones, else None."""
+    for kind in MOTION_KINDS:
+        if rec.of_kind(kind):
+            return kind
+    return None
+
+
+def best_shifts(motion: np.ndarray, target: np.ndarray, max_shift: int) -> np.ndarray:
+    """Per cycle, the shift (samples, within ±max_shift) minimising the mean squared distance.
+
+    motion: (cycles, samples, joints); target: (samples, joints). A positive shift delays the
+    cycle. Ties go to the smallest shift, so identical motions stay where they are.
+    """
+    n = motion.shape[1]
+    max_shift = int(min(max_shift, n // 4))
+    if max_shift <= 0:
+        return np.zeros(motion.shape[0], dtype=np.int64)
+    order = sorted(range(-max_shift, max_shift + 1), key=abs)
+    best = np.full(motion.shape[0], np.inf)
+    shift = np.zeros(motion.shape[0], dtype=np.int64)
+    inner = slice(max_shift, n - max_shift)  # samples every shift covers
+    for s in order:
+        moved = motion[:, max_shift - s : n - max_shift - s]
+        err = ((moved - target[inner]) ** 2).mean(axis=(1, 2))
+        better = err < best * (1.0 - 1e-9)
+        best = np.where(better, err, best)
+        shift = np.where(better, s, shift)
+    return shift
+
+
+def shift_cycles(data: np.ndarray, shifts: np.ndarray) -> np.ndarray:
+    """Each cycle of `data` (cycles, samples, channels) delayed by its shift, ends held."""
+    if not np.any(shifts):
+        return data
+    n = data.shape[1]
+    index = np.clip(np.arange(n)[None, :] - shifts[:, None], 0, n - 1)
+    return np.take_along_axis(data, index[:, :, None], axis=1)
+
+
+def align(rec: Recording, target: np.ndarray, kind: str, max_shift: int
+          ) -> tuple[Recording, np.ndarray]:
+    """`rec` with its cycles aligned to `target` (samples, joints of `kind`) and the shifts."""
+    motion = rec.stack(kind)
+    shifts = best_shifts(motion, target, max_shift)
+    if not shifts.any():
+        return rec, shifts
+    from dataclasses import replace
+
+    return replace(rec, data=shift_cycles(rec.data, shifts)), shifts
+
+
+def reference_motion(rec: Recording, kind: str, max_shift: int,
+                     rounds: int = 2) -> tuple[Recording, np.ndarray]:
+    """The reference aligned among itself and its mean motion (to the mean, `rounds` times)."""
+    target = rec.stack(kind)[0]
+    aligned = rec
+    for _ in range(rounds):
+        aligned, _ = align(rec, target, kind, max_shift)
+        target = aligned.stack(kind).mean(axis=0)
+    return aligned, target
+
+
+@dataclass(frozen=True)
+class MotionCheck:
+    """Per cycle: duration ratio and path distance from the reference's motion, and verdicts."""
+
+    duration: np.ndarray  # s
+    path: np.ndarray  # RMS distance / RMS travel of the reference
+    differs: np.ndarray  # bool
+    reasons: list[str]
+
+    def summary(self, rec: Recording) -> list[dict[str, Any]]:
+        runs = np.asarray(rec.labels.get("run", np.arange(rec.n_cycles))).astype(str)
+        return [{"cycle": int(c), "run": str(runs[c]), "why": self.reasons[c],
+                 "duration_s": round(float(self.duration[c]), 4),
+                 "path_distance": round(float(self.path[c]), 4)}
+                for c in np.flatnonzero(self.differs)]
+
+
+def durations(rec: Recording) -> np.ndarray:
+    """Each cycle's duration before trimming (``cycle_s`` of a cut log), else the common one."""
+    if "cycle_s" in rec.labels:
+        return np.asarray(rec.labels["cycle_s"], dtype=np.float64)
+    return np.full(rec.n_cycles, rec.n_samples * rec.sample_time)
+
+
+def check_motion(rec: Recording, target: np.ndarray, kind: str, ref_duration: float,
+                 duration_tolerance: float, path_tolerance: float) -> MotionCheck:
+    """Which cycles follow the reference's motion (after alignment), with the measures."""
+    motion = rec.stack(kind)
+    travel = np.sqrt(((target - target.mean(axis=0)) ** 2).mean())
+    travel = travel if travel > 0 else 1.0
+    path = np.sqrt(((motion - target) ** 2).mean(axis=(1, 2))) / travel
+    dur = durations(rec)
+    ratio = np.abs(dur / ref_duration - 1.0) if ref_duration > 0 else np.zeros(rec.n_cycles)
+    slow = ratio > duration_tolerance
+    off = path > path_tolerance
+    reasons = []
+    for c in range(rec.n_cycles):
+        why = []
+        if slow[c]:
+            why.append(f"duration {dur[c]:.3g} s against the reference's {ref_duration:.3g} s "
+                       f"(tolerance {100 * duration_tolerance:g} %)")
+        if off[c]:
+            why.append(f"path distance {path[c]:.3g} of the travel (tolerance "
+                       f"{path_tolerance:g})")
+        reasons.append("; ".join(why))
+    return MotionCheck(dur, path, slow | off, reasons)
