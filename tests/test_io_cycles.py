@@ -172,3 +172,36 @@ def test_fewer_than_two_reference_cycles_names_the_count_per_run(tmp_path, log,
                                         r"of 2, worn 3 kept of 4"):
         robodiag.run(["+robot=continuous_arm", "+stage=acquire", f"data.path={csv}",
                       *tracking_args, *run_dir_args])
+
+
+def test_positions_and_currents_only_run_acquire_baseline_detect(tmp_path, log, tracking_args,
+                                                                 run_dir_args):
+    csv = cs.write_csv(log, tmp_path / "continuous.csv")
+    summary = robodiag.run(["+robot=continuous_arm", "data=continuous_currents", "+stage=detect",
+                            f"data.path={csv}", *tracking_args, *run_dir_args])
+    assert summary["status"] == "finished"
+    text = summary["stages"]["baseline"]["summary"]["charts_built_from"]
+    assert "charts built from q_err, qd_err, tau_err of joints 1, 2, 3, 4, 5, 6" in text
+    assert "q_cmd = reference motion" in text and "tau_fb = motor current x torque" in text
+    assert set(summary["alarmed_cycles"]) == set(range(10, 18))
+
+
+def test_a_current_without_torque_constant_is_one_line():
+    channels = [{"column": "q_fb_{j}", "joints": [1, 2], "kind": "q_fb"},
+                {"column": "cur_1", "kind": "current", "joint": 1, "torque_constant": 0.9},
+                {"column": "cur_2", "kind": "current", "joint": 2}]
+    with pytest.raises(ConfigError, match=r"channels\[2\]: current channel current_2 \(column "
+                                          r"'cur_2'\) has no torque_constant"):
+        registry.create("source", "csv", path="x.csv", channels=channels,
+                        stand_ins={"tau_fb": "current"})
+
+
+def test_cycles_shorter_than_the_chart_group_are_one_line(tmp_path, log, tracking_args,
+                                                          run_dir_args):
+    csv = cs.write_csv(log, tmp_path / "continuous.csv")
+    with pytest.raises(DataError, match=r"cycles of 3 samples \(0.03 s\) are shorter than the "
+                                        r"chart's group size chart.n=5"):
+        robodiag.run(["+robot=continuous_arm", "+stage=baseline", f"data.path={csv}",
+                      "data.cycles.by=time", "+data.cycles.window=0.03",
+                      "data.cycles.min_length=0", "data.cycles.shape_tolerance=0",
+                      *tracking_args, *run_dir_args])

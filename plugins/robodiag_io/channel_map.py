@@ -46,7 +46,10 @@ TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 RAW = "raw"
 ENTRY_KEYS = {
     "column", "name", "kind", "joint", "joints", "axis", "unit", "scale", "field", "element",
+    "torque_constant",
 }
+#: Stand-ins a map may ask for (``stand_ins: {kind: from}``).
+STAND_INS = {"tau_fb": "current", "q_cmd": "reference"}
 
 
 def canonical_unit(unit: str) -> str:
@@ -109,10 +112,55 @@ def _entries(raw: Mapping[str, Any], i: int, where: str) -> list[dict[str, Any]]
     return out
 
 
+def check_stand_ins(stand_ins: Any, where: str) -> dict[str, str]:
+    """The map's ``stand_ins`` ({tau_fb: current, q_cmd: reference}); ConfigError if wrong."""
+    if stand_ins is None:
+        return {}
+    if not isinstance(stand_ins, Mapping):
+        raise ConfigError(f"{where}.stand_ins must map a channel kind to its stand-in, e.g. "
+                          "{tau_fb: current, q_cmd: reference}")
+    for kind, origin in stand_ins.items():
+        if STAND_INS.get(str(kind)) != origin:
+            raise ConfigError(f"{where}.stand_ins: {kind}: {origin!r} is not one of "
+                              + ", ".join(f"{k}: {v}" for k, v in STAND_INS.items()))
+    return {str(k): str(v) for k, v in stand_ins.items()}
+
+
+def _torque_stand_in(m: MappedChannel, raw: Mapping[str, Any], i: int, where: str,
+                     source_key: str, wanted: bool) -> MappedChannel | None:
+    """The tau_fb channel a current entry's torque constant makes (None: no constant)."""
+    kt = raw.get("torque_constant")
+    if kt is None:
+        if wanted and m.spec.kind == "current":
+            raise ConfigError(
+                f"{where}.channels[{i}]: current channel {m.spec.name} ({source_key} "
+                f"{m.source!r}) has no torque_constant, and stand_ins asks for tau_fb from "
+                "current; give torque_constant: <N*m per A> (the motor's, times the gear ratio)"
+            )
+        return None
+    if m.spec.kind != "current":
+        raise ConfigError(f"{where}.channels[{i}]: torque_constant is for kind current, not "
+                          f"{m.spec.kind}")
+    if isinstance(kt, bool) or not isinstance(kt, (int, float)) or not kt > 0:
+        raise ConfigError(f"{where}.channels[{i}]: torque_constant {kt!r} must be a number > 0 "
+                          "(N*m per A)")
+    if m.spec.joint is None:
+        raise ConfigError(f"{where}.channels[{i}]: a torque_constant needs the joint")
+    spec = ChannelSpec(name=f"tau_fb_{m.spec.joint}", kind="tau_fb", joint=m.spec.joint,
+                       unit=CHANNEL_KINDS["tau_fb"])
+    return MappedChannel(source=m.source, spec=spec, factor=m.factor * float(kt),
+                         element=m.element)
+
+
 def parse_channels(
-    channels: Any, where: str, source_key: str = "column"
+    channels: Any, where: str, source_key: str = "column", stand_ins: Any = None
 ) -> list[MappedChannel]:
-    """Mapped channels of a ``channels:`` list; ConfigError naming the entry when wrong."""
+    """Mapped channels of a ``channels:`` list; ConfigError naming the entry when wrong.
+
+    A ``current`` entry with ``torque_constant`` also makes ``tau_fb_<joint>`` (current x
+    constant); with ``stand_ins: {tau_fb: current}`` every current entry must give one.
+    """
+    wanted = check_stand_ins(stand_ins, where).get("tau_fb") == "current"
     if not isinstance(channels, Sequence) or isinstance(channels, str) or not channels:
         raise ConfigError(f"{where}.channels must be a non-empty list of channel entries")
     mapped: list[MappedChannel] = []
@@ -121,6 +169,9 @@ def parse_channels(
             raise ConfigError(f"{where}.channels[{i}] must be a mapping {{{source_key}, kind}}")
         for entry in _entries(raw, i, where):
             mapped.append(_channel(entry, i, where, source_key))
+            extra = _torque_stand_in(mapped[-1], entry, i, where, source_key, wanted)
+            if extra is not None:
+                mapped.append(extra)
     seen: dict[str, MappedChannel] = {}
     for m in mapped:
         first = seen.setdefault(m.spec.name, m)

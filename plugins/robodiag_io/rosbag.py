@@ -127,9 +127,10 @@ class Ros2BagSource(MappedSource):
         duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR, max_gap: float | None = None,
         classes: dict | None = None, normal: list | None = None,
         recordings: str | list = "others", cycles: dict | None = None,
+        stand_ins: dict | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings, cycles)
+                         classes, normal, recordings, cycles, stand_ins)
         self.path = path
         self.topic = topic
         self.time = time

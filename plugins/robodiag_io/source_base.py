@@ -12,7 +12,7 @@ import numpy as np
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table, Timing, assemble
-from robodiag_io.channel_map import MappedChannel, parse_channels
+from robodiag_io.channel_map import MappedChannel, check_stand_ins, parse_channels
 from robodiag_io.segment import CycleSettings, cut
 
 
@@ -46,8 +46,10 @@ class MappedSource:
         normal: list | None = None,
         recordings: str | list = "others",
         cycles: dict | None = None,
+        stand_ins: dict | None = None,
     ) -> None:
         self.channels = channels
+        self.stand_ins = stand_ins  # {tau_fb: current, q_cmd: reference}
         self.cycles = cycles  # cut continuous runs into cycles (robodiag_io.segment)
         self.cycles_ = CycleSettings.parse(cycles, f"{self.where}.cycles")
         # which runs io.acquire hands to detect: 'others' (not normal), 'all', or [classes]
@@ -59,7 +61,9 @@ class MappedSource:
         self.max_gap = max_gap
         self.classes = classes
         self.normal = normal
-        self.mapped_: list[MappedChannel] = parse_channels(channels, self.where, self.source_key)
+        self.mapped_: list[MappedChannel] = parse_channels(channels, self.where, self.source_key,
+                                                           stand_ins)
+        self.stand_ins_ = check_stand_ins(stand_ins, self.where)
         self.timing_ = Timing.checked(
             self.where, sample_time=sample_time, samples=samples, duplicates=duplicates,
             gap_factor=gap_factor, max_gap=max_gap,

@@ -21,6 +21,7 @@ from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import create_from_config, names, stage
 from robodiag_io.assemble import Report
+from robodiag_io.standins import reference_command
 
 #: Fewest normal cycles a reference needs (every baseline fits a spread).
 MIN_REFERENCE_CYCLES = 2
@@ -85,6 +86,15 @@ def check_robot(rec: Recording, robot: Any) -> None:
 def read_source(cfg: Any, ctx: StageContext) -> tuple[Recording, Report]:
     source = build_source(cfg)
     rec, report = source.read()
+    if getattr(source, "stand_ins_", {}).get("q_cmd") == "reference":
+        normal = np.asarray(rec.labels["fault"]) == "none"
+        if normal.any():
+            rec = reference_command(rec, normal)
+            ctx.log("q_cmd stand-in: the normal cycles' aligned mean measured motion")
+    if getattr(source, "stand_ins_", {}).get("tau_fb") == "current":
+        ctx.log("tau_fb stand-in: motor current x torque constant")
+        rec.meta["stand_ins"] = {**rec.meta.get("stand_ins", {}),
+                                 "tau_fb": "motor current x torque constant"}
     check_robot(rec, cfg.get("robot"))
     robot = cfg.get("robot")
     if robot is not None and hasattr(robot, "get") and robot.get("name"):

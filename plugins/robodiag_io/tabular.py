@@ -213,9 +213,10 @@ class ParquetSource(TableSource):
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
         recordings: str | list = "others", cycles: dict | None = None, labels: list | None = None,
+        stand_ins: dict | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings, cycles)
+                         classes, normal, recordings, cycles, stand_ins)
         self._setup(path, run, label, time, time_unit, labels)
 
     def _columns(self, path: Path) -> list[str]:
@@ -261,10 +262,10 @@ class CsvSource(TableSource):
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
         delimiter: str = ",", recordings: str | list = "others", cycles: dict | None = None,
-        labels: list | None = None, columns: list | None = None,
+        labels: list | None = None, columns: list | None = None, stand_ins: dict | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings, cycles)
+                         classes, normal, recordings, cycles, stand_ins)
         self._setup(path, run, label, time, time_unit, labels)
         self.delimiter = delimiter
         self.columns = columns  # the column names of a CSV without a header line

@@ -178,3 +178,27 @@ def add_comparison(result: dict[str, Any], rec: Recording, comparison: Compariso
         verdict, _, rest = result["text"].partition("\n")
         result["text"] = "\n".join([verdict, *lines]) + ("\n" + rest if rest else "")
     result["spc_detection"]["summary"] = summary
+
+
+def check_group_size(ref: Recording, chart: Any) -> None:
+    """DataError if the reference cycles are shorter than the Xbar-R chart's group size."""
+    n = chart.get("n") if hasattr(chart, "get") else None
+    if isinstance(n, int) and ref.n_samples < n:
+        raise DataError(
+            f"{ref.meta.get('source', 'reference')}: cycles of {ref.n_samples} samples "
+            f"({ref.n_samples * ref.sample_time:.3g} s) are shorter than the chart's group size "
+            f"chart.n={n}; cut longer cycles (data.cycles.min_length) or lower chart.n"
+        )
+
+
+def built_from(ref: Recording, model: Any) -> str:
+    """Which SPC channels the baseline built, per joint, and which inputs stood in."""
+    kinds = sorted({n.rsplit("_", 1)[0] for n, j in zip(model.preprocess.channel_names_,
+                                                       model.preprocess.channel_joints_,
+                                                       strict=True) if j})
+    joints = sorted({int(j) for j in model.preprocess.channel_joints_ if j})
+    text = f"charts built from {', '.join(kinds)} of joints {', '.join(map(str, joints))}"
+    stand = ref.meta.get("stand_ins") or {}
+    if stand:
+        text += " (stand-ins: " + ", ".join(f"{k} = {v}" for k, v in stand.items()) + ")"
+    return text

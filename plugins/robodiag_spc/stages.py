@@ -13,6 +13,8 @@ from robodiag.registry import create_from_config, stage
 from robodiag_spc import report
 from robodiag_spc.compare import (
     add_comparison,
+    built_from,
+    check_group_size,
     compare,
     few_judge,
     loo_alarms,
@@ -76,6 +78,7 @@ def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         )
     nodes = _component_nodes(cfg, "spc.baseline", ("preprocess", "projection", "chart"))
     robot = robot_name(cfg) or str(ref.meta.get("robot", ""))
+    check_group_size(ref, nodes["chart"])
     ref, motion = reference_bundle(ref)  # aligned in time to the reference's own motion
     model = fit_model(ref, nodes, robot)
     ratio = model.projection.explained_variance_ratio_
@@ -99,10 +102,11 @@ def baseline(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "channels": len(model.preprocess.channel_names_),
             "n_components": model.projection.n_components_,
             "explained_variance_ratio": round(float(ratio.sum()), 4),
+            "charts_built_from": built_from(ref, model),
         },
         "text": f"spc baseline: {ref.n_cycles} normal cycles, {model.projection.n_components_} "
         f"PCA component(s) ({100 * ratio.sum():.1f} % of the variance), Xbar-R charts on "
-        f"subgroups of {model.chart.n} samples",
+        f"subgroups of {model.chart.n} samples; " + built_from(ref, model),
     }
 
 
