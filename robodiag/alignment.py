@@ -16,10 +16,11 @@ SHIFT_POINTS = 256
 def best_shifts(motion: np.ndarray, target: np.ndarray, max_shift: int) -> np.ndarray:
     """Per cycle, the shift (samples, within ±max_shift) minimising the mean squared distance.
 
-    motion: (cycles, samples, joints); target: (samples, joints). A positive shift delays the
-    cycle. Coarse to fine: shifts on a grid of about 11, then every shift around the best; the
-    distance is taken on at most SHIFT_POINTS evenly spaced samples (smooth motion). Ties go to
-    the smallest shift, so identical motions stay where they are.
+    motion: (cycles, samples, joints); target: (samples, joints). The shift is the correction
+    to apply with `shift_cycles` (positive: delay the cycle). Coarse to fine: shifts on a grid
+    of about 11, then every shift around the best; the distance is taken on at most
+    SHIFT_POINTS evenly spaced samples (smooth motion). Ties go to the smallest shift, so
+    identical motions stay where they are.
     """
     n = motion.shape[1]
     max_shift = int(min(max_shift, n // 4))
@@ -55,8 +56,12 @@ def shift_cycles(data: np.ndarray, shifts: np.ndarray) -> np.ndarray:
     if not np.any(shifts):
         return data
     n = data.shape[1]
-    out = data.copy()
-    for s in np.unique(shifts[shifts != 0]).tolist():  # one gather per distinct shift
-        which = np.flatnonzero(shifts == s)
-        out[which] = data[which][:, np.clip(np.arange(n) - s, 0, n - 1)]
+    out = np.empty_like(data)
+    for c, s in enumerate(np.clip(shifts, -(n - 1), n - 1).tolist()):  # slices, no temporaries
+        if s >= 0:
+            out[c, s:] = data[c, : n - s]
+            out[c, :s] = data[c, 0]
+        else:
+            out[c, :s] = data[c, -s:]
+            out[c, s:] = data[c, -1]
     return out

@@ -22,7 +22,7 @@ import pytest
 RATE_HZ = 1000.0
 HOURS = 1.0
 TARGET = 86_400_000 / 600.0  # samples/s: a day of 1 kHz log in 10 minutes
-MAX_RATIO = 12.0  # cut + assemble + align against the plain assembly (measured 7.2-7.5)
+MAX_RATIO = 12.0  # cut + assemble + align against the plain assembly
 
 
 def _log() -> tuple[np.ndarray, np.ndarray]:

@@ -174,6 +174,7 @@ def test_fewer_than_two_reference_cycles_names_the_count_per_run(tmp_path, log,
                       *tracking_args, *run_dir_args])
 
 
+@pytest.mark.slow
 def test_positions_and_currents_only_run_acquire_baseline_detect(tmp_path, log, tracking_args,
                                                                  run_dir_args):
     csv = cs.write_csv(log, tmp_path / "continuous.csv")

@@ -108,6 +108,7 @@ class Segmentation:
     runs: dict[str, dict[str, Any]] = field(default_factory=dict)
     lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     starts_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    names: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=str))  # per cycle
 
     def summary(self) -> dict[str, Any]:
         return {"method": self.method, "runs": self.runs,
@@ -272,7 +273,8 @@ def cut(table: Table, channels: Sequence[MappedChannel], settings: CycleSettings
     rows = np.repeat(s - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + \
         np.arange(int(lengths.sum()))
     cut_table = _take(table, rows)
-    cut_table.run = np.repeat(np.asarray(keep_runs), lengths)
+    cut_table.run = np.repeat(np.arange(len(keep_runs)), lengths)  # ints: fast to group
+    seg.names = np.asarray(keep_runs)
     seg.lengths = lengths.astype(np.int64)
     seg.starts_s = (np.asarray(table.time)[s] if table.time is not None else s * (step or 0.0))
     return cut_table, seg

@@ -83,6 +83,7 @@ class MappedSource:
         report.cycles = cycles
         rec.labels["cycle_s"] = cycles.lengths * (report.median_step or report.sample_time)
         rec.labels["start_s"] = np.asarray(cycles.starts_s, dtype=np.float64)
+        rec.labels["run"] = cycles.names.astype(str)  # "<run or file> <label>#<k>"
         rec.meta["time_report"] = report.summary()
         return rec, report
 
