@@ -13,3 +13,4 @@ channels:
   - {column: Tx, name: Tx, kind: force, axis: Tx, unit: raw}
   - {column: Ty, name: Ty, kind: force, axis: Ty, unit: raw}
   - {column: Tz, name: Tz, kind: force, axis: Tz, unit: raw}
+recordings: others      # io.acquire: the runs detect judges (others | all | [classes])
