@@ -24,7 +24,8 @@ from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
 from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
-from robodiag_io.source_base import MappedSource
+from robodiag_io.bagfiles import bag_reader, ros1_to_cdr
+from robodiag_io.source_base import MappedSource, expand_paths
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 JOINT_STATE_ARRAYS = ("position", "velocity", "effort")
@@ -128,17 +129,16 @@ class Ros2BagSource(MappedSource):
         duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR, max_gap: float | None = None,
         classes: dict | None = None, normal: list | None = None,
         recordings: str | list = "others", sanity: dict | None = None,
-        max_file_mb: float = filecheck.LIMITS.max_file_mb,
+        max_file_mb: float = filecheck.LIMITS.max_file_mb, cycles: dict | None = None,
+        stand_ins: dict | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings, sanity, max_file_mb)
+                         classes, normal, recordings, sanity, max_file_mb, cycles, stand_ins)
         self.path = path
         self.topic = topic
         self.time = time
         self.labels = labels
-        self.paths_ = [str(p) for p in ([path] if isinstance(path, str) else list(path))]
-        if not self.paths_:
-            raise ConfigError("data.path: give a bag or a list of bags")
+        self.paths_ = expand_paths(path, "bag")
         if time not in TIME_SOURCES:
             raise ConfigError(f"data.time '{time}' is not one of {', '.join(TIME_SOURCES)}")
         if labels is not None and len(labels) != len(self.paths_):
@@ -190,11 +190,10 @@ class Ros2BagSource(MappedSource):
 
     def _read_bag(self, bag: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(values (messages, channels), time s, message index) of the topic in one bag."""
-        from rosbags.rosbag2 import Reader
-
         path = self._checked_bag(bag)
+        reader_class, ros1 = bag_reader(path)
         try:
-            with Reader(path) as reader:
+            with reader_class(path) as reader:
                 conns = [c for c in reader.connections if c.topic == self.topic]
                 if not conns:
                     topics = sorted({c.topic for c in reader.connections})
@@ -217,6 +216,8 @@ class Ros2BagSource(MappedSource):
         if not raws:
             raise DataError(f"ros2 bag '{bag}' topic {self.topic} has no messages (message 0)")
         receive = np.asarray(stamps, dtype=np.int64)
+        if ros1:
+            raws = ros1_to_cdr(raws, msgtype, bag, self.topic)
         decoded = decode_joint_states(raws) if msgtype == JOINT_STATE else None
         if decoded is None:
             decoded = self._deserialise(raws, msgtype, bag)

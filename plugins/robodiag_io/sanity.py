@@ -114,12 +114,8 @@ def check(table: Table, channels: list[MappedChannel], settings: Sanity,
     `time_unit` is the unit the source read its time column in (None: fixed, e.g. a bag's
     nanoseconds); `cut_line` the 1-based number of a last line without a newline, if any.
     """
-    if cut_line is not None and settings.complete_lines:
-        raise DataError(
-            f"{table.where}: the last {table.name('row')} ({table.name('row')} {cut_line}) does "
-            "not end with a newline: the file looks cut off and its last value may be partial; "
-            "complete or drop that line, or set data.sanity.complete_lines=false"
-        )
+    if cut_line is not None:
+        check_cut_line(table, cut_line, settings)
     if table.time is not None:
         _check_time(table, settings, timing, time_unit)
     if settings.joint_limits:
@@ -245,3 +241,13 @@ def _check_angles(table: Table, channels: list[MappedChannel], settings: Sanity,
                 "unit in the channel map (degrees given as rad?), or set "
                 "data.sanity.joint_limits=false"
             )
+
+
+def check_cut_line(table: Table, cut_line: int, settings: Sanity) -> None:
+    """DataError for a file whose last line (number `cut_line`) has no newline."""
+    if settings.complete_lines:
+        raise DataError(
+            f"{table.where}: the last {table.name('row')} ({table.name('row')} {cut_line}) does "
+            "not end with a newline: the file looks cut off and its last value may be partial; "
+            "complete or drop that line, or set data.sanity.complete_lines=false"
+        )

@@ -22,6 +22,10 @@ from robodiag.recording import Recording
 from robodiag.registry import create_from_config, names, stage
 from robodiag_io.assemble import Report
 from robodiag_io.sanity import robot_joint_limits
+from robodiag_io.standins import reference_command
+
+#: Fewest normal cycles a reference needs (every baseline fits a spread).
+MIN_REFERENCE_CYCLES = 2
 
 
 def data_node(cfg: Any) -> dict[str, Any]:
@@ -84,6 +88,15 @@ def read_source(cfg: Any, ctx: StageContext) -> tuple[Recording, Report]:
     source = build_source(cfg)
     source.joint_limits_ = robot_joint_limits(cfg.get("robot"))
     rec, report = source.read()
+    if getattr(source, "stand_ins_", {}).get("q_cmd") == "reference":
+        normal = np.asarray(rec.labels["fault"]) == "none"
+        if normal.any():
+            rec = reference_command(rec, normal)
+            ctx.log("q_cmd stand-in: the normal cycles' aligned mean measured motion")
+    if getattr(source, "stand_ins_", {}).get("tau_fb") == "current":
+        ctx.log("tau_fb stand-in: motor current x torque constant")
+        rec.meta["stand_ins"] = {**rec.meta.get("stand_ins", {}),
+                                 "tau_fb": "motor current x torque constant"}
     check_robot(rec, cfg.get("robot"))
     robot = cfg.get("robot")
     if robot is not None and hasattr(robot, "get") and robot.get("name"):
@@ -125,6 +138,14 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         raise DataError(
             f"{rec.meta.get('source')}: data.recordings={sel!r} selects no run; classes: "
             + ", ".join(f"{k} ({v})" for k, v in _classes(rec).items())
+        )
+    if report.cycles is not None and normal.sum() < MIN_REFERENCE_CYCLES:
+        raise DataError(
+            f"{rec.meta.get('source')}: data.cycles (by {report.cycles.method}) found "
+            f"{int(normal.sum())} reference cycle(s) of the normal classes; at least "
+            f"{MIN_REFERENCE_CYCLES} are needed; per run: " + ", ".join(
+                f"{k} {v['cycles']} kept of {v['pieces']}" for k, v in report.cycles.runs.items())
+            + "; record more normal cycles or loosen data.cycles"
         )
     reference = rec.select_cycles(np.flatnonzero(normal))
     recordings = rec.select_cycles(np.flatnonzero(chosen))

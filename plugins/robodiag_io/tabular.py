@@ -17,9 +17,15 @@ from robodiag import filecheck
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
 from robodiag.registry import component
-from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table
+from robodiag_io import sanity as data_sanity
+from robodiag_io.assemble import DUPLICATES, GAP_FACTOR, Report, Table, check_finite
 from robodiag_io.channel_map import time_factor
-from robodiag_io.source_base import MappedSource
+from robodiag_io.source_base import (
+    MappedSource,
+    check_column_names,
+    expand_paths,
+    join_tables,
+)
 
 
 class TableSource(MappedSource):
@@ -30,9 +36,10 @@ class TableSource(MappedSource):
     first_row = 0
     header_at = "schema (before row 0)"
 
-    def _setup(self, path: str, run: str | None, label: str | None, time: str | None,
-               time_unit: str) -> None:
+    def _setup(self, path: Any, run: str | None, label: str | None, time: str | None,
+               time_unit: str, labels: list | None = None) -> None:
         self.path = path
+        self.labels = labels  # one class per file (a continuous log per condition)
         self.run = run
         self.label = label
         self.time = time
@@ -40,11 +47,11 @@ class TableSource(MappedSource):
         self.time_factor_ = time_factor(time_unit, f"{self.where}.time_unit")
 
     def files(self) -> list[str]:
-        return [str(self.path)]
+        return expand_paths(self.path, f"{self.kind_name} file")
 
     def needed(self) -> list[str]:
-        cols = [c.source for c in self.mapped_]
-        for extra in (self.run, self.label, self.time):
+        cols = list(dict.fromkeys(c.source for c in self.mapped_))  # a column read once
+        for extra in (self.run, self.label, self.time, *self.extra_columns()):
             if extra and extra not in cols:
                 cols.append(extra)
         return cols
@@ -59,11 +66,30 @@ class TableSource(MappedSource):
         """The number of a last line without a newline (text tables), else None."""
         return None
 
+    def extra_columns(self) -> list[str]:
+        """Columns read besides the channels: the cycle column of ``cycles: {by: column}``."""
+        c = self.cycles_
+        mapped = {m.source for m in self.mapped_}
+        return [c.column] if c is not None and c.by == "column" and c.column not in mapped \
+            else []
+
     def read(self) -> tuple[Recording, Report]:
+        tables = []
+        for path in self.files():
+            table, cut = self.read_file(path)
+            if cut is not None:
+                data_sanity.check_cut_line(table, cut, self.sanity_)
+            check_finite(table, self.mapped_)
+            tables.append(table)
+        joined = join_tables(tables, self.labels, f"{self.kind_name} file")
+        return self.assemble(joined, {"source_kind": self.kind_name})
+
+    def read_file(self, path_text: str) -> tuple[Table, int | None]:
+        """The rows of one file, and the number of a last line cut off (None: complete)."""
         what = f"{self.kind_name} file"
-        size = filecheck.check_regular_file(str(self.path), what,
+        size = filecheck.check_regular_file(path_text, what,
                                             self.limits_.max_file_mb * 2**20, allow_empty=True)
-        path = Path(str(self.path))
+        path = Path(path_text)
         if size == 0:
             raise DataError(f"{self.kind_name} file '{path}' is empty (0 bytes: no "
                             f"{self.header_at}, no {self.row_name} {self.first_row}); give a "
@@ -107,8 +133,9 @@ class TableSource(MappedSource):
             rows=rows,
             names={"row": self.row_name, "time": self.time or "time",
                    "label": self.label or "label", "run": self.run or "run"},
+            extra={c: _plain(table.column(c)) for c in self.extra_columns()},
         )
-        return self.assemble(t, {"source_kind": self.kind_name}, cut_line=cut)
+        return t, cut
 
     def _numeric(self, table: Any, name: str, path: Path) -> np.ndarray:
         """A column as float64; DataError naming the first cell that is not a number."""
@@ -196,16 +223,17 @@ class ParquetSource(TableSource):
     kind_name = "parquet"
 
     def __init__(
-        self, path: str, channels: list, run: str | None = None, label: str | None = None,
+        self, path: Any, channels: list, run: str | None = None, label: str | None = None,
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
         recordings: str | list = "others", sanity: dict | None = None,
-        max_file_mb: float = filecheck.LIMITS.max_file_mb,
+        max_file_mb: float = filecheck.LIMITS.max_file_mb, cycles: dict | None = None,
+        labels: list | None = None, stand_ins: dict | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings, sanity, max_file_mb)
-        self._setup(path, run, label, time, time_unit)
+                         classes, normal, recordings, sanity, max_file_mb, cycles, stand_ins)
+        self._setup(path, run, label, time, time_unit, labels)
 
     def _columns(self, path: Path) -> list[str]:
         import pyarrow as pa
@@ -245,22 +273,29 @@ class CsvSource(TableSource):
     header_at = "header (line 1)"
 
     def __init__(
-        self, path: str, channels: list, run: str | None = None, label: str | None = None,
+        self, path: Any, channels: list, run: str | None = None, label: str | None = None,
         time: str | None = None, time_unit: str = "s", sample_time: float | None = None,
         samples: int | None = None, duplicates: str = DUPLICATES, gap_factor: float = GAP_FACTOR,
         max_gap: float | None = None, classes: dict | None = None, normal: list | None = None,
         delimiter: str = ",", recordings: str | list = "others", sanity: dict | None = None,
-        max_file_mb: float = filecheck.LIMITS.max_file_mb,
+        max_file_mb: float = filecheck.LIMITS.max_file_mb, cycles: dict | None = None,
+        labels: list | None = None, columns: list | None = None, stand_ins: dict | None = None,
     ) -> None:
         super().__init__(channels, sample_time, samples, duplicates, gap_factor, max_gap,
-                         classes, normal, recordings, sanity, max_file_mb)
-        self._setup(path, run, label, time, time_unit)
+                         classes, normal, recordings, sanity, max_file_mb, cycles, stand_ins)
+        self._setup(path, run, label, time, time_unit, labels)
         if not isinstance(delimiter, str) or len(delimiter) != 1 or delimiter in "\r\n\"":
             raise ConfigError(f"data.delimiter must be one character (not a quote or newline), "
                               f"got {delimiter!r}")
         self.delimiter = delimiter
+        self.columns = columns  # the column names of a CSV without a header line
+        if columns is not None:
+            check_column_names(columns)
+            self.first_row, self.header_at = 1, "data.columns"
 
     def _columns(self, path: Path) -> list[str]:
+        if self.columns is not None:
+            return [str(c) for c in self.columns]
         limit = self.limits_.max_line_bytes
         try:
             with open(path, "rb") as fh:
@@ -305,7 +340,9 @@ class CsvSource(TableSource):
         try:
             return csv.read_csv(
                 path,
-                read_options=csv.ReadOptions(block_size=self.limits_.max_line_bytes),
+                read_options=csv.ReadOptions(
+                    block_size=self.limits_.max_line_bytes,
+                    column_names=None if self.columns is None else [str(c) for c in self.columns]),
                 parse_options=csv.ParseOptions(delimiter=self.delimiter,
                                                invalid_row_handler=invalid),
                 convert_options=csv.ConvertOptions(include_columns=columns,
@@ -354,7 +391,9 @@ class CsvSource(TableSource):
         try:
             return csv.read_csv(
                 path,
-                read_options=csv.ReadOptions(block_size=self.limits_.max_line_bytes),
+                read_options=csv.ReadOptions(
+                    block_size=self.limits_.max_line_bytes,
+                    column_names=None if self.columns is None else [str(c) for c in self.columns]),
                 parse_options=csv.ParseOptions(delimiter=self.delimiter),
                 convert_options=csv.ConvertOptions(
                     include_columns=columns, strings_can_be_null=True,
