@@ -1,7 +1,9 @@
-# PCA-SPC (paper 001): Xbar-R charts with Nelson rules for detection, one-vs-one SVM diagnosis
-# (features of the diagnostic operations), fuzzy RHI for health.
+# PCA-SPC (paper 001): Xbar-R charts with Nelson rules for detection, diagnosis of the joint
+# detection named (features of its diagnostic operation, relative to the unit's commissioning
+# operations; a classifier trained on a fleet of units, calibrated, with an honest unknown), and
+# fuzzy RHI for health.
 name: spc
-description: data-driven detection (PCA, Xbar-R, Nelson rules) and health evaluation (fuzzy RHI)
+description: data-driven detection (PCA, Xbar-R, Nelson rules), fleet-trained diagnosis and health evaluation (fuzzy RHI)
 stages:
   acquire: sim.acquire
   baseline: spc.baseline
@@ -9,14 +11,17 @@ stages:
   acquire_evaluation: sim.acquire_evaluation
   health_baseline: health.baseline
   health: health.evaluate
-  acquire_diagnostic: sim.acquire_diagnostic
+  acquire_fleet: sim.acquire_fleet
   acquire_current: sim.acquire_diagnostic_current
-  train: ml.train
-  evaluate: ml.evaluate
-  diagnose: ml.diagnose
-# After detection (paper 001 Fig. 1): an alarm leads to diagnosis; otherwise health evaluation
-# runs once schedule.work_hours reaches schedule.health_every_work_hours (or on +stage=health).
+  train: ml.fleet_train
+  evaluate: ml.fleet_evaluate
+  model: ml.registered_model
+  diagnose: ml.fleet_diagnose
+# After detection (paper 001 Fig. 1): an alarm leads to diagnosis of the joint detection named
+# (never training: a missing model is reported with the command that trains it); otherwise
+# health evaluation runs once schedule.work_hours reaches schedule.health_every_work_hours.
 follow_ups:
   detect:
-    - {when: fault_detected, run: diagnose}
+    - {when: fault_detected, run: diagnose,
+       with: {acquire.diagnostic.joints: most_responsible_joint, diagnose.alarm: fault_detected}}
     - {when: schedule.health_due, run: health}

@@ -39,10 +39,16 @@ TRUSTED_SKOPS_TYPES = frozenset({
     "sklearn.metrics._dist_metrics.MinkowskiDistance64",
     "sklearn.metrics._dist_metrics.ChebyshevDistance64",
     "sklearn.linear_model._logistic.LogisticRegression",
+    "sklearn.calibration.CalibratedClassifierCV",
+    "sklearn.calibration._CalibratedClassifier",
+    "sklearn.calibration._SigmoidCalibration",
+    "sklearn.isotonic.IsotonicRegression",
+    "sklearn.model_selection._split._CVIterableWrapper",
 })
 
 METRIC_TAG = "robodiag.validation_metric"
 VALUE_TAG = "robodiag.validation_value"
+CALIBRATION_TAG = "robodiag.calibration_error"
 
 # ModelSpec keys (a plain dict, so stages need no import of this module):
 #   estimator        a fitted scikit-learn estimator
@@ -53,6 +59,8 @@ VALUE_TAG = "robodiag.validation_value"
 #                    the current holder (greater is better)
 #   alias            alias to move, e.g. champion
 #   tags             str -> str tags of the model version (robot, feature names, ...)
+#   calibration_error (optional) the expected calibration error: on a tie of `value` the
+#                    newer model takes the alias when it is no worse calibrated
 SPEC_KEYS = {"estimator", "registered_name", "input_example", "pip_requirements", "metric",
              "value", "alias", "tags"}
 #: Keys of the version facts registering returns and of the info loading returns.
@@ -167,6 +175,8 @@ def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[st
         client.create_registered_model(name, description="robodiag trained models")
     tags = {**{k: str(v) for k, v in dict(spec["tags"]).items()}, METRIC_TAG: metric,
             VALUE_TAG: repr(value)}
+    if spec.get("calibration_error") is not None:
+        tags[CALIBRATION_TAG] = repr(float(spec["calibration_error"]))
     version = client.create_model_version(name, info.model_uri, run_id=run_id, tags=tags,
                                           model_id=info.model_id)  # a server asks for it
     alias = str(spec["alias"])
@@ -175,6 +185,9 @@ def log_and_register(uri: str, experiment_id: str, run_id: str, spec: Mapping[st
     if holder is not None and holder.tags.get(METRIC_TAG) == metric:
         best = float(holder.tags.get(VALUE_TAG, "nan"))
     moved = holder is None or best is None or not best >= value
+    ece = spec.get("calibration_error")
+    if not moved and ece is not None and best == value and holder.tags.get(CALIBRATION_TAG):
+        moved = float(ece) <= float(holder.tags[CALIBRATION_TAG])  # a tie: newer, no worse
     if moved:
         client.set_registered_model_alias(name, alias, version.version)
     return {

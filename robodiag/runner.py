@@ -403,11 +403,14 @@ class Runner:
         """Malformed or unplannable follow-up rules fail before anything runs."""
         for after, rules in follow_ups.items():
             ok = OmegaConf.is_list(rules) and all(
-                OmegaConf.is_dict(r) and set(r.keys()) == {"when", "run"} for r in rules)
+                OmegaConf.is_dict(r) and {"when", "run"} <= set(r.keys()) <= {
+                    "when", "run", "with"}
+                and (r.get("with") is None or OmegaConf.is_dict(r.get("with"))) for r in rules)
             if not ok:
                 raise PipelineError(
                     f"pipeline '{self.pipeline_name}': follow_ups.{after} must be a list of "
-                    "{when: <summary key or config path>, run: <stage>}"
+                    "{when: <summary key or config path>, run: <stage>, with: {<config path>: "
+                    "<summary key>} (optional)}"
                 )
             for rule in rules:
                 if rule.run in self.stages:
@@ -432,10 +435,22 @@ class Runner:
                           f"'{self.pipeline_name}' has no stage for yet; reported only")
                 return []
             done = {ps.name for ps in self.order}
-            self._say(f"{when}: running follow-up stage '{then}'")
+            passed = {str(path): summary.get(str(key))
+                      for path, key in (rule.get("with") or {}).items()}
+            for path, value in passed.items():  # what the judging stage found, for the next
+                OmegaConf.update(self.resolved, path, value, force_add=True)
+            if passed:
+                summary["follow_up"]["with"] = passed
+            self._say(f"{when}: running follow-up stage '{then}'"
+                      + (f" with {', '.join(f'{k}={v}' for k, v in passed.items())}"
+                         if passed else ""))
             summary["follow_up"]["status"] = "run"
-            return [ps for ps in plan(self.stages, then, self.pipeline_name)
-                    if ps.name not in done]
+            planned = [ps for ps in plan(self.stages, then, self.pipeline_name)
+                       if ps.name not in done]
+            for ps in planned:  # the settings passed on are judged before the stages run
+                if passed and ps.definition.check is not None:
+                    ps.definition.check(_stage_config(self.resolved, ps.definition.config))
+            return planned
         return []
 
     # ----------------------------------------------------------------- output

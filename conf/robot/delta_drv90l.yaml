@@ -12,14 +12,17 @@
 defaults:
   - /task: delta_pick_place
   - /task@acquire.evaluation.task: delta_evaluation
-  # diagnosis classes (paper 001 §4.3): diagnostic operations of joint 5 under each fault config
+  # paper 001 §4.3 classes (stage paper_evaluate): diagnostic operations of joint 5 per fault
   - /fault@acquire.diagnostic.classes.normal: none
   - /fault@acquire.diagnostic.classes.friction_j5: friction_j5
   - /fault@acquire.diagnostic.classes.belt_looseness_j5: belt_looseness_j5
   - /sensors: delta_drv90l
   - override /pipeline: spc
   - override /fault: friction_j5
-  - override /features: drv90l_joint5
+  # diagnosis: features of the swept joint relative to the unit's commissioning operations,
+  # a calibrated random forest trained on the fleet (fleet=default; fleet=small for tests)
+  - override /features: sweep_relative
+  - override /classifier: random_forest
   # default judge: the paper's Xbar chart and rules, centre following slow drift (README, SPC)
   - override /spc: paper_ewma
   - _self_

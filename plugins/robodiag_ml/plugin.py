@@ -1,7 +1,14 @@
 """Entry-point module: the ml plugin's kinds, config groups, stages and components."""
 
 from robodiag.registry import config_group
-from robodiag_ml import classifiers, features, kinds, stages  # noqa: F401  (registrations)
+from robodiag_ml import (  # noqa: F401  (registrations)
+    classifiers,
+    features,
+    fleet_stages,
+    kinds,
+    stages,
+    sweep_features,
+)
 from robodiag_ml.settings import DiagnoseConfig, EvaluateConfig, TrainConfig
 
 config_group("features", kind="features", default="channel_stats")

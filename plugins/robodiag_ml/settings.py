@@ -16,6 +16,7 @@ from robodiag.errors import ConfigError
 
 METRICS = ("accuracy", "macro_f1")
 BASELINES = ("none", "raw")
+CALIBRATIONS = ("sigmoid", "isotonic")
 
 
 
@@ -25,7 +26,14 @@ class TrainConfig:
     §4.3: 120 per class, 75/25). The model is registered in MLflow as ``model_name`` (null:
     robodiag-<robot>); alias ``alias`` moves to it only when it beats the alias holder on
     ``metric`` (accuracy | macro_f1, on the validation split). ``classes``: null for every
-    class in the data, or a list (each must have operations)."""
+    class in the data, or a list (each must have operations).
+
+    On fleet operations (ml.fleet_train) the training units are split into
+    ``calibration_folds`` groups (>= 2 units each, >= ``min_calibration_units`` in all); the
+    predictions on each group come from a fit on the others and calibrate the probabilities
+    (``calibration``: sigmoid | isotonic) and set the novelty threshold: ``novelty_margin`` x
+    the ``novelty_quantile`` of those held-out units' novelty scores. ``metric`` is then the
+    held-out-unit score; a tie goes to the newer model when its ECE is no worse."""
 
     test_size: float = 0.25
     seed: int = 0
@@ -33,6 +41,11 @@ class TrainConfig:
     metric: str = "accuracy"
     model_name: str | None = None
     alias: str = "champion"
+    calibration_folds: int = 4
+    calibration: str = "sigmoid"
+    min_calibration_units: int = 8
+    novelty_quantile: float = 0.99
+    novelty_margin: float = 2.0
 
 
 @dataclass
@@ -42,7 +55,9 @@ class EvaluateConfig:
     tested once). Features and classifier are fitted inside each training fold only.
     ``baseline: raw`` also scores a standardised SVC on the flattened raw samples of
     ``baseline_channels`` (null: the features' channels) in the same folds;
-    ``importance_repeats``: permutation importance repeats per fold (0: off)."""
+    ``importance_repeats``: permutation importance repeats per fold (0: off).
+    On fleet operations (stage ml.fleet_evaluate) ``group_folds`` groups of units are held out
+    in turn (GroupKFold on the unit, stratified by class and severity)."""
 
     test_size: float = 0.25
     cv_folds: int = 0
@@ -52,16 +67,19 @@ class EvaluateConfig:
     baseline_channels: list[str] | None = None
     importance_repeats: int = 10
     plots: bool = True
+    group_folds: int = 3
 
 
 @dataclass
 class DiagnoseConfig:
     """``diagnose`` (ml.diagnose): the registered model (robodiag-<robot>, see train) that
     classifies the current robot's diagnostic operations: by ``model_alias``, or by version
-    when ``model_version`` is set."""
+    when ``model_version`` is set. ``alarm``: detection alarmed on this robot (a detection
+    follow-up sets it): a ``normal`` answer is then ``unknown`` on the joint detection named."""
 
     model_alias: str = "champion"
     model_version: int | None = None
+    alarm: bool = False
 
 
 TRAIN_DEFAULTS: dict[str, Any] = asdict(TrainConfig())
@@ -81,6 +99,11 @@ class TrainSettings:
     metric: str
     model_name: str | None
     alias: str
+    calibration_folds: int = 4
+    calibration: str = "sigmoid"
+    min_calibration_units: int = 8
+    novelty_quantile: float = 0.99
+    novelty_margin: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -95,6 +118,7 @@ class EvaluateSettings:
     baseline_channels: list[str] | None
     importance_repeats: int
     plots: bool
+    group_folds: int = 3
 
 
 @dataclass(frozen=True)
@@ -103,6 +127,7 @@ class DiagnoseSettings:
 
     model_alias: str
     model_version: int | None
+    alarm: bool = False
 
 
 def _node(cfg: Any, group: str, defaults: Mapping[str, Any]) -> dict[str, Any]:
@@ -150,6 +175,12 @@ def _name(value: Any, where: str) -> str:
     return value
 
 
+def _margin(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 1 <= value < 100:
+        raise ConfigError(f"train.novelty_margin must be a factor in [1, 100), got {value!r}")
+    return float(value)
+
+
 def train_settings(cfg: Any) -> TrainSettings:
     """TrainSettings from the ``train`` node (defaults for absent keys)."""
     values = _node(cfg, "train", TRAIN_DEFAULTS)
@@ -157,6 +188,13 @@ def train_settings(cfg: Any) -> TrainSettings:
         raise ConfigError(f"train.metric '{values['metric']}' is unknown; choose "
                           f"{', '.join(METRICS)}")
     model_name = values["model_name"]
+    if values["calibration"] not in CALIBRATIONS:
+        raise ConfigError(f"train.calibration '{values['calibration']}' is unknown; choose "
+                          f"{', '.join(CALIBRATIONS)}")
+    quantile = values["novelty_quantile"]
+    if isinstance(quantile, bool) or not isinstance(quantile, (int, float)) or not (
+            0.5 <= quantile < 1):
+        raise ConfigError(f"train.novelty_quantile must be in [0.5, 1), got {quantile!r}")
     return TrainSettings(
         test_size=_fraction(values, "train"),
         seed=_int(values, "train", "seed", 0),
@@ -164,6 +202,11 @@ def train_settings(cfg: Any) -> TrainSettings:
         metric=values["metric"],
         model_name=None if model_name is None else _name(model_name, "train.model_name"),
         alias=_name(values["alias"], "train.alias"),
+        calibration_folds=_int(values, "train", "calibration_folds", 2),
+        calibration=values["calibration"],
+        min_calibration_units=_int(values, "train", "min_calibration_units", 2),
+        novelty_quantile=float(quantile),
+        novelty_margin=_margin(values["novelty_margin"]),
     )
 
 
@@ -193,6 +236,7 @@ def evaluate_settings(cfg: Any) -> EvaluateSettings:
         baseline_channels=channels,
         importance_repeats=_int(values, "evaluate", "importance_repeats", 0),
         plots=values["plots"],
+        group_folds=_int(values, "evaluate", "group_folds", 2),
     )
 
 
@@ -202,7 +246,10 @@ def diagnose_settings(cfg: Any) -> DiagnoseSettings:
     version = values["model_version"]
     if version is not None:
         version = _int(values, "diagnose", "model_version", 1)
+    if not isinstance(values["alarm"], bool):
+        raise ConfigError(f"diagnose.alarm must be true or false, got {values['alarm']!r}")
     return DiagnoseSettings(
         model_alias=_name(values["model_alias"], "diagnose.model_alias"),
         model_version=version,
+        alarm=values["alarm"],
     )

@@ -40,7 +40,7 @@ from robodiag_sim.twin import Twin
 from robodiag_sim.variation import Variation
 
 STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 3,
-           "diagnostic_current": 4}
+           "diagnostic_current": 4, "diagnostic_reference": 5}
 #: class k of the diagnostic operations uses stream OPERATIONS_STREAM + k
 OPERATIONS_STREAM = 100
 

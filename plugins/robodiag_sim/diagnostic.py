@@ -8,7 +8,8 @@ joint at a time at constant speed out and back, the others locked), swept over
   robot configs fill it, e.g. ``- /fault@acquire.diagnostic.classes.friction_j5: friction_j5``;
 - ``operations``: operations per class, an integer or ``{class: count}`` (paper: 120);
 - ``current``: operations of the current robot (under ``fault``) for ``diagnose``;
-- ``joints``: joints swept (null: the task's own).
+- ``joints``: joints swept (null: the task's own; one joint or a list: a detection follow-up
+  sets the joint detection named).
 
 ``operations`` is one Recording holding every class, the class name in
 ``labels["condition"]``; class k is simulated from stream ``OPERATIONS_STREAM + k`` of
@@ -96,6 +97,8 @@ def diagnostic_settings(cfg: Any) -> dict[str, Any]:
     settings["operations"] = per_class
     _positive_int(settings["current"], "acquire.diagnostic.current")
     joints = settings["joints"]
+    if isinstance(joints, int) and not isinstance(joints, bool):
+        joints = settings["joints"] = [joints]  # one joint, e.g. the one detection named
     if joints is not None and (
         not isinstance(joints, list) or not joints or not all(isinstance(j, int) for j in joints)
     ):
@@ -149,28 +152,67 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     }
 
 
+def _check_current(cfg: Any) -> None:
+    _check(cfg)
+    from robodiag_sim.fleet import check_diagnostic_joints, fleet_settings, task_joints
+
+    fleet_settings(cfg)
+    joints = diagnostic_settings(cfg)["joints"]
+    if joints is not None:
+        check_diagnostic_joints(joints, task_joints(cfg), "acquire.diagnostic.joints")
+
+
+def current_operations(cfg: Any, ctx: StageContext | None = None) -> Recording:
+    """The current robot's diagnostic operations, joint by joint: its healthy commissioning
+    operations (role ``reference``: ``fleet.reference`` at ``fleet.reference_start_min``, as
+    every fleet unit has them) and ``acquire.diagnostic.current`` operations under ``fault``
+    (role ``current``) at ``acquire.start_min``."""
+    from robodiag_sim.fleet import fleet_settings, task_joints
+
+    settings = diagnostic_settings(cfg)
+    fleet = fleet_settings(cfg)
+    joints = settings["joints"] or task_joints(cfg)
+    seed = acquire_seed(cfg.get("acquire"))
+    start = start_minutes(acquire_settings(cfg))
+    parts = []
+    for k, joint in enumerate(joints):
+        twin, meta = sweep_twin(cfg, [joint])
+        faults = build_faults(cfg.get("fault"), twin.robot)
+        for role, fl, count, stream, minutes in (
+                ("reference", [], fleet["reference"], STREAMS["diagnostic_reference"],
+                 fleet["reference_start_min"]),
+                ("current", faults, settings["current"], STREAMS["diagnostic_current"], start)):
+            rec = simulate_recording(
+                twin, cfg.sensors, fl, count, seed, stream + 10 * k, ctx,
+                f"{role} diagnostic operations of joint {joint} ({describe(fl)})",
+                {"task": meta["task"]}, minutes)
+            rec.labels.update({"role": np.full(count, role), "joint": np.full(count, joint),
+                               "unit": np.full(count, seed)})
+            parts.append(rec)
+    rec = Recording.concat(parts)
+    rec.meta = {**rec.meta, "joints": list(joints)}
+    return rec.validate()
+
+
 @stage(
     "sim.acquire_diagnostic_current",
     makes={"diagnostic_current": "recording"},
-    config=("robot", "sensors", "fault", "acquire"),
-    check=_check,
+    config=("robot", "sensors", "fault", "acquire", "fleet"),
+    check=_check_current,
 )
 def acquire_diagnostic_current(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
-    """Simulate the diagnostic operation on the current robot (under the configured fault)."""
-    settings = diagnostic_settings(cfg)
-    twin, meta = sweep_twin(cfg, settings["joints"])
-    faults = build_faults(cfg.get("fault"), twin.robot)
-    seed = acquire_seed(cfg.get("acquire"))
-    current = simulate_recording(
-        twin, cfg.sensors, faults, settings["current"], seed, STREAMS["diagnostic_current"],
-        ctx, f"current diagnostic operations ({describe(faults)})", meta,
-        start_minutes(acquire_settings(cfg)),
-    )
+    """Simulate the diagnostic operation on the current robot (under the configured fault):
+    its commissioning operations and the current ones, on each joint to diagnose."""
+    current = current_operations(cfg, ctx)
+    role = current.labels["role"]
+    faults = str(current.labels["fault"][role == "current"][0])
     return {
         "diagnostic_current": current,
-        "summary": {"diagnostic_current": current.n_cycles},
+        "summary": {"diagnostic_current": int((role == "current").sum()),
+                    "diagnostic_reference": int((role == "reference").sum())},
         "text": (
-            f"simulated {current.n_cycles} diagnostic operations of the current robot "
-            f"({describe(faults)})"
+            f"simulated {int((role == 'current').sum())} diagnostic operations of the current "
+            f"robot ({faults}) and {int((role == 'reference').sum())} commissioning ones, "
+            f"joint(s) {', '.join(map(str, current.meta['joints']))}"
         ),
     }

@@ -147,6 +147,53 @@ class DiagnosticSettings:
     classes: dict[str, Any] = field(default_factory=dict)
 
 
+def _fleet_kinds() -> dict[str, Any]:
+    return {
+        "friction": {"fault": {"name": "friction", "severity": 2.0}, "joints": "all"},
+        "belt_looseness": {"fault": {"name": "belt_looseness", "severity": 19.0,
+                                     "backlash": 0.002},
+                           "joints": "belts", "scale": ["severity", "backlash"]},
+    }
+
+
+def _fleet_heldout_kinds() -> dict[str, Any]:
+    return {
+        "encoder_bias": {"fault": {"name": "encoder_bias", "severity": 0.5}, "joints": "all"},
+        "payload": {"fault": {"name": "payload", "severity": 0.5}, "joints": [2, 3, 5]},
+    }
+
+
+@dataclass
+class FleetSettings:
+    """``fleet``: training data of many twin units (stage ``sim.acquire_fleet``).
+
+    Unit ``u`` is robot seed ``first_seed + u`` (its own manufacturing draw). Per unit and per
+    joint of ``joints`` (null: the evaluation task's own) the diagnostic operation (the
+    evaluation task's sweep of that one joint) runs: ``reference`` healthy commissioning
+    operations at ``reference_start_min`` minutes of operation (the unit's baseline), then at
+    each thermal state of ``start_min``: ``normal`` healthy operations and ``operations`` per
+    fault kind and severity. ``kinds``: name -> {fault: a fault config with its default
+    severity, joints: all | belts | [list], scale: the fault keys multiplied by the severity
+    factor (default [severity]), severities: optional own factors}; ``severities``: factors
+    of each kind's default severity. ``heldout_kinds`` (same form, at factor 1) are simulated
+    for evaluation only: fault kinds the model never trains on (its ``unknown`` check).
+    ``workers``: simulation processes (one unit each at a time).
+    """
+
+    units: int = 30
+    first_seed: int = 1000
+    severities: list[float] = field(default_factory=lambda: [0.25, 0.5, 1.0, 2.0])
+    start_min: list[float] = field(default_factory=lambda: [60.0, 240.0])
+    reference: int = 3
+    reference_start_min: float = 240.0
+    normal: int = 4
+    operations: int = 1
+    joints: list[int] | None = None
+    kinds: dict[str, Any] = field(default_factory=_fleet_kinds)
+    heldout_kinds: dict[str, Any] = field(default_factory=_fleet_heldout_kinds)
+    workers: int = 2
+
+
 @dataclass
 class AcquireSettings:
     """``acquire``: how many cycles the twin simulates, and from which seed.
