@@ -89,8 +89,8 @@ def _model_libraries_import() -> float:
 
 
 def test_diagnose_wall_time_after_the_model_exists(tmp_path: Path) -> None:
-    robot = ["+robot=delta_drv90l"]
-    _cli([*robot, "+stage=diagnose"], tmp_path, "setup")  # simulate, train, register once
+    robot = ["+robot=delta_drv90l", "fleet=small"]
+    _cli([*robot, "+stage=train"], tmp_path, "setup")  # simulate, train, register once
     # CLI start-up: compose, validate, open the store, query it, write summary.json; the two
     # commands alternate so that both see the same load of the shared machine
     # (shown, not judged: the start-up of the same command composing the robot's config too)

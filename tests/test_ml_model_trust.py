@@ -107,7 +107,7 @@ def test_a_registered_model_with_an_untrusted_type_is_not_loaded(store_dir) -> N
         load_registered(uri, "ml-test-untrusted", version=1)
 
 
-@pytest.mark.slow  # ~90 s: an MLflow server, a small twin simulated, a model trained on it
+@pytest.mark.slow  # ~3 min: an MLflow server, a small fleet simulated, a model trained on it
 def test_train_registers_and_diagnose_loads_through_a_tracking_server(tmp_path) -> None:
     from mlflow_server_support import mlflow_process
 
@@ -115,9 +115,13 @@ def test_train_registers_and_diagnose_loads_through_a_tracking_server(tmp_path) 
                         "--artifacts-destination", str(tmp_path / "served"),
                         cwd=str(tmp_path)) as (_, port):
         base = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=diagnose",
-                "fault=friction_j5", "acquire.diagnostic.operations=8",
-                "acquire.diagnostic.current=2", "train.model_name=ml-test-server",
-                "tracking=server", f"tracking.uri=http://127.0.0.1:{port}", "quiet=true"]
+                "fault=friction_j5", "fleet=small", "acquire.diagnostic.current=2",
+                "train.model_name=ml-test-server", "tracking=server",
+                f"tracking.uri=http://127.0.0.1:{port}", "quiet=true"]
+        trained = subprocess.run([*[a for a in base if a != "+stage=diagnose"], "+stage=train",
+                                  f"hydra.run.dir={tmp_path / 'train'}"],
+                                 capture_output=True, text=True)
+        assert trained.returncode == 0, trained.stderr[-2000:]
         for name, extra in [("alias", []), ("version", ["diagnose.model_version=1"])]:
             done = subprocess.run([*base, *extra, f"hydra.run.dir={tmp_path / name}"],
                                   capture_output=True, text=True)

@@ -1,106 +1,35 @@
-"""ml.train / ml.diagnose / ml.evaluate in-process on a small twin config, and bad input."""
+"""ml.train / ml.evaluate in-process on one-unit twin data and any labelled recording, and bad
+input (the fleet stages: tests/test_ml_fleet.py)."""
 
 from __future__ import annotations
-
-import json
-from pathlib import Path
 
 import pytest
 from robodiag_ml.stages import check_model_fits
 
-import robodiag
 from robodiag.errors import ConfigError
 from robodiag.models import dumps_tag
 
+#: paper 001's one-unit diagnosis data of the twin (stage sim.acquire_diagnostic, 8 per class)
 SMALL = ["+robot=delta_drv90l", "acquire.diagnostic.operations=8", "acquire.diagnostic.current=2",
          "train.model_name=ml-test-small", "evaluate.importance_repeats=2", "evaluate.plots=false"]
 
 
-@pytest.mark.slow  # ~15 s: simulates, logs and registers a model, diagnoses twice
-def test_train_registers_diagnose_loads_by_alias_and_train_is_reused(
-        tracking_args, run_dir_args, store_dir, tmp_path) -> None:
-    from mlflow.tracking import MlflowClient
+def test_evaluate_holdout_with_raw_baseline_in_the_same_split(tmp_path) -> None:
+    """Paper 001's one-unit classes (joint 5 of one robot, 75/25 holdout) on ml.evaluate."""
+    from robodiag.testing import compose, run_stage
 
-    trained = robodiag.run([*SMALL, "+stage=train", *tracking_args, *run_dir_args])
-    assert trained["model_name"] == "ml-test-small"
-    assert trained["stages"]["train"]["reused"] is False
-    client = MlflowClient(tracking_uri=f"sqlite:///{store_dir / 'mlflow.db'}")
-    champion = client.get_model_version_by_alias("ml-test-small", "champion")
-    assert int(champion.version) == trained["champion_version"]
-    assert champion.tags["robodiag.robot"] == "delta_drv90l"
-    assert json.loads(champion.tags["robodiag.features"])["fft_hz"] == [38.0, 68.0]
-
-    run_dir = tmp_path / "diag"
-    diagnosed = robodiag.run([*SMALL, "+stage=diagnose", "fault=friction_j5", *tracking_args,
-                              f"hydra.run.dir={run_dir}", "quiet=true"])
-    assert diagnosed["stages"]["train"]["reused"] is True  # same fingerprint: not retrained
-    assert diagnosed["diagnosis"] == "friction_j5"
-    assert diagnosed["model_version"] == int(champion.version)
-    assert diagnosed["model_alias"] == "champion"
-    assert 0.5 < diagnosed["diagnosis_confidence"] <= 1.0
-    on_disk = json.loads((run_dir / "summary.json").read_text())
-    assert on_disk["diagnosis"] == "friction_j5" and on_disk["model_version"] == diagnosed[
-        "model_version"]
-
-    with pytest.raises(ConfigError, match="model 'ml-test-small' has no alias 'nosuch'") as err:
-        robodiag.run([*SMALL, "+stage=diagnose", "diagnose.model_alias=nosuch", *tracking_args,
-                      *run_dir_args])
-    assert "\n" not in str(err.value) and err.value.exit_code == 2
-
-
-@pytest.fixture(scope="module")
-def registered(store_dir, tmp_path_factory) -> list[str]:
-    """Overrides of a small model trained and registered once (version 1 of its name)."""
-    from hydra.core.global_hydra import GlobalHydra
-
-    args = [*SMALL, "train.model_name=ml-test-refusals",
-            f"tracking.path={store_dir / 'mlflow.db'}",
-            f"tracking.artifacts={store_dir / 'mlartifacts'}", "quiet=true"]
-    GlobalHydra.instance().clear()
-    first = robodiag.run([*args, "+stage=train",
-                          f"hydra.run.dir={tmp_path_factory.mktemp('train')}"])
-    assert first["model_version"] == 1
-    return args
-
-
-@pytest.mark.slow  # trains once, then a few diagnose runs that retrain for other settings
-@pytest.mark.parametrize(
-    ("overrides", "message"),
-    [
-        ("diagnose.model_alias=nosuch", "model 'ml-test-refusals' has no alias 'nosuch'; "
-         "aliases: champion"),
-        ("diagnose.model_version=99", "model 'ml-test-refusals' has no version 99"),
-        ("features.fft_hz=[38.0,60.0] diagnose.model_version=1",
-         "version 1 was trained on other features"),
-        ("robot.name=other_arm diagnose.model_version=1",
-         "version 1 was trained for robot 'delta_drv90l', not 'other_arm'"),
-    ],
-)
-def test_registry_refusals_are_one_line_exit_2(registered, tmp_path, overrides, message) -> None:
-    with pytest.raises(ConfigError, match=message) as err:
-        robodiag.run([*registered, "+stage=diagnose", *overrides.split(),
-                      f"hydra.run.dir={tmp_path / 'run'}"])
-    assert "\n" not in str(err.value) and err.value.exit_code == 2
-
-
-def test_evaluate_holdout_with_raw_baseline_in_the_same_split(tracking_args, run_dir_args,
-                                                               tmp_path) -> None:
-    summary = robodiag.run([*SMALL, "+stage=evaluate", "evaluate.baseline=raw",
-                            "evaluate.test_size=0.5", *tracking_args, *run_dir_args])
+    cfg = compose([*SMALL, "features=drv90l_joint5", "classifier=svm_ovo",
+                   "evaluate.baseline=raw", "evaluate.test_size=0.5"])
+    ops = run_stage("sim.acquire_diagnostic", {}, cfg, tmp_path / "ops")["operations"]
+    out = run_stage("ml.evaluate", {"operations": ops}, cfg, tmp_path / "eval")
+    summary = out["summary"]
     assert summary["evaluated_operations"] == 12 and summary["folds"] == 1
     assert 0.0 <= summary["baseline_accuracy"] <= 1.0 and summary["accuracy"] >= 0.8
-    files = tmp_path / "run" / "stages" / "evaluate" / "files"
-    pairs = json.loads((files / "evaluation.json").read_text())["pairs"]
+    pairs = out["files"]["evaluation.json"]["pairs"]
     assert set(pairs) == {"normal_vs_friction_j5", "normal_vs_belt_looseness_j5",
                           "friction_j5_vs_belt_looseness_j5"}
     assert all(sum(map(sum, p["matrix"])) == 8 for p in pairs.values())  # 4 + 4 test ops
-    assert (files / "confusion_baseline.csv").is_file() and (files / "importance.csv").is_file()
-
-
-def test_without_tracking_diagnose_uses_the_model_trained_in_the_same_run(run_dir_args) -> None:
-    summary = robodiag.run([*SMALL, "+stage=diagnose", "fault=none", "tracking=none",
-                            *run_dir_args])
-    assert summary["diagnosis"] == "normal" and summary["model_version"] == 1
+    assert "confusion_baseline.csv" in out["files"] and "importance.csv" in out["files"]
 
 
 def test_model_for_another_robot_or_other_features_is_refused() -> None:
@@ -117,24 +46,28 @@ def test_model_for_another_robot_or_other_features_is_refused() -> None:
 @pytest.mark.parametrize(
     ("stage", "override", "message"),
     [
-        ("evaluate", "features.fft_hz=[38.0,90.0]",
+        ("ml.evaluate", "features.fft_hz=[38.0,90.0]",
          "90 Hz is above the Nyquist frequency 83.3333 Hz of samples every 6 ms"),
-        ("train", "acquire.diagnostic.operations={friction_j5:0}",
+        ("sim.acquire_diagnostic", "acquire.diagnostic.operations={friction_j5:0}",
          "class 'friction_j5' has no operations"),
-        ("train", "classifier.C=abc", "wrong type for 'C' in 'classifier': 'abc' is not float"),
-        ("diagnose", "classifier=knn classifier.n_neighbors=2.5",
-         "wrong type for 'n_neighbors'"),
-        ("evaluate", "evaluate.cv_folds=1", "evaluate.cv_folds must be 0"),
-        ("train", "train.test_size=1.5", "train.test_size must be a fraction in \\(0, 1\\)"),
+        ("ml.evaluate", "evaluate.cv_folds=1", "evaluate.cv_folds must be 0"),
+        ("ml.train", "train.test_size=1.5", "train.test_size must be a fraction in \\(0, 1\\)"),
     ],
 )
-def test_bad_input_is_one_line_exit_2_before_any_stage_runs(
-        tracking_args, run_dir_args, tmp_path, stage, override, message) -> None:
-    args = [*SMALL, f"+stage={stage}", *override.split(), *run_dir_args, *tracking_args]
+def test_bad_input_is_one_line_before_the_stage_runs(stage, override, message) -> None:
+    from robodiag.registry import get_stage
+    from robodiag.testing import compose, stage_config
+
+    cfg = compose([*SMALL, "features=drv90l_joint5", *override.split()])
     with pytest.raises(ConfigError, match=message) as err:
-        robodiag.run(args)
+        sd = get_stage(stage)
+        sub = stage_config(stage, cfg)
+        sd.check(sub)
+        if "features" in sd.config:  # the components' own checks (the runner's validation)
+            from robodiag.registry import create_from_config
+
+            create_from_config("features", sub.features, "'features'").validate_config()
     assert "\n" not in str(err.value) and err.value.exit_code == 2
-    assert not (Path(tmp_path) / "run" / "stages").exists()  # nothing was simulated
 
 
 def test_evaluate_runs_on_any_labelled_recording_with_kfold_and_raw_baseline(tmp_path) -> None:

@@ -23,7 +23,8 @@ def compose(overrides: list[str]):
     register_configs()
     with initialize_config_dir(str(conf_dir()), version_base="1.3"):
         cfg = hydra_compose("config", overrides=["+robot=delta_drv90l", *overrides])
-    return OmegaConf.create({k: cfg.get(k) for k in ("robot", "sensors", "fault", "acquire")})
+    return OmegaConf.create({k: cfg.get(k) for k in ("robot", "sensors", "fault", "acquire",
+                                                     "fleet")})
 
 
 def run(name: str, cfg, tmp_path: Path) -> dict:
@@ -50,7 +51,19 @@ def test_operations_hold_every_class_labelled_and_seeded_per_class(tmp_path: Pat
 def test_current_operations_follow_the_configured_fault(tmp_path: Path) -> None:
     cfg = compose(["fault=belt_looseness_j5", "acquire.diagnostic.current=2"])
     cur = run("sim.acquire_diagnostic_current", cfg, tmp_path)["diagnostic_current"]
-    assert cur.n_cycles == 2 and list(cur.labels["fault"]) == ["belt_looseness"] * 2
+    role = cur.labels["role"]
+    assert list(role) == ["reference"] * 3 + ["current"] * 2  # commissioning, then current
+    assert list(cur.labels["fault"][role == "current"]) == ["belt_looseness"] * 2
+    assert list(cur.labels["fault"][role == "reference"]) == ["none"] * 3
+    assert set(cur.labels["joint"].tolist()) == {5} and set(cur.labels["unit"].tolist()) == {0}
+
+
+def test_current_operations_sweep_the_joint_a_follow_up_names(tmp_path: Path) -> None:
+    cfg = compose(["acquire.diagnostic.joints=2", "acquire.diagnostic.current=1"])
+    cur = run("sim.acquire_diagnostic_current", cfg, tmp_path)["diagnostic_current"]
+    assert set(cur.labels["joint"].tolist()) == {2} and cur.meta["joints"] == [2]
+    assert np.abs(cur.channel("qd_cmd_2")).max() > 0.5
+    assert np.abs(cur.channel("qd_cmd_5")).max() == 0
 
 
 @pytest.mark.parametrize(

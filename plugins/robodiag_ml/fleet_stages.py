@@ -326,7 +326,7 @@ def _report(r: dict[str, Any]) -> tuple[dict[str, float], list[str], dict[str, A
     "ml.fleet_evaluate",
     needs={"fleet_operations": "recording"},
     makes={"ml_evaluation": "ml_evaluation"},
-    config=("features", "classifier", "train", "evaluate"),
+    config=("features", "classifier", "train", "evaluate", "fleet"),
     check=_check_evaluate,
 )
 def fleet_evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from robodiag.errors import DataError
 from robodiag_ml import novelty
 from robodiag_ml.metrics import confusion, macro_f1
 
@@ -76,13 +77,15 @@ def _masked(proba: np.ndarray, classes: list[str], joint: np.ndarray,
     return np.where(total > 0, p / np.where(total > 0, total, 1.0), proba)
 
 
-def calibrated_proba(estimator: Any, raw: np.ndarray) -> np.ndarray:
-    """The calibration maps of a fitted ``CalibratedClassifierCV`` applied to classifier
-    probabilities `raw` (normalised as scikit-learn does)."""
-    maps = estimator.calibrated_classifiers_[0].calibrators
-    p = np.column_stack([m.predict(raw[:, k]) for k, m in enumerate(maps)])
-    total = p.sum(axis=1, keepdims=True)
-    return np.where(total > 0, p / np.where(total > 0, total, 1.0), 1.0 / p.shape[1])
+def calibrated_proba(estimator: Any, fold_model: Any, X: Any) -> np.ndarray:
+    """Probabilities of rows `X` by `fold_model` through the calibration maps of a fitted
+    ``CalibratedClassifierCV`` (``ensemble=False``): its calibrated classifier with the
+    fold's own fit in place of the one on every unit."""
+    import copy
+
+    calibrated = copy.copy(estimator.calibrated_classifiers_[0])
+    calibrated.estimator = fold_model
+    return np.asarray(calibrated.predict_proba(X))
 
 
 def fit_unit_model(X: Any, signal_cols: list[str], kind: np.ndarray, joint: np.ndarray,
@@ -93,21 +96,24 @@ def fit_unit_model(X: Any, signal_cols: list[str], kind: np.ndarray, joint: np.n
     from sklearn.calibration import CalibratedClassifierCV
 
     splits = group_splits(kind, factor, unit, folds, seed)
-    classes = sorted(set(kind.tolist()))
-    raw = np.zeros((len(kind), len(classes)))
     oof_scores = np.zeros(len(kind))
     S = np.asarray(X[signal_cols], dtype=float)
+    fold_models = []
     for tr, te in splits:
-        model = make_classifier().fit(X.iloc[tr], kind[tr])
-        cols = [classes.index(str(c)) for c in model.classes_]
-        raw[np.ix_(te, cols)] = model.predict_proba(X.iloc[te])
+        fold_models.append(make_classifier().fit(X.iloc[tr], kind[tr]))
         curves = novelty.fit_curves(S[tr], kind[tr], joint[tr], factor[tr])
         oof_scores[te] = novelty.scores(curves, S[te], joint[te])
     estimator = CalibratedClassifierCV(make_classifier(), method=method, cv=splits,
                                        ensemble=False).fit(X, kind)
-    kind_joints = {c: sorted({int(j) for j in joint[kind == c]}) for c in classes}
     est_classes = [str(c) for c in estimator.classes_]
-    oof = _masked(calibrated_proba(estimator, raw), est_classes, joint, kind_joints)
+    kind_joints = {c: sorted({int(j) for j in joint[kind == c]}) for c in est_classes}
+    oof = np.zeros((len(kind), len(est_classes)))
+    for (_, te), model in zip(splits, fold_models, strict=True):
+        if [str(c) for c in model.classes_] != est_classes:
+            raise DataError("a group of training units lacks a class; give every unit every "
+                            "class (fleet) or use fewer train.calibration_folds")
+        oof[te] = calibrated_proba(estimator, model, X.iloc[te])
+    oof = _masked(oof, est_classes, joint, kind_joints)
     pred = np.asarray(est_classes)[oof.argmax(axis=1)]
     matrix = confusion(kind, pred, est_classes)
     threshold = margin * float(np.quantile(oof_scores, quantile))

@@ -186,7 +186,7 @@ class FleetSettings:
     start_min: list[float] = field(default_factory=lambda: [60.0, 240.0])
     reference: int = 3
     reference_start_min: float = 240.0
-    normal: int = 4
+    normal: int = 2
     operations: int = 1
     joints: list[int] | None = None
     kinds: dict[str, Any] = field(default_factory=_fleet_kinds)
