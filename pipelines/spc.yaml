@@ -17,6 +17,10 @@ stages:
   evaluate: ml.fleet_evaluate
   model: ml.registered_model
   diagnose: ml.fleet_diagnose
+  # paper 001 Tables 4-6 on one unit (the same unit in training and test):
+  # +stage=paper_evaluate features=drv90l_joint5 classifier=svm_ovo
+  paper_operations: sim.acquire_diagnostic
+  paper_evaluate: ml.evaluate
 # After detection (paper 001 Fig. 1): an alarm leads to diagnosis of the joint detection named
 # (never training: a missing model is reported with the command that trains it); otherwise
 # health evaluation runs once schedule.work_hours reaches schedule.health_every_work_hours.

@@ -325,7 +325,7 @@ def _report(r: dict[str, Any]) -> tuple[dict[str, float], list[str], dict[str, A
 @stage(
     "ml.fleet_evaluate",
     needs={"fleet_operations": "recording"},
-    makes={"ml_evaluation": "ml_evaluation"},
+    makes={"fleet_evaluation": "ml_evaluation"},
     config=("features", "classifier", "train", "evaluate", "fleet"),
     check=_check_evaluate,
 )
@@ -357,7 +357,7 @@ def fleet_evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
                                 "features_reference": reference}
     bundle = {"classes": result["classes"], "accuracy": scores["accuracy"],
               "macro_f1": scores["macro_f1"], "scores": scores}
-    return {"ml_evaluation": bundle, "metrics": scores, "summary": summary, "files": files,
+    return {"fleet_evaluation": bundle, "metrics": scores, "summary": summary, "files": files,
             "text": "\n".join([head, *lines])}
 
 
