@@ -59,7 +59,7 @@ def test_current_operations_follow_the_configured_fault(tmp_path: Path) -> None:
 
 
 def test_current_operations_sweep_the_joint_a_follow_up_names(tmp_path: Path) -> None:
-    cfg = compose(["acquire.diagnostic.joints=2", "acquire.diagnostic.current=1"])
+    cfg = compose(["acquire.diagnostic.joints=[2]", "acquire.diagnostic.current=1"])
     cur = run("sim.acquire_diagnostic_current", cfg, tmp_path)["diagnostic_current"]
     assert set(cur.labels["joint"].tolist()) == {2} and cur.meta["joints"] == [2]
     assert np.abs(cur.channel("qd_cmd_2")).max() > 0.5

@@ -14,7 +14,7 @@ from robodiag.registry import get_stage
 from robodiag.testing import compose
 
 TINY = ["fleet=small", "fleet.units=2", "fleet.joints=[5]", "fleet.severities=[0.5,2.0]",
-        "fleet.reference=2", "fleet.normal=1"]
+        "fleet.reference=2", "fleet.healthy=1"]
 
 
 def _cfg(overrides: list[str]):

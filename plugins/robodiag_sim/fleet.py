@@ -79,7 +79,7 @@ def fleet_settings(cfg: Any) -> dict[str, Any]:
     values = {f.name: node.get(f.name, getattr(defaults, f.name)) for f in fields(FleetSettings)}
     _count(values["units"], "fleet.units", 1)
     _count(values["first_seed"], "fleet.first_seed", 0)
-    for key in ("reference", "normal", "operations"):
+    for key in ("reference", "healthy", "operations"):
         _count(values[key], f"fleet.{key}", 1)
     _count(values["workers"], "fleet.workers", 1)
     values["severities"] = _number_list(values["severities"], "fleet.severities", 0.0, True)
@@ -189,7 +189,7 @@ def fleet_groups(cfg: Any, settings: Mapping[str, Any]) -> list[Group]:
         add("reference", "normal", joint, 0.0, settings["reference_start_min"],
             settings["reference"], ())
         for start in settings["start_min"]:
-            add("train", "normal", joint, 0.0, start, settings["normal"], ())
+            add("train", "normal", joint, 0.0, start, settings["healthy"], ())
     for role, key in (("train", "kinds"), ("heldout", "heldout_kinds")):
         for name, spec in settings[key].items():
             where = f"fleet.{key}.{name}"

@@ -171,7 +171,7 @@ class FleetSettings:
     joint of ``joints`` (null: the evaluation task's own) the diagnostic operation (the
     evaluation task's sweep of that one joint) runs: ``reference`` healthy commissioning
     operations at ``reference_start_min`` minutes of operation (the unit's baseline), then at
-    each thermal state of ``start_min``: ``normal`` healthy operations and ``operations`` per
+    each thermal state of ``start_min``: ``healthy`` healthy operations and ``operations`` per
     fault kind and severity. ``kinds``: name -> {fault: a fault config with its default
     severity, joints: all | belts | [list], scale: the fault keys multiplied by the severity
     factor (default [severity]), severities: optional own factors}; ``severities``: factors
@@ -186,7 +186,7 @@ class FleetSettings:
     start_min: list[float] = field(default_factory=lambda: [60.0, 240.0])
     reference: int = 3
     reference_start_min: float = 240.0
-    normal: int = 2
+    healthy: int = 2
     operations: int = 1
     joints: list[int] | None = None
     kinds: dict[str, Any] = field(default_factory=_fleet_kinds)
