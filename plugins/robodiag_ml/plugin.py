@@ -6,10 +6,12 @@ from robodiag_ml import (  # noqa: F401  (registrations)
     classifiers,
     contracts,
     features,
+    fleet_stages,
     kinds,
     selection,
     stages,
     statistics,
+    sweep_features,
 )
 from robodiag_ml.settings import DiagnoseConfig, EvaluateConfig, TrainConfig
 
