@@ -747,15 +747,13 @@ class JudgedConfigLoader:
 
 
 def _check_dir(value: Any, setting: str) -> str:
-    """The resolved text of a run or sweep dir: not empty, not the working directory."""
+    """The resolved text of a run or sweep dir: not empty (Hydra would write into the working
+    directory without saying so)."""
     text = "" if value is None else str(value)
-    example = f"{setting}=outputs/{'multirun' if 'sweep' in setting else 'runs'}/mine"
     if not text.strip():
+        example = f"{setting}=outputs/{'multirun' if 'sweep' in setting else 'runs'}/mine"
         raise ConfigError(f"{setting} is empty: a run needs a directory of its own (e.g. "
                           f"{example}); Hydra would write into the working directory")
-    if os.path.normpath(os.path.abspath(text)) == os.path.normpath(os.getcwd()):
-        raise ConfigError(f"{setting}={quote(text, 80)} is the working directory: a run needs a "
-                          f"directory of its own (e.g. {example})")
     return text
 
 

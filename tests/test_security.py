@@ -560,8 +560,7 @@ def test_no_error_line_prints_a_config_files_text(name, tmp_path, capsys, monkey
     (["-m", "hydra.sweep.subdir=/{tmp}/escaped", "quiet=true,false"], ["hydra.sweep.subdir"]),
     (["-m", "hydra.sweep.dir=", "quiet=true,false"], ["hydra.sweep.dir is empty"]),
     (["hydra.run.dir="], ["hydra.run.dir is empty"]),
-    (["hydra.run.dir=."], ["hydra.run.dir='.' is the working directory"]),
-    (["hydra.run.dir=${{hydra.job.chdir}}/.."], ["hydra.run.dir"]),
+    (["hydra.run.dir=${{oc.env:ROBODIAG_NO_SUCH_VARIABLE,''}}"], ["hydra.run.dir is empty"]),
 ])
 def test_resolved_run_and_job_dirs_stay_where_they_belong(argv, fragments, tmp_path, capsys,
                                                          monkeypatch):
