@@ -170,9 +170,17 @@ def parse_argv(argv: Sequence[str]) -> Invocation:
     return inv
 
 
+#: A config key path (``robot.twin.robot_spread.mass``, ``list[2]``): shown whole up to
+#: `_KEY_LIMIT` characters, since it names where the fix goes and carries no file text.
+_KEY_PATH = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*(?:\.[A-Za-z0-9_\-]+|\[\d+\])*")
+_KEY_LIMIT = 80
+
+
 def quote(value: Any, limit: int = 24) -> str:
     """`value` as a short, printable, quoted token for an error line (never a file's text)."""
     text = "".join(c if c.isprintable() else "?" for c in str(value))
+    if len(text) <= _KEY_LIMIT and _KEY_PATH.fullmatch(text):
+        return repr(text)
     return repr(text if len(text) <= limit else text[:limit] + "...")
 
 

@@ -192,6 +192,13 @@ def synthetic_operations(per_class: int = 12, seed: int = 0,
     their classes (``labels['condition']``): training data for a diagnosis component."""
     recs = [synthetic_recording(per_class, fault, seed=seed + i) for i, fault in enumerate(faults)]
     rec = Recording.concat(recs)
+    # one unit's operations of the faulty joint, its first healthy ones its commissioning
+    # reference (what unit-relative features are taken against)
+    rec.labels["unit"] = np.zeros(rec.n_cycles, dtype=np.int64)
+    rec.labels["joint"] = np.full(rec.n_cycles, 5, dtype=np.int64)
+    role = np.full(rec.n_cycles, "current", dtype=object)
+    role[: max(1, per_class // 2)] = "reference"
+    rec.labels["role"] = role.astype(str)
     return rec, np.asarray(rec.labels["condition"]).astype(str)
 
 
@@ -259,7 +266,6 @@ def _options(group: str, name: str, default: str | None) -> list[str]:
 def _from_config(kind_name: str, name: str, group: str, default: str | None,
                  overrides: Sequence[str]) -> tuple[Any, str] | None:
     """The component built from the first option of `group` that composes to it."""
-    from omegaconf import OmegaConf
 
     from robodiag import registry
     from robodiag.errors import ConfigError
@@ -270,7 +276,7 @@ def _from_config(kind_name: str, name: str, group: str, default: str | None,
         if key not in _COMPOSED:
             try:
                 node = compose([f"{prefix}{group}={option}", *overrides])[group]
-                _COMPOSED[key] = OmegaConf.to_container(node, resolve=True)
+                _COMPOSED[key] = _resolved_alone(node)
             except ConfigError:
                 _COMPOSED[key] = None
         params = _COMPOSED[key]
@@ -282,6 +288,23 @@ def _from_config(kind_name: str, name: str, group: str, default: str | None,
         except ConfigError:
             continue
     return None
+
+
+def _resolved_alone(node: Any) -> Any:
+    """The group node as a container; a value interpolated from another group (a robot's or a
+    task's, absent when the group is composed alone) is left out, so that the constructor's
+    default stands in for it."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import InterpolationResolutionError
+
+    try:
+        return OmegaConf.to_container(node, resolve=True)
+    except InterpolationResolutionError:
+        raw = OmegaConf.to_container(node, resolve=False)
+        if not isinstance(raw, dict):
+            return None
+        return {k: v for k, v in raw.items()
+                if not (isinstance(v, str) and v.startswith("${"))}
 
 
 #: (group, option, overrides) -> the composed group node (None: it does not compose).

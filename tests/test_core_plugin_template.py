@@ -34,7 +34,8 @@ def test_listing_names_the_plugin_and_its_package(tmp_path):
                if line.startswith("  ") and line.split())
     assert any(line.split()[0] == "template.drift" and origin in line for line in lines
                if line.startswith("  ") and line.split())
-    assert "drift [template]" in out and "smoother [template]" in out
+    flowing = " ".join(out.split())  # the group list wraps at 100 columns
+    assert "drift [template]" in flowing and "smoother [template]" in flowing
 
 
 def test_stage_group_and_components_by_name_tracked_in_mlflow(tracking_args, run_dir_args):

@@ -87,9 +87,11 @@ def test_broken_plugin_is_one_warning_and_listed_as_broken(tmp_path):
     _fake_dist(tmp_path, "brokenplug", "brokenplug_mod",
                "raise RuntimeError('this plugin is broken on purpose')\n")
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    work = tmp_path / "work"  # the CLI never imports from its working directory
+    work.mkdir()
     proc = subprocess.run([sys.executable, "-m", "robodiag", "+stage=plugins",
                            f"hydra.run.dir={tmp_path / 'run'}"],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+                          cwd=work, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     warnings = [line for line in proc.stderr.splitlines() if "warning" in line]
     assert len(warnings) == 1, proc.stderr
@@ -105,7 +107,7 @@ def test_broken_plugin_is_one_warning_and_listed_as_broken(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "robodiag", "--config-dir",
                            str(tmp_path / "conf"), "+robot=beagle2", "pipeline=needs_broken",
                            "+stage=detect", "tracking=none", f"hydra.run.dir={tmp_path / 'r2'}"],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+                          cwd=work, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     error = proc.stderr.strip().splitlines()[-1]
     assert "unknown stage 'brokenplug.detect'" in error

@@ -93,7 +93,7 @@ class ResidentSession:
     """One robot's stream: `live` (the ``live`` node: a live_source), `monitor` settings,
     the stream `spec` fields, and the twin `feed` (a Recording, or None)."""
 
-    def __init__(self, live: Any = None, monitor: Any = None, robot: str = "",
+    def __init__(self, live: Any, monitor: Any = None, robot: str = "",
                  channels: tuple = (), n_samples: int = 0, sample_time: float = 0.0,
                  feed: Any = None) -> None:
         if not live or "name" not in live:

@@ -39,6 +39,15 @@ def within_one_standard_error(cv_results: Mapping[str, Any]) -> int:
 class NestedSelection:
     """The candidate with the best inner cross-validated score on the training data."""
 
+    #: The functions a fitted search refers to (its refit rule and its scorers' metrics), so
+    #: that the model store keeps and loads it.
+    fitted_types = (
+        "robodiag_ml.selection.within_one_standard_error",
+        "sklearn.metrics._classification.f1_score",
+        "sklearn.metrics._classification.accuracy_score",
+        "sklearn.metrics._classification.balanced_accuracy_score",
+    )
+
     def __init__(self, candidates: list | None = None, inner_folds: int = 3,
                  scoring: str = "f1_macro", rule: str = "one_standard_error",
                  seed: int = 0) -> None:
