@@ -192,13 +192,6 @@ def synthetic_operations(per_class: int = 12, seed: int = 0,
     their classes (``labels['condition']``): training data for a diagnosis component."""
     recs = [synthetic_recording(per_class, fault, seed=seed + i) for i, fault in enumerate(faults)]
     rec = Recording.concat(recs)
-    # one unit's operations of the faulty joint, its first healthy ones its commissioning
-    # reference (what unit-relative features are taken against)
-    rec.labels["unit"] = np.zeros(rec.n_cycles, dtype=np.int64)
-    rec.labels["joint"] = np.full(rec.n_cycles, 5, dtype=np.int64)
-    role = np.full(rec.n_cycles, "current", dtype=object)
-    role[: max(1, per_class // 2)] = "reference"
-    rec.labels["role"] = role.astype(str)
     return rec, np.asarray(rec.labels["condition"]).astype(str)
 
 

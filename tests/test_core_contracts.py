@@ -8,7 +8,16 @@ import pytest
 
 from robodiag.testing import check_contract, components
 
-COMPONENTS = components()
+
+def _installed(kind: str, name: str) -> bool:
+    """Not one of the suite's own toy components (registered by other test modules, with no
+    config of their own)."""
+    from robodiag import registry
+
+    return not registry.get(kind, name).obj.__module__.startswith("toy_")
+
+
+COMPONENTS = [(k, n) for k, n in components() if _installed(k, n)]
 
 
 def test_every_kind_with_a_contract_check_is_exercised():

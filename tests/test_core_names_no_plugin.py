@@ -64,6 +64,7 @@ def _first_party() -> tuple[set[str], set[str], set[str]]:
     core_keys = _field_names(RobodiagSchema) | set(LABEL_KEYS) | set(CHANNEL_KINDS)
     core_keys |= _field_names(Recording) | _field_names(ChannelSpec)
     core_keys |= {n for t in (list, dict, str) for n in dir(t)}  # e.g. list.index
+    core_keys |= {n for n in dir(registry) if not n.startswith("_")}  # e.g. registry.kinds()
     # the core's model-registry contract (a stage's `model` output and what loading returns)
     core_keys |= set(SPEC_KEYS) | set(VERSION_INFO_KEYS)
     for schema in vars(robot_schema).values():

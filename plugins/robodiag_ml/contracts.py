@@ -23,6 +23,13 @@ def check_features(extractor: Any) -> None:
     """Fit on labelled synthetic operations; one named, finite column per feature; its fitted
     state survives JSON (as the model's tag stores it) and gives the same features."""
     rec, y = synthetic_operations(per_class=6)
+    # diagnostic operations of one unit's joint 5, its first healthy ones the commissioning
+    # reference that unit-relative features are taken against
+    rec.labels["unit"] = np.zeros(rec.n_cycles, dtype=np.int64)
+    rec.labels["joint"] = np.full(rec.n_cycles, 5, dtype=np.int64)
+    role = np.full(rec.n_cycles, "current")
+    role[:3] = "reference"
+    rec.labels["role"] = role
     fresh = copy.deepcopy(extractor)
     fitted = extractor.fit(rec, y)
     names = list(fitted.feature_names_)

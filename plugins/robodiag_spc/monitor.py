@@ -56,7 +56,8 @@ def diagnoser(cfg: Any, inputs: dict, ctx: StageContext) -> Any:
     sub = OmegaConf.masked_copy(cfg, [k for k in definition.config if k in cfg])
     quiet = StageContext(stage="diagnose", plugin=str(name), run_dir=ctx.run_dir, quiet=True,
                          models=CachedModels(ctx.models))
-    needed = {k: inputs[k] for k in definition.needs}
+    needed = {k: inputs[k] if k in inputs else _made_alone(k, cfg, quiet)
+              for k in definition.needs}
 
     def diagnose(verdict: dict) -> dict:
         out = definition.fn(needed, sub, quiet)["summary"]
@@ -67,13 +68,29 @@ def diagnoser(cfg: Any, inputs: dict, ctx: StageContext) -> Any:
     return diagnose
 
 
+def _made_alone(artifact: str, cfg: Any, ctx: StageContext) -> Any:
+    """`artifact` made by the pipeline stage that makes it from config alone (no inputs), e.g.
+    the registered-model look-up of the diagnosis: run once, at start-up."""
+    from omegaconf import OmegaConf
+
+    from robodiag.errors import ConfigError
+
+    for name in cfg.pipeline.stages.values():
+        maker = get_stage(str(name))
+        if artifact in maker.makes and not maker.needs:
+            sub = OmegaConf.masked_copy(cfg, [k for k in maker.config if k in cfg])
+            return maker.fn({}, sub, ctx)[artifact]
+    raise ConfigError(f"monitor: the diagnosis needs '{artifact}', which no stage of pipeline "
+                      f"'{cfg.pipeline.get('name')}' makes from config alone")
+
+
 @stage(
     "spc.monitor",
     needs={"spc_baseline": "spc_baseline", "live_feed": "recording",
            "ml_model": "ml_model", "diagnostic_current": "recording"},
     makes={},
     config=("robot", "preprocess", "projection", "chart", "rules", "spc", "monitor", "live",
-            "features", "diagnose", "pipeline"),
+            "features", "diagnose", "train", "pipeline"),
     cache=False,
     judges=True,
 )
