@@ -327,6 +327,14 @@ class CsvSource(TableSource):
                 return None
         return _count_lines(path) if self.sanity_.complete_lines else None
 
+    def _read_options(self) -> Any:  # -> pyarrow.csv.ReadOptions
+        """Bounded blocks; the map's column names for a CSV without a header line."""
+        from pyarrow import csv
+
+        return csv.ReadOptions(
+            block_size=self.limits_.max_line_bytes,
+            column_names=None if self.columns is None else [str(c) for c in self.columns])
+
     def _read_table(self, path: Path, columns: list[str]) -> Any:
         import pyarrow as pa
         from pyarrow import csv
@@ -340,9 +348,7 @@ class CsvSource(TableSource):
         try:
             return csv.read_csv(
                 path,
-                read_options=csv.ReadOptions(
-                    block_size=self.limits_.max_line_bytes,
-                    column_names=None if self.columns is None else [str(c) for c in self.columns]),
+                read_options=self._read_options(),
                 parse_options=csv.ParseOptions(delimiter=self.delimiter,
                                                invalid_row_handler=invalid),
                 convert_options=csv.ConvertOptions(include_columns=columns,
@@ -391,9 +397,7 @@ class CsvSource(TableSource):
         try:
             return csv.read_csv(
                 path,
-                read_options=csv.ReadOptions(
-                    block_size=self.limits_.max_line_bytes,
-                    column_names=None if self.columns is None else [str(c) for c in self.columns]),
+                read_options=self._read_options(),
                 parse_options=csv.ParseOptions(delimiter=self.delimiter),
                 convert_options=csv.ConvertOptions(
                     include_columns=columns, strings_can_be_null=True,

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag.settings import read_settings
 
 
 @dataclass
@@ -38,18 +39,7 @@ class MonitorSettings:
 
 def monitor_settings(node: Any) -> MonitorSettings:
     """The ``monitor`` node as settings; ConfigError naming a bad key or value."""
-    from omegaconf import DictConfig, OmegaConf
-
-    if node is None:
-        return MonitorSettings()
-    values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
-    if not isinstance(values, dict):
-        raise ConfigError(f"monitor: expected a mapping of settings, got {values!r}")
-    allowed = {f.name for f in fields(MonitorSettings)}
-    for key in values:
-        if key not in allowed:
-            raise ConfigError(f"unknown key 'monitor.{key}'; allowed: {', '.join(sorted(allowed))}")
-    out = MonitorSettings(**values)
+    out = read_settings(node, MonitorSettings, "monitor")
     for key in ("cycles", "fault_cycle", "window", "blas_threads"):
         value = getattr(out, key)
         if value is None and key in ("cycles", "blas_threads"):

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag.settings import read_settings
 from robodiag_spc.mpca import check_share
 
 JUDGES = ("xbar_r", "t2_spe", "mpca", "any", "loo_rms")
@@ -106,18 +107,7 @@ class SpcSettings:
 
 def parse_settings(node: Any) -> SpcSettings:
     """Validate the ``spc`` node; ConfigError naming the bad key and the allowed ones."""
-    from omegaconf import DictConfig, OmegaConf
-
-    if node is None:
-        return SpcSettings()
-    values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
-    if not isinstance(values, dict):
-        raise ConfigError(f"spc: expected a mapping of detect settings, got {values!r}")
-    allowed = {f.name for f in fields(SpcSettings)}
-    for key in values:
-        if key not in allowed:
-            raise ConfigError(f"unknown key 'spc.{key}'; allowed: {', '.join(sorted(allowed))}")
-    settings = SpcSettings(**values)
+    settings = read_settings(node, SpcSettings, "spc")
     if settings.judge not in JUDGES:
         raise ConfigError(f"spc.judge: '{settings.judge}' is not one of {', '.join(JUDGES)}")
     if not isinstance(settings.scale_thresholds, bool):
