@@ -93,7 +93,9 @@ def test_broken_plugin_is_one_warning_and_listed_as_broken(tmp_path):
                            f"hydra.run.dir={tmp_path / 'run'}"],
                           cwd=work, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    warnings = [line for line in proc.stderr.splitlines() if "warning" in line]
+    # other plugins of the caller's environment may warn too: count only this one's lines
+    warnings = [line for line in proc.stderr.splitlines()
+                if "warning" in line and "brokenplug" in line]
     assert len(warnings) == 1, proc.stderr
     assert "plugin 'brokenplug' (brokenplug_mod) failed to load and is skipped" in warnings[0]
     assert "RuntimeError: this plugin is broken on purpose" in warnings[0]
