@@ -1,6 +1,9 @@
 """Benchmark: SPC detection throughput on one core, vectorised vs a per-point loop of the rules.
 
 Run: python -m pytest tests/bench_spc.py -m benchmark -s
+The stage and core paths are measured against one read of the same 19 float64 channels from
+memory (CPU time of one thread, so that other processes on the machine count less), the
+rules against a per-point loop.
 End to end = preprocessing (19 channels) + PCA projection + Xbar-R groups and limits + all 8
 Nelson rules + per-rule counts, over many 2411-sample cycles, through the functions the
 ``spc.detect`` stage calls (`detection.scan`: the channels a few cycles at a time, then
@@ -90,6 +93,73 @@ def test_spc_throughput_vs_loop() -> None:
           f"({LOOP_CYCLES} cycles)")
     print(f"  speed-up of the rules: {rate_rules / rate_loop:.0f}x")
     assert rate_rules >= 50 * rate_loop, "the vectorised rules are < 50x the per-point loop"
+
+
+def best_cpu(fn, repeats: int = REPEATS) -> float:
+    """Best of `repeats` CPU seconds of this thread (time others' processes take is left out)."""
+    fn()
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.thread_time()
+        fn()
+        best = min(best, time.thread_time() - start)
+    return best
+
+
+#: Most times one read of the 19 channels from memory that each path may take: the core path
+#: (scores, Xbar-R, 8 rules, counts) and the default judge's stage path (+ per-sample T²/SPE,
+#: MPCA and its contributions).
+CORE_READS, STAGE_READS = 20, 60
+
+
+@pytest.mark.benchmark
+def test_spc_stage_and_core_path_vs_memory_read() -> None:
+    """The default judge's stage path and the chart core path against one read of the same
+    19 float64 channels from memory (``np.sum``), CPU time of one thread, in the same run."""
+    import os
+
+    from robodiag_spc.settings import SpcSettings
+    from threadpoolctl import threadpool_limits
+
+    configs = {"preprocess": {"name": "spc_channels"}, "projection": {"name": "pca"},
+               "chart": {"name": "xbar_r", "n": 5}}
+    model = fit_model(make_recording(30, seed=1), configs, "delta_drv90l")
+    rec = make_recording(CYCLES, "friction", severity=0.5, seed=2)
+    settings = SpcSettings()
+    assert settings.judge == "mpca"
+    model.t2_spe.set_alpha(settings.alpha)  # as spc.detect sets the limits
+    model.mpca.set_limits(settings.mpca_explained_variance, settings.mpca_alpha_t2,
+                          settings.mpca_alpha_spe)
+    rules = NelsonRules()
+    samples = rec.n_cycles * rec.n_samples
+
+    def core():
+        return rules.counts(monitor(model, scan(model, rec, charts=False).y, rules).flags)
+
+    def stage():  # what spc.detect computes for its default judge
+        return monitor(model, scan(model, rec, sample_contributions=False).y, rules)
+
+    with threadpool_limits(1):
+        channels = model.preprocess.transform(rec)  # the same 19 float64 channels
+        assert channels.shape == (CYCLES, rec.n_samples, 19)
+        t_read = best_cpu(channels.sum)
+        t_core = best_cpu(core)
+        t_stage = best_cpu(stage)
+        wall_stage = best_time(stage)
+    load = os.getloadavg()
+    read_rate = samples / t_read
+    print(f"\nSPC paths vs one memory read, one thread, CPU time, {CYCLES} cycles x "
+          f"{rec.n_samples} samples x 19 channels, load average {load[0]:.1f} {load[1]:.1f}")
+    print(f"  memory read of the 19 channels (np.sum): {read_rate / 1e6:7.1f} M samples/s "
+          f"({t_read * 1e3:.1f} ms)")
+    for label, t, limit in (("core path (scores, Xbar-R, 8 rules, counts)", t_core, CORE_READS),
+                            ("stage path, judge mpca", t_stage, STAGE_READS)):
+        print(f"  {label:44s}: {samples / t / 1e6:6.2f} M samples/s ({t * 1e3:.0f} ms), "
+              f"{t / t_read:.1f}x the read (asserted <= {limit}x)")
+    print(f"  stage path wall time {wall_stage * 1e3:.0f} ms "
+          f"({samples / wall_stage / 1e6:.2f} M samples/s)")
+    assert t_core <= CORE_READS * t_read, f"core path {t_core / t_read:.1f}x one read"
+    assert t_stage <= STAGE_READS * t_read, f"stage path {t_stage / t_read:.1f}x one read"
 
 
 @pytest.mark.benchmark

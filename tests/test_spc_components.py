@@ -187,8 +187,9 @@ def test_scan_in_chunks_equals_the_whole_recording_at_once(vibration) -> None:
     np.testing.assert_allclose(got.y, model.projection.transform(z), rtol=1e-12, atol=1e-12)
     t2_chart, mpca = model.t2_spe, model.mpca
     t2, spe = t2_chart.statistics(z)
-    np.testing.assert_allclose(got.t2, t2, rtol=1e-12)
-    np.testing.assert_allclose(got.spe, spe, rtol=1e-12)
+    # the scan takes the T² scores from the PCA scores: equal up to rounding
+    np.testing.assert_allclose(got.t2, t2, rtol=1e-12, atol=1e-12 * t2.max())
+    np.testing.assert_allclose(got.spe, spe, rtol=1e-12, atol=1e-12 * spe.max())
     np.testing.assert_allclose(got.contributions, t2_chart.contributions(
         z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_), rtol=1e-10, atol=1e-12)
     b_t2, b_spe = mpca.statistics(z)
@@ -200,9 +201,33 @@ def test_scan_in_chunks_equals_the_whole_recording_at_once(vibration) -> None:
     batch_only = scan(model, rec, sample_contributions=False)
     assert batch_only.contributions is None
     np.testing.assert_array_equal(batch_only.batch_contributions, got.batch_contributions)
-    scores_only = scan(model, rec, charts=False)
-    np.testing.assert_array_equal(scores_only.y, got.y)
+    scores_only = scan(model, rec, charts=False)  # straight from the raw samples
+    np.testing.assert_allclose(scores_only.y, got.y, rtol=0, atol=1e-10 * np.abs(got.y).max())
     assert scores_only.t2 is None and scores_only.batch_spe is None
+
+
+@pytest.mark.parametrize(("velocity", "n_samples"),
+                         [("from_angles", 600), ("from_angles", 2), ("channels", 600)])
+def test_scores_from_raw_samples_equal_the_projected_channels(velocity, n_samples) -> None:
+    """The mixing folded into the loadings gives the scores of the built channels."""
+    pre = SpcChannels(velocity=velocity).fit(make_recording(6, seed=21, n_samples=n_samples))
+    rec = make_recording(11, "friction", seed=22, n_samples=n_samples)
+    loadings = np.random.default_rng(3).standard_normal((2, len(pre.channel_names_)))
+    want = pre.transform(rec) @ loadings.T
+    got = pre.scores(rec, loadings)
+    assert got.shape == (11, n_samples, 2)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())
+    if velocity == "from_angles" and n_samples > 2:  # unread channels do not leak, read ones do
+        from dataclasses import replace
+
+        data = rec.data.copy()
+        data[3, 10, rec.index("qd_fb_3")] = np.nan
+        np.testing.assert_allclose(pre.scores(replace(rec, data=data), loadings), got,
+                                   rtol=0, atol=1e-10 * np.abs(want).max())
+        data[9, 7, rec.index("tau_fb_2")] = np.inf
+        with pytest.raises(DataError, match="channel 'tau_fb_2' has 1 NaN/inf values \\(first "
+                           "at cycle 9, sample 7\\)"):
+            pre.scores(replace(rec, data=data), loadings)
 
 
 @pytest.mark.parametrize("n_samples", [2, 3])

@@ -155,14 +155,41 @@ class T2SpeChart:
         resid = dev - scores @ self.components_
         return t2, np.einsum("...j,...j->...", resid, resid)
 
-    def statistics(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T², SPE) per sample of `x` (cycles, samples, channels), each (cycles, samples)."""
+    def statistics(self, x: np.ndarray,
+                   scores: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(T², SPE) per sample of `x` (cycles, samples, channels), each (cycles, samples).
+
+        `scores`, when the caller has them: (x − mean_trajectory_) @ components_.T of `x`
+        (cycles, samples, components), not computed again.
+        """
         if not hasattr(self, "mean_trajectory_"):
             raise DataError("chart 't2_spe' is not fitted; run the spc baseline first")
         x = np.asarray(x, dtype=np.float64)
         t2 = np.empty(x.shape[:2])
         spe = np.empty(x.shape[:2])
+        p = self.components_
+        no_residual = p.shape[0] >= p.shape[1]
+        if not np.allclose(p @ p.T, np.eye(p.shape[0]), rtol=0.0, atol=1e-10):
+            return self._statistics_of_any(x)  # not orthonormal: form the residual itself
+        dev = np.empty(x.shape[1:])
         for cyc in range(x.shape[0]):  # one cycle at a time: its deviations stay in cache
+            np.subtract(x[cyc], self.mean_trajectory_, out=dev)
+            t = dev @ p.T if scores is None else scores[cyc]
+            squares = t * t
+            t2[cyc] = (squares / self.score_var_).sum(axis=-1)
+            if no_residual:  # SPE is 0, not rounding noise against a 0 limit
+                spe[cyc] = 0.0
+                continue
+            # the components are orthonormal: |e|² = |d|² − |t|², without forming e
+            np.einsum("ij,ij->i", dev, dev, out=spe[cyc])
+            spe[cyc] -= squares.sum(axis=-1)
+        np.maximum(spe, 0.0, out=spe)
+        return t2, spe
+
+    def _statistics_of_any(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        t2 = np.empty(x.shape[:2])
+        spe = np.empty(x.shape[:2])
+        for cyc in range(x.shape[0]):
             dev = x[cyc] - self.mean_trajectory_
             t2[cyc], spe[cyc] = self._stats(dev, dev @ self.components_.T)
         return t2, spe

@@ -11,6 +11,8 @@ import numpy as np
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag_spc.model import SpcModel
+from robodiag_spc.preprocess import SpcChannels
+from robodiag_spc.projection import PcaProjection
 
 
 @dataclass
@@ -44,7 +46,9 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     """PCA scores and (with `charts`) T²/SPE, MPCA statistics and contributions of `rec`.
 
     `sample_contributions=False` skips the per-sample T²/SPE contributions (left None), which
-    the batch-level judge does not use.
+    the batch-level judge does not use. `charts=False` gives the scores alone; they are then
+    computed straight from the raw samples (`SpcChannels.scores`), equal to the scores of the
+    channels up to rounding.
 
     The normalised channels are built a few cycles at a time (`SpcChannels.chunks`) and every
     statistic is taken while they are in cache, so no full-size copy of them is ever made.
@@ -53,6 +57,8 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     """
     n, s = rec.n_cycles, rec.n_samples
     k, n_ch = model.projection.n_components_, len(model.preprocess.channel_names_)
+    if not charts and _linear(model):
+        return Scanned(y=_scores(model, rec))
     out = Scanned(y=np.empty((n, s, k)))
     if charts:
         out.t2, out.spe = np.empty((n, s)), np.empty((n, s))
@@ -61,20 +67,46 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
             out.contributions = np.empty((n, n_ch))
         out.batch_t2, out.batch_spe = np.empty(n), np.empty(n)
     t2_chart, mpca = model.t2_spe, model.mpca
+    to_t2 = _t2_offset(model) if charts else None
     for cycles, z in model.preprocess.chunks(rec):
         out.y[cycles] = model.projection.transform(z)
         if not charts:
             continue
-        t2, spe = t2_chart.statistics(z)
+        t2, spe = t2_chart.statistics(z, None if to_t2 is None else out.y[cycles] + to_t2)
         out.t2[cycles], out.spe[cycles] = t2, spe
         if out.contributions is not None:
             out.contributions[cycles] = t2_chart.contributions(
                 z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_)
-        b_t2, b_spe = mpca.statistics(z)
+        rows = mpca.rows(z)  # the cycles' block means, once for statistics and contributions
+        b_t2, b_spe = mpca.statistics_of(rows)
         out.batch_t2[cycles], out.batch_spe[cycles] = b_t2, b_spe
-        out.batch_contributions[cycles] = mpca.contributions(
-            z, b_t2 > mpca.t2_limit_, b_spe > mpca.spe_limit_)
+        out.batch_contributions[cycles] = mpca.contributions_of(
+            rows, b_t2 > mpca.t2_limit_, b_spe > mpca.spe_limit_)
     return out
+
+
+def _t2_offset(model: SpcModel) -> np.ndarray | None:
+    """c(T) with T²/SPE scores = PCA scores + c(T), when both charts share the components."""
+    proj, t2_chart = model.projection, model.t2_spe
+    if not isinstance(proj, PcaProjection) or not np.array_equal(proj.components_,
+                                                                 t2_chart.components_):
+        return None
+    return (proj.mean_ - t2_chart.mean_trajectory_) @ proj.components_.T
+
+
+def _linear(model: SpcModel) -> bool:
+    """Whether the PCA scores are a linear map of the raw samples (no vibration channels)."""
+    return (isinstance(model.projection, PcaProjection)
+            and isinstance(model.preprocess, SpcChannels)
+            and not model.preprocess.vibration_channels_)
+
+
+def _scores(model: SpcModel, rec: Recording) -> np.ndarray:
+    """PCA scores straight from the raw samples: the channel mixing folded into the loadings."""
+    proj = model.projection
+    y = model.preprocess.scores(rec, proj.components_)
+    y -= proj.mean_ @ proj.components_.T
+    return y
 
 
 def monitor(model: SpcModel, y: np.ndarray, rules: Any, center_ewma: float | None = None,

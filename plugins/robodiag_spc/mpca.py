@@ -31,9 +31,22 @@ def check_share(key: str, value: object, lo: float, hi: float, closed_hi: bool) 
 
 
 def block_means(x: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """Means of `x` (cycles, samples, channels) over sample blocks [edges[b], edges[b+1])."""
-    sums = np.add.reduceat(np.asarray(x, dtype=np.float64), edges[:-1], axis=1)
-    return sums / np.diff(edges)[None, :, None]
+    """Means of `x` (cycles, samples, channels) over sample blocks [edges[b], edges[b+1]).
+
+    Blocks of L or L + 1 samples (evenly spaced edges) are summed as one gathered
+    (cycles, blocks, L, channels) array plus the last sample of the longer ones: the same
+    additions in the same order as ``np.add.reduceat``, several times faster along axis 1.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    lengths = np.diff(edges)
+    shortest = int(lengths.min(initial=0))
+    if x.ndim != 3 or shortest < 1 or int(lengths.max()) > shortest + 1:
+        return np.add.reduceat(x, edges[:-1], axis=1) / lengths[None, :, None]
+    first = (edges[:-1, None] + np.arange(shortest)).reshape(-1)
+    sums = x[:, first].reshape(x.shape[0], lengths.size, shortest, x.shape[2]).sum(axis=2)
+    longer = np.flatnonzero(lengths > shortest)
+    sums[:, longer] += x[:, edges[longer] + shortest]
+    return sums / lengths[None, :, None]
 
 
 def f_limit(n_components: int, n_reference: int, alpha: float) -> float:
@@ -154,6 +167,14 @@ class MpcaChart:
         return (log_spe - self.log_spe_mean_) / self.log_spe_sd_
 
     # ------------------------------------------------------------------ monitor
+    def rows(self, x: np.ndarray) -> np.ndarray:
+        """Unfolded, centred and scaled batch rows (cycles, blocks x channels) of `x`.
+
+        `statistics_of` and `contributions_of` take them, so that a caller needing both reads
+        the cycles once.
+        """
+        return self._scaled_rows(x)
+
     def _scaled_rows(self, x: np.ndarray) -> np.ndarray:
         if not hasattr(self, "loadings_"):
             raise DataError("chart 'mpca' is not fitted; run the spc baseline first")
@@ -165,15 +186,18 @@ class MpcaChart:
             )
         return (block_means(x, self.edges_).reshape(x.shape[0], -1) - self.mean_) / self.scale_
 
-    def _parts(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        rows = self._scaled_rows(x)
+    def _parts(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p = self.loadings_[: self.n_components_]
         scores = rows @ p.T
-        return rows, scores, rows - scores @ p, self.eigenvalues_[: self.n_components_]
+        return scores, rows - scores @ p, self.eigenvalues_[: self.n_components_]
 
     def statistics(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T², SPE) of every cycle of `x` (cycles, samples, channels), each (cycles,)."""
-        _, scores, resid, lam = self._parts(x)
+        return self.statistics_of(self._scaled_rows(x))
+
+    def statistics_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T², SPE) of batch `rows` (see `rows`), each (cycles,)."""
+        scores, resid, lam = self._parts(rows)
         return (scores**2 / lam).sum(axis=1), (resid**2).sum(axis=1)
 
     def contributions(self, x: np.ndarray, t2_alarm: np.ndarray,
@@ -184,7 +208,12 @@ class MpcaChart:
         summed over its blocks (clipped at 0). A cycle alarmed on SPE (or not at all) takes its
         SPE shares, one alarmed on T² only its T² shares, one alarmed on both their mean.
         """
-        rows, scores, resid, lam = self._parts(x)
+        return self.contributions_of(self._scaled_rows(x), t2_alarm, spe_alarm)
+
+    def contributions_of(self, rows: np.ndarray, t2_alarm: np.ndarray,
+                         spe_alarm: np.ndarray) -> np.ndarray:
+        """`contributions` of batch `rows` (see `rows`)."""
+        scores, resid, lam = self._parts(rows)
         n_cyc = rows.shape[0]
         c_spe = (resid**2).reshape(n_cyc, -1, self.n_channels_).sum(axis=1)
         c_t2 = np.clip((((scores / lam) @ self.loadings_[: self.n_components_]) * rows)

@@ -51,6 +51,29 @@ def _mix_cycle(rec: Recording, cyc: int, w: np.ndarray, used: np.ndarray,
         )
 
 
+def _mix_cycles(rec: Recording, picked: range, w: np.ndarray, used: np.ndarray,
+                out: np.ndarray) -> None:
+    """``out = cycles @ w`` for the cycles `picked`, in one product (one BLAS call, not one per
+    cycle); on a non-finite result, cycle by cycle for the error (`_mix_cycle`)."""
+    if len(picked) == 0:
+        return
+    if not out.flags.c_contiguous:
+        for part, cyc in zip(out, picked, strict=True):
+            _mix_cycle(rec, cyc, w, used, part)
+        return
+    if picked.step == 1:
+        raw = np.asarray(rec.data[picked.start : picked.stop], dtype=np.float64)
+    else:
+        raw = np.asarray(rec.data[list(picked)], dtype=np.float64)
+    flat = out.reshape(-1, out.shape[-1])  # out is contiguous: a view, written in place
+    with np.errstate(invalid="ignore", over="ignore"):
+        np.matmul(raw.reshape(-1, raw.shape[-1]), w, out=flat)
+        finite = np.isfinite(flat.sum())
+    if not finite:
+        for part, cyc in zip(out, picked, strict=True):
+            _mix_cycle(rec, cyc, w, used, part)
+
+
 def check_finite(rec: Recording, names: list[str]) -> None:
     """DataError naming the first channel of `names` with NaN/inf values."""
     cols = [rec.index(n) for n in names]
@@ -179,6 +202,77 @@ class SpcChannels:
             w[col[name], 3 * nj + b] = 1.0
         return w
 
+    def _gradient(self, rec: Recording, nj: int) -> tuple[bool, slice]:
+        """Whether the velocity columns are differences of the angles, and those columns."""
+        grad = self.velocity == "from_angles" and nj > 0
+        if grad and rec.n_samples < 2:
+            raise DataError("preprocess: velocity from angles needs >= 2 samples per cycle")
+        return grad, slice(nj, 2 * nj)
+
+    def _affine(self, rec: Recording, joints: list[int], tau_ref: np.ndarray,
+                scale: np.ndarray | None, shift: np.ndarray | None
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """(W, offset): the channels before the velocity differences are ``raw @ W + offset``.
+
+        W (raw channels, channels) is the scaled mixing matrix, offset (samples, channels) the
+        per-sample part (tau_ref, shift); see `_errors` for the velocity columns.
+        """
+        nj = len(joints)
+        grad, qd = self._gradient(rec, nj)
+        w = self.mixing(rec.channel_names, joints)
+        n_ch = w.shape[1]
+        scale = np.ones(n_ch) if scale is None else np.asarray(scale, dtype=np.float64)
+        shift = np.zeros(n_ch) if shift is None else np.asarray(shift, dtype=np.float64)
+        offset = np.broadcast_to(-shift / scale, (rec.n_samples, n_ch)).copy()
+        offset[:, 2 * nj : 3 * nj] += tau_ref / scale[2 * nj : 3 * nj]
+        if grad:
+            w[:, qd] = w[:, :nj] / (2.0 * rec.sample_time)
+            offset[:, qd] = np.arange(rec.n_samples)[:, None] * (-shift[qd] / (2.0 * scale[qd]))
+        w /= scale
+        return w, offset
+
+    def scores(self, rec: Recording, loadings: np.ndarray) -> np.ndarray:
+        """``transform(rec) @ loadings.T``, (cycles, samples, k), without building the channels.
+
+        Mixing, offsets and the velocity differences are linear in the raw samples, so they
+        fold into the k loadings: one product of the raw samples with a (raw channels, 2k)
+        matrix, then the differences of k columns. Equal to the product of the channels up to
+        rounding. Not for vibration channels (not linear): ValueError. DataError as
+        `transform`.
+        """
+        self._check_usable(rec)
+        if self.vibration_channels_:
+            raise ValueError("SpcChannels.scores: the vibration channels are not linear; "
+                             "project transform(rec) instead")
+        loadings = np.atleast_2d(np.asarray(loadings, dtype=np.float64))
+        k = loadings.shape[0]
+        nj = len(self.joints_)
+        grad, qd = self._gradient(rec, nj)
+        w, offset = self._affine(rec, self.joints_, self.tau_ref_, self.scale_, self.shift_)
+        plain = np.ones(w.shape[1], dtype=bool)
+        if grad:
+            plain[qd] = False
+        fold = w[:, plain] @ loadings[:, plain].T
+        base = offset[:, plain] @ loadings[:, plain].T  # (samples, k)
+        if grad:
+            fold = np.concatenate([fold, w[:, qd] @ loadings[:, qd].T], axis=1)
+            h_offset = offset[:, qd] @ loadings[:, qd].T
+        used = np.flatnonzero(np.abs(w).sum(axis=1) > 0)
+        out = np.empty((rec.n_cycles, rec.n_samples, k))
+        u = np.empty((min(CHUNK_CYCLES, rec.n_cycles), rec.n_samples, fold.shape[1]))
+        for start in range(0, rec.n_cycles, CHUNK_CYCLES):
+            picked = range(start, min(start + CHUNK_CYCLES, rec.n_cycles))
+            part, y = u[: len(picked)], out[picked.start : picked.stop]
+            _mix_cycles(rec, picked, fold, used, part)
+            np.add(part[..., :k], base, out=y)
+            if grad:
+                h = part[..., k:]
+                h += h_offset
+                y[:, 1:-1] += h[:, 2:] - h[:, :-2]
+                y[:, 0] += 2.0 * (h[:, 1] - h[:, 0])
+                y[:, -1] += 2.0 * (h[:, -1] - h[:, -2])
+        return out
+
     def _errors(self, rec: Recording, joints: list[int], tau_ref: np.ndarray,
                 scale: np.ndarray | None = None, shift: np.ndarray | None = None,
                 cycles: slice = slice(None), out: np.ndarray | None = None) -> np.ndarray:
@@ -192,20 +286,11 @@ class SpcChannels:
         first len(cycles) rows). DataError on non-finite inputs.
         """
         nj = len(joints)
-        grad = self.velocity == "from_angles" and nj > 0
-        if grad and rec.n_samples < 2:
-            raise DataError("preprocess: velocity from angles needs >= 2 samples per cycle")
-        w = self.mixing(rec.channel_names, joints)
+        grad, qd = self._gradient(rec, nj)
+        w, offset = self._affine(rec, joints, tau_ref, scale, shift)
         n_ch = w.shape[1]
         scale = np.ones(n_ch) if scale is None else np.asarray(scale, dtype=np.float64)
         shift = np.zeros(n_ch) if shift is None else np.asarray(shift, dtype=np.float64)
-        qd = slice(nj, 2 * nj)
-        offset = np.broadcast_to(-shift / scale, (rec.n_samples, n_ch)).copy()
-        offset[:, 2 * nj : 3 * nj] += tau_ref / scale[2 * nj : 3 * nj]
-        if grad:
-            w[:, qd] = w[:, :nj] / (2.0 * rec.sample_time)
-            offset[:, qd] = np.arange(rec.n_samples)[:, None] * (-shift[qd] / (2.0 * scale[qd]))
-        w /= scale
         used = np.flatnonzero(np.abs(w).sum(axis=1) > 0)
         picked = range(rec.n_cycles)[cycles]
         if out is None:
@@ -214,11 +299,11 @@ class SpcChannels:
             raise ValueError(f"out {out.shape} cannot hold {len(picked)} cycles of "
                              f"({rec.n_samples}, {n_ch})")
         out = out[: len(picked)]
-        diff = np.empty(max(rec.n_samples - 2, 0) * n_ch) if grad else None
-        for part, cyc in zip(out, picked, strict=True):
-            _mix_cycle(rec, cyc, w, used, part)
-            part += offset
-            if diff is not None:
+        _mix_cycles(rec, picked, w, used, out)
+        out += offset
+        if grad:
+            diff = np.empty(max(rec.n_samples - 2, 0) * n_ch)
+            for part in out:
                 _difference(part, qd, diff)
         if self.vibration_channels_:
             first = 3 * nj + len(self.acc_channels_)
