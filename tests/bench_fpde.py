@@ -1,8 +1,10 @@
 """FPDE benchmarks (run with ``pytest -m benchmark -s tests/bench_fpde.py``).
 
 - speed: bounds + sensor check + interval filter + reasoning for one 5 s, 1 kHz, 3-joint
-  motion of the Beagle 2 twin, against a per-point loop over the same samples (the in-bounds
-  test of every sample and variable) in the same run: the ratio is asserted, the times printed;
+  motion of the Beagle 2 twin, against one vectorised kinematics pass over the same motion
+  (the robot model's end-effector position and velocity) and a per-point loop over the same
+  samples (the in-bounds test of every sample and variable), CPU time, in the same run: the
+  ratios are asserted, the times printed;
 - evaluation: >= 200 seeded random fault scenarios simulated by the MuJoCo twin (joint, link,
   sensor, several at once, healthy), FPDE reports scored per interval against the twin's truth;
   the scenarios are those of stage `sim.scenarios`.
@@ -52,6 +54,7 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
     from robodiag_fpde.engine import run_fpde
     from robodiag_fpde.settings import fpde_settings
     from robodiag_fpde.stages import bounds_bundle, healthy_residuals, planned_motion
+    from robodiag_fpde.variables import ee_trajectory
     from robodiag_sim.acquire import build_twin, simulate_recording
     from robodiag_sim.faults import build_faults
 
@@ -85,28 +88,49 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
 
     b = create("bounds", "kinematic", **params).fit(t, q, qd, robot)
     loop = 1000 * min(_timed(lambda: per_point_in_bounds(rec, b)) for _ in range(5))
-    print(f"\nreference: per-point loop, in-bounds test of {t.size} samples x "
-          f"{len(b.variables_)} variables: best of 5 {loop:.1f} ms")
+    q_fb = rec.select_channels([f"q_fb_{i + 1}" for i in range(robot.n_joints)]).data
+    qd_fb = rec.select_channels([f"qd_fb_{i + 1}" for i in range(robot.n_joints)]).data
+    def kinematics_pass():
+        return robot.ee_position(q_fb), robot.ee_velocity(q_fb, qd_fb)
+
+    kinematics = 1000 * min(_timed(kinematics_pass) for _ in range(15))
+    fused = 1000 * min(_timed(lambda: ee_trajectory(robot, q_fb, qd_fb, ("x", "y")))
+                       for _ in range(15))
+    load = os.getloadavg()
+    print(f"\nreferences (CPU time of this thread, load average {load[0]:.1f} {load[1]:.1f}):")
+    print(f"  one vectorised kinematics pass over the motion (the robot model's ee_position and "
+          f"ee_velocity of {q_fb.shape[1]} samples): best of 15 {kinematics:.1f} ms")
+    print(f"  (FPDE's own pass, one set of joint frames for both: {fused:.1f} ms)")
+    print(f"  per-point loop, in-bounds test of {t.size} samples x {len(b.variables_)} "
+          f"variables: best of 5 {loop:.1f} ms")
     for isolation in ("kinematic", "dynamic"):
         once(isolation)
         times = []
         for _ in range(15):
-            start = time.perf_counter()
+            start = time.thread_time()
             det = once(isolation)
-            times.append(time.perf_counter() - start)
+            times.append(time.thread_time() - start)
         best, median = 1000 * min(times), 1000 * np.median(times)
         print(f"FPDE bounds+sensor check+filter+reasoning, 5 s 1 kHz 3 joints, "
               f"isolation={isolation}: best of 15 {best:.1f} ms (median {median:.1f} ms), "
+              f"{best / kinematics:.2f}x the kinematics pass, "
               f"{best / loop:.2f}x the per-point loop")
         assert det["fault_detected"][0]
         # the whole engine costs no more than a few Python passes over the samples would
         assert best < 4 * loop, f"{best:.1f} ms >= 4x the per-point loop's {loop:.1f} ms"
+        assert best <= KINEMATICS_PASSES * kinematics, (
+            f"{best:.1f} ms > {KINEMATICS_PASSES}x the kinematics pass ({kinematics:.1f} ms)")
+
+
+#: Most times one kinematics pass over the motion that FPDE (kinematic isolation) may take.
+KINEMATICS_PASSES = 2.0
 
 
 def _timed(fn) -> float:
-    start = time.perf_counter()
+    """CPU seconds of this thread (time the machine's other processes take is left out)."""
+    start = time.thread_time()
     fn()
-    return time.perf_counter() - start
+    return time.thread_time() - start
 
 
 def per_point_in_bounds(rec, bounds) -> int:

@@ -10,6 +10,7 @@ from robodiag_fpde.checks import check_range
 from robodiag_fpde.variables import (
     Kinematics,
     axis_index,
+    chain_pass,
     ee_trajectory,
     jacobian,
     link_bases,
@@ -232,7 +233,8 @@ class ComponentReasoner:
         mask = valid[itv][..., None]  # (M, L, 1)
         qg, qdg = q[rows], qd[rows]
         cols = axis_index(axes)
-        pos_model = np.asarray(robot.ee_position(qg))[..., cols]
+        fk = chain_pass(robot, qg)  # the frames once, for the model's position and velocity
+        pos_model = (fk.tool if fk is not None else np.asarray(robot.ee_position(qg)))[..., cols]
         r = np.where(mask, ee_pos[rows] - pos_model, 0.0)  # (M, L, A)
         # a link outside l(1 +- k) moves the tool point by at least k * l: intervals whose
         # observed end-effector stays within half of that of the joint-sensor kinematics
@@ -248,9 +250,14 @@ class ComponentReasoner:
         # the end-effector is off the joint-sensor kinematics, not on the whole interval
         mask = mask[keep] & off[keep]
         r = np.where(mask, r[keep], 0.0)
-        vel_model = np.asarray(robot.ee_velocity(qg, qdg))[..., cols]
+        if fk is not None:
+            fk = fk.take(keep)  # of the intervals kept
+            vel_model = fk.velocity(qdg)[..., cols]
+            dpos, dvel = (b[..., cols] for b in fk.bases(qdg))  # (M, L, n, A)
+        else:
+            vel_model = np.asarray(robot.ee_velocity(qg, qdg))[..., cols]
+            dpos, dvel = link_bases(robot, qg, qdg, axes)
         rv = np.where(mask, ee_vel[rows] - vel_model, 0.0)
-        dpos, dvel = link_bases(robot, qg, qdg, axes)  # (M, L, n, A)
         d = np.where(mask[..., None], dpos, 0.0)
         dv = np.where(mask[..., None], dvel, 0.0)
         gram = np.einsum("mlia,mlka->mik", d, d)

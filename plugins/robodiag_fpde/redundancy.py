@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robodiag_fpde.variables import Kinematics, axis_index, jacobian, link_bases
+from robodiag_fpde.variables import Kinematics, axis_index, chain_pass, jacobian, link_bases
 
 
 def encoder_offsets(
@@ -40,7 +40,9 @@ def encoder_offsets(
     c, nint = q.shape[0], index.shape[0]
     suspect = np.zeros((c, nint, n), dtype=bool)
     offset = np.zeros((c, nint, n))
-    r_all = ee_pos - np.asarray(robot.ee_position(q))[..., axis_index(axes)]
+    fk = chain_pass(robot, q)  # positions only: the frames, without velocities
+    tool = fk.tool if fk is not None else np.asarray(robot.ee_position(q))
+    r_all = ee_pos - tool[..., axis_index(axes)]
     off_all = np.linalg.norm(r_all, axis=-1) >= gate  # (C, S)
     grid = off_all[:, index] & valid[None]  # (C, N, L)
     cyc, itv = np.nonzero(grid.any(axis=-1))
@@ -49,8 +51,14 @@ def encoder_offsets(
     rows = (cyc[:, None], index[itv])
     mask = grid[cyc, itv][..., None]  # (M, L, 1)
     r = np.where(mask, r_all[rows], 0.0)  # (M, L, A)
-    jac = np.where(mask[..., None], jacobian(robot, q[rows], axes), 0.0)  # (M, L, A, n)
-    dpos, _ = link_bases(robot, q[rows], qd[rows], axes, velocity=False)
+    if fk is not None:  # the Jacobian and link bases from the frames already computed
+        part = fk.take(rows)
+        cols = axis_index(axes)
+        jac_rows, dpos = part.jacobian()[..., cols, :], part.bases()[0][..., cols]
+    else:
+        jac_rows = jacobian(robot, q[rows], axes)
+        dpos, _ = link_bases(robot, q[rows], qd[rows], axes, velocity=False)
+    jac = np.where(mask[..., None], jac_rows, 0.0)  # (M, L, A, n)
     dpos = np.where(mask[..., None], dpos, 0.0)  # (M, L, n, A)
     energy = np.einsum("mla,mla->m", r, r)
 
