@@ -74,3 +74,95 @@ def raw_mujoco_seconds(twin, rng, cycles: int) -> float:
             rollout.rollout(m, d, state[None], ctrl)
         best = min(best, time.perf_counter() - start)
     return best
+
+
+#: Most times the in-process raw rollouts of the same cycles that the acquire command may take
+#: (start-up, store and tracking included), and that the stage's simulation alone may take.
+ACQUIRE_ROLLOUTS, SIMULATION_ROLLOUTS = 1.5, 1.25
+
+
+@pytest.mark.benchmark
+def test_bench_acquire_command_vs_raw_rollouts(tmp_path) -> None:
+    """``+robot=delta_drv90l +stage=acquire`` through the CLI on a new store, against the raw
+    ``mujoco.rollout`` calls of the same cycles (same models, controls and steps) in this
+    process, in the same run. CPU time (user + system) of the command against that of the
+    rollouts, so that the machine's other processes count less; wall times printed too.
+    The simulation side alone (the stage's function in process) is printed between them."""
+    import resource
+    import subprocess
+    import sys
+
+    from robodiag_sim.acquire import STREAMS, build_twin, recordings_start, simulate_recording
+    from robodiag_sim.acquire import start_minutes as start_of
+    from robodiag_sim.faults import build_faults
+
+    from robodiag.testing import compose
+
+    cfg = compose(["+robot=delta_drv90l"])
+    acq = OmegaConf.to_container(cfg.acquire)
+    seed = int(acq["seed"])
+    twin = build_twin(cfg.robot, cfg.task, seed)
+    faults = build_faults(cfg.fault, twin.robot)
+    plan = [([], int(acq["reference_cycles"]), STREAMS["reference"], start_of(acq)),
+            (faults, int(acq["cycles"]), STREAMS["recordings"], recordings_start(acq, twin))]
+
+    raw_cpu, raw_wall = rollout_seconds(twin, plan, seed)
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    for f, count, stream, start in plan:
+        simulate_recording(twin, cfg.sensors, f, count, seed, stream, start_min=start)
+    stage_cpu, stage_wall = time.process_time() - cpu0, time.perf_counter() - wall0
+
+    args = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
+            f"tracking.path={tmp_path / 'mlflow.db'}", f"tracking.artifacts={tmp_path / 'art'}",
+            f"hydra.run.dir={tmp_path / 'run'}"]
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(args, cwd=tmp_path, env=env, check=True, capture_output=True, timeout=900)
+    cli_wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cli_cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    cycles = sum(count for _, count, _, _ in plan)
+    load = os.getloadavg()
+    print(f"\n[bench] delta_drv90l acquire, {cycles} cycles, load average {load[0]:.1f} "
+          f"{load[1]:.1f}")
+    print(f"[bench]   raw mujoco.rollout of the same cycles: {raw_cpu:.2f} s CPU "
+          f"({raw_wall:.2f} s wall)")
+    print(f"[bench]   the stage's simulation in process: {stage_cpu:.2f} s CPU "
+          f"({stage_wall:.2f} s wall), {stage_cpu / raw_cpu:.2f}x the rollouts")
+    print(f"[bench]   the command on a new store: {cli_cpu:.2f} s CPU ({cli_wall:.2f} s wall), "
+          f"{cli_cpu / raw_cpu:.2f}x the rollouts (asserted <= {ACQUIRE_ROLLOUTS}x)")
+    # the simulation's own work around the physics (controls, models, sensors, recording)
+    assert stage_cpu <= SIMULATION_ROLLOUTS * raw_cpu, (
+        f"the simulation {stage_cpu:.1f} s CPU > {SIMULATION_ROLLOUTS}x the rollouts")
+    assert cli_cpu <= ACQUIRE_ROLLOUTS * raw_cpu, (
+        f"acquire command {cli_cpu:.1f} s CPU > {ACQUIRE_ROLLOUTS}x the rollouts' {raw_cpu:.1f} s")
+
+
+def rollout_seconds(twin, plan, seed: int) -> tuple[float, float]:
+    """(CPU, wall) seconds of the raw ``mujoco.rollout`` calls of the cycles of `plan` (faults,
+    count, stream, start minutes): each cycle's segment models, initial state and controls
+    are built first, outside the timing."""
+    import mujoco
+    from mujoco import rollout
+    from robodiag_sim.acquire import cycle_rngs
+
+    cpu = wall = 0.0
+    for faults, count, stream, start in plan:
+        rngs, _ = cycle_rngs(seed, stream, count)
+        for k, rng in enumerate(rngs):
+            fric = twin.friction_factors(start + k * twin.cycle_minutes)
+            per_cycle, payload = twin.variation.per_cycle, 0.0  # as Twin.simulate draws them
+            if per_cycle.payload > 0 and twin.variant.chain.payload > 0:
+                payload = per_cycle.payload * float(rng.standard_normal())
+            ctrl = twin.controls(faults, twin.gains, rng)
+            parts = [(twin.model(twin.gains, fric, p, payload), a, b)
+                     for a, b, p in twin.segments(faults)]
+            d = mujoco.MjData(parts[0][0])
+            state = twin.initial_state(parts[0][0], d, twin.segments(faults)[0][2])
+            for m, a, b in parts:
+                c0, w0 = time.process_time(), time.perf_counter()
+                states, _ = rollout.rollout(m, d, state[None], ctrl[None, a:b])
+                cpu, wall = cpu + time.process_time() - c0, wall + time.perf_counter() - w0
+                state = states[0, -1]
+    return cpu, wall
