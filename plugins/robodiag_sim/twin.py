@@ -223,20 +223,35 @@ class Twin:
         variant = self.variant
         tension, band = self.belt_state(params)
         q0 = self.fine.q[0]
-        tau_g = variant.gravity_torque(q0)
+        tau_g = self._start_gravity()
         mujoco.mj_resetData(m, d)
-        for i, joint in enumerate(variant.chain.joints):
+        for i in range(len(variant.chain.joints)):
             link_adr = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"j{i + 1}")]
             d.qpos[link_adr] = q0[i]
             rid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"rotor{i + 1}")
             if rid >= 0:
-                stretch = _belt_stretch(tau_g[i], joint, tension[i], band[i])
+                stretch = self._stretch(i, float(tau_g[i]), float(tension[i]), float(band[i]))
                 d.qpos[m.jnt_qposadr[rid]] = q0[i]
                 d.qpos[link_adr] = q0[i] - stretch
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         state = np.zeros(mujoco.mj_stateSize(m, spec))
         mujoco.mj_getState(m, d, state, spec)
         return state
+
+    def _start_gravity(self) -> np.ndarray:
+        """Gravity torque of this robot unit at the trajectory start (the same every cycle)."""
+        if getattr(self, "_gravity0", None) is None:
+            self._gravity0 = self.variant.gravity_torque(self.fine.q[0])
+        return self._gravity0
+
+    def _stretch(self, i: int, torque: float, tension: float, band: float) -> float:
+        """`_belt_stretch` of joint i, kept per (torque, tension, dead band): cycles of one
+        unit start alike, so the bisection runs once per segment parameters, not per cycle."""
+        cache = self.__dict__.setdefault("_stretches", {})
+        key = (i, torque, tension, band)
+        if key not in cache:
+            cache[key] = _belt_stretch(torque, self.variant.chain.joints[i], tension, band)
+        return cache[key]
 
     def simulate(self, faults: list[Fault], rng: np.random.Generator,
                  minutes: float) -> np.ndarray:
