@@ -2,7 +2,7 @@
 
 Used wherever cycles are compared sample by sample (statistics on the time-aligned motion) and
 where a reference's motion stands in for a missing command. Vectorised over cycles and
-samples: one pass per candidate shift, coarse to fine.
+samples: every candidate shift at once (FFT cross-correlation), no loop per shift or sample.
 """
 
 from __future__ import annotations
@@ -17,38 +17,77 @@ def best_shifts(motion: np.ndarray, target: np.ndarray, max_shift: int) -> np.nd
     """Per cycle, the shift (samples, within ±max_shift) minimising the mean squared distance.
 
     motion: (cycles, samples, joints); target: (samples, joints). The shift is the correction
-    to apply with `shift_cycles` (positive: delay the cycle). Coarse to fine: shifts on a grid
-    of about 11, then every shift around the best; the distance is taken on at most
-    SHIFT_POINTS evenly spaced samples (smooth motion). Ties go to the smallest shift, so
-    identical motions stay where they are.
+    to apply with `shift_cycles` (positive: delay the cycle). The distance is taken on at most
+    SHIFT_POINTS evenly spaced samples (smooth motion) and evaluated for every shift at once
+    (`shift_distances`); the smallest wins, ties (within a relative 1e-9) go to the smallest
+    shift, so identical motions stay where they are.
     """
     n = motion.shape[1]
     max_shift = int(min(max_shift, n // 4))
     if max_shift <= 0:
         return np.zeros(motion.shape[0], dtype=np.int64)
-    step = max(1, max_shift // 5)
-    points = np.arange(max_shift, n - max_shift, max(1, (n - 2 * max_shift) // SHIFT_POINTS))
-    goal = target[points]
-    cycles = np.arange(motion.shape[0])
+    err = shift_distances(motion, target, max_shift)  # (cycles, 2 * max_shift + 1)
+    shifts = np.arange(-max_shift, max_shift + 1)
+    order = np.argsort(np.abs(shifts), kind="stable")  # 0, -1, 1, -2, 2, ...
+    ranked = err[:, order]
+    floor = ranked.min(axis=1, keepdims=True)
+    scale = float((target**2).mean()) if target.size else 0.0
+    tie = floor + 1e-9 * np.abs(floor) + 1e-12 * scale  # FFT rounding is far below this
+    return shifts[order][np.argmax(ranked <= tie, axis=1)].astype(np.int64)
 
-    def err(s: np.ndarray) -> np.ndarray:  # per cycle, its own shift s
-        idx = points[None, :] - s[:, None]
-        return ((motion[cycles[:, None], idx] - goal[None]) ** 2).mean(axis=(1, 2))
 
-    def search(candidates: list[int], centre: np.ndarray) -> np.ndarray:
-        best = np.full(motion.shape[0], np.inf)
-        shift = centre.copy()
-        for d in sorted(candidates, key=abs):
-            s = np.clip(centre + d, -max_shift, max_shift)
-            e = err(s)
-            better = e < best * (1.0 - 1e-9)
-            best = np.where(better, e, best)
-            shift = np.where(better, s, shift)
-        return shift
+def shift_points(n: int, max_shift: int) -> np.ndarray:
+    """The samples the alignment distance is taken on (evenly spaced, inside the shifts)."""
+    return np.arange(max_shift, n - max_shift, max(1, (n - 2 * max_shift) // SHIFT_POINTS))
 
-    zero = np.zeros(motion.shape[0], dtype=np.int64)
-    coarse = search(list(range(-max_shift, max_shift + 1, step)) + [0], zero)
-    return search(list(range(-step + 1, step)), coarse) if step > 1 else coarse
+
+#: Cycles transformed at once by `shift_distances` (bounds its temporary memory).
+CHUNK_CYCLES = 256
+
+
+def shift_distances(motion: np.ndarray, target: np.ndarray, max_shift: int) -> np.ndarray:
+    """(cycles, 2 max_shift + 1): mean squared distance of each cycle shifted by -S..S.
+
+    For shift s the distance is the mean over the points p and joints j of
+    (motion[c, p - s, j] - target[p, j])**2. Its cross term is one correlation per cycle,
+    computed for every shift at once by FFT (the target kept only at the points); the
+    squared term is a sum over strided views. Vectorised over cycles, chunked.
+    """
+    from scipy import fft
+
+    cycles, n, joints = motion.shape
+    points = shift_points(n, max_shift)
+    stride = int(points[1] - points[0]) if points.size > 1 else 1
+    width = 2 * max_shift + 1
+    lo = int(points[0]) - max_shift
+    span = int(points[-1]) + max_shift + 1 - lo
+    size = fft.next_fast_len(span, real=True)
+    goal = np.zeros((joints, size))
+    goal[:, points - points[0]] = target[points].T
+    goal_f = np.conj(fft.rfft(goal, axis=1))  # (joints, freq)
+    goal_sq = float((target[points] ** 2).sum())
+    count = points.size * joints
+    blocks = -(-(width + stride * points.size) // stride)  # whole strides covering every lag
+    out = np.empty((cycles, width))
+    buf = np.zeros((min(cycles, CHUNK_CYCLES), joints, size))
+    for c0 in range(0, cycles, CHUNK_CYCLES):
+        band = motion[c0 : c0 + CHUNK_CYCLES, lo : lo + span]
+        k = band.shape[0]
+        buf[:k, :, :span] = band.transpose(0, 2, 1)
+        spec = fft.rfft(buf[:k], axis=2)  # (chunk, joints, freq)
+        spec *= goal_f
+        cross = fft.irfft(spec.sum(axis=1), size, axis=1)[:, :width]
+        # sum of squares at points u, u + stride, ...: windowed sums over whole strides
+        power = np.zeros((k, blocks * stride))
+        power[:, :span] = (buf[:k, :, :span] ** 2).sum(axis=1)
+        acc = np.zeros((k, blocks + 1, stride))
+        np.cumsum(power.reshape(k, blocks, stride), axis=1, out=acc[:, 1:])
+        lag = np.arange(width)
+        a, b = lag // stride, lag % stride
+        squares = acc[:, a + points.size, b] - acc[:, a, b]
+        # column u is the shift s = max_shift - u
+        out[c0 : c0 + k] = ((squares - 2.0 * cross + goal_sq) / count)[:, ::-1]
+    return np.maximum(out, 0.0)
 
 
 def shift_cycles(data: np.ndarray, shifts: np.ndarray) -> np.ndarray:

@@ -5,10 +5,11 @@
 A 1-hour log at 1 kHz of a 6-joint arm (3.6 M rows; commanded and measured angles, torques:
 18 channels) is cut into cycles by its motion (data.cycles by: motion, with the length and
 shape checks), assembled, and every cycle aligned to the reference's mean motion (spc
-alignment, shifts within 50 ms). Target: a day of log (86.4 M samples) in under 10 minutes,
-i.e. >= 144 k samples/s. The reference measured in the same run is the plain assembly of the
-same rows as one run (what reading costs without cutting); the ratio is asserted, the
-absolutes printed.
+alignment, shifts within 50 ms). A sample is one time instant of the log (one row of its 18
+channels). Target: a day of log (86.4 M samples) in under 10 minutes, i.e. >= 144 k samples/s
+on one core. The reference measured in the same run is a plain memory read of the same array
+(one pass summing every value); the ratio to it is asserted, the absolutes printed, and the
+plain assembly of the same rows as one run is printed for comparison.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ import pytest
 RATE_HZ = 1000.0
 HOURS = 1.0
 TARGET = 86_400_000 / 600.0  # samples/s: a day of 1 kHz log in 10 minutes
-MAX_RATIO = 12.0  # cut + assemble + align against the plain assembly
+#: cut + assemble + align against one memory read of the log (518 MB). Below this ratio the
+#: target (25 s for the hour) holds on any machine that reads at 5 GB/s or faster (0.1 s).
+MAX_RATIO = 250.0
 
 
 def _log() -> tuple[np.ndarray, np.ndarray]:
@@ -66,17 +69,27 @@ def test_segmentation_and_alignment_of_an_hour_at_1khz():
         aligned, shifts = align.align(rec, target, "q_cmd", max_shift)
         return seg, aligned
 
+    def read() -> float:
+        start = time.perf_counter()
+        float(np.add.reduce(values, axis=None))
+        return time.perf_counter() - start
+
+    read()  # warm
     start = time.perf_counter()
     plain()
     base = time.perf_counter() - start
     start = time.perf_counter()
     seg, aligned = segmented()
     took = time.perf_counter() - start
+    reading = min(read() for _ in range(3))
     rate = values.shape[0] / took
-    print(f"\n{values.shape[0]:,} samples x {values.shape[1]} channels: cut into "
+    print(f"\n{values.shape[0]:,} samples (time instants) x {values.shape[1]} channels: cut into "
           f"{aligned.n_cycles} cycles ({seg.summary()['set_aside']} set aside), assembled and "
-          f"aligned in {took:.2f} s = {rate / 1e6:.2f} M samples/s (target {TARGET / 1e3:.0f} k "
-          f"samples/s: a day in {86_400_000 / rate / 60:.1f} min); plain assembly "
-          f"{base:.2f} s, ratio {took / base:.1f}")
+          f"aligned in {took:.2f} s = {rate / 1e6:.2f} M samples/s on one core (target "
+          f"{TARGET / 1e3:.0f} k samples/s): a day of 1 kHz log in {86_400_000 / rate / 60:.1f} "
+          f"min (target 10 min)")
+    print(f"memory read of the same array {1000 * reading:.0f} ms: ratio {took / reading:.0f} "
+          f"(asserted < {MAX_RATIO:g}); plain assembly as one run {base:.2f} s "
+          f"({took / base:.1f}x)")
     assert aligned.n_cycles > 1500
-    assert took / base < MAX_RATIO
+    assert took / reading < MAX_RATIO

@@ -15,7 +15,8 @@ Every piece is then compared with the run's typical cycle: a piece shorter than
 whose time-normalised motion differs from the median shape by more than ``shape_tolerance``
 (RMS distance over the joints' travel) is set aside, with the reason. Pieces are found per
 block of rows of one run and one label, so a change of condition is always a boundary.
-Vectorised over rows (cumulative maxima and one gather per piece set); no loop per row.
+Vectorised over rows (cumulative maxima; kept rows taken as slices of whole ranges); no loop
+per row.
 """
 
 from __future__ import annotations
@@ -158,15 +159,24 @@ def _motion(table: Table, channels: Sequence[MappedChannel], settings: CycleSett
             f"{table.where}: data.cycles by: motion needs {' or '.join(kinds)} channels in the "
             "map; map the joint angles, or cut by: column / by: time"
         )
-    motion = table.values[:, cols]
+    motion = _columns(table.values, cols)
     joints = [channels[k].spec.joint for k in cols]
     if settings.joint is not None:
         if settings.joint not in joints:
             raise ConfigError(f"{table.where}: data.cycles.joint {settings.joint} has no {kind} "
                               f"channel (joints: {', '.join(map(str, joints))})")
         return motion, joints.index(settings.joint), kind
-    lo, hi = np.percentile(motion, TRAVEL_PERCENTILES, axis=0)
-    return motion, int(np.argmax(hi - lo)), kind
+    travel = [np.subtract(*np.percentile(np.ascontiguousarray(motion[:, k]),
+                                         TRAVEL_PERCENTILES)[::-1]) for k in range(len(cols))]
+    return motion, int(np.argmax(travel)), kind
+
+
+def _columns(values: np.ndarray, cols: list[int]) -> np.ndarray:
+    """values[:, cols], a view (no copy) when the columns are evenly spaced."""
+    steps = np.diff(cols)
+    if len(cols) > 1 and (steps == steps[0]).all() and steps[0] > 0:
+        return values[:, cols[0] : cols[-1] + 1 : int(steps[0])]
+    return values[:, cols]
 
 
 def _motion_starts(signal: np.ndarray) -> np.ndarray:
@@ -229,11 +239,9 @@ def cut(table: Table, channels: Sequence[MappedChannel], settings: CycleSettings
     n = table.values.shape[0]
     if n == 0:
         return table, Segmentation(settings.by)
-    if table.time is not None:
-        order = np.lexsort((np.asarray(table.time, dtype=np.float64),
-                            _block_key(table)))
-        if not (order == np.arange(n)).all():
-            table = _take(table, order)
+    if table.time is not None and not _in_order(table):
+        order = np.lexsort((np.asarray(table.time, dtype=np.float64), _block_key(table)))
+        table = _take(table, order)
     column = None
     if settings.by == "column":
         column = _cycle_column(table, channels, settings)
@@ -270,9 +278,7 @@ def cut(table: Table, channels: Sequence[MappedChannel], settings: CycleSettings
         raise DataError(f"{table.where}: data.cycles (by {settings.by}) found no cycle ({per_run});"
                         " check the cycles settings or the motion in the log")
     lengths = e - s
-    rows = np.repeat(s - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + \
-        np.arange(int(lengths.sum()))
-    cut_table = _take(table, rows)
+    cut_table = _take_ranges(table, s, e)
     cut_table.run = np.repeat(np.arange(len(keep_runs)), lengths)  # ints: fast to group
     seg.names = np.asarray(keep_runs)
     seg.lengths = lengths.astype(np.int64)
@@ -334,6 +340,35 @@ def _block_key(table: Table) -> np.ndarray:
             rank = np.argsort(np.argsort(first))
             key = key * (first.size + 1) + rank[inv.ravel()]
     return key
+
+
+def _in_order(table: Table) -> bool:
+    """Rows already grouped by block (run, label) and in time order within each block."""
+    key = _block_key(table)
+    time = np.asarray(table.time, dtype=np.float64)
+    step = np.diff(key)
+    return bool((step >= 0).all() and (np.diff(time)[step == 0] >= 0).all())
+
+
+def _take_ranges(table: Table, starts: np.ndarray, ends: np.ndarray) -> Table:
+    """The rows of the ranges [starts, ends) in order: adjacent ranges merged, then slices
+    (a view for one range, one copy per range otherwise), never a gather per row."""
+    joined = np.flatnonzero(starts[1:] != ends[:-1]) + 1
+    lo = starts[np.concatenate([[0], joined])].tolist()
+    hi = ends[np.concatenate([joined - 1, [ends.size - 1]])].tolist()
+
+    def pick(a: Any) -> Any:
+        if a is None:
+            return None
+        a = np.asarray(a)
+        return a[lo[0] : hi[0]] if len(lo) == 1 else np.concatenate(
+            [a[i:j] for i, j in zip(lo, hi, strict=True)])
+
+    rows = np.concatenate([np.arange(i, j) for i, j in zip(lo, hi, strict=True)])
+    return Table(where=table.where, values=pick(table.values), run=pick(table.run),
+                 time=pick(table.time), label=pick(table.label),
+                 rows=pick(table.rows) if table.rows is not None else rows,
+                 names=dict(table.names), extra={k: pick(v) for k, v in table.extra.items()})
 
 
 def _take(table: Table, rows: np.ndarray) -> Table:

@@ -4,7 +4,7 @@ The motion is the commanded joint angles (``q_cmd``), else the measured ones (``
 cycle is shifted by the whole number of samples (within ``max_shift``) that brings its motion
 closest to the reference's mean motion; ends are held. After alignment a cycle whose duration
 or path differs from the reference's beyond the tolerances is not judged: its motion differs.
-Vectorised over cycles and samples; one pass per candidate shift.
+Vectorised over cycles and samples; every candidate shift at once (FFT cross-correlation).
 """
 
 from __future__ import annotations
@@ -33,13 +33,22 @@ def motion_kind(rec: Recording) -> str | None:
 def align(rec: Recording, target: np.ndarray, kind: str, max_shift: int
           ) -> tuple[Recording, np.ndarray]:
     """`rec` with its cycles aligned to `target` (samples, joints of `kind`) and the shifts."""
-    motion = rec.stack(kind)
+    motion = motion_view(rec, kind)
     shifts = best_shifts(motion, target, max_shift)
     if not shifts.any():
         return rec, shifts
     from dataclasses import replace
 
     return replace(rec, data=shift_cycles(rec.data, shifts)), shifts
+
+
+def motion_view(rec: Recording, kind: str) -> np.ndarray:
+    """``rec.stack(kind)``, as a view (no copy) when the channels are evenly spaced."""
+    cols = [rec.index(c.name) for c in rec.of_kind(kind)]
+    steps = np.diff(cols)
+    if len(cols) > 1 and (steps == steps[0]).all() and steps[0] > 0:
+        return rec.data[:, :, cols[0] : cols[-1] + 1 : int(steps[0])]
+    return rec.stack(kind)
 
 
 def reference_motion(rec: Recording, kind: str, max_shift: int,
