@@ -2,8 +2,11 @@
 
 The motion is the commanded joint angles (``q_cmd``), else the measured ones (``q_fb``). Each
 cycle is shifted by the whole number of samples (within ``max_shift``) that brings its motion
-closest to the reference's mean motion; ends are held. After alignment a cycle whose duration
-or path differs from the reference's beyond the tolerances is not judged: its motion differs.
+closest to the reference's mean motion; ends are held. With a bounded time warp (`warp_align`)
+each cycle is also scaled in time about its start, by at most a given share, so that a cycle
+recorded at a slightly different speed is compared at the reference's pace. After alignment a
+cycle whose duration or path differs from the reference's beyond the tolerances is not judged:
+its motion differs.
 Vectorised over cycles and samples; every candidate shift at once (FFT cross-correlation).
 """
 
@@ -17,7 +20,8 @@ import numpy as np
 from robodiag.alignment import best_shifts, shift_cycles
 from robodiag.recording import Recording
 
-__all__ = ["align", "best_shifts", "check_motion", "reference_motion", "shift_cycles"]
+__all__ = ["align", "best_shifts", "check_motion", "reference_motion", "shift_cycles",
+           "warp_align"]
 
 MOTION_KINDS = ("q_cmd", "q_fb")
 
@@ -40,6 +44,66 @@ def align(rec: Recording, target: np.ndarray, kind: str, max_shift: int
     from dataclasses import replace
 
     return replace(rec, data=shift_cycles(rec.data, shifts)), shifts
+
+
+#: Most time scales tried per cycle by `warp_align` (an even grid over the bound).
+MAX_SCALES = 201
+
+
+def warp_scales(n_samples: int, warp: float) -> np.ndarray:
+    """The time scales tried within ±`warp`: about one sample of drift over the cycle apart,
+    sorted from 1 outwards (ties go to the least warp)."""
+    half = int(min(np.ceil(warp * max(n_samples - 1, 1)), (MAX_SCALES - 1) // 2))
+    grid = 1.0 + np.linspace(-warp, warp, 2 * half + 1)
+    return grid[np.argsort(np.abs(grid - 1.0), kind="stable")]
+
+
+def _resample_at(data: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Each cycle of `data` (cycles, samples, channels) read at instants scale_c * t (linear
+    interpolation, the last sample held beyond the end)."""
+    n = data.shape[1]
+    pos = np.minimum(np.asarray(scale, dtype=np.float64)[:, None] * np.arange(n), n - 1.0)
+    left = np.floor(pos).astype(np.int64)
+    right = np.minimum(left + 1, n - 1)
+    w = (pos - left)[..., None]
+    a = np.take_along_axis(data, left[..., None], axis=1)
+    b = np.take_along_axis(data, right[..., None], axis=1)
+    return a + (b - a) * w
+
+
+def warp_align(rec: Recording, target: np.ndarray, kind: str, max_shift: int, warp: float
+               ) -> tuple[Recording, np.ndarray, np.ndarray]:
+    """`rec` with each cycle scaled in time (within 1 ± `warp`) and shifted onto `target`.
+
+    Every scale of `warp_scales` is tried on all cycles at once, each with its best shift
+    (`best_shifts` distances); a cycle keeps the pair of least distance (ties: the least warp,
+    then the smallest shift). Returns the aligned recording, the shifts and the scales (a
+    scale below 1 means the cycle ran faster than the reference).
+    """
+    motion = motion_view(rec, kind)
+    n = motion.shape[1]
+    scales = warp_scales(n, warp)
+    cycles = motion.shape[0]
+    best = np.full(cycles, np.inf)
+    best_scale = np.ones(cycles)
+    best_shift = np.zeros(cycles, dtype=np.int64)
+    for a in scales:  # one pass per scale, vectorised over cycles, samples and shifts
+        warped = _resample_at(motion, np.full(cycles, a))
+        shifts = best_shifts(warped, target, max_shift)
+        err = _distance(shift_cycles(warped, shifts), target)
+        better = err < best * (1.0 - 1e-9)
+        best = np.where(better, err, best)
+        best_scale = np.where(better, a, best_scale)
+        best_shift = np.where(better, shifts, best_shift)
+    data = _resample_at(rec.data, best_scale)
+    from dataclasses import replace
+
+    return replace(rec, data=shift_cycles(data, best_shift)), best_shift, best_scale
+
+
+def _distance(motion: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Per cycle, the mean squared distance of `motion` from `target` (all samples)."""
+    return ((motion - target) ** 2).mean(axis=(1, 2))
 
 
 def motion_view(rec: Recording, kind: str) -> np.ndarray:
@@ -87,13 +151,17 @@ def durations(rec: Recording) -> np.ndarray:
 
 
 def check_motion(rec: Recording, target: np.ndarray, kind: str, ref_duration: float,
-                 duration_tolerance: float, path_tolerance: float) -> MotionCheck:
-    """Which cycles follow the reference's motion (after alignment), with the measures."""
+                 duration_tolerance: float, path_tolerance: float,
+                 scales: np.ndarray | None = None) -> MotionCheck:
+    """Which cycles follow the reference's motion (after alignment), with the measures.
+
+    With `scales` (a time warp) the duration compared is the warped one, duration / scale.
+    """
     motion = rec.stack(kind)
     travel = np.sqrt(((target - target.mean(axis=0)) ** 2).mean())
     travel = travel if travel > 0 else 1.0
     path = np.sqrt(((motion - target) ** 2).mean(axis=(1, 2))) / travel
-    dur = durations(rec)
+    dur = durations(rec) if scales is None else durations(rec) / np.asarray(scales)
     ratio = np.abs(dur / ref_duration - 1.0) if ref_duration > 0 else np.zeros(rec.n_cycles)
     slow = ratio > duration_tolerance
     off = path > path_tolerance
@@ -101,7 +169,8 @@ def check_motion(rec: Recording, target: np.ndarray, kind: str, ref_duration: fl
     for c in range(rec.n_cycles):
         why = []
         if slow[c]:
-            why.append(f"duration {dur[c]:.3g} s against the reference's {ref_duration:.3g} s "
+            why.append(f"duration {dur[c]:.3g} s{' (time-warped)' if scales is not None else ''}"
+                       f" against the reference's {ref_duration:.3g} s "
                        f"(tolerance {100 * duration_tolerance:g} %)")
         if off[c]:
             why.append(f"path distance {path[c]:.3g} of the travel (tolerance "

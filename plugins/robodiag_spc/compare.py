@@ -51,6 +51,8 @@ class Comparison:
     rec: Recording
     check: align.MotionCheck | None
     shifts: np.ndarray
+    scales: np.ndarray | None = None  # time scales of the bounded warp (None: off)
+    warp: float = 0.0
 
     def differs(self) -> np.ndarray:
         if self.check is None:
@@ -63,17 +65,25 @@ def compare(rec: Recording, motion: dict[str, Any] | None, settings: Any) -> Com
     if not motion or not rec.of_kind(str(motion["kind"])):
         return Comparison(rec, None, np.zeros(rec.n_cycles, dtype=np.int64))
     kind, target = str(motion["kind"]), np.asarray(motion["target"], dtype=np.float64)
-    aligned, shifts = align.align(rec, target, kind, int(motion["max_shift"]))
+    warp = float(getattr(settings, "motion_warp", 0.0) or 0.0)
+    scales = None
+    if warp > 0:
+        aligned, shifts, scales = align.warp_align(rec, target, kind, int(motion["max_shift"]),
+                                                   warp)
+    else:
+        aligned, shifts = align.align(rec, target, kind, int(motion["max_shift"]))
     check = align.check_motion(aligned, target, kind, float(motion["duration_s"]),
-                               settings.motion_duration_tolerance, settings.motion_path_tolerance)
+                               settings.motion_duration_tolerance, settings.motion_path_tolerance,
+                               scales)
     if check.differs.all():
         first = int(np.flatnonzero(check.differs)[0])
         raise DataError(
             f"{rec.meta.get('source', 'recording')}: no cycle follows the reference's motion "
             f"(cycle {first}: {check.reasons[first]}); motion differs from the reference: "
             "record a reference of this motion and rebuild the baseline"
+            + (f" (or allow more time warp than spc.motion_warp={warp:g})" if warp > 0 else "")
         )
-    return Comparison(aligned, check, shifts)
+    return Comparison(aligned, check, shifts, scales, warp)
 
 
 def same_as(rec: Recording, motion: dict[str, Any]) -> np.ndarray:
@@ -162,6 +172,11 @@ def add_comparison(result: dict[str, Any], rec: Recording, comparison: Compariso
         differs = comparison.check.summary(rec)
         summary["motion_differs"] = differs
         summary["aligned_shift_samples"] = comparison.shifts.tolist()
+        if comparison.scales is not None:
+            summary["aligned_time_scale"] = [round(float(a), 4) for a in comparison.scales]
+            lines.append(f"cycles aligned by a time warp within ±{100 * comparison.warp:g} % "
+                         f"(spc.motion_warp): scales {min(comparison.scales):.3f}.."
+                         f"{max(comparison.scales):.3f}")
         if differs:
             lines.append(f"{len(differs)} of {rec.n_cycles} cycle(s) not judged: motion differs "
                          "from the reference")

@@ -103,6 +103,10 @@ class SpcSettings:
     # reference's travel (RMS).
     motion_duration_tolerance: float = 0.1
     motion_path_tolerance: float = 0.05
+    # Bounded time warp: each cycle is also scaled in time, by at most this share (0.1: a
+    # cycle recorded 10 % faster or slower), to fit the reference's motion before it is
+    # checked and judged (0: off, shifts only).
+    motion_warp: float = 0.0
 
 
 def parse_settings(node: Any) -> SpcSettings:
@@ -150,6 +154,9 @@ def parse_settings(node: Any) -> SpcSettings:
         value = getattr(settings, key)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
             raise ConfigError(f"spc.{key}: must be a number > 0, got {value!r}")
+    warp = settings.motion_warp
+    if isinstance(warp, bool) or not isinstance(warp, (int, float)) or not 0 <= warp < 0.5:
+        raise ConfigError(f"spc.motion_warp: must be a share in [0, 0.5) (0: off), got {warp!r}")
     thr = settings.threshold_samples
     if thr is not None and (isinstance(thr, bool) or not isinstance(thr, int) or thr < 1):
         raise ConfigError(f"spc.threshold_samples: must be an integer >= 1 or null, got {thr!r}")
