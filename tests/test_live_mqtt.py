@@ -1,6 +1,7 @@
 """MQTT against a real broker (Debian's mosquitto, started here on a free loopback port):
-a recording published batch by batch, the broker killed and restarted mid-stream; every cycle
-is judged once, in order, and the cycles lost while it was down are reported."""
+a recording (a recorded ROS 2 bag, or a synthetic one) published batch by batch, the broker
+killed and restarted mid-stream; every cycle is judged once, in order, and the cycles lost
+while it was down are reported."""
 
 from __future__ import annotations
 
@@ -82,8 +83,35 @@ def _session(live, rec, tmp_path, judged):
     return session.run(judge, lambda v: None, ctx)
 
 
+def _bag_recording(tmp_path, joint_state_bag):
+    """A recorded ROS 2 bag (MCAP, JointState) of continuous operation, read by the batch
+    source and cut into cycles by its motion: what the publisher sends."""
+    import continuous_support as cs
+
+    from robodiag.registry import create_from_config
+
+    log = cs.log(plan=(("normal", 14, 5),))
+    bags, labels = cs.write_bags(log, tmp_path, joint_state_bag, storage="mcap")
+    rec, _ = create_from_config("source", {
+        "name": "ros2bag", "path": bags, "labels": labels, "channels": cs.BAG_MAP,
+        "cycles": {"by": "motion", "min_length": 1.0}, "normal": ["normal"],
+        "sample_time": cs.SAMPLE_TIME}, "data").read()
+    return rec
+
+
+def test_a_recorded_bag_through_the_broker_restarted_mid_stream(broker, tmp_path,
+                                                                joint_state_bag):
+    rec = _bag_recording(tmp_path, joint_state_bag)
+    assert rec.n_cycles == 14  # the bag's 14 moves, cut by their motion
+    _restart_mid_stream(broker, tmp_path, rec)
+
+
+@pytest.mark.slow  # the same with 2411-sample cycles of 31 channels (580 messages)
 def test_broker_restart_mid_stream_judges_each_cycle_once_in_order(broker, tmp_path):
-    rec = synthetic_recording(12, seed=4)
+    _restart_mid_stream(broker, tmp_path, synthetic_recording(12, seed=4))
+
+
+def _restart_mid_stream(broker, tmp_path, rec):
     live = {"name": "mqtt", "port": broker.port, "timeout": 5.0}
     judged: list[int] = []
     result: dict = {}

@@ -16,6 +16,7 @@ A channel map (``live.channels``) renames payload keys to channel names.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -110,7 +111,7 @@ def decode(payload: bytes, spec: StreamSpec, names: dict[str, str], where: str) 
 
 def check_sample_time(batch: Batch, spec: StreamSpec, where: str) -> None:
     """DataError when the stream's sample time or cycle length differs from the baseline's."""
-    if not np.isclose(batch.dt, spec.sample_time, rtol=1e-6, atol=0.0):
+    if not math.isclose(batch.dt, spec.sample_time, rel_tol=1e-6):  # per batch: no numpy
         raise DataError(f"{where}: the stream is sampled every {batch.dt:g} s, the baseline "
                         f"every {spec.sample_time:g} s; resample at the source or rebuild the "
                         "baseline for this sampling")
