@@ -56,12 +56,15 @@ def test_verdict_latency_and_robots_per_core(tmp_path):
     verdicts = _log(run)
     latency = [v["latency_ms"] for v in verdicts]
     p50, p99 = _percentile(latency, 50), _percentile(latency, 99)
+    cpu = [v["judge_cpu_ms"] for v in verdicts]  # the judge's own CPU: what load cannot add
     cpu_ms = out["summary"]["cpu_ms_per_cycle"]
     robots = PERIOD_S * 1000 / cpu_ms
     print()
     print(f"{len(verdicts)} cycles of 2411 samples x 31 channels: latency last sample -> verdict "
           f"p50 {p50:.1f} ms, p99 {p99:.1f} ms (target p99 <= 20 ms); batch detect "
           f"{batch_ms:.1f} ms per cycle")
+    print(f"CPU of the judge per verdict p50 {_percentile(cpu, 50):.1f} ms, p99 "
+          f"{_percentile(cpu, 99):.1f} ms (the latency on an idle core)")
     print(f"CPU {cpu_ms:.1f} ms per cycle = {100 * cpu_ms / (PERIOD_S * 1000):.3f} % of a core "
           f"per robot at 6 ms sampling: {robots:.0f} robots per core (target >= 100)")
     assert len(verdicts) == cycles.n_cycles * repeat >= 1000

@@ -115,8 +115,10 @@ class ResidentSession:
                  out: Any) -> None:
         """Judge one complete cycle; diagnose and publish an alarm; log the verdict."""
         s, counts = self.settings, self.counts
+        cpu = time.thread_time()
         v = judge(cyc)
         v["latency_ms"] = round(1000 * (time.perf_counter() - cyc.received), 3)
+        v["judge_cpu_ms"] = round(1000 * (time.thread_time() - cpu), 3)  # load-independent
         self.latencies.append(v["latency_ms"])
         if v["verdict"] == "alarm":
             counts["alarms"] += 1
