@@ -80,6 +80,7 @@ def test_diagnosis_latency_and_memory_of_a_24_hour_stream(tmp_path):
 
     store = [f"tracking.path={tmp_path / 'mlflow.db'}", f"tracking.artifacts={tmp_path / 'art'}"]
     common = ["+robot=delta_drv90l", *store]
+    robodiag.run([*common, "+stage=train", f"hydra.run.dir={tmp_path / 't'}"])  # the model
     diagnose = robodiag.run([*common, "+stage=diagnose", f"hydra.run.dir={tmp_path / 'd'}"])
     batch_diagnose_s = diagnose["stages"]["diagnose"]["seconds"]
     hours = 24

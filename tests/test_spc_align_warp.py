@@ -37,8 +37,8 @@ def test_warp_recovers_the_speed_within_the_bound_and_not_beyond():
     target = _motion(np.arange(N).astype(float))
     rec = _cycles([1.0, 1.05, 0.96, 1.3])
     aligned, shifts, scales = align.warp_align(rec, target, "q_cmd", 5, 0.1)
-    step = 0.2 / (len(align.warp_scales(N, 0.1)) - 1)
-    np.testing.assert_allclose(scales[:3], [1.0, 1 / 1.05, 1 / 0.96], atol=step)
+    drift = 1.0 / (N - 1)  # the fine grid: one sample of drift over the cycle
+    np.testing.assert_allclose(scales[:3], [1.0, 1 / 1.05, 1 / 0.96], atol=drift)
     assert scales[3] == pytest.approx(0.9)  # 1/1.3 = 0.77 is beyond the bound: clipped
     check = align.check_motion(aligned, target, "q_cmd", N * 0.01, 0.1, 0.05, scales)
     assert check.differs.tolist() == [False, False, False, True]

@@ -46,14 +46,14 @@ def align(rec: Recording, target: np.ndarray, kind: str, max_shift: int
     return replace(rec, data=shift_cycles(rec.data, shifts)), shifts
 
 
-#: Most time scales tried per cycle by `warp_align` (an even grid over the bound).
-MAX_SCALES = 201
+#: Time scales of the coarse grid of `warp_align` (then as many again around each best one).
+COARSE_SCALES = 21
 
 
-def warp_scales(n_samples: int, warp: float) -> np.ndarray:
-    """The time scales tried within ±`warp`: about one sample of drift over the cycle apart,
-    sorted from 1 outwards (ties go to the least warp)."""
-    half = int(min(np.ceil(warp * max(n_samples - 1, 1)), (MAX_SCALES - 1) // 2))
+def warp_scales(n_samples: int, warp: float, points: int = COARSE_SCALES) -> np.ndarray:
+    """The coarse grid of time scales within ±`warp` (at most `points`, no finer than one
+    sample of drift over the cycle), sorted from 1 outwards (ties go to the least warp)."""
+    half = int(min(np.ceil(warp * max(n_samples - 1, 1)), (points - 1) // 2))
     grid = 1.0 + np.linspace(-warp, warp, 2 * half + 1)
     return grid[np.argsort(np.abs(grid - 1.0), kind="stable")]
 
@@ -75,30 +75,42 @@ def warp_align(rec: Recording, target: np.ndarray, kind: str, max_shift: int, wa
                ) -> tuple[Recording, np.ndarray, np.ndarray]:
     """`rec` with each cycle scaled in time (within 1 ± `warp`) and shifted onto `target`.
 
-    Every scale of `warp_scales` is tried on all cycles at once, each with its best shift
-    (`best_shifts` distances); a cycle keeps the pair of least distance (ties: the least warp,
-    then the smallest shift). Returns the aligned recording, the shifts and the scales (a
-    scale below 1 means the cycle ran faster than the reference).
+    Coarse to fine: the scales of `warp_scales`, then steps of about one sample of drift
+    around each cycle's best, each scale with its best shift (`best_shifts`); a cycle keeps
+    the pair of least distance (ties: the least warp, then the smallest shift). Vectorised over
+    cycles, samples and shifts; one pass per candidate scale, at most 2 x COARSE_SCALES.
+    Returns the aligned recording, the shifts and the scales (a scale below 1 means the cycle
+    ran faster than the reference).
     """
     motion = motion_view(rec, kind)
-    n = motion.shape[1]
-    scales = warp_scales(n, warp)
-    cycles = motion.shape[0]
+    cycles, n = motion.shape[:2]
+    coarse = warp_scales(n, warp)
     best = np.full(cycles, np.inf)
-    best_scale = np.ones(cycles)
-    best_shift = np.zeros(cycles, dtype=np.int64)
-    for a in scales:  # one pass per scale, vectorised over cycles, samples and shifts
-        warped = _resample_at(motion, np.full(cycles, a))
-        shifts = best_shifts(warped, target, max_shift)
-        err = _distance(shift_cycles(warped, shifts), target)
+    scale = np.ones(cycles)
+    shift = np.zeros(cycles, dtype=np.int64)
+
+    def attempt(a: np.ndarray) -> None:
+        nonlocal best, scale, shift
+        warped = _resample_at(motion, a)
+        s = best_shifts(warped, target, max_shift)
+        err = _distance(shift_cycles(warped, s), target)
         better = err < best * (1.0 - 1e-9)
-        best = np.where(better, err, best)
-        best_scale = np.where(better, a, best_scale)
-        best_shift = np.where(better, shifts, best_shift)
-    data = _resample_at(rec.data, best_scale)
+        best, scale, shift = (np.where(better, err, best), np.where(better, a, scale),
+                              np.where(better, s, shift))
+
+    for a in coarse:
+        attempt(np.full(cycles, a))
+    step = 2.0 * warp / max(coarse.size - 1, 1)
+    fine = max(1.0 / max(n - 1, 1), step / COARSE_SCALES)
+    if coarse.size > 1 and fine < step:
+        centre = scale.copy()
+        for k in range(1, int(np.ceil(step / fine))):
+            for sign in (-1.0, 1.0):
+                attempt(np.clip(centre + sign * k * fine, 1.0 - warp, 1.0 + warp))
+    data = _resample_at(rec.data, scale)
     from dataclasses import replace
 
-    return replace(rec, data=shift_cycles(data, best_shift)), best_shift, best_scale
+    return replace(rec, data=shift_cycles(data, shift)), shift, scale
 
 
 def _distance(motion: np.ndarray, target: np.ndarray) -> np.ndarray:
