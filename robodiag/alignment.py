@@ -26,11 +26,12 @@ def best_shifts(motion: np.ndarray, target: np.ndarray, max_shift: int) -> np.nd
     max_shift = int(min(max_shift, n // 4))
     if max_shift <= 0:
         return np.zeros(motion.shape[0], dtype=np.int64)
-    err = shift_distances(motion, target, max_shift)  # (cycles, 2 * max_shift + 1)
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN/inf: stays put, judged later
+        err = shift_distances(motion, target, max_shift)  # (cycles, 2 * max_shift + 1)
     shifts = np.arange(-max_shift, max_shift + 1)
     order = np.argsort(np.abs(shifts), kind="stable")  # 0, -1, 1, -2, 2, ...
     ranked = err[:, order]
-    floor = ranked.min(axis=1, keepdims=True)
+    floor = np.nanmin(np.where(np.isfinite(ranked), ranked, np.inf), axis=1, keepdims=True)
     scale = float((target**2).mean()) if target.size else 0.0
     tie = floor + 1e-9 * np.abs(floor) + 1e-12 * scale  # FFT rounding is far below this
     return shifts[order][np.argmax(ranked <= tie, axis=1)].astype(np.int64)

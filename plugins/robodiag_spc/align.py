@@ -98,16 +98,17 @@ def warp_align(rec: Recording, target: np.ndarray, kind: str, max_shift: int, wa
         best, scale, shift = (np.where(better, err, best), np.where(better, a, scale),
                               np.where(better, s, shift))
 
-    for a in coarse:
-        attempt(np.full(cycles, a))
-    step = 2.0 * warp / max(coarse.size - 1, 1)
-    fine = max(1.0 / max(n - 1, 1), step / COARSE_SCALES)
-    if coarse.size > 1 and fine < step:
-        centre = scale.copy()
-        for k in range(1, int(np.ceil(step / fine))):
-            for sign in (-1.0, 1.0):
-                attempt(np.clip(centre + sign * k * fine, 1.0 - warp, 1.0 + warp))
-    data = _resample_at(rec.data, scale)
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN/inf: judged (and named) later
+        for a in coarse:
+            attempt(np.full(cycles, a))
+        step = 2.0 * warp / max(coarse.size - 1, 1)
+        fine = max(1.0 / max(n - 1, 1), step / COARSE_SCALES)
+        if coarse.size > 1 and fine < step:
+            centre = scale.copy()
+            for k in range(1, int(np.ceil(step / fine))):
+                for sign in (-1.0, 1.0):
+                    attempt(np.clip(centre + sign * k * fine, 1.0 - warp, 1.0 + warp))
+        data = _resample_at(rec.data, scale)
     from dataclasses import replace
 
     return replace(rec, data=shift_cycles(data, shift)), shift, scale
