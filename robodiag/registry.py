@@ -81,6 +81,9 @@ class StageDef:
             calls it for every planned stage before any stage runs.
         sources: optional ``sources(cfg) -> [path, ...]``: files the stage reads; their content
             hashes join the fingerprint, so a changed log file is never served from cache.
+        fleet_wide: the stage works on the robot type across its units (e.g. training on a
+            fleet): ``robot.unit`` is left out of its config and fingerprint, so every unit
+            reuses its result; every other stage's result is its unit's own.
     """
 
     name: str
@@ -93,6 +96,7 @@ class StageDef:
     doc: str = ""
     check: Callable[[Any], None] | None = None
     sources: Callable[[Any], list[str]] | None = None
+    fleet_wide: bool = False
 
 
 class StageProtocol(typing.Protocol):
@@ -349,6 +353,7 @@ def stage(
     judges: bool = False,
     check: Callable[[Any], None] | None = None,
     sources: Callable[[Any], list[str]] | None = None,
+    fleet_wide: bool = False,
 ) -> Callable[[Callable[..., dict]], StageDef]:
     """Function decorator: register a stage plugin (see StageDef)."""
 
@@ -364,6 +369,7 @@ def stage(
             doc=(inspect.getdoc(fn) or "").split("\n")[0],
             check=check,
             sources=sources,
+            fleet_wide=fleet_wide,
         )
         _register("stage", name, definition)
         return definition

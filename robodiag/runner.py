@@ -125,9 +125,15 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     write_text(path, json.dumps(data, indent=2, default=artifacts.json_default))
 
 
-def _stage_config(resolved: DictConfig, keys: tuple[str, ...]) -> DictConfig:
-    """The keys a stage reads, from the already resolved config (interpolations keep working)."""
-    return OmegaConf.masked_copy(resolved, [k for k in keys if k in resolved])
+def _stage_config(resolved: DictConfig, keys: tuple[str, ...],
+                  fleet_wide: bool = False) -> DictConfig:
+    """The keys a stage reads, from the already resolved config (interpolations keep working);
+    without ``robot.unit`` for a `fleet_wide` stage (its result serves every unit)."""
+    node = OmegaConf.masked_copy(resolved, [k for k in keys if k in resolved])
+    robot = node.get("robot")
+    if fleet_wide and isinstance(robot, DictConfig) and "unit" in robot:
+        node.robot = OmegaConf.masked_copy(robot, [k for k in robot if k != "unit"])
+    return node
 
 
 class Runner:
@@ -158,6 +164,8 @@ class Runner:
                 ps.definition.check(_stage_config(self.resolved, ps.definition.config))
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
+        unit = robot.get("unit") if isinstance(robot, DictConfig) else None
+        self.unit = str(unit) if unit is not None else None
 
     def execute(self) -> dict[str, Any]:
         """Run the planned stages; return the summary (also written to summary.json)."""
@@ -170,6 +178,7 @@ class Runner:
             "robot": self.robot,
             "pipeline": self.pipeline_name,
             "stage": self.target,
+            **({"unit": self.unit} if self.unit else {}),
             "status": "running",
             "run_dir": str(self.run_dir),
             "code_version": code_version(),
@@ -182,6 +191,7 @@ class Runner:
             "pipeline": self.pipeline_name,
             "stage": self.target,
             "code_version": code_version(),
+            **({"robot.unit": self.unit} if self.unit else {}),
             **_component_tags(self.cfg, {k for ps in self.order for k in ps.definition.config}),
         }
         config_yaml = OmegaConf.to_yaml(self.resolved)
@@ -257,7 +267,7 @@ class Runner:
         top of `summary` too for the stage asked for and a follow-up (`headline`)."""
         parent_id = summary["run_ids"].get("parent")
         sd = ps.definition
-        stage_cfg = _stage_config(self.resolved, sd.config)
+        stage_cfg = _stage_config(self.resolved, sd.config, sd.fleet_wide)
         inputs = {name: produced[name] for name in sd.needs}
         input_fps = {name: fingerprints[name] for name in sd.needs}
         sources = list(sd.sources(stage_cfg)) if sd.sources else []

@@ -128,6 +128,10 @@ def check_config(cfg: DictConfig) -> None:
             f"{', '.join(pipeline_stages(cfg))} (+stage=<name>, or another pipeline=...)"
         )
     check_group_schemas(cfg)
+    if isinstance(robot, DictConfig):
+        from robodiag.robot.schema import check_unit
+
+        check_unit(robot.get("unit"))
     for group, kind in component_groups().items():
         node = cfg.get(group)
         if node is None:

@@ -17,6 +17,7 @@ defaults:
 
 robot:
   name: beagle2
+  unit: null  # the asset id of one robot of this type: robot.unit=<id>
   planar: true
   gravity: [0.0, -3.71, 0.0]
   tool: [0.25, 0.0, 0.0]

@@ -9,6 +9,7 @@ defaults:
 
 robot:
   name: continuous_arm
+  unit: null  # the asset id of one robot of this type: robot.unit=<id>
   channels: [q_cmd_1, q_cmd_2, q_cmd_3, q_cmd_4, q_cmd_5, q_cmd_6,
              q_fb_1, q_fb_2, q_fb_3, q_fb_4, q_fb_5, q_fb_6,
              tau_fb_1, tau_fb_2, tau_fb_3, tau_fb_4, tau_fb_5, tau_fb_6]

@@ -29,6 +29,7 @@ defaults:
 
 robot:
   name: delta_drv90l
+  unit: null  # the asset id of one robot of this type: robot.unit=<id>
   planar: false
   gravity: [0.0, 0.0, -9.81]
   tool: [0.08, 0.0, 0.0]

@@ -13,6 +13,7 @@ defaults:
 
 robot:
   name: uci_lp2
+  unit: null  # the asset id of one robot of this type: robot.unit=<id>
   channels: [Fx, Fy, Fz, Tx, Ty, Tz]
   classes: [normal, front_col, back_col, right_col, left_col]
 

@@ -13,6 +13,7 @@ defaults:
 
 robot:
   name: uci_lp4
+  unit: null  # the asset id of one robot of this type: robot.unit=<id>
   channels: [Fx, Fy, Fz, Tx, Ty, Tz]
   classes: [normal, collision, obstruction]
 

@@ -13,6 +13,7 @@ defaults:
 
 robot:
   name: uci_lp5
+  unit: null  # the asset id of one robot of this type: robot.unit=<id>
   channels: [Fx, Fy, Fz, Tx, Ty, Tz]
   classes: [normal, bottom_collision, bottom_obstruction, collision_in_part, collision_in_tool]
 

@@ -143,6 +143,7 @@ def _fleet(inputs: dict) -> Recording:
     makes={"ml_model": "ml_model"},
     config=("robot", "features", "classifier", "train", "fleet"),
     check=_check_train,
+    fleet_wide=True,
 )
 def fleet_train(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Fit on every fleet unit: classifier, calibration and novelty threshold from units held
@@ -328,6 +329,7 @@ def _report(r: dict[str, Any]) -> tuple[dict[str, float], list[str], dict[str, A
     makes={"fleet_evaluation": "ml_evaluation"},
     config=("features", "classifier", "train", "evaluate", "fleet"),
     check=_check_evaluate,
+    fleet_wide=True,
 )
 def fleet_evaluate(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Held-out-unit scores: groups of units never seen in training, per class and severity

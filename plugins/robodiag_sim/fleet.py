@@ -283,6 +283,7 @@ def simulate_fleet(cfg: Any, seeds: list[int], groups: list[Group], workers: int
     makes={"fleet_operations": "recording"},
     config=("robot", "sensors", "acquire", "fleet"),
     check=_check,
+    fleet_wide=True,
 )
 def acquire_fleet(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate the diagnostic operations of every fleet unit (diagnosis training data)."""

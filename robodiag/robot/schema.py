@@ -8,8 +8,14 @@ checks values and cross-references. The plugins' groups have their own schemas, 
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
+
+from robodiag.errors import ConfigError
+
+#: A unit (asset) id: a plain name, usable as a file name and an MLflow tag value.
+UNIT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 
 
 @dataclass
@@ -57,6 +63,9 @@ class ControllerSchema:
 @dataclass
 class RobotSchema:
     name: str = "robot"
+    # the asset id of one robot of this type (its baseline and health history are its own);
+    # null: the type's single robot
+    unit: str | None = None
     planar: bool = False
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.81])
     tool: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -93,6 +102,18 @@ class TaskSchema:
     speed_deg_s: float | None = None
     ramp: float = 0.1
     settle: float = 0.2
+
+
+def check_unit(unit: Any) -> None:
+    """ConfigError unless `unit` (``robot.unit``) is None or a plain name: letters, digits,
+    ``-``, ``_``, ``.``, at most 64 characters, not starting with ``.``, ``-`` or ``_``."""
+    if unit is None:
+        return
+    if not isinstance(unit, str) or not UNIT_NAME.fullmatch(unit):
+        shown = repr(unit)[:80]
+        raise ConfigError(f"robot.unit={shown} is not a plain unit name: use letters, digits, "
+                          "'-', '_' and '.' (at most 64, starting with a letter or digit), "
+                          "e.g. robot.unit=cell3-arm07")
 
 
 SCHEMAS = {
