@@ -13,8 +13,10 @@ defaults:
   - _self_
 
 # when health evaluation is due (pipeline follow_ups): the robot's operating-hours counter
+# (work_hours null: a unit's hours are added up from the store, see docs/fleet.md)
 schedule:
-  work_hours: 0.0
+  work_hours: null
+  session_hours: 0.0
   health_every_work_hours: 500.0
 
 force: false          # recompute stage results even when a finished run has the same fingerprint

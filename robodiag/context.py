@@ -40,6 +40,20 @@ class StageContext:
             raise ConfigError(f"stage '{self.stage}' has no model registry to load '{name}' from")
         return self.models.load_model(name, alias, version)
 
+    @property
+    def tracking_uri(self) -> str | None:
+        """The tracking store's URI (None with tracking=none: nothing is stored)."""
+        return getattr(self.models, "uri", None)
+
+    def search_runs(self, where: str, max_results: int = 5000) -> list[Any]:
+        """Runs of the store matching the MLflow filter `where`, newest first
+        (`robodiag.tracking.RunRecord`); [] without a store."""
+        return [] if self.models is None else self.models.search(where, max_results)
+
+    def run_summary(self, run_id: str) -> dict[str, Any] | None:
+        """The stage summary run `run_id` computed, None if it has none."""
+        return None if self.models is None else self.models.run_summary(run_id)
+
     def progress(
         self, items: Iterable[T], total: int | None = None, description: str = ""
     ) -> Iterator[T]:

@@ -25,7 +25,13 @@ from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
-from robodiag.tracking import COMPUTED_TAG, DIGEST_TAG, TrackingLost, end_quietly
+from robodiag.tracking import (
+    COMPUTED_TAG,
+    DIGEST_TAG,
+    HEALTH_EVALUATED,
+    TrackingLost,
+    end_quietly,
+)
 
 # `model`: a trained model the tracker logs and registers (robodiag.models, ModelSpec keys)
 RESERVED_OUTPUTS = {"metrics", "summary", "files", "text", "model", "tags"}
@@ -174,6 +180,7 @@ class Runner:
         # The plugin listing must stay fast: it never opens the store.
         tracking = {"backend": "none"} if self.target == "plugins" else self.cfg.tracking
         tracker = make_tracker(tracking)
+        schedule = self._work_hours(tracker)
         summary: dict[str, Any] = {
             "robot": self.robot,
             "pipeline": self.pipeline_name,
@@ -185,6 +192,7 @@ class Runner:
             "tracking_uri": tracker.uri,
             "run_ids": {},
             "stages": {},
+            **schedule,
         }
         base_tags = {
             "robot": self.robot,
@@ -224,6 +232,10 @@ class Runner:
             if isinstance(exc, TrackingLost):
                 raise TrackingLost(f"{exc}; {self._kept_results()}") from None
             raise
+        if self.unit:  # the unit's hours count again from a run that evaluated its health
+            done = summary.get("follow_up") or {}
+            summary[HEALTH_EVALUATED] = (done.get("when") == "schedule.health_due"
+                                         and done.get("status") == "run")
         try:
             tracker.log_stage(parent, headline_metrics(summary), None)
             tracker.end(parent, "FINISHED")
@@ -242,6 +254,22 @@ class Runner:
                 raise FaultDetected(message)
             self._say(f"{message}; the sweep goes on and exits 3 when all jobs have run")
         return summary
+
+    def _work_hours(self, tracker: Any) -> dict[str, Any]:
+        """Fill unset ``schedule.work_hours``: a unit's hours from the store plus this run's
+        ``session_hours`` (0 without a unit); for a unit, the figures its summary records."""
+        schedule = self.resolved.get("schedule")
+        if not isinstance(schedule, DictConfig):
+            return {}
+        session = float(schedule.get("session_hours") or 0.0)
+        if schedule.get("work_hours") is None:
+            stored = tracker.unit_hours(self.robot, self.unit) if self.unit else 0.0
+            schedule.work_hours = stored + session
+            due = schedule.work_hours >= float(schedule.get("health_every_work_hours", 0.0))
+            schedule.health_due = due
+        if not self.unit:
+            return {}
+        return {"work_hours": float(schedule.work_hours), "session_hours": session}
 
     def _run_name(self, stage: str) -> str:
         """A run name that says what differs, shortest first for the UI's narrow column:

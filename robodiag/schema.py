@@ -46,7 +46,10 @@ class PipelineSchema:
 
 @dataclass
 class ScheduleSchema:
-    work_hours: float = 0.0  # operating hours since the last health evaluation
+    # operating hours since the last health evaluation; null: a unit's (robot.unit) are
+    # added up from the store (the session_hours of its runs since one found health due)
+    work_hours: float | None = None
+    session_hours: float = 0.0  # hours the robot worked since its previous run (recorded)
     health_every_work_hours: float = 500.0
     health_due: Any = "${robodiag.at_least:${.work_hours},${.health_every_work_hours}}"
 
@@ -169,7 +172,8 @@ def register_configs() -> None:
 
     hydra_searchpath.register()
     if not OmegaConf.has_resolver("robodiag.at_least"):
-        OmegaConf.register_new_resolver("robodiag.at_least", lambda a, b: float(a) >= float(b))
+        OmegaConf.register_new_resolver(  # unset work hours (null) are not known yet
+            "robodiag.at_least", lambda a, b: a is not None and float(a) >= float(b))
     cs = ConfigStore.instance()
     cs.store(name="robodiag_schema", node=root_schema())
     cs.store(name=PLUGIN_DEFAULTS, node={"defaults": plugin_defaults()})

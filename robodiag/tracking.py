@@ -89,6 +89,33 @@ class StoredResult(NamedTuple):
     metrics: dict[str, float]
 
 
+class RunRecord(NamedTuple):
+    """A run as the store holds it: ids, status, start time (ms since the epoch), tags, metrics."""
+
+    run_id: str
+    status: str
+    start_ms: int
+    tags: dict[str, str]
+    metrics: dict[str, float]
+
+
+#: Summary keys (parent-run metrics) that accumulate a unit's work hours.
+SESSION_HOURS = "session_hours"
+HEALTH_EVALUATED = "health_evaluated"
+
+
+def accumulated_hours(parents: list[RunRecord]) -> float:
+    """Hours a unit worked since its last run whose ``schedule.health_due`` follow-up ran:
+    the ``session_hours`` of its finished parent runs after that one (`parents` in any
+    order)."""
+    hours = 0.0
+    for run in sorted(parents, key=lambda r: r.start_ms, reverse=True):
+        if run.metrics.get(HEALTH_EVALUATED, 0.0) >= 1.0:
+            break
+        hours += float(run.metrics.get(SESSION_HOURS, 0.0))
+    return hours
+
+
 class NullTracker:
     """`tracking=none`: nothing is logged and nothing is reused.
 
@@ -121,6 +148,15 @@ class NullTracker:
 
     def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         return None
+
+    def search(self, where: str, max_results: int = 5000) -> list[RunRecord]:
+        return []
+
+    def run_summary(self, run_id: str) -> dict[str, Any] | None:
+        return None
+
+    def unit_hours(self, robot: str, unit: str) -> float:
+        return 0.0
 
     def log_model(self, run_id: str | None, spec: Mapping[str, Any]) -> dict[str, Any]:
         versions = self._models.setdefault(str(spec["registered_name"]), [])
@@ -543,6 +579,38 @@ class MlflowTracker:
             except Exception:  # noqa: BLE001 - artifacts gone: recompute instead of trusting
                 return None
         return StoredResult(run_id, path, dict(run.data.tags), dict(run.data.metrics))
+
+    def search(self, where: str, max_results: int = 5000) -> list[RunRecord]:
+        """Runs of the experiment matching the MLflow filter `where`, newest first."""
+        runs = self._call(self.client.search_runs, [self.experiment_id], where,
+                          max_results=max_results, order_by=["attributes.start_time DESC"])
+        return [RunRecord(r.info.run_id, r.info.status, int(r.info.start_time or 0),
+                          dict(r.data.tags), dict(r.data.metrics)) for r in runs]
+
+    def run_summary(self, run_id: str) -> dict[str, Any] | None:
+        """The stage summary a run computed (its ``summary.json`` artifact), None if absent."""
+        import json
+
+        local = self._local_artifacts(run_id)
+        try:
+            if local is not None:
+                text = (local / "artifacts" / "summary.json").read_text()
+            else:
+                with tempfile.TemporaryDirectory() as tmp:
+                    path = _retry(self.client.download_artifacts, run_id,
+                                  "artifacts/summary.json", tmp)
+                    text = Path(path).read_text()
+            data = json.loads(text)
+        except Exception:  # noqa: BLE001 - a run without a readable summary has none
+            return None
+        return data if isinstance(data, dict) else None
+
+    def unit_hours(self, robot: str, unit: str) -> float:
+        """Hours unit `unit` of `robot` recorded since its health was last evaluated."""
+        quoted = [v.replace("'", "\\'") for v in (robot, unit)]
+        where = (f"tags.robot = '{quoted[0]}' and tags.`robot.unit` = '{quoted[1]}' and "
+                 "tags.`robodiag.kind` = 'pipeline' and attributes.status = 'FINISHED'")
+        return accumulated_hours(self.search(where))
 
     def log_model(self, run_id: str, spec: Mapping[str, Any]) -> dict[str, Any]:
         """Log a stage's ``model`` output to its run, register it, move its alias if better."""
