@@ -6,3 +6,6 @@ stages:
   acquire: io.operations
   train: ml.train
   evaluate: ml.evaluate
+  # a unit over time and the fleet worst first, from the store (robot.unit)
+  history: fleet.history
+  fleet: fleet.view

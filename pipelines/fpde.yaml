@@ -11,3 +11,6 @@ stages:
   feed: live.feed
   publish: live.publish
   monitor: fpde.monitor
+  # a unit over time and the fleet worst first, from the store (robot.unit)
+  history: fleet.history
+  fleet: fleet.view

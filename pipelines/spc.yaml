@@ -24,6 +24,9 @@ stages:
   feed: live.feed
   publish: live.publish
   monitor: spc.monitor
+  # a unit over time and the fleet worst first, from the store (robot.unit)
+  history: fleet.history
+  fleet: fleet.view
 # After detection (paper 001 Fig. 1): an alarm leads to diagnosis of the joint detection named
 # (never training: a missing model is reported with the command that trains it); otherwise
 # health evaluation runs once schedule.work_hours reaches schedule.health_every_work_hours.

@@ -6,3 +6,6 @@ stages:
   acquire: io.acquire
   baseline: spc.baseline
   detect: spc.detect
+  # a unit over time and the fleet worst first, from the store (robot.unit)
+  history: fleet.history
+  fleet: fleet.view

@@ -90,6 +90,7 @@ class ChainSpec:
 #: Top-level keys of the `robot` config node.
 ROBOT_KEYS = {
     "name",
+    "unit",  # the asset id (robot.schema.check_unit); no part of the model
     "planar",
     "gravity",
     "tool",
