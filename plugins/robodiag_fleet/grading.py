@@ -28,21 +28,23 @@ class UnitState:
 
 
 def unit_state(unit: str, history: Sequence[Session], ok_levels: Sequence[str]) -> UnitState:
-    """FAULT when the unit's latest judged session found a fault; else WARN when its latest
-    RHI level is not one of `ok_levels`; else OK. RHI and level are the latest known."""
+    """FAULT when the unit's latest judged session found a fault (joint: the one named); else
+    WARN when its latest RHI level is not one of `ok_levels` (joint: the weakest); else OK.
+    RHI and level are the latest known."""
     latest = history[-1]
     with_rhi = [s for s in history if s.rhi is not None]
     rhi = with_rhi[-1].rhi if with_rhi else None
     level = with_rhi[-1].rhi_level if with_rhi else None
+    joint = None
     if latest.fault:
-        state = "FAULT"
+        state, joint = "FAULT", latest.joint
     elif level is not None and level not in ok_levels:
-        state = "WARN"
+        state, joint = "WARN", with_rhi[-1].weakest_joint
     else:
         state = "OK"
     seeds = sorted({s.seed for s in history if s.seed is not None})
     return UnitState(unit=unit, state=state, rhi=rhi, rhi_level=level,
-                     joint=latest.joint if state != "OK" else None,
+                     joint=joint,
                      diagnosis=latest.diagnosis if latest.fault else None,
                      last_judged=latest.when, sessions=len(history),
                      alarm_by=list(latest.alarm_by), seeds=seeds)

@@ -33,6 +33,7 @@ class Session:
     joint: int | None = None
     rhi: float | None = None
     rhi_level: str | None = None
+    weakest_joint: int | None = None  # the joint of lowest health (with an RHI)
     diagnosis: str | None = None
     work_hours: float | None = None
     seed: str | None = None
@@ -70,6 +71,7 @@ def _fold(session: Session, stage: str, summary: dict[str, Any]) -> None:
         session.rhi = _number(summary.get("rhi"))
         level = summary.get("rhi_level")
         session.rhi_level = str(level) if level is not None else None
+        session.weakest_joint = _int(summary.get("weakest_joint"))
     if "diagnosis" in summary:
         diagnosis = summary.get("diagnosis")
         session.diagnosis = str(diagnosis) if diagnosis else "not diagnosed"
