@@ -304,6 +304,8 @@ class Runner:
             sources.append(str(robot.file))
         for path in sources:
             input_fps[f"file:{path}"] = file_digest(str(path))
+        if self.unit and not sd.fleet_wide:  # a unit's result is its own, whatever it reads
+            input_fps["robot.unit"] = self.unit
         fp = fingerprint(sd.name, OmegaConf.to_container(stage_cfg, resolve=True), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
         tags = {k: v for k, v in base_tags.items() if not k.startswith("component.")}
