@@ -14,7 +14,7 @@ from robodiag.tracking import RunRecord, accumulated_hours
 
 
 def growing_fault() -> FakeStore:
-    """Ten sessions of one unit whose RHI falls; detection alarms from session 7 on."""
+    """Ten sessions of one unit whose RHI falls; detection alarms from the seventh on."""
     store = FakeStore()
     for k in range(10):
         rhi = 0.9 - 0.07 * k
@@ -32,9 +32,9 @@ def test_history_shows_rhi_falling_and_the_first_alarm():
     arm = units["arm-1"]
     assert len(arm) == 10
     head = history.summary("arm-1", arm)
-    assert head["first_alarm_session"] == 7
+    assert head["first_alarm_run"] == 7
     assert head["first_alarm_joint"] == 5
-    assert head["rhi_trend_per_session"] == pytest.approx(-0.07)
+    assert head["rhi_trend_per_run"] == pytest.approx(-0.07)
     assert head["first_rhi"] > head["latest_rhi"]
     table = history.rows(arm)
     assert [r["verdict"] for r in table] == ["OK"] * 6 + ["FAULT"] * 4
@@ -44,7 +44,7 @@ def test_history_shows_rhi_falling_and_the_first_alarm():
                                                               abs=1e-4)
     assert parsed[0]["diagnosis"] == "" and parsed[-1]["joint"] == "5"
     text = history.text("arm-1", "delta_drv90l", table, head)
-    assert "first alarm: session 7" in text and "trend -0.0700 per session" in text
+    assert "first alarm: run 7" in text and "trend -0.0700 per run" in text
     assert history.chart("arm-1", arm)[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -53,7 +53,7 @@ def test_a_health_alarm_before_detection_is_the_first_alarm():
     store.session("a", health(0.8, "slight_aging"))
     store.session("a", health(0.4, "medium_aging", weakest=3))
     head = history.summary("a", sessions(store.parents(), store.stages(), store.summary)["a"])
-    assert head["first_alarm_session"] == 2 and head["first_alarm_joint"] == 3
+    assert head["first_alarm_run"] == 2 and head["first_alarm_joint"] == 3
 
 
 def test_failed_runs_and_unjudged_runs_are_no_session():

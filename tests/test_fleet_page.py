@@ -78,7 +78,7 @@ def fleet_page(tmp_path: Path) -> tuple[Path, list[grading.UnitState]]:
     units = sessions(store.parents(), store.stages(), store.summary)
     states = grading.rank(units, ["good"])
     path = tmp_path / "fleet.html"
-    path.write_text(page.render("delta_drv90l", states, units, 20, "2026-12-20 12:00:00"))
+    path.write_text(page.render("delta_drv90l", states, units, 20, "at noon"))
     return path, states
 
 

@@ -125,7 +125,7 @@ def test_fleet_ranks_the_faulty_unit_first(judged, conf, store, tmp_path):
 def test_history_of_a_unit(judged, conf, store, tmp_path):
     summary = run(conf, store, tmp_path / "h", "+stage=history", "robot.unit=a")
     assert summary["sessions"] == 3 and summary["faults"] == 0
-    assert summary["first_alarm_session"] is None
+    assert summary["first_alarm_run"] is None
     files = tmp_path / "h" / "stages" / "history" / "files"
     rows = list(csv.DictReader((files / "history.csv").open()))
     assert [float(r["work_hours"]) for r in rows] == [100.0, 200.0, 100.0]
