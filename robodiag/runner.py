@@ -25,7 +25,13 @@ from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
-from robodiag.tracking import COMPUTED_TAG, DIGEST_TAG, TrackingLost, end_quietly
+from robodiag.tracking import (
+    COMPUTED_TAG,
+    DIGEST_TAG,
+    HEALTH_EVALUATED,
+    TrackingLost,
+    end_quietly,
+)
 
 # `model`: a trained model the tracker logs and registers (robodiag.models, ModelSpec keys)
 RESERVED_OUTPUTS = {"metrics", "summary", "files", "text", "model", "tags"}
@@ -125,9 +131,15 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     write_text(path, json.dumps(data, indent=2, default=artifacts.json_default))
 
 
-def _stage_config(resolved: DictConfig, keys: tuple[str, ...]) -> DictConfig:
-    """The keys a stage reads, from the already resolved config (interpolations keep working)."""
-    return OmegaConf.masked_copy(resolved, [k for k in keys if k in resolved])
+def _stage_config(resolved: DictConfig, keys: tuple[str, ...],
+                  fleet_wide: bool = False) -> DictConfig:
+    """The keys a stage reads, from the already resolved config (interpolations keep working);
+    without ``robot.unit`` for a `fleet_wide` stage (its result serves every unit)."""
+    node = OmegaConf.masked_copy(resolved, [k for k in keys if k in resolved])
+    robot = node.get("robot")
+    if fleet_wide and isinstance(robot, DictConfig) and "unit" in robot:
+        node.robot = OmegaConf.masked_copy(robot, [k for k in robot if k != "unit"])
+    return node
 
 
 class Runner:
@@ -158,6 +170,8 @@ class Runner:
                 ps.definition.check(_stage_config(self.resolved, ps.definition.config))
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
+        unit = robot.get("unit") if isinstance(robot, DictConfig) else None
+        self.unit = str(unit) if unit is not None else None
 
     def execute(self) -> dict[str, Any]:
         """Run the planned stages; return the summary (also written to summary.json)."""
@@ -166,22 +180,26 @@ class Runner:
         # The plugin listing must stay fast: it never opens the store.
         tracking = {"backend": "none"} if self.target == "plugins" else self.cfg.tracking
         tracker = make_tracker(tracking)
+        schedule = self._work_hours(tracker)
         summary: dict[str, Any] = {
             "robot": self.robot,
             "pipeline": self.pipeline_name,
             "stage": self.target,
+            **({"unit": self.unit} if self.unit else {}),
             "status": "running",
             "run_dir": str(self.run_dir),
             "code_version": code_version(),
             "tracking_uri": tracker.uri,
             "run_ids": {},
             "stages": {},
+            **schedule,
         }
         base_tags = {
             "robot": self.robot,
             "pipeline": self.pipeline_name,
             "stage": self.target,
             "code_version": code_version(),
+            **({"robot.unit": self.unit} if self.unit else {}),
             **_component_tags(self.cfg, {k for ps in self.order for k in ps.definition.config}),
         }
         config_yaml = OmegaConf.to_yaml(self.resolved)
@@ -214,6 +232,10 @@ class Runner:
             if isinstance(exc, TrackingLost):
                 raise TrackingLost(f"{exc}; {self._kept_results()}") from None
             raise
+        if self.unit:  # the unit's hours count again from a run that evaluated its health
+            done = summary.get("follow_up") or {}
+            summary[HEALTH_EVALUATED] = (done.get("when") == "schedule.health_due"
+                                         and done.get("status") == "run")
         try:
             tracker.log_stage(parent, headline_metrics(summary), None)
             tracker.end(parent, "FINISHED")
@@ -232,6 +254,22 @@ class Runner:
                 raise FaultDetected(message)
             self._say(f"{message}; the sweep goes on and exits 3 when all jobs have run")
         return summary
+
+    def _work_hours(self, tracker: Any) -> dict[str, Any]:
+        """Fill unset ``schedule.work_hours``: a unit's hours from the store plus this run's
+        ``session_hours`` (0 without a unit); for a unit, the figures its summary records."""
+        schedule = self.resolved.get("schedule")
+        if not isinstance(schedule, DictConfig):
+            return {}
+        session = float(schedule.get("session_hours") or 0.0)
+        if schedule.get("work_hours") is None:
+            stored = tracker.unit_hours(self.robot, self.unit) if self.unit else 0.0
+            schedule.work_hours = stored + session
+            due = schedule.work_hours >= float(schedule.get("health_every_work_hours", 0.0))
+            schedule.health_due = due
+        if not self.unit:
+            return {}
+        return {"work_hours": float(schedule.work_hours), "session_hours": session}
 
     def _run_name(self, stage: str) -> str:
         """A run name that says what differs, shortest first for the UI's narrow column:
@@ -257,7 +295,7 @@ class Runner:
         top of `summary` too for the stage asked for and a follow-up (`headline`)."""
         parent_id = summary["run_ids"].get("parent")
         sd = ps.definition
-        stage_cfg = _stage_config(self.resolved, sd.config)
+        stage_cfg = _stage_config(self.resolved, sd.config, sd.fleet_wide)
         inputs = {name: produced[name] for name in sd.needs}
         input_fps = {name: fingerprints[name] for name in sd.needs}
         sources = list(sd.sources(stage_cfg)) if sd.sources else []
@@ -266,6 +304,8 @@ class Runner:
             sources.append(str(robot.file))
         for path in sources:
             input_fps[f"file:{path}"] = file_digest(str(path))
+        if self.unit and not sd.fleet_wide:  # a unit's result is its own, whatever it reads
+            input_fps["robot.unit"] = self.unit
         fp = fingerprint(sd.name, OmegaConf.to_container(stage_cfg, resolve=True), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
         tags = {k: v for k, v in base_tags.items() if not k.startswith("component.")}
