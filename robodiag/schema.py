@@ -33,6 +33,8 @@ class TrackingSchema:
     experiment: str = "robodiag"
     # runs still RUNNING after this many hours were killed: the next run marks them FAILED
     stale_after_hours: float | None = 24.0
+    # the port `mlflow ui` serves the embedded store on, for the printed links
+    ui_port: int = 5000
 
 
 @dataclass

@@ -204,20 +204,12 @@ def _incomplete_store_runs(db: Path) -> int | None:
 
 
 def _create_sqlite_store(db: Path, experiment: str, artifact_location: str | None) -> None:
-    """Create and migrate a new store under a temporary name, then rename it into place.
+    """Make a new store from the migrated template (``robodiag.store_template``): a copy
+    completed under a temporary name, then renamed into place, so a kill never leaves a
+    half-made store at `db`."""
+    from robodiag.store_template import create_store
 
-    A kill during the migration (2-3 s) leaves only the temporary file, never a half-migrated
-    store at `db`.
-    """
-    from mlflow.tracking import MlflowClient
-
-    for stale in db.parent.glob(db.name + ".creating-*"):
-        stale.unlink(missing_ok=True)  # an earlier creation that was killed (we hold the lock)
-    tmp = db.with_name(f"{db.name}.creating-{os.getpid()}")
-    client = MlflowClient(tracking_uri=f"sqlite:///{tmp}")
-    if _retry(client.get_experiment_by_name, experiment) is None:
-        _retry(client.create_experiment, experiment, artifact_location=artifact_location)
-    os.replace(tmp, db)
+    create_store(db, experiment, artifact_location or (db.parent / "mlartifacts").as_uri())
 
 
 def _recover_sqlite_store(db: Path, uri: str, experiment: str,
@@ -287,27 +279,78 @@ def check_settings(cfg: Mapping[str, Any]) -> None:
                           f"null, got {hours}")
 
 
-def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
-    """Create and migrate the store and the experiment once, under a file lock.
-
-    Returns (tracking URI, experiment id). Safe to call from many processes at once, and
-    safe to kill: a new SQLite store appears only once it is complete.
-    """
-    check_settings(cfg)
-    uri, artifact_location = store_uri(cfg)
-    experiment = str(cfg.get("experiment") or "robodiag")
-    os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
-    os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
+def _quiet_mlflow() -> None:
+    """Import MLflow's client and quiet the loggers it configures on import."""
     import logging
 
     import mlflow.tracking  # noqa: F401 - configures its loggers on import: quiet them after
-    from filelock import FileLock, Timeout
 
     logging.getLogger("urllib3.connectionpool").setLevel(logging.ERROR)
     logging.getLogger("mlflow").setLevel(logging.WARNING)
     logging.getLogger("alembic").setLevel(logging.WARNING)
+
+
+def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
+                    artifact_location: str | None) -> str:
+    """Under the store's lock: create a missing SQLite store (from the template) or the
+    experiment, recover an incomplete store; the experiment id."""
+    from mlflow.tracking import MlflowClient
+
     sqlite = uri.startswith("sqlite:///")
+    if sqlite:
+        from robodiag.store_sqlite import SqliteRuns
+        from robodiag.store_template import ensure_template, schema_revision, template_revision
+
+        db = sqlite_path(cfg)
+        ensure_template()
+        if not db.exists():
+            _create_sqlite_store(db, experiment, artifact_location)
+        found_runs = SqliteRuns.open(db, experiment)
+        if found_runs is not None:
+            return found_runs.experiment_id
     try:
+        client = MlflowClient(tracking_uri=uri)
+        found = _retry(client.get_experiment_by_name, experiment)
+    except Exception:
+        if not sqlite:
+            raise
+        _recover_sqlite_store(db, uri, experiment, artifact_location)
+        client = MlflowClient(tracking_uri=uri)
+        found = _retry(client.get_experiment_by_name, experiment)
+    if found is None:
+        exp_id = _retry(client.create_experiment, experiment,
+                        artifact_location=artifact_location)
+    else:
+        exp_id = found.experiment_id
+    if sqlite and schema_revision(db) == template_revision():
+        SqliteRuns.add_tag_index(db)  # an older robodiag's store: look-ups by one query
+    return str(exp_id)
+
+
+def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
+    """Create the store and the experiment once, under a file lock.
+
+    Returns (tracking URI, experiment id). An existing SQLite store at the installed MLflow's
+    schema is only looked at (standard library, no lock); a new one is a copy of a migrated
+    template. Safe to call from many processes at once, and safe to kill: a new SQLite store
+    appears only once it is complete.
+    """
+    check_settings(cfg)
+    uri, artifact_location = store_uri(cfg)
+    experiment = str(cfg.get("experiment") or "robodiag")
+    sqlite = uri.startswith("sqlite:///")
+    if sqlite:
+        from robodiag.store_sqlite import SqliteRuns
+
+        found = SqliteRuns.open(sqlite_path(cfg), experiment)
+        if found is not None:
+            return uri, found.experiment_id
+    os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
+    os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
+    from filelock import FileLock, Timeout
+
+    try:
+        _quiet_mlflow()
         if sqlite:
             db = sqlite_path(cfg)
             db.parent.mkdir(parents=True, exist_ok=True)
@@ -316,24 +359,7 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
             lock = FileLock(str(Path(tempfile.gettempdir()) / "robodiag-tracking.lock"),
                             timeout=300)
         with lock:
-            from mlflow.tracking import MlflowClient
-
-            if sqlite and not db.exists():
-                _create_sqlite_store(db, experiment, artifact_location)
-            try:
-                client = MlflowClient(tracking_uri=uri)
-                found = _retry(client.get_experiment_by_name, experiment)
-            except Exception:
-                if not sqlite:
-                    raise
-                _recover_sqlite_store(db, uri, experiment, artifact_location)
-                client = MlflowClient(tracking_uri=uri)
-                found = _retry(client.get_experiment_by_name, experiment)
-            if found is None:
-                exp_id = _retry(client.create_experiment, experiment,
-                                artifact_location=artifact_location)
-            else:
-                exp_id = found.experiment_id
+            exp_id = _open_or_create(cfg, uri, experiment, artifact_location)
     except BadInput:
         raise
     except (OSError, Timeout) as exc:
@@ -355,17 +381,33 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
 class MlflowTracker:
     """Tracking in an MLflow store (embedded SQLite or a server).
 
-    Every call that fails for another reason than a passing SQLite lock raises `TrackingLost`
-    (one line, exit 2); the runner then says where the computed results were kept.
+    Runs are recorded through ``robodiag.store_sqlite`` for a SQLite store at the installed
+    MLflow's schema, else through MLflow's client (``robodiag.tracking_client``); artifacts
+    kept on this machine are stored by content (``robodiag.store_content``). Every call that
+    fails for another reason than a passing SQLite lock raises `TrackingLost` (one line,
+    exit 2); the runner then says where the computed results were kept.
     """
 
     def __init__(self, cfg: Mapping[str, Any]) -> None:
-        self.uri, self.experiment_id = prepare_store(cfg)
-        from mlflow.tracking import MlflowClient
+        from robodiag.tracking_client import make_runs
 
-        self.client = MlflowClient(tracking_uri=self.uri)
+        self.uri, self.experiment_id = prepare_store(cfg)
+        sqlite = self.uri.startswith("sqlite:///")
+        self.runs = make_runs(self.uri, self.experiment_id, sqlite_path(cfg) if sqlite else None,
+                              str(cfg.get("experiment") or "robodiag"))
         self.parent_id: str | None = None
         self.stale_after_hours = cfg.get("stale_after_hours")
+        self.ui_port = int(cfg.get("ui_port") or 5000)
+        self._client: Any = None
+
+    @property
+    def client(self) -> Any:
+        """MLflow's client for this store (imported on first use)."""
+        if self._client is None:
+            from mlflow.tracking import MlflowClient
+
+            self._client = MlflowClient(tracking_uri=self.uri)
+        return self._client
 
     def _call(self, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
         try:
@@ -388,70 +430,42 @@ class MlflowTracker:
                                f"({type(exc).__name__}: {reason})") from None
 
     def ui_links(self, run_id: str | None) -> dict[str, str]:
-        """Links into the MLflow UI: the runs table of the experiment and the run itself.
+        """Links into the MLflow UI (``robodiag.tracking_links``)."""
+        from robodiag.tracking_links import ui_links
 
-        The UI opens experiments in its GenAI view; ``workflowType=machine_learning`` opens
-        the runs table. For the embedded store the UI is ``mlflow ui`` on this machine.
-        """
-        if self.uri.startswith("sqlite:///"):
-            base = "http://127.0.0.1:5000"
-            links = {"ui_command": f"mlflow ui --backend-store-uri {self.uri}"}
-        else:
-            base = self.uri.rstrip("/")
-            links = {}
-        links["ui_runs"] = (f"{base}/#/experiments/{self.experiment_id}"
-                            "?workflowType=machine_learning")
-        if run_id:
-            links["ui_run"] = f"{base}/#/experiments/{self.experiment_id}/runs/{run_id}"
-        return links
+        return ui_links(self.uri, self.experiment_id, run_id, self.ui_port)
 
     def reap_stale(self, by: str | None = None) -> int:
         """Mark FAILED the runs left RUNNING by a killed process: at once when that process
         was on this host and is gone (its PID tag names no process, or one with another
         start time); after `stale_after_hours` for runs of other hosts. `by` is the run that
         reaps them (tagged on each)."""
-        from mlflow.entities import RunTag
-
         host = socket.gethostname()
-        quoted = host.replace("'", "\\'")
-        mine = self._call(self.client.search_runs, [self.experiment_id],
-                          f"attributes.status = 'RUNNING' and tags.`{HOST_TAG}` = '{quoted}'",
-                          max_results=1000)
-        reaped = [(run, f"its process (pid {run.data.tags.get(PID_TAG)} on {host}) no "
-                        "longer exists: it was killed") for run in mine
-                  if process_gone(run.data.tags.get(PID_TAG, ""),
-                                  run.data.tags.get(PROCESS_START_TAG, ""))]
+        mine = self._call(self.runs.running, HOST_TAG, host)
+        reaped = [(run_id, f"its process (pid {tags.get(PID_TAG)} on {host}) no "
+                           "longer exists: it was killed") for run_id, tags in mine
+                  if process_gone(tags.get(PID_TAG, ""), tags.get(PROCESS_START_TAG, ""))]
         if self.stale_after_hours is not None:
             cutoff = int((time.time() - float(self.stale_after_hours) * 3600) * 1000)
-            query = f"attributes.status = 'RUNNING' and attributes.start_time < {cutoff}"
-            old = self._call(self.client.search_runs, [self.experiment_id], query,
-                             max_results=1000)
-            reaped += [(run, f"still RUNNING after {self.stale_after_hours} h "
-                             "(tracking.stale_after_hours): its process was killed")
-                       for run in old if run.data.tags.get(HOST_TAG) != host]
-        for run, why in reaped:
-            tags = [RunTag(REAPED_TAG, why)] + ([RunTag(REAPED_BY_TAG, by)] if by else [])
-            self._call(self.client.log_batch, run.info.run_id, tags=tags)
-            self._call(self.client.set_terminated, run.info.run_id, status="FAILED")
+            old = self._call(self.runs.running, started_before=cutoff)
+            reaped += [(run_id, f"still RUNNING after {self.stale_after_hours} h "
+                                "(tracking.stale_after_hours): its process was killed")
+                       for run_id, tags in old if tags.get(HOST_TAG) != host]
+        for run_id, why in reaped:
+            tags = {REAPED_TAG: why, **({REAPED_BY_TAG: by} if by else {})}
+            self._call(self.runs.log_batch, run_id, tags=tags)
+            self._call(self.runs.set_terminated, run_id, "FAILED")
         return len(reaped)
 
     def start_parent(self, name: str, tags: Mapping[str, str], params: Mapping[str, str],
                      config_yaml: str) -> str:
-        from mlflow.entities import Param
-
-        run = self._call(self.client.create_run, self.experiment_id, run_name=name,
-                         tags={**tags, **process_tags()})
-        self.parent_id = run.info.run_id
+        self.parent_id = self._call(self.runs.create_run, name, {**tags, **process_tags()})
         try:
             self.reap_stale(by=self.parent_id)
-            items = [Param(k, str(v)[:6000]) for k, v in params.items()]
-            for start in range(0, len(items), 100):
-                self._call(self.client.log_batch, self.parent_id,
-                           params=items[start : start + 100])
+            self._call(self.runs.log_batch, self.parent_id, params=params)
             with tempfile.TemporaryDirectory() as tmp:
-                path = Path(tmp) / "config.yaml"
-                path.write_text(config_yaml)
-                self._call(self.client.log_artifact, self.parent_id, str(path))
+                (Path(tmp) / "config.yaml").write_text(config_yaml)
+                self._log_files(self.parent_id, Path(tmp))
         except BaseException:
             end_quietly(self, self.parent_id, "FAILED")
             raise
@@ -459,60 +473,43 @@ class MlflowTracker:
 
     def start_stage(self, name: str, tags: Mapping[str, str],
                     params: Mapping[str, str] | None = None) -> str:
-        from mlflow.entities import Param
-
         all_tags = {**tags, **process_tags()}
         if self.parent_id:
             all_tags["mlflow.parentRunId"] = self.parent_id
-        run = self._call(self.client.create_run, self.experiment_id, run_name=name,
-                         tags=all_tags)
-        items = [Param(k, str(v)[:6000]) for k, v in (params or {}).items()]
-        for start in range(0, len(items), 100):
-            self._call(self.client.log_batch, run.info.run_id, params=items[start : start + 100])
-        return run.info.run_id
+        run_id = self._call(self.runs.create_run, name, all_tags)
+        if params:
+            self._call(self.runs.log_batch, run_id, params=params)
+        return run_id
 
     def log_stage(self, run_id: str, metrics: Mapping[str, float], directory: Path | None,
                   tags: Mapping[str, str] | None = None) -> None:
-        from mlflow.entities import Metric, RunTag
-
-        now = int(time.time() * 1000)
-        items = [Metric(k, float(v), now, 0) for k, v in metrics.items()]
-        tag_items = [RunTag(k, str(v)) for k, v in (tags or {}).items()]
-        for start in range(0, max(len(items), 1), 500):
-            self._call(self.client.log_batch, run_id, metrics=items[start : start + 500],
-                       tags=tag_items if start == 0 else [])
+        if metrics or tags:
+            self._call(self.runs.log_batch, run_id, metrics=metrics, tags=tags)
         if directory is not None and directory.is_dir() and any(directory.iterdir()):
-            self._call(self.client.log_artifacts, run_id, str(directory))
-            self._link_back(run_id, directory)
+            self._log_files(run_id, directory)
+
+    def _log_files(self, run_id: str, directory: Path) -> None:
+        """A folder's files as the run's artifacts: by content where the store keeps them on
+        this machine (one copy of identical bytes), else through MLflow."""
+        local = self._local_artifacts(run_id)
+        if local is None:
+            self._call(self.runs.log_artifacts, run_id, directory)
+            return
+        from robodiag.store_content import log_directory
+
+        self._call(log_directory, directory, local, local.parent.parent)
 
     def _local_artifacts(self, run_id: str) -> Path | None:
         """The run's artifact folder when the store keeps artifacts on this machine."""
         from urllib.parse import unquote, urlparse
 
-        uri = self._call(self.client.get_run, run_id).info.artifact_uri
+        uri = self._call(self.runs.artifact_uri, run_id)
         parsed = urlparse(uri)
         return Path(unquote(parsed.path)) if parsed.scheme in ("file", "") else None
 
-    def _link_back(self, run_id: str, directory: Path) -> None:
-        """Replace the run dir's copies of logged files by hard links to the store's: each
-        computed artifact is stored once (kept as a copy where links are not possible)."""
-        root = self._local_artifacts(run_id)
-        if root is None:
-            return
-        for path in directory.rglob("*"):
-            stored = root / path.relative_to(directory)
-            if not path.is_file() or not stored.is_file():
-                continue
-            tmp = path.with_name(f".{path.name}.link")
-            try:
-                os.link(stored, tmp)
-                os.replace(tmp, path)
-            except OSError:
-                tmp.unlink(missing_ok=True)
-
     def end(self, run_id: str | None, status: str) -> None:
         if run_id:
-            self._call(self.client.set_terminated, run_id, status=status)
+            self._call(self.runs.set_terminated, run_id, status)
 
     def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         """The stored result of a finished run that computed `fingerprint`, if any.
@@ -520,16 +517,9 @@ class MlflowTracker:
         Artifacts kept on this machine are read where they lie; a server's are downloaded to
         `destination`.
         """
-        query = (
-            f"tags.fingerprint = '{fingerprint}' and tags.`{COMPUTED_TAG}` = 'true' "
-            "and attributes.status = 'FINISHED'"
-        )
-        runs = self._call(self.client.search_runs, [self.experiment_id], query,
-                          max_results=1, order_by=["attributes.start_time DESC"])
-        if not runs:
+        run_id = self._call(self.runs.find_tagged, "fingerprint", fingerprint, COMPUTED_TAG)
+        if run_id is None:
             return None
-        run = runs[0]
-        run_id = run.info.run_id
         local = self._local_artifacts(run_id)
         if local is not None:
             path = local / "artifacts"
@@ -538,16 +528,17 @@ class MlflowTracker:
         else:
             destination.mkdir(parents=True, exist_ok=True)
             try:
-                path = Path(_retry(self.client.download_artifacts, run_id, "artifacts",
-                                   str(destination)))
+                path = _retry(self.runs.download_artifacts, run_id, "artifacts", destination)
             except Exception:  # noqa: BLE001 - artifacts gone: recompute instead of trusting
                 return None
-        return StoredResult(run_id, path, dict(run.data.tags), dict(run.data.metrics))
+        return StoredResult(run_id, path, self._call(self.runs.run_tags, run_id),
+                            self._call(self.runs.run_metrics, run_id))
 
     def log_model(self, run_id: str, spec: Mapping[str, Any]) -> dict[str, Any]:
         """Log a stage's ``model`` output to its run, register it, move its alias if better."""
         from robodiag.models import log_and_register
 
+        _quiet_mlflow()
         return log_and_register(self.uri, self.experiment_id, run_id, spec)
 
     def load_model(self, name: str, alias: str | None = None, version: int | None = None
@@ -555,6 +546,7 @@ class MlflowTracker:
         """A registered model by alias or version, and its version info (robodiag.models)."""
         from robodiag.models import load_registered
 
+        _quiet_mlflow()
         return load_registered(self.uri, name, alias, version)
 
 

@@ -1,10 +1,15 @@
-"""Start-up benchmark: plugin listing and a warm detect against the import floor.
+"""Start-up benchmark: plugin listing, a warm detect and a new store against the import floor.
 
 Run: python -m pytest tests/bench_core.py -m benchmark -s
+
+Every figure comes from this one run: the import floor (hydra, omegaconf, numpy,
+``mlflow.tracking``) is the reference each ratio is taken against; absolute times and the
+machine's load are printed.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import statistics
 import subprocess
@@ -14,10 +19,38 @@ from pathlib import Path
 
 import pytest
 
+NEW_STORE = """
+import sys, time
+from robodiag import tracking
+import mlflow.tracking
+times = []
+for n in range(int(sys.argv[2])):
+    cfg = {"backend": "sqlite", "path": f"{sys.argv[1]}/s{n}/mlflow.db"}
+    start = time.perf_counter()
+    tracking.prepare_store(cfg)
+    times.append(time.perf_counter() - start)
+print(min(times), sorted(times)[len(times) // 2])
+"""
 
-def wall(args: list[str], cwd: Path, repeat: int = 5) -> tuple[float, float]:
-    """(best, median) wall seconds of a command."""
+MLFLOW_STORE = """
+import sys, time
+import mlflow.tracking
+start = time.perf_counter()
+client = mlflow.tracking.MlflowClient(tracking_uri=f"sqlite:///{sys.argv[1]}/mlflow.db")
+client.create_experiment("robodiag")
+print(time.perf_counter() - start)
+"""
+
+
+def _env(cache: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env["ROBODIAG_CACHE"] = str(cache)
+    return env
+
+
+def wall(args: list[str], cwd: Path, env: dict[str, str], repeat: int = 5
+         ) -> tuple[float, float]:
+    """(best, median) wall seconds of a command."""
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
@@ -26,25 +59,52 @@ def wall(args: list[str], cwd: Path, repeat: int = 5) -> tuple[float, float]:
     return min(times), statistics.median(times)
 
 
+def load() -> str:
+    return "load " + " ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
 @pytest.mark.benchmark
 def test_startup_figures(tmp_path):
     py = sys.executable
+    env = _env(tmp_path / "cache")
     store = [f"tracking.path={tmp_path / 'mlflow.db'}", f"tracking.artifacts={tmp_path / 'art'}"]
     detect = [py, "-m", "robodiag", "+robot=beagle2", "+stage=detect", *store]
-    subprocess.run(detect, cwd=tmp_path, check=True, capture_output=True, timeout=600)  # cold
-    floor = wall([py, "-c", "import hydra, omegaconf, numpy, mlflow.tracking"], tmp_path)
-    listing = wall([py, "-m", "robodiag", "+stage=plugins"], tmp_path)
-    warm = wall(detect, tmp_path)
-    print()
+    subprocess.run(detect, cwd=tmp_path, env=env, check=True, capture_output=True,
+                   timeout=600)  # cold: computes every stage (and builds the store template)
+    print(f"\n{load()} (before)")
+    floor = wall([py, "-c", "import hydra, omegaconf, numpy, mlflow.tracking"], tmp_path, env)
+    listing = wall([py, "-m", "robodiag", "+stage=plugins"], tmp_path, env)
+    warm = wall(detect, tmp_path, env)
+    made = subprocess.run([py, "-c", NEW_STORE, str(tmp_path / "new"), "5"], cwd=tmp_path,
+                          env=env, check=True, capture_output=True, text=True, timeout=300)
+    new_store = tuple(float(x) for x in made.stdout.split())
+    migrated = subprocess.run([py, "-c", MLFLOW_STORE, str(tmp_path)], cwd=tmp_path, env=env,
+                              check=True, capture_output=True, text=True, timeout=300)
+    migration = float(migrated.stdout.split()[-1])
+    print(f"{load()} (after)")
     print(f"import floor (hydra, omegaconf, numpy, mlflow) best {floor[0]:.2f} s, "
           f"median {floor[1]:.2f} s")
     print(f"+stage=plugins                      best {listing[0]:.2f} s, median {listing[1]:.2f} s "
           f"({listing[0] / floor[0]:.2f}x the import floor)")
     print(f"warm +robot=beagle2 +stage=detect   best {warm[0]:.2f} s, median {warm[1]:.2f} s "
-          f"({warm[0] / floor[0]:.1f}x the import floor)")
-    # docs/benchmarks.md: against the import floor measured in the same run, the plugin listing
-    # (which composes the config twice, both in robodiag's gate) within 1.5x, a warm detect
-    # whose stage results are reused within 4x; the absolute times are printed only
-    assert listing[0] < 1.5 * floor[0], (
-        f"+stage=plugins {listing[0]:.2f} s >= 1.5x the floor {floor[0]:.2f} s")
-    assert warm[0] < 4 * floor[0], f"warm detect {warm[0]:.2f} s > 4x the floor {floor[0]:.2f} s"
+          f"({warm[0] / floor[0]:.2f}x the import floor)")
+    print(f"new store (prepare_store)           best {new_store[0]:.3f} s, median "
+          f"{new_store[1]:.3f} s ({new_store[0] / floor[0]:.3f}x the import floor; MLflow's "
+          f"own creation and migration {migration:.2f} s)")
+
+    # the warm run reused every stage and never imported MLflow's SQLAlchemy store
+    proc = subprocess.run([py, "-X", "importtime", *detect[1:]], cwd=tmp_path, env=env,
+                          check=True, capture_output=True, text=True, timeout=300)
+    summary = json.loads(Path(proc.stdout.split("summary ")[-1].split()[0]).read_text())
+    assert summary["stages"] and all(s["reused"] for s in summary["stages"].values())
+    assert "mlflow.store.tracking.sqlalchemy_store" not in proc.stderr
+
+    # docs/benchmarks.md: against the import floor measured in the same run, the plugin
+    # listing within 0.8x, a warm detect whose stage results are all reused within 1.4x, a
+    # new store within 0.35x (1 s on a machine with a 2.9 s floor); absolutes printed only
+    assert listing[0] <= 0.8 * floor[0], (
+        f"+stage=plugins {listing[0]:.2f} s > 0.8x the floor {floor[0]:.2f} s")
+    assert warm[0] <= 1.4 * floor[0], (
+        f"warm detect {warm[0]:.2f} s > 1.4x the floor {floor[0]:.2f} s")
+    assert new_store[0] <= 0.35 * floor[0], (
+        f"new store {new_store[0]:.3f} s > 0.35x the floor {floor[0]:.2f} s")

@@ -1,0 +1,29 @@
+"""Links into the MLflow UI that open the machine-learning layout (not the GenAI one)."""
+
+from __future__ import annotations
+
+#: Query that makes the MLflow 3 UI show an experiment's runs table, not its GenAI view.
+ML_LAYOUT = "workflowType=machine_learning"
+
+
+def ui_base(uri: str, port: int = 5000) -> str:
+    """Where the UI of a store answers: a server's own address, or ``mlflow ui`` on this
+    machine (on `port`) for the embedded store."""
+    if uri.startswith("sqlite:///"):
+        return f"http://127.0.0.1:{int(port)}"
+    return uri.rstrip("/")
+
+
+def ui_links(uri: str, experiment_id: str, run_id: str | None, port: int = 5000
+             ) -> dict[str, str]:
+    """The runs table of the experiment (``ui_runs``) and the run itself (``ui_run``), both in
+    the machine-learning layout; for the embedded store the command that starts the UI."""
+    base = ui_base(uri, port)
+    links = {}
+    if uri.startswith("sqlite:///"):
+        port_flag = "" if int(port) == 5000 else f" --port {int(port)}"
+        links["ui_command"] = f"mlflow ui --backend-store-uri {uri}{port_flag}"
+    links["ui_runs"] = f"{base}/#/experiments/{experiment_id}/runs?{ML_LAYOUT}"
+    if run_id:
+        links["ui_run"] = f"{base}/#/experiments/{experiment_id}/runs/{run_id}?{ML_LAYOUT}"
+    return links
