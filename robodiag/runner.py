@@ -26,6 +26,13 @@ from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
 from robodiag.tracking import COMPUTED_TAG, DIGEST_TAG, TrackingLost, end_quietly
+from robodiag.tracking_verdicts import (
+    DESCRIPTION_TAG,
+    command_line,
+    description,
+    source_tags,
+    verdict_tags,
+)
 
 # `model`: a trained model the tracker logs and registers (robodiag.models, ModelSpec keys)
 RESERVED_OUTPUTS = {"metrics", "summary", "files", "text", "model", "tags"}
@@ -158,6 +165,12 @@ class Runner:
                 ps.definition.check(_stage_config(self.resolved, ps.definition.config))
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
+        unit = robot.get("unit") if isinstance(robot, DictConfig) else None
+        self.unit = str(unit) if unit not in (None, "") else None
+        #: the verdicts of the stages run so far, for the parent run (later stages win)
+        self.verdicts: dict[str, str] = {}
+        #: the run that computed (or reused) each artifact made so far
+        self.producers: dict[str, str] = {}
 
     def execute(self) -> dict[str, Any]:
         """Run the planned stages; return the summary (also written to summary.json)."""
@@ -187,10 +200,14 @@ class Runner:
         config_yaml = OmegaConf.to_yaml(self.resolved)
         base_tags.update({f"choice.{g}": o for g, o in self.choices.items()})
         base_tags["asked"] = " ".join(self.asked) or "defaults"
+        if self.unit is not None:
+            base_tags["robot.unit"] = self.unit
+        base_tags.update(source_tags())
         parent = tracker.start_parent(
             self._run_name(self.target),
-            {**base_tags, "robodiag.kind": "pipeline"},
-            _flat_params(self.resolved),
+            {**base_tags, "robodiag.kind": "pipeline",
+             DESCRIPTION_TAG: command_line()},
+            self._chosen_params(),
             config_yaml,
         )
         summary["run_ids"]["parent"] = parent
@@ -215,7 +232,10 @@ class Runner:
                 raise TrackingLost(f"{exc}; {self._kept_results()}") from None
             raise
         try:
-            tracker.log_stage(parent, headline_metrics(summary), None)
+            what = f"{self.robot} · {self.pipeline_name} · {self.target}"
+            tracker.log_stage(parent, headline_metrics(summary), None, {
+                **self.verdicts, DESCRIPTION_TAG: f"{command_line()}: "
+                                                  f"{description(what, self.verdicts)}"})
             tracker.end(parent, "FINISHED")
         except TrackingLost as exc:
             summary["status"] = "failed"
@@ -232,6 +252,21 @@ class Runner:
                 raise FaultDetected(message)
             self._say(f"{message}; the sweep goes on and exits 3 when all jobs have run")
         return summary
+
+    def _chosen_params(self) -> dict[str, str]:
+        """The settings the user chose, as the parent's params: every resolved value of a
+        config group whose option was asked for, and each ``key=value`` asked (the whole
+        resolved config is the run's config.yaml)."""
+        params: dict[str, str] = {}
+        for override in self.asked:
+            key = override.partition("=")[0].replace("/", ".")
+            value = OmegaConf.select(self.resolved, key, default=None)
+            if isinstance(value, DictConfig):
+                params.update({f"{key}.{k}": v for k, v in _flat_params(value).items()})
+            elif key:
+                params[key] = value if isinstance(value, str) else json.dumps(
+                    OmegaConf.to_container(value) if OmegaConf.is_config(value) else value)
+        return params
 
     def _run_name(self, stage: str) -> str:
         """A run name that says what differs, shortest first for the UI's narrow column:
@@ -301,6 +336,10 @@ class Runner:
         run_id = tracker.start_stage(self._run_name(ps.name), tags, _flat_params(stage_cfg))
         info: dict[str, Any] = {"plugin": sd.name, "fingerprint": fp, "run_id": run_id}
         try:
+            for name, type_name in sd.needs.items():  # recordings read: the run's datasets
+                if type_name == artifacts.RECORDING_TYPE:
+                    tracker.log_recording(run_id, name, input_fps[name], inputs[name],
+                                          self.producers.get(name))
             if reuse is not None:
                 source_run, local = reuse.run_id, reuse.path
                 info["reused_from"] = source_run
@@ -308,12 +347,18 @@ class Runner:
                 link = tracker.ui_links(source_run).get("ui_run", source_run)
                 own = {k: reuse.tags[k] for k in reuse.tags.get(STAGE_TAGS, "").split(",")
                        if k in reuse.tags}
-                tracker.log_stage(run_id, reuse.metrics, None,
-                                  {"reused_from": source_run, "reused_from_url": link, **own})
+                verdicts = verdict_tags(stage_summary)
+                tracker.log_stage(run_id, reuse.metrics, None, {
+                    "reused_from": source_run, "reused_from_url": link, **own, **verdicts,
+                    DESCRIPTION_TAG: description(f"{ps.name} ({sd.name})", verdicts,
+                                                 source_run)})
+                tracker.link_artifacts(run_id, source_run)
                 tracker.log_stage(parent_id, {}, None, own)
                 self._say(f"{ps.name}: reused result of run {source_run} (force=true recomputes)")
-                if ps.name == self.target and (local / "text.txt").is_file() and not self.quiet:
-                    print(fit_width((local / "text.txt").read_text()))
+                text = local / "text.txt"
+                if text.is_file() and not self.quiet:
+                    print(fit_width(f"reused {text.read_text().rstrip()} (from run "
+                                    f"{source_run})"))
             else:
                 outputs, stage_summary = self._compute(ps, inputs, stage_cfg, stage_dir, tracker)
                 self.computed.append(ps.name)
@@ -327,10 +372,13 @@ class Runner:
                 tracker.log_stage(run_id, metrics, stage_dir / "files")
                 digests = {name: artifacts.digest(outputs[name], t) for name, t in sd.makes.items()}
                 own = _stage_tags(outputs.get("tags"), ps.name)
+                verdicts = verdict_tags(stage_summary)
                 tracker.log_stage(run_id, {}, stage_dir / "logged", {
                     COMPUTED_TAG: "true", **{f"{DIGEST_TAG}.{n}": d for n, d in digests.items()},
-                    **own, STAGE_TAGS: ",".join(own)})
+                    **own, STAGE_TAGS: ",".join(own), **verdicts,
+                    DESCRIPTION_TAG: description(f"{ps.name} ({sd.name})", verdicts)})
                 tracker.log_stage(parent_id, {}, None, own)
+            self.verdicts.update(verdicts)
             tracker.end(run_id, "FINISHED")
         except BaseException:
             end_quietly(tracker, run_id, "FAILED")
@@ -343,6 +391,8 @@ class Runner:
         if headline:
             summary.update(stage_summary)
         for name in sd.makes:
+            if (producer := reuse.run_id if reuse is not None else run_id) is not None:
+                self.producers[name] = str(producer)
             produced[name] = outputs[name]
             fingerprints[name] = digests[name]
 

@@ -74,3 +74,10 @@ def log_directory(directory: Path, destination: Path, root: Path) -> None:
     for path in sorted(directory.rglob("*")):
         if path.is_file() and not path.name.startswith("."):
             _place(store_file(path, root), destination / path.relative_to(directory))
+
+
+def link_tree(source: Path, destination: Path) -> None:
+    """Every file under `source` linked (same relative paths) under `destination`."""
+    for path in sorted(source.rglob("*")):
+        if path.is_file() and not path.name.startswith("."):
+            _place(path, destination / path.relative_to(source))

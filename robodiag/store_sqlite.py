@@ -120,8 +120,9 @@ class SqliteRuns:
             ("insert into runs (run_uuid, name, source_type, source_name, entry_point_name, "
              "user_id, status, start_time, end_time, source_version, lifecycle_stage, "
              "artifact_uri, experiment_id, deleted_time) values "
-             "(?, ?, 'UNKNOWN', '', '', 'unknown', 'RUNNING', ?, NULL, '', 'active', ?, ?, NULL)",
-             (run_id, run_name[:MAX_KEY], _ms(), uri, int(self.experiment_id))),
+             "(?, ?, 'UNKNOWN', '', '', ?, 'RUNNING', ?, NULL, '', 'active', ?, ?, NULL)",
+             (run_id, run_name[:MAX_KEY], str(tags.get("mlflow.user", "unknown")), _ms(), uri,
+              int(self.experiment_id))),
             ("insert or replace into tags (key, value, run_uuid) values (?, ?, ?)",
              [(k[:MAX_KEY], str(v)[:MAX_TAG_VALUE], run_id) for k, v in all_tags.items()]),
         ])
@@ -156,6 +157,41 @@ class SqliteRuns:
                 "(latest_metrics.step, latest_metrics.timestamp, latest_metrics.value)", rows))
         if statements:
             self._write(statements)
+
+    def log_dataset(self, run_id: str, dataset: Any) -> None:
+        """A dataset input of a run (``robodiag.tracking_datasets.Dataset``), as MLflow's
+        ``log_inputs`` records it: one dataset per (name, digest) in the experiment."""
+        exp = int(self.experiment_id)
+        con = self.con
+        con.execute("begin immediate")
+        try:
+            row = con.execute("select dataset_uuid from datasets where experiment_id = ? and "
+                              "name = ? and digest = ?", (exp, dataset.name, dataset.digest)
+                              ).fetchone()
+            if row is None:
+                dataset_uuid = uuid.uuid4().hex
+                con.execute("insert into datasets (dataset_uuid, experiment_id, name, digest, "
+                            "dataset_source_type, dataset_source, dataset_schema, "
+                            "dataset_profile) values (?, ?, ?, ?, ?, ?, ?, ?)",
+                            (dataset_uuid, exp, dataset.name, dataset.digest,
+                             dataset.source_type, dataset.source, dataset.schema,
+                             dataset.profile))
+            else:
+                dataset_uuid = row[0]
+            exists = con.execute("select 1 from inputs where source_type = 'DATASET' and "
+                                 "source_id = ? and destination_type = 'RUN' and "
+                                 "destination_id = ?", (dataset_uuid, run_id)).fetchone()
+            if exists is None:
+                input_uuid = uuid.uuid4().hex
+                con.execute("insert into inputs (input_uuid, source_type, source_id, "
+                            "destination_type, destination_id, step) values "
+                            "(?, 'DATASET', ?, 'RUN', ?, 0)", (input_uuid, dataset_uuid, run_id))
+                con.execute("insert into input_tags (input_uuid, name, value) values "
+                            "(?, 'mlflow.data.context', ?)", (input_uuid, dataset.context))
+            con.execute("commit")
+        except BaseException:
+            con.execute("rollback")
+            raise
 
     def set_terminated(self, run_id: str, status: str) -> None:
         self._write([("update runs set status = ?, end_time = ? where run_uuid = ?",

@@ -119,6 +119,13 @@ class NullTracker:
     def end(self, run_id: str | None, status: str) -> None:
         return None
 
+    def log_recording(self, run_id: str | None, name: str, digest: str, recording: Any,
+                      producer: str | None = None) -> None:
+        return None
+
+    def link_artifacts(self, run_id: str | None, source_run: str) -> None:
+        return None
+
     def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         return None
 
@@ -510,6 +517,27 @@ class MlflowTracker:
     def end(self, run_id: str | None, status: str) -> None:
         if run_id:
             self._call(self.runs.set_terminated, run_id, status)
+
+    def log_recording(self, run_id: str, name: str, digest: str, recording: Any,
+                      producer: str | None = None) -> None:
+        """A recording a stage reads, as an MLflow dataset input of its run and of the parent
+        (named by the artifact, identified by its content digest)."""
+        from robodiag.tracking_datasets import recording_dataset
+
+        dataset = recording_dataset(name, digest, recording, producer)
+        for target in dict.fromkeys([run_id, self.parent_id]):
+            if target:
+                self._call(self.runs.log_dataset, target, dataset)
+
+    def link_artifacts(self, run_id: str, source_run: str) -> None:
+        """The artifacts (figures, reports) of `source_run` shown by `run_id` too: links to
+        the same stored bytes where the store keeps them on this machine."""
+        source, target = self._local_artifacts(source_run), self._local_artifacts(run_id)
+        if source is None or target is None or not source.is_dir():
+            return
+        from robodiag.store_content import link_tree
+
+        self._call(link_tree, source, target)
 
     def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         """The stored result of a finished run that computed `fingerprint`, if any.

@@ -37,6 +37,15 @@ class ClientRuns:
                                   params=param_items[start : start + 100],
                                   tags=tag_items if start == 0 else [])
 
+    def log_dataset(self, run_id: str, dataset: Any) -> None:
+        from mlflow.entities import Dataset, DatasetInput, InputTag
+
+        entity = Dataset(name=dataset.name, digest=dataset.digest,
+                         source_type=dataset.source_type, source=dataset.source,
+                         schema=dataset.schema, profile=dataset.profile)
+        self.client.log_inputs(run_id, datasets=[DatasetInput(
+            entity, tags=[InputTag("mlflow.data.context", dataset.context)])])
+
     def set_terminated(self, run_id: str, status: str) -> None:
         self.client.set_terminated(run_id, status=status)
 
