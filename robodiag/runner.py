@@ -28,7 +28,6 @@ from robodiag.pipeline import PlannedStage, plan, stage_map
 from robodiag.tracking import COMPUTED_TAG, DIGEST_TAG, TrackingLost, end_quietly
 from robodiag.tracking_verdicts import (
     DESCRIPTION_TAG,
-    command_line,
     description,
     source_tags,
     verdict_tags,
@@ -206,7 +205,7 @@ class Runner:
         parent = tracker.start_parent(
             self._run_name(self.target),
             {**base_tags, "robodiag.kind": "pipeline",
-             DESCRIPTION_TAG: command_line()},
+             DESCRIPTION_TAG: self._command()},
             self._chosen_params(),
             config_yaml,
         )
@@ -234,7 +233,7 @@ class Runner:
         try:
             what = f"{self.robot} · {self.pipeline_name} · {self.target}"
             tracker.log_stage(parent, headline_metrics(summary), None, {
-                **self.verdicts, DESCRIPTION_TAG: f"{command_line()}: "
+                **self.verdicts, DESCRIPTION_TAG: f"{self._command()}: "
                                                   f"{description(what, self.verdicts)}"})
             tracker.end(parent, "FINISHED")
         except TrackingLost as exc:
@@ -252,6 +251,11 @@ class Runner:
                 raise FaultDetected(message)
             self._say(f"{message}; the sweep goes on and exits 3 when all jobs have run")
         return summary
+
+    def _command(self) -> str:
+        """The command this run answers, from what was asked (for its description)."""
+        robot = [f"+robot={self.robot}"] if self.robot != "none" else []
+        return " ".join(["robodiag", *robot, f"+stage={self.target}", *self.asked])[:300]
 
     def _chosen_params(self) -> dict[str, str]:
         """The settings the user chose, as the parent's params: every resolved value of a
@@ -290,7 +294,6 @@ class Runner:
                    summary: dict[str, Any], headline: bool = False) -> None:
         """Run or reuse one stage; its summary goes to ``stages.<name>.summary``, and to the
         top of `summary` too for the stage asked for and a follow-up (`headline`)."""
-        parent_id = summary["run_ids"].get("parent")
         sd = ps.definition
         stage_cfg = _stage_config(self.resolved, sd.config)
         inputs = {name: produced[name] for name in sd.needs}
@@ -308,6 +311,21 @@ class Runner:
         tags.update({"stage": ps.name, "plugin": sd.name, "fingerprint": fp,
                      "robodiag.kind": "stage",
                      "code_version": code_version(stage_package(sd.name))})
+        # parallel jobs with one fingerprint compute (and register) it once: the others wait,
+        # then reuse what the first stored
+        lock = tracker.fingerprint_lock(fp) if sd.cache else contextlib.nullcontext()
+        with lock:
+            self._run_locked(ps, tracker, tags, fp, stage_cfg, stage_dir, inputs, input_fps,
+                             produced, fingerprints, summary, headline)
+
+    def _run_locked(self, ps: PlannedStage, tracker: Any, tags: dict[str, str], fp: str,
+                    stage_cfg: DictConfig, stage_dir: Path, inputs: dict[str, Any],
+                    input_fps: dict[str, str], produced: dict[str, Any],
+                    fingerprints: dict[str, str], summary: dict[str, Any],
+                    headline: bool) -> None:
+        """Reuse or compute one stage whose fingerprint is `fp` (its lock held)."""
+        parent_id = summary["run_ids"].get("parent")
+        sd = ps.definition
         started = time.perf_counter()
         reuse = None
         if sd.cache and not self.cfg.get("force", False):

@@ -126,6 +126,11 @@ class NullTracker:
     def link_artifacts(self, run_id: str | None, source_run: str) -> None:
         return None
 
+    def fingerprint_lock(self, fingerprint: str) -> Any:
+        import contextlib
+
+        return contextlib.nullcontext()
+
     def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         return None
 
@@ -528,6 +533,19 @@ class MlflowTracker:
         for target in dict.fromkeys([run_id, self.parent_id]):
             if target:
                 self._call(self.runs.log_dataset, target, dataset)
+
+    def fingerprint_lock(self, fingerprint: str) -> Any:
+        """A lock (a file lock beside the SQLite store, or in the temporary folder for a
+        server) held while one process computes `fingerprint`, so that parallel jobs compute
+        and register it once."""
+        from filelock import FileLock
+
+        if self.uri.startswith("sqlite:///"):
+            folder = Path(self.uri.removeprefix("sqlite:///")).parent / ".robodiag-locks"
+        else:
+            folder = Path(tempfile.gettempdir()) / "robodiag-locks"
+        folder.mkdir(parents=True, exist_ok=True)
+        return FileLock(str(folder / f"{fingerprint}.lock"))
 
     def link_artifacts(self, run_id: str, source_run: str) -> None:
         """The artifacts (figures, reports) of `source_run` shown by `run_id` too: links to

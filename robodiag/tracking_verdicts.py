@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import getpass
 import subprocess
-import sys
 from collections.abc import Mapping
 from functools import cache
 from pathlib import Path
@@ -89,8 +88,3 @@ def description(what: str, tags: Mapping[str, str], reused_from: str | None = No
     if reused_from:
         line += f" (reused from run {reused_from})"
     return line.replace("\n", " ")[:500]
-
-
-def command_line() -> str:
-    """The command as typed, for the parent run's description."""
-    return " ".join(["robodiag", *sys.argv[1:]])[:300]

@@ -103,11 +103,13 @@ def test_killed_store_creation_leaves_no_broken_store(tmp_path):
     deadline = time.monotonic() + 60
     while not list(db.parent.glob("mlflow.db.creating-*")) and time.monotonic() < deadline:
         time.sleep(0.02)
-    time.sleep(0.3)  # inside the schema migration
-    proc.kill()
+    proc.kill()  # inside the creation (the copy of the migrated template)
     proc.wait()
-    assert not db.exists(), "a store must appear only once it is complete"
+    from robodiag.store_template import schema_revision, template_revision
     from robodiag.tracking import prepare_store
+
+    # a store appears only once it is complete
+    assert not db.exists() or schema_revision(db) == template_revision()
 
     uri, exp_id = prepare_store({"backend": "sqlite", "path": str(db)})
     assert db.exists() and exp_id
