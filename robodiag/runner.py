@@ -351,7 +351,13 @@ class Runner:
                 self._say(f"{ps.name}: cached result of run {reuse.run_id} is unreadable ({exc}); "
                           "recomputing")
                 reuse = None
-        run_id = tracker.start_stage(self._run_name(ps.name), tags, _flat_params(stage_cfg))
+        # a reusing run records where its result is from; its settings and choices are the
+        # source run's (compare reads those of computing runs)
+        if reuse is None:
+            run_id = tracker.start_stage(self._run_name(ps.name), tags, _flat_params(stage_cfg))
+        else:
+            run_id = tracker.start_stage(self._run_name(ps.name), {
+                k: v for k, v in tags.items() if not k.startswith("choice.")})
         info: dict[str, Any] = {"plugin": sd.name, "fingerprint": fp, "run_id": run_id}
         try:
             for name, type_name in sd.needs.items():  # recordings read: the run's datasets

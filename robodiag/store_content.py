@@ -76,8 +76,9 @@ def log_directory(directory: Path, destination: Path, root: Path) -> None:
             _place(store_file(path, root), destination / path.relative_to(directory))
 
 
-def link_tree(source: Path, destination: Path) -> None:
-    """Every file under `source` linked (same relative paths) under `destination`."""
-    for path in sorted(source.rglob("*")):
+def link_files(source: Path, destination: Path) -> None:
+    """The files directly in `source` (a run's figures and reports, not its stored stage
+    artifacts) linked into `destination`."""
+    for path in sorted(source.iterdir()):
         if path.is_file() and not path.name.startswith("."):
-            _place(path, destination / path.relative_to(source))
+            _place(path, destination / path.name)

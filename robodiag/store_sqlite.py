@@ -215,15 +215,18 @@ class SqliteRuns:
 
     def find_tagged(self, key: str, value: str, computed_tag: str) -> str | None:
         """The newest finished active run of the experiment tagged `key` = `value` that
-        computed its result (`computed_tag` = 'true'): one query on the tag index."""
+        computed its result (`computed_tag` = 'true'): for the fingerprint, one query on the
+        fingerprint index."""
+        if key != "fingerprint":
+            raise ValueError(f"look-ups are by fingerprint, not {key}={value!r}")
         row = self.con.execute(
             "select r.run_uuid from tags f "
             "join tags c on c.run_uuid = f.run_uuid and c.key = ? and c.value = 'true' "
             "join runs r on r.run_uuid = f.run_uuid "
-            "where f.key = ? and f.value = ? and r.status = 'FINISHED' and "
+            "where f.key = 'fingerprint' and f.value = ? and r.status = 'FINISHED' and "
             "r.lifecycle_stage = 'active' and r.experiment_id = ? "
             "order by r.start_time desc limit 1",
-            (computed_tag, key, value, int(self.experiment_id))).fetchone()
+            (computed_tag, value, int(self.experiment_id))).fetchone()
         return None if row is None else str(row[0])
 
     def running(self, tag: str | None = None, value: str | None = None,

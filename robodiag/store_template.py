@@ -20,9 +20,11 @@ from pathlib import Path
 
 #: Name of the template's experiment before a copy names it after the configured one.
 PLACEHOLDER_EXPERIMENT = "robodiag-template"
-#: The index that makes a look-up by tag value (a fingerprint) one indexed query.
-TAG_INDEX = "robodiag_tags_key_value"
-TAG_INDEX_SQL = f"CREATE INDEX IF NOT EXISTS {TAG_INDEX} ON tags (key, value)"
+#: The index that makes a look-up by fingerprint one indexed query: partial, on the
+#: fingerprint tags only, so it costs a few bytes per stage run.
+TAG_INDEX = "robodiag_fingerprints"
+TAG_INDEX_SQL = (f"CREATE INDEX IF NOT EXISTS {TAG_INDEX} ON tags (value) "
+                 "WHERE key = 'fingerprint'")
 
 
 def cache_dir() -> Path:

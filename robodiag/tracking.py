@@ -548,14 +548,15 @@ class MlflowTracker:
         return FileLock(str(folder / f"{fingerprint}.lock"))
 
     def link_artifacts(self, run_id: str, source_run: str) -> None:
-        """The artifacts (figures, reports) of `source_run` shown by `run_id` too: links to
-        the same stored bytes where the store keeps them on this machine."""
+        """The figures and reports of `source_run` shown by `run_id` too: links to the same
+        stored bytes where the store keeps them on this machine (its stage artifacts stay
+        with the run that computed them)."""
         source, target = self._local_artifacts(source_run), self._local_artifacts(run_id)
         if source is None or target is None or not source.is_dir():
             return
-        from robodiag.store_content import link_tree
+        from robodiag.store_content import link_files
 
-        self._call(link_tree, source, target)
+        self._call(link_files, source, target)
 
     def find_result(self, fingerprint: str, destination: Path) -> StoredResult | None:
         """The stored result of a finished run that computed `fingerprint`, if any.

@@ -36,7 +36,7 @@ MLFLOW_STORE = """
 import sys, time
 import mlflow.tracking
 start = time.perf_counter()
-client = mlflow.tracking.MlflowClient(tracking_uri=f"sqlite:///{sys.argv[1]}/mlflow.db")
+client = mlflow.tracking.MlflowClient(tracking_uri=f"sqlite:///{sys.argv[1]}/reference.db")
 client.create_experiment("robodiag")
 print(time.perf_counter() - start)
 """
@@ -57,6 +57,20 @@ def wall(args: list[str], cwd: Path, env: dict[str, str], repeat: int = 5
         subprocess.run(args, cwd=cwd, env=env, check=True, capture_output=True, timeout=300)
         times.append(time.perf_counter() - start)
     return min(times), statistics.median(times)
+
+
+def stored_bytes(db: Path, artifacts: Path) -> tuple[int, int]:
+    """(bytes the store holds: its database and each stored file once, the blocks of its
+    files and folders as ``du`` counts them)."""
+    seen: set[int] = set()
+    size, blocks = db.stat().st_size, db.stat().st_blocks * 512
+    for path in artifacts.rglob("*"):
+        info = path.lstat()
+        blocks += info.st_blocks * 512 if info.st_ino not in seen else 0
+        if path.is_file() and info.st_ino not in seen:
+            size += info.st_size
+        seen.add(info.st_ino)
+    return size, blocks
 
 
 def load() -> str:
@@ -92,9 +106,16 @@ def test_startup_figures(tmp_path):
           f"{new_store[1]:.3f} s ({new_store[0] / floor[0]:.3f}x the import floor; MLflow's "
           f"own creation and migration {migration:.2f} s)")
 
-    # the warm run reused every stage and never imported MLflow's SQLAlchemy store
+    # the warm run reused every stage, never imported MLflow's SQLAlchemy store, and added
+    # under 50 KiB to the store
+    before = stored_bytes(tmp_path / "mlflow.db", tmp_path / "art")
     proc = subprocess.run([py, "-X", "importtime", *detect[1:]], cwd=tmp_path, env=env,
                           check=True, capture_output=True, text=True, timeout=300)
+    after = stored_bytes(tmp_path / "mlflow.db", tmp_path / "art")
+    added, added_blocks = after[0] - before[0], after[1] - before[1]
+    print(f"a warm detect adds {added / 1024:.1f} KiB to the store ({added_blocks / 1024:.0f} "
+          "KiB of blocks with its folders' own)")
+    assert added < 50 * 1024, f"a warm detect added {added / 1024:.1f} KiB"
     summary = json.loads(Path(proc.stdout.split("summary ")[-1].split()[0]).read_text())
     assert summary["stages"] and all(s["reused"] for s in summary["stages"].values())
     assert "mlflow.store.tracking.sqlalchemy_store" not in proc.stderr

@@ -74,3 +74,45 @@ def raw_mujoco_seconds(twin, rng, cycles: int) -> float:
             rollout.rollout(m, d, state[None], ctrl)
         best = min(best, time.perf_counter() - start)
     return best
+
+
+@pytest.mark.benchmark
+def test_bench_acquire_tracking_cost(tmp_path) -> None:
+    """``+robot=delta_drv90l +stage=acquire`` through the CLI on a new store, against the same
+    command with ``tracking=none`` (same run; best of 2 each): logging the stage's artifacts
+    costs no more than writing them once."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env["ROBODIAG_CACHE"] = str(tmp_path / "cache")
+    base = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
+            "quiet=true"]
+
+    def wall(args: list[str]) -> float:
+        start = time.perf_counter()
+        subprocess.run(args, cwd=tmp_path, env=env, check=True, capture_output=True,
+                       timeout=900)
+        return time.perf_counter() - start
+
+    # the store template is built once per MLflow version, as on a user's machine
+    from robodiag.store_template import ensure_template
+
+    os.environ["ROBODIAG_CACHE"] = env["ROBODIAG_CACHE"]
+    try:
+        ensure_template()
+    finally:
+        os.environ.pop("ROBODIAG_CACHE")
+    untracked, tracked = [], []
+    for n in range(2):
+        untracked.append(wall([*base, "tracking=none", f"hydra.run.dir={tmp_path / f'n{n}'}"]))
+        store = tmp_path / f"store{n}"
+        tracked.append(wall([*base, f"tracking.path={store / 'mlflow.db'}",
+                             f"tracking.artifacts={store / 'art'}",
+                             f"hydra.run.dir={tmp_path / f't{n}'}"]))
+    none, new_store = min(untracked), min(tracked)
+    print(f"\n[bench] delta_drv90l acquire, tracking=none {none:.2f} s; on a new store "
+          f"{new_store:.2f} s ({new_store / none:.2f}x; load average "
+          f"{os.getloadavg()[0]:.1f})")
+    assert new_store <= 1.3 * none, (
+        f"tracked acquire {new_store:.2f} s > 1.3x its tracking=none run {none:.2f} s")

@@ -87,9 +87,9 @@ def test_a_look_up_by_fingerprint_is_one_indexed_query(store):
     assert runs.find_tagged("fingerprint", "fp1", tracking.COMPUTED_TAG) is not None
     sql = ("select r.run_uuid from tags f join tags c on c.run_uuid = f.run_uuid and "
            "c.key = ? and c.value = 'true' join runs r on r.run_uuid = f.run_uuid "
-           "where f.key = ? and f.value = ?")
+           "where f.key = 'fingerprint' and f.value = ?")
     plan = " ".join(str(row) for row in runs.con.execute(
-        f"explain query plan {sql}", (tracking.COMPUTED_TAG, "fingerprint", "fp1")))
+        f"explain query plan {sql}", (tracking.COMPUTED_TAG, "fp1")))
     assert store_template.TAG_INDEX in plan, plan
 
 
