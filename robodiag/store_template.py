@@ -101,6 +101,15 @@ def ensure_template() -> Path:
     return path
 
 
+def add_shared_view(con: sqlite3.Connection, experiment: str) -> None:
+    """Give `experiment` robodiag's view of the runs table (``robodiag.tracking_links``)."""
+    from robodiag.tracking_links import VIEW_TAG, shared_view
+
+    con.execute("insert or replace into experiment_tags (key, value, experiment_id) "
+                "select ?, ?, experiment_id from experiments where name = ?",
+                (VIEW_TAG, shared_view(), experiment))
+
+
 def create_store(db: Path, experiment: str, artifact_location: str) -> None:
     """Make a new store at `db` from the template, with `experiment` at `artifact_location`.
 
@@ -123,6 +132,7 @@ def create_store(db: Path, experiment: str, artifact_location: str) -> None:
                 con.execute("update experiments set artifact_location = ?, creation_time = ?, "
                             "last_update_time = ? where experiment_id = 0",
                             (f"{artifact_location.rstrip('/')}/0", now, now))
+                add_shared_view(con, experiment)
         finally:
             con.close()
         os.replace(tmp, db)

@@ -336,6 +336,9 @@ def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
         exp_id = found.experiment_id
     if sqlite and schema_revision(db) == template_revision():
         SqliteRuns.add_tag_index(db)  # an older robodiag's store: look-ups by one query
+    from robodiag.tracking_links import VIEW_TAG, shared_view
+
+    _retry(client.set_experiment_tag, exp_id, VIEW_TAG, shared_view())  # verdict columns
     return str(exp_id)
 
 

@@ -2,8 +2,23 @@
 
 from __future__ import annotations
 
+import json
+
 #: Query that makes the MLflow 3 UI show an experiment's runs table, not its GenAI view.
 ML_LAYOUT = "workflowType=machine_learning"
+#: The shared view of the runs table robodiag keeps in each experiment (an experiment tag
+#: ``mlflow.sharedViewState.<key>``, as the UI's own "Share" writes): the verdict columns.
+VIEW_KEY = "robodiag-verdicts"
+VIEW_TAG = f"mlflow.sharedViewState.{VIEW_KEY}"
+#: The run tags shown as columns, after the UI's default ones.
+VERDICT_COLUMNS = ("verdict", "diagnosis", "rhi_level", "joint", "robot.unit", "model", "robot")
+
+
+def shared_view() -> str:
+    """The JSON of the runs table's view with the verdict tags as columns."""
+    defaults = ["attributes.`Source`", "attributes.`Models`", "attributes.`Dataset`"]
+    return json.dumps({"selectedColumns": [*defaults, *(f"tags.`{t}`" for t in
+                                                         VERDICT_COLUMNS)]})
 
 
 def ui_base(uri: str, port: int = 5000) -> str:
@@ -23,7 +38,8 @@ def ui_links(uri: str, experiment_id: str, run_id: str | None, port: int = 5000
     if uri.startswith("sqlite:///"):
         port_flag = "" if int(port) == 5000 else f" --port {int(port)}"
         links["ui_command"] = f"mlflow ui --backend-store-uri {uri}{port_flag}"
-    links["ui_runs"] = f"{base}/#/experiments/{experiment_id}/runs?{ML_LAYOUT}"
+    links["ui_runs"] = (f"{base}/#/experiments/{experiment_id}/runs?{ML_LAYOUT}"
+                        f"&viewStateShareKey={VIEW_KEY}")
     if run_id:
         links["ui_run"] = f"{base}/#/experiments/{experiment_id}/runs/{run_id}?{ML_LAYOUT}"
     return links

@@ -21,11 +21,11 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def mlflow_process(command: str, *args: str, timeout: float = 180.0, cwd: str | None = None
-                   ) -> Iterator[tuple[subprocess.Popen, int]]:
+def mlflow_process(command: str, *args: str, timeout: float = 180.0, cwd: str | None = None,
+                   port: int | None = None) -> Iterator[tuple[subprocess.Popen, int]]:
     """``mlflow <command> ... --port P`` on 127.0.0.1, once it accepts connections; killed
     (with its worker processes) on exit."""
-    port = free_port()
+    port = free_port() if port is None else port
     proc = subprocess.Popen(
         [sys.executable, "-m", "mlflow", command, *args, "--host", "127.0.0.1",
          "--port", str(port)], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

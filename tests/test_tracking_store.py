@@ -3,6 +3,7 @@ MLflow's own client reads them."""
 
 from __future__ import annotations
 
+import json
 import math
 import sqlite3
 import threading
@@ -39,6 +40,11 @@ def test_a_new_store_is_the_template_at_mlflows_own_schema(store, tmp_path, temp
     experiment = MlflowClient(tracking_uri=uri).get_experiment_by_name("plant")
     assert experiment.experiment_id == exp_id
     assert experiment.artifact_location == (tmp_path / "store" / "art").as_uri()
+    # the runs table's shared view that the printed link opens: the verdict tags as columns
+    from robodiag.tracking_links import VIEW_TAG
+
+    columns = json.loads(experiment.tags[VIEW_TAG])["selectedColumns"]
+    assert "tags.`verdict`" in columns and "tags.`diagnosis`" in columns
     assert not list(db.parent.glob("*.creating-*"))  # the temporary copy is gone
     # a second store is a copy of the same template, not a new migration
     before = store_template.template_path().stat().st_mtime_ns
