@@ -66,9 +66,13 @@ def template_revision() -> str | None:
 
 def _build(path: Path) -> None:
     """Let MLflow create and migrate an empty store with one experiment at `path`."""
+    import logging
+
     from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
     from mlflow.tracking import MlflowClient
 
+    for name in ("mlflow", "alembic"):  # its migrations' progress lines are not the user's
+        logging.getLogger(name).setLevel(logging.WARNING)
     uri = f"sqlite:///{path}"
     client = MlflowClient(tracking_uri=uri)
     client.create_experiment(PLACEHOLDER_EXPERIMENT, artifact_location="file:///placeholder")

@@ -305,9 +305,8 @@ def _quiet_mlflow() -> None:
 def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
                     artifact_location: str | None) -> str:
     """Under the store's lock: create a missing SQLite store (from the template) or the
-    experiment, recover an incomplete store; the experiment id."""
-    from mlflow.tracking import MlflowClient
-
+    experiment, recover an incomplete store; the experiment id. MLflow is imported only
+    when its own store has to answer (a template to build, another schema, a server)."""
     sqlite = uri.startswith("sqlite:///")
     if sqlite:
         from robodiag.store_sqlite import SqliteRuns
@@ -320,6 +319,9 @@ def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
         found_runs = SqliteRuns.open(db, experiment)
         if found_runs is not None:
             return found_runs.experiment_id
+    _quiet_mlflow()
+    from mlflow.tracking import MlflowClient
+
     try:
         client = MlflowClient(tracking_uri=uri)
         found = _retry(client.get_experiment_by_name, experiment)
@@ -365,7 +367,8 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     from filelock import FileLock, Timeout
 
     try:
-        _quiet_mlflow()
+        if not sqlite:
+            _quiet_mlflow()
         if sqlite:
             db = sqlite_path(cfg)
             db.parent.mkdir(parents=True, exist_ok=True)
