@@ -38,7 +38,8 @@ def ui_links(uri: str, experiment_id: str, run_id: str | None, port: int = 5000
     if uri.startswith("sqlite:///"):
         port_flag = "" if int(port) == 5000 else f" --port {int(port)}"
         links["ui_command"] = f"mlflow ui --backend-store-uri {uri}{port_flag}"
-    links["ui_runs"] = (f"{base}/#/experiments/{experiment_id}/runs?{ML_LAYOUT}"
+    # the experiment page's own share-link form: it opens the runs table with the view
+    links["ui_runs"] = (f"{base}/#/experiments/{experiment_id}?{ML_LAYOUT}"
                         f"&viewStateShareKey={VIEW_KEY}")
     if run_id:
         links["ui_run"] = f"{base}/#/experiments/{experiment_id}/runs/{run_id}?{ML_LAYOUT}"
