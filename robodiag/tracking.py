@@ -10,7 +10,6 @@ import math
 import os
 import socket
 import stat
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Mapping
@@ -20,6 +19,16 @@ from typing import Any, NamedTuple, TypeVar
 from hydra.experimental.callback import Callback
 
 from robodiag.errors import BadInput, ConfigError
+from robodiag.tracking_process import (  # noqa: F401 - process_start is of this interface too
+    HOST_TAG,
+    PID_TAG,
+    PROCESS_START_TAG,
+    REAPED_BY_TAG,
+    REAPED_TAG,
+    process_gone,
+    process_start,
+    process_tags,
+)
 
 T = TypeVar("T")
 
@@ -29,53 +38,6 @@ DIGEST_TAG = "robodiag.digest"
 
 #: MLflow's limit on an experiment name.
 MAX_EXPERIMENT_NAME = 500
-#: Tags naming the process that owns a run: a RUNNING run whose process is gone is reaped.
-HOST_TAG = "robodiag.host"
-PID_TAG = "robodiag.pid"
-PROCESS_START_TAG = "robodiag.process_start"
-REAPED_TAG = "robodiag.reaped"
-REAPED_BY_TAG = "robodiag.reaped_by"
-
-
-def process_start(pid: int) -> str:
-    """When process `pid` started, as ``<boot id>:<clock ticks since boot>`` (Linux ``/proc``);
-    '' where that is not known (then only the PID is compared)."""
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as fh:
-            fields = fh.read().rsplit(b")", 1)[1].split()
-        with open("/proc/sys/kernel/random/boot_id") as fh:
-            boot = fh.read().strip()
-        return f"{boot}:{int(fields[19])}"
-    except (OSError, IndexError, ValueError):
-        return ""
-
-
-def process_tags() -> dict[str, str]:
-    """The host, PID and start time of this process, as run tags."""
-    pid = os.getpid()
-    return {HOST_TAG: socket.gethostname(), PID_TAG: str(pid),
-            PROCESS_START_TAG: process_start(pid)}
-
-
-def process_gone(pid_text: str, started: str) -> bool:
-    """Whether the process a run's tags name no longer exists on this host: its PID is gone,
-    or now belongs to a process with another start time."""
-    try:
-        pid = int(pid_text)
-    except ValueError:
-        return False
-    if pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    except PermissionError:
-        pass  # another user's process: alive
-    now = process_start(pid)
-    return bool(started and now and now != started)
-
-
 class TrackingLost(BadInput):
     """The tracking store or server stopped answering during a run (exit 2, one line)."""
 
@@ -192,29 +154,6 @@ def store_uri(cfg: Mapping[str, Any]) -> tuple[str, str | None]:
     raise ConfigError(f"tracking.backend '{backend}' is unknown; choose sqlite, server or none")
 
 
-def _incomplete_store_runs(db: Path) -> int | None:
-    """Runs held by a store whose schema is incomplete (None if its schema is at MLflow's head).
-
-    Opened read-only with the standard library, so a damaged file is only looked at.
-    """
-    import sqlite3
-
-    from mlflow.store.db.utils import _get_latest_schema_revision
-
-    try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as con:
-            tables = {r[0] for r in con.execute("select name from sqlite_master")}
-            version = None
-            if "alembic_version" in tables:
-                row = con.execute("select version_num from alembic_version").fetchone()
-                version = row[0] if row else None
-            runs = con.execute("select count(*) from runs").fetchone()[0] if (
-                "runs" in tables) else 0
-    except sqlite3.DatabaseError:
-        return -1  # not a database at all
-    return None if version == _get_latest_schema_revision() else int(runs)
-
-
 def _create_sqlite_store(db: Path, experiment: str, artifact_location: str | None) -> None:
     """Make a new store from the migrated template (``robodiag.store_template``): a copy
     completed under a temporary name, then renamed into place, so a kill never leaves a
@@ -222,32 +161,6 @@ def _create_sqlite_store(db: Path, experiment: str, artifact_location: str | Non
     from robodiag.store_template import create_store
 
     create_store(db, experiment, artifact_location or (db.parent / "mlartifacts").as_uri())
-
-
-def _recover_sqlite_store(db: Path, uri: str, experiment: str,
-                          artifact_location: str | None) -> None:
-    """A store left incomplete by a killed creation is set aside and made anew, if it holds no
-    runs; otherwise the user gets the exact remedy."""
-    runs = _incomplete_store_runs(db)
-    if runs is None:
-        return
-    if runs == 0:
-        from mlflow.store.tracking.sqlalchemy_store import SqlAlchemyStore
-
-        engine = getattr(SqlAlchemyStore, "_engine_map", {}).pop(uri, None)
-        if engine is not None:  # its pooled connections still hold the old file
-            engine.dispose()
-        aside = db.with_name(f"{db.name}.incomplete-{time.strftime('%Y%m%d-%H%M%S')}")
-        os.replace(db, aside)
-        print(f"robodiag: tracking store {db} had an incomplete schema and no runs (a store "
-              f"creation was interrupted); moved it to {aside} and created a new one",
-              file=sys.stderr)
-        _create_sqlite_store(db, experiment, artifact_location)
-        return
-    what = "is not an SQLite database" if runs < 0 else (
-        f"has an incomplete or older schema and holds {runs} runs")
-    raise BadInput(f"tracking store {db} {what}; back it up, then run 'mlflow db upgrade "
-                   f"{uri}', or set tracking.path to a new file")
 
 
 def check_store_file(db: Path) -> None:
@@ -328,7 +241,9 @@ def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
     except Exception:
         if not sqlite:
             raise
-        _recover_sqlite_store(db, uri, experiment, artifact_location)
+        from robodiag.store_recovery import recover_sqlite_store
+
+        recover_sqlite_store(db, uri, experiment, artifact_location)
         client = MlflowClient(tracking_uri=uri)
         found = _retry(client.get_experiment_by_name, experiment)
     if found is None:
