@@ -120,12 +120,18 @@ def create_store(db: Path, experiment: str, artifact_location: str) -> None:
     The copy is completed under a temporary name and renamed into place: a store at `db` is
     always whole. The caller holds the store's lock.
     """
-    template = ensure_template()
+    try:
+        template: Path | None = ensure_template()
+    except OSError:  # no writable cache: this store is migrated by MLflow itself
+        template = None
     for stale in db.parent.glob(db.name + ".creating-*"):
         stale.unlink(missing_ok=True)  # an earlier creation that was killed (we hold the lock)
     tmp = db.with_name(f"{db.name}.creating-{os.getpid()}")
     try:
-        shutil.copyfile(template, tmp)
+        if template is None:
+            _build(tmp)
+        else:
+            shutil.copyfile(template, tmp)
         now = int(time.time() * 1000)
         con = sqlite3.connect(tmp)
         try:

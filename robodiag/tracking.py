@@ -6,6 +6,7 @@ the ``fingerprint`` tag of a finished run that computed them (``robodiag.compute
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import socket
@@ -226,7 +227,8 @@ def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
         from robodiag.store_template import ensure_template, schema_revision, template_revision
 
         db = sqlite_path(cfg)
-        ensure_template()
+        with contextlib.suppress(OSError):  # no writable cache: MLflow's own store answers
+            ensure_template()
         if not db.exists():
             _create_sqlite_store(db, experiment, artifact_location)
         found_runs = SqliteRuns.open(db, experiment)

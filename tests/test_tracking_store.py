@@ -132,3 +132,14 @@ def test_a_store_of_another_schema_is_left_to_mlflow(store, tmp_path):
     assert SqliteRuns.open(db, "plant") is None
     with pytest.raises(tracking.BadInput, match="mlflow db upgrade"):
         tracking.prepare_store(cfg)
+
+
+def test_without_a_writable_cache_a_store_is_still_made(tmp_path, monkeypatch):
+    cache = tmp_path / "cache-file"
+    cache.write_text("not a folder")  # the cache cannot be made
+    monkeypatch.setenv("ROBODIAG_CACHE", str(cache))
+    cfg = {"backend": "sqlite", "path": str(tmp_path / "mlflow.db"), "experiment": "plant"}
+    uri, exp_id = tracking.prepare_store(cfg)
+    from mlflow.tracking import MlflowClient
+
+    assert MlflowClient(tracking_uri=uri).get_experiment_by_name("plant").experiment_id == exp_id
