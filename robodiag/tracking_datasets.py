@@ -24,8 +24,8 @@ def recording_dataset(name: str, digest: str, recording: Any, producer: str | No
     source = (f"runs:/{producer}/artifacts/{name}.rec.npz" if producer
               else f"robodiag:{name}")
     columns = [{"name": str(c.name), "type": "double"} for c in recording.channels]
-    profile = {"cycles": int(recording.n_cycles), "samples": int(recording.n_samples),
-               "channels": len(columns), "sample_time": float(recording.sample_time)}
+    profile = {"n_cycles": int(recording.n_cycles), "n_samples": int(recording.n_samples),
+               "n_channels": len(columns), "sample_time_s": float(recording.sample_time)}
     return Dataset(name=name, digest=digest[:36], source_type="robodiag_artifact",
                    source=json.dumps({"uri": source}),
                    schema=json.dumps({"mlflow_colspec": columns}),
