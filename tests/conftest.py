@@ -1,8 +1,10 @@
-"""Shared fixtures: one MLflow SQLite store per test session (creating one takes seconds)."""
+"""Shared fixtures: one MLflow SQLite store per test session (creating one takes seconds), and
+the CLI run in the test's own process (a new ``python -m robodiag`` process costs seconds)."""
 
 from __future__ import annotations
 
 import os
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -31,6 +33,26 @@ def tracking_args(store_dir: Path) -> list[str]:
 @pytest.fixture()
 def run_dir_args(tmp_path: Path) -> list[str]:
     return [f"hydra.run.dir={tmp_path / 'run'}", "quiet=true"]
+
+
+@pytest.fixture()
+def robodiag_cli(capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch, tmp_path: Path):
+    """``python -m robodiag ARGS`` in this process (``robodiag.cli.main``, what the console
+    entry calls): ``robodiag_cli(*args, cwd=...)`` gives a CompletedProcess with the exit code
+    and what was printed. For what the CLI says and does; a test of the process itself (its
+    exit, signals, ``sys.path``, output to a closed pipe) starts a real one."""
+
+    def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+        from robodiag.cli import main
+
+        monkeypatch.chdir(cwd or tmp_path)
+        monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+        capsys.readouterr()
+        code = main(list(args))
+        printed = capsys.readouterr()
+        return subprocess.CompletedProcess(["robodiag", *args], code, printed.out, printed.err)
+
+    return run
 
 
 @pytest.fixture(autouse=True)

@@ -64,9 +64,11 @@ def test_no_robot_names_the_choices(tmp_path):
          ["tracking server http://127.0.0.1:9 is unreachable"]),
     ],
 )
-def test_bad_input_is_one_line_exit_2(args, fragments, tmp_path):
+def test_bad_input_is_one_line_exit_2(args, fragments, robodiag_cli):
+    # in this process (the CLI's own error path, cli.main); a real process says the same
+    # (test_no_robot_names_the_choices, test_target_in_a_config_file_is_refused)
     tracking = [] if any(a.startswith("tracking") for a in args) else ["tracking=none"]
-    assert_one_line(cli("--config-dir", CONF, *tracking, *args, cwd=tmp_path), *fragments)
+    assert_one_line(robodiag_cli("--config-dir", CONF, *tracking, *args), *fragments)
 
 
 def test_target_in_a_config_file_is_refused(tmp_path):
