@@ -5,6 +5,9 @@ process and its subprocesses by path, as an installed distribution would be: a t
 ``*.dist-info`` directory with its entry points, and its source directory, go first on
 ``sys.path`` and ``PYTHONPATH``. Nothing is installed into the environment running pytest, and
 the temporary directory is removed at the end of the run.
+
+The default suite runs on every core (pytest-xdist, ``-n auto`` in pyproject.toml); the
+benchmarks measure speed, so a run that selects them (``-m benchmark``) stays in one process.
 """
 
 from __future__ import annotations
@@ -33,6 +36,13 @@ def pytest_configure(config: pytest.Config) -> None:
     old = os.environ.get("PYTHONPATH")
     config.stash[_OLD_PYTHONPATH] = old
     os.environ["PYTHONPATH"] = os.pathsep.join([*paths, *([old] if old else [])])
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """No workers for a run of the benchmarks (their ratios assume an otherwise idle run)."""
+    selected = (config.option.markexpr or "").replace("not benchmark", "")
+    return 0 if "benchmark" in selected else None
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
