@@ -83,7 +83,8 @@ def _value(value: Any, hint: Any, where: str) -> Any:
         if origin is tuple and args and args[-1] is not Ellipsis:
             if len(args) != len(value):
                 raise _bad(where, hint, value)
-            items = [_value(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True))]
+            pairs = enumerate(zip(value, args, strict=True))
+            items = [_value(v, a, f"{where}[{i}]") for i, (v, a) in pairs]
         else:
             item = args[0] if args else Any
             items = [_value(v, item, f"{where}[{i}]") for i, v in enumerate(value)]
