@@ -255,7 +255,7 @@ def test_cli_delta_acquire_30_normal_cycles(tmp_path: Path) -> None:
 
 def test_config_typos_are_named(tmp_path: Path) -> None:
     cfg = compose(["+robot=beagle2", "+acquire.cycels=3"])
-    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['cycels'\] in acquire"):
+    with pytest.raises(ConfigError, match=r"unknown key 'acquire.cycels'"):
         acquire(cfg, tmp_path)
     cfg = compose(["+robot=beagle2", "+robot.gravty=[0,0,0]"])
     with pytest.raises(ConfigError, match=r"unknown key\(s\) \['gravty'\] in robot 'beagle2'"):

@@ -72,7 +72,7 @@ def test_current_operations_sweep_the_joint_a_follow_up_names(tmp_path: Path) ->
         ("acquire.diagnostic.operations=0", "class 'normal' has no operations"),
         ("acquire.diagnostic.operations={loose:3}", "names unknown class\\(es\\) \\['loose'\\]"),
         ("acquire.diagnostic.current=0", "acquire.diagnostic.current must be an integer >= 1"),
-        ("+acquire.diagnostic.speed=3", "unknown key\\(s\\) \\['speed'\\] in acquire.diagnostic"),
+        ("+acquire.diagnostic.speed=3", "unknown key 'acquire.diagnostic.speed'"),
         ("acquire.diagnostic.joints=[]", "acquire.diagnostic.joints must be a list of joints"),
         ("~acquire.diagnostic.classes.friction_j5 ~acquire.diagnostic.classes.belt_looseness_j5",
          "needs at least two classes"),

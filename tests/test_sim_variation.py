@@ -101,16 +101,16 @@ def test_acquisitions_follow_each_other_in_operating_time() -> None:
     ("twin", "message"),
     [
         ({"robot_spread": {"mas": 0.01}},
-         r"unknown key\(s\) \['mas'\] in robot.twin.robot_spread; allowed: backlash, "),
+         r"unknown key 'robot.twin.robot_spread.mas'; allowed: backlash, "),
         ({"robot_spread": {"friction": -0.05}},
          r"robot.twin.robot_spread.friction must be a finite number >= 0, got -0.05"),
         ({"robot_spread": {"belt_tension": float("nan")}},
          r"robot.twin.robot_spread.belt_tension must be a finite number >= 0"),
         ({"drift": {"friction_hot": 0.1}},
-         r"unknown key\(s\) \['friction_hot'\] in robot.twin.drift"),
+         r"unknown key 'robot.twin.drift.friction_hot'"),
         ({"drift": {"friction_cold": -0.3}}, r"robot.twin.drift.friction_cold must be .* >= 0"),
         ({"drift": {"time_constant_min": 0}}, r"robot.twin.drift.time_constant_min must be > 0"),
-        ({"spread": {"mass": 0.01}}, r"unknown key\(s\) \['spread'\] in robot.twin; allowed: "
+        ({"spread": {"mass": 0.01}}, r"unknown key 'robot.twin.spread'; allowed: "
                                      r"drift, per_cycle, robot_spread, timestep, "
                                      r"torque_noise, torque_ripple"),
     ],
@@ -189,7 +189,7 @@ def test_variation_and_start_times_are_judged_before_any_stage_runs() -> None:
         (["++robot.twin.per_cycle.timing_jitter=-1"], "sim.acquire",
          r"robot.twin.per_cycle.timing_jitter must be a finite number >= 0"),
         (["++robot.twin.torque_ripple.periods=2.5"], "sim.acquire_evaluation",
-         r"robot.twin.torque_ripple.periods must be a whole number"),
+         r"robot.twin.torque_ripple.periods: expected int, got 2.5"),
     ):
         cfg = compose(["+robot=delta_drv90l", *overrides])
         with pytest.raises(ConfigError, match=message):

@@ -58,6 +58,4 @@ robot:
   twin: {timestep: 0.0005, torque_ripple: {fraction: 0.005, periods: 24}}
 
 acquire:
-  cycles: 4
-  reference_cycles: 30
   diagnostic: {joints: [5]}

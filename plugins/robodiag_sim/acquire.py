@@ -20,7 +20,7 @@ the same sweep (``sweep_task``, ``sweep_twin``).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import fields
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -31,11 +31,12 @@ from robodiag.recording import Recording
 from robodiag.registry import stage
 from robodiag.robot import controller_gains, load_robot
 from robodiag.robot.motion import task_samples
+from robodiag.settings import read_settings
 from robodiag_sim import budget
-from robodiag_sim.config import check_keys, plain
+from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, build_faults, describe
 from robodiag_sim.sensors import channel_plan, measure
-from robodiag_sim.settings import AcquireSettings, EvaluationSettings, TwinSettings
+from robodiag_sim.settings import AcquireSettings, TwinSettings, twin_settings
 from robodiag_sim.twin import Twin
 from robodiag_sim.variation import Variation
 
@@ -45,28 +46,50 @@ STREAMS = {"reference": 0, "recordings": 1, "eval_original": 2, "eval_current": 
 OPERATIONS_STREAM = 100
 
 
-ACQUIRE_KEYS = {f.name for f in fields(AcquireSettings)}
-EVALUATION_KEYS = {f.name for f in fields(EvaluationSettings)}
-_ACQUIRE, _EVALUATION = AcquireSettings(), EvaluationSettings()
+def checked_acquire(node: Any) -> AcquireSettings:
+    """``acquire`` (a config node, a mapping or settings) as typed settings, values checked.
+
+    Keys and types are checked by the core's reader; a single joint given to
+    ``acquire.diagnostic.joints`` (a detection follow-up names one) becomes a list.
+    """
+    values = plain(node)
+    if isinstance(values, Mapping):
+        diag = values.get("diagnostic")
+        if isinstance(diag, Mapping) and isinstance(diag.get("joints"), int) and not isinstance(
+                diag["joints"], bool):
+            values = {**values, "diagnostic": {**diag, "joints": [diag["joints"]]}}
+    acq = read_settings(values, AcquireSettings, "acquire")
+    _at_least(acq.seed, "acquire.seed", 0)
+    _at_least(acq.cycles, "acquire.cycles", 1)
+    _at_least(acq.reference_cycles, "acquire.reference_cycles", 1)
+    _at_least(acq.evaluation.original, "acquire.evaluation.original", 1)
+    _at_least(acq.evaluation.current, "acquire.evaluation.current", 1)
+    _minutes(acq.start_min, "acquire.start_min")
+    _minutes(acq.evaluation.start_min, "acquire.evaluation.start_min")
+    if acq.max_memory_gb is not None and not acq.max_memory_gb > 0:
+        raise ConfigError(f"acquire.max_memory_gb must be a number > 0 (GiB), got "
+                          f"{acq.max_memory_gb!r}")
+    return acq
 
 
-def _check_keys(node: Mapping[str, Any], allowed: set[str], where: str) -> None:
-    check_keys(node, allowed, where)
-    seed = node.get("seed", _ACQUIRE.seed)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"{where}.seed must be an integer >= 0, got {seed!r}")
+def acquire_settings(cfg: Any) -> AcquireSettings:
+    """The ``acquire`` group of the composed config `cfg`, typed and checked."""
+    return checked_acquire(cfg.get("acquire"))
 
 
-def acquire_seed(acquire: Mapping[str, Any] | None) -> int:
+def acquire_seed(acquire: Any) -> int:
     """``acquire.seed``: the robot unit every recording of the config is simulated on."""
-    return int((acquire or {}).get("seed", _ACQUIRE.seed))
+    return checked_acquire(acquire).seed
 
 
-def _count(acquire: Mapping[str, Any], key: str, default: int, where: str = "acquire") -> int:
-    value = acquire.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ConfigError(f"{where}.{key} must be an integer >= 1, got {value!r}")
-    return value
+def _at_least(value: int, where: str, low: int) -> None:
+    if value < low:
+        raise ConfigError(f"{where} must be an integer >= {low}, got {value!r}")
+
+
+def _minutes(value: float, where: str) -> None:
+    if not 0 <= value < 1e7:
+        raise ConfigError(f"{where} must be a number of minutes in [0, 1e7), got {value!r}")
 
 
 def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Generator], np.ndarray]:
@@ -76,16 +99,18 @@ def cycle_rngs(seed: int, stream: int, count: int) -> tuple[list[np.random.Gener
     return [np.random.default_rng(s) for s in seqs], labels
 
 
-TWIN_KEYS = tuple(sorted(f.name for f in fields(TwinSettings)))
+#: the sections of ``robot.twin`` `Variation.from_config` reads (and checks) itself
+VARIATION_KEYS = ("robot_spread", "drift", "per_cycle", "torque_ripple")
 
 
 def check_twin_settings(robot_cfg: Any) -> tuple[Variation, float]:
     """``robot.twin``'s keys, its variation model and its physics step (s), of the robot config
     node, checked before anything runs."""
     twin_cfg = dict(plain((robot_cfg or {}).get("twin")) or {})
-    check_keys(twin_cfg, TWIN_KEYS, "robot.twin")
+    twin = read_settings({k: v for k, v in twin_cfg.items() if k not in VARIATION_KEYS},
+                         TwinSettings, "robot.twin")
     variation = Variation.from_config(twin_cfg)
-    step = float(twin_cfg.get("timestep", TwinSettings.timestep))
+    step = twin.timestep
     if variation.per_cycle.timing_jitter > step / 3:
         raise ConfigError(
             f"robot.twin.per_cycle.timing_jitter {variation.per_cycle.timing_jitter:g} s is more "
@@ -111,7 +136,7 @@ def build_twin(robot_cfg: Any, task_cfg: Any, seed: int = 0) -> Twin:
         timestep,
         variation,
         seed,
-        (robot.config.get("twin") or {}).get("torque_noise", TwinSettings.torque_noise),
+        twin_settings(robot.config).torque_noise,
     )
 
 
@@ -125,10 +150,13 @@ def simulate_recording(
     ctx: StageContext | None = None,
     description: str = "cycles",
     meta: dict[str, Any] | None = None,
-    start_min: float = _ACQUIRE.start_min,
+    start_min: float | None = None,
 ) -> Recording:
     """Simulate `count` cycles under `faults`, back to back from `start_min` minutes of
-    operation, and measure them into a labelled Recording."""
+    operation (None: the default of ``acquire.start_min``), and measure them into a labelled
+    Recording."""
+    if start_min is None:
+        start_min = AcquireSettings().start_min
     plan_ = channel_plan(sensors_cfg, twin.robot, twin.sample_time)
     rngs, labels = cycle_rngs(seed, stream, count)
     progress = (lambda items: ctx.progress(items, count, description)) if ctx else None
@@ -197,43 +225,38 @@ def load_recording(
 
 def _sources(cfg: Any) -> list[str]:
     """The recording file sim.acquire loads instead of simulating, if any."""
-    path = (cfg.get("acquire") or {}).get("path")
-    return [str(path)] if path else []
+    path = acquire_settings(cfg).path
+    return [path] if path else []
 
 
 def _check_acquire(cfg: Any) -> None:
     """Before any stage: the recording file is a regular file, or the faults fit the robot
     and the simulation fits memory."""
-    acq = plain(cfg.get("acquire")) or {}
-    _check_keys(acq, ACQUIRE_KEYS, "acquire")
-    if acq.get("path"):
-        budget.check_file(str(acq["path"]), acq)
+    acq = acquire_settings(cfg)
+    if acq.path:
+        budget.check_file(acq.path, acq.max_memory_gb)
         return
     if cfg.get("task") is None:
         return  # the stage reports the missing task
     build_faults(cfg.get("fault"), load_robot(cfg.robot))  # e.g. a joint the robot lacks
-    start_minutes(acq)
-    cycles = (_count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
-              + _count(acq, "cycles", _ACQUIRE.cycles))
-    budget.check_simulation(cfg.robot, cfg.task, cfg.sensors, acq, cycles,
+    cycles = acq.reference_cycles + acq.cycles
+    budget.check_simulation(cfg.robot, cfg.task, cfg.sensors, acq.max_memory_gb, cycles,
                             "acquire.cycles + acquire.reference_cycles")
     check_twin_settings(cfg.robot)
 
 
 def _check_evaluation(cfg: Any) -> None:
     """Before any stage: the evaluation operations' simulation fits memory."""
-    acq = plain(cfg.get("acquire")) or {}
-    ev = acq.get("evaluation")
-    if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
+    acq = acquire_settings(cfg)
+    ev = acq.evaluation
+    if ev.task is None:
         return  # the stage reports the missing evaluation task
-    where = "acquire.evaluation"
-    start_minutes(ev, where, _EVALUATION.start_min)
     check_twin_settings(cfg.robot)
-    cycles = _count(ev, "original", 30, where) + _count(ev, "current", 10, where)
-    task = dict(ev["task"])
-    if ev.get("joints") is not None:
-        task["joints"] = list(ev["joints"])
-    budget.check_simulation(cfg.robot, task, cfg.sensors, acq, cycles,
+    cycles = ev.original + ev.current
+    task = asdict(ev.task)
+    if ev.joints is not None:
+        task["joints"] = list(ev.joints)
+    budget.check_simulation(cfg.robot, task, cfg.sensors, acq.max_memory_gb, cycles,
                             "acquire.evaluation.original + acquire.evaluation.current")
 
 
@@ -246,20 +269,19 @@ def _check_evaluation(cfg: Any) -> None:
 )
 def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate (or load) normal reference cycles and cycles under the configured fault."""
-    acq = plain(cfg.get("acquire")) or {}
-    _check_keys(acq, ACQUIRE_KEYS, "acquire")
-    if acq.get("path"):
+    acq = acquire_settings(cfg)
+    if acq.path:
         dt = task_samples(cfg.task)[1] if cfg.get("task") is not None else None
-        rec = load_recording(str(acq["path"]), cfg.sensors, cfg.robot, dt)
+        rec = load_recording(acq.path, cfg.sensors, cfg.robot, dt)
         normal = np.asarray(rec.labels["condition"]) == "normal"
         if not normal.any():
             raise DataError(
-                f"recording '{acq['path']}' has no cycle labelled 'normal' for the reference"
+                f"recording '{acq.path}' has no cycle labelled 'normal' for the reference"
             )
         reference, recordings = rec.select_cycles(np.flatnonzero(normal)), rec
-        text = f"loaded {rec.n_cycles} cycles from {acq['path']} ({int(normal.sum())} normal)"
+        text = f"loaded {rec.n_cycles} cycles from {acq.path} ({int(normal.sum())} normal)"
     else:
-        seed = acquire_seed(acq)
+        seed = acq.seed
         twin = build_twin(cfg.robot, cfg.task, seed)
         faults = build_faults(cfg.get("fault"), twin.robot)
         task_name = str(cfg.task.get("name", "task"))
@@ -268,19 +290,19 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             twin,
             cfg.sensors,
             [],
-            _count(acq, "reference_cycles", _ACQUIRE.reference_cycles),
+            acq.reference_cycles,
             seed,
             STREAMS["reference"],
             ctx,
             "reference cycles",
             meta,
-            start_minutes(acq),
+            acq.start_min,
         )
         recordings = simulate_recording(
             twin,
             cfg.sensors,
             faults,
-            _count(acq, "cycles", _ACQUIRE.cycles),
+            acq.cycles,
             seed,
             STREAMS["recordings"],
             ctx,
@@ -307,44 +329,35 @@ def acquire(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "channels": len(recordings.channels),
         },
         "tags": {"scenario": str(recordings.labels["fault"][0]) if recordings.n_cycles else "",
-                 "seed": str(acquire_seed(acq))},
+                 "seed": str(acq.seed)},
         "text": text,
     }
 
 
-def start_minutes(node: Mapping[str, Any], where: str = "acquire",
-                  default: float = _ACQUIRE.start_min) -> float:
-    """``<where>.start_min``, checked: minutes of operation at the first cycle."""
-    value = node.get("start_min", default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-        0 <= value < 1e7
-    ):
-        raise ConfigError(
-            f"{where}.start_min must be a number of minutes in [0, 1e7), got {value!r}"
-        )
-    return float(value)
+def start_minutes(acquire: Any) -> float:
+    """``acquire.start_min``, checked: minutes of operation at the first reference cycle."""
+    return checked_acquire(acquire).start_min
 
 
-def recordings_start(acq: Mapping[str, Any], twin: Twin) -> float:
+def recordings_start(acquire: Any, twin: Twin) -> float:
     """Minutes of operation at the first cycle after the reference (``acquire.start_min`` +
     ``acquire.reference_cycles`` cycles): the cycles under ``fault`` follow it."""
-    n_ref = _count(acq, "reference_cycles", _ACQUIRE.reference_cycles)
-    return start_minutes(acq) + n_ref * twin.cycle_minutes
+    acq = checked_acquire(acquire)
+    return acq.start_min + acq.reference_cycles * twin.cycle_minutes
 
 
-def sweep_task(acq: Mapping[str, Any], joints: Any = None) -> dict[str, Any]:
+def sweep_task(acq: AcquireSettings, joints: Any = None) -> dict[str, Any]:
     """The joint-sweep operation of ``acquire.evaluation.task`` (paper 001 §3.2.1), checked.
 
     The health evaluation operation and the diagnostic operation are the same motion; `joints`
     (a list, or None for the task's own) chooses the joints swept in turn.
     """
-    ev = acq.get("evaluation")
-    if not isinstance(ev, Mapping) or not isinstance(ev.get("task"), Mapping):
+    if acq.evaluation.task is None:
         raise ConfigError(
             "acquire.evaluation.task is missing; the robot config must add an evaluation task "
             "(e.g. '- /task@acquire.evaluation.task: delta_evaluation' in its defaults)"
         )
-    task = dict(ev["task"])
+    task = asdict(acq.evaluation.task)
     if task.get("type") != "joint_sweep":
         raise ConfigError("acquire.evaluation.task.type must be joint_sweep (one joint at a time)")
     if joints is not None:
@@ -354,18 +367,11 @@ def sweep_task(acq: Mapping[str, Any], joints: Any = None) -> dict[str, Any]:
 
 def sweep_twin(cfg: Any, joints: Any) -> tuple[Twin, dict[str, Any]]:
     """Twin running the sweep operation, and the Recording meta (task name, segments)."""
-    acq = plain(cfg.get("acquire")) or {}
+    acq = acquire_settings(cfg)
     task = sweep_task(acq, joints)
-    twin = build_twin(cfg.robot, task, acquire_seed(acq))
+    twin = build_twin(cfg.robot, task, acq.seed)
     segments = {str(j): [int(a), int(b)] for j, (a, b) in twin.traj.segments.items()}
     return twin, {"task": str(task.get("name", "evaluation")), "segments": segments}
-
-
-def acquire_settings(cfg: Any) -> dict[str, Any]:
-    """The ``acquire`` node as plain containers, its keys and seed checked."""
-    acq = plain(cfg.get("acquire")) or {}
-    _check_keys(acq, ACQUIRE_KEYS, "acquire")
-    return acq
 
 
 @stage(
@@ -377,20 +383,18 @@ def acquire_settings(cfg: Any) -> dict[str, Any]:
 def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate the evaluation operation: healthy originals and current ones under the fault."""
     acq = acquire_settings(cfg)
-    ev = acq.get("evaluation")
+    ev = acq.evaluation
     sweep_task(acq)
-    _check_keys(ev, EVALUATION_KEYS, "acquire.evaluation")
-    twin, meta = sweep_twin(cfg, ev.get("joints"))
+    twin, meta = sweep_twin(cfg, ev.joints)
     faults = build_faults(cfg.get("fault"), twin.robot)
-    seed = acquire_seed(acq)
+    seed = acq.seed
     segments = meta["segments"]
-    where = "acquire.evaluation"
-    start = start_minutes(ev, where, _EVALUATION.start_min)
+    start = ev.start_min
     original = simulate_recording(
         twin,
         cfg.sensors,
         [],
-        _count(ev, "original", _EVALUATION.original, where),
+        ev.original,
         seed,
         STREAMS["eval_original"],
         ctx,
@@ -402,7 +406,7 @@ def acquire_evaluation(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         twin,
         cfg.sensors,
         faults,
-        _count(ev, "current", _EVALUATION.current, where),
+        ev.current,
         seed,
         STREAMS["eval_current"],
         ctx,

@@ -24,12 +24,11 @@ import contextlib
 import math
 import os
 import zipfile
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from robodiag.errors import ConfigError
-from robodiag_sim.settings import TwinSettings
+from robodiag_sim.settings import twin_settings
 
 GIB = 1024**3
 #: Factor over the counted arrays (tests/bench_sim_memory.py: beagle2 measures 3.9-4.4 MiB per
@@ -48,9 +47,9 @@ def available_memory() -> int:
     return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
-def memory_limit(acquire: Mapping[str, Any]) -> tuple[int, str]:
-    """(bytes, where it comes from) of the memory the sim stages may use."""
-    value = acquire.get("max_memory_gb")
+def memory_limit(value: float | None) -> tuple[int, str]:
+    """(bytes, where it comes from) of the memory the sim stages may use: ``value`` GiB
+    (``acquire.max_memory_gb``), or half of the available memory when None."""
     if value is None:
         return available_memory() // 2, "half of the available memory; set acquire.max_memory_gb"
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
@@ -87,15 +86,14 @@ def _refuse(what: str, need: int, limit: int, source: str, fix: str) -> ConfigEr
 
 
 def check_simulation(robot_cfg: Any, task_cfg: Any, sensors_cfg: Any,
-                     acquire: Mapping[str, Any], cycles: int, where: str) -> None:
+                     max_memory_gb: float | None, cycles: int, where: str) -> None:
     """ConfigError when simulating `cycles` cycles of `task_cfg` would not fit the limit."""
     from robodiag.robot import load_robot
 
     robot = load_robot(robot_cfg)
-    twin_cfg = dict(robot.config.get("twin") or {})
-    timestep = float(twin_cfg.get("timestep", TwinSettings.timestep))
+    timestep = twin_settings(robot.config).timestep
     need, steps = simulation_bytes(robot, task_cfg, sensors_cfg, cycles, timestep)
-    limit, source = memory_limit(acquire)
+    limit, source = memory_limit(max_memory_gb)
     if need > limit:
         raise _refuse(
             f"simulating {cycles} cycles ({where}) of {steps} physics steps each "
@@ -104,7 +102,7 @@ def check_simulation(robot_cfg: Any, task_cfg: Any, sensors_cfg: Any,
         )
 
 
-def check_file(path: str, acquire: Mapping[str, Any]) -> None:
+def check_file(path: str, max_memory_gb: float | None) -> None:
     """The recording file `path` is a regular file whose size fits the memory limit."""
     from robodiag.npzfile import check_regular_file
 
@@ -112,7 +110,7 @@ def check_file(path: str, acquire: Mapping[str, Any]) -> None:
     if zipfile.is_zipfile(path):  # a compressed NPZ unpacks to the sizes its members state
         with contextlib.suppress(zipfile.BadZipFile, OSError), zipfile.ZipFile(path) as zf:
             size = max(size, sum(info.file_size for info in zf.infolist()))
-    limit, source = memory_limit(acquire)
+    limit, source = memory_limit(max_memory_gb)
     if size > limit:
         raise _refuse(f"loading acquire.path '{path}' ({size / GIB:.3g} GiB)", size, limit,
                       source, "split the recording into smaller files")

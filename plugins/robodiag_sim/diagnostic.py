@@ -20,6 +20,7 @@ only the few current operations, not the training set.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -31,18 +32,14 @@ from robodiag.registry import stage
 from robodiag_sim.acquire import (
     OPERATIONS_STREAM,
     STREAMS,
-    acquire_seed,
     acquire_settings,
     check_twin_settings,
     simulate_recording,
-    start_minutes,
     sweep_task,
     sweep_twin,
 )
 from robodiag_sim.faults import build_faults, describe
-
-DIAGNOSTIC_KEYS = {"classes", "operations", "current", "joints"}
-DEFAULTS: dict[str, Any] = {"classes": {}, "operations": 120, "current": 3, "joints": None}
+from robodiag_sim.settings import DiagnosticSettings
 
 
 def _positive_int(value: Any, where: str) -> int:
@@ -53,17 +50,8 @@ def _positive_int(value: Any, where: str) -> int:
 
 def diagnostic_settings(cfg: Any) -> dict[str, Any]:
     """``acquire.diagnostic`` checked: classes, per-class counts, current count, joints."""
-    acq = acquire_settings(cfg)
-    node = acq.get("diagnostic") or {}
-    if not isinstance(node, Mapping):
-        raise ConfigError("acquire.diagnostic must be a mapping (classes, operations, ...)")
-    unknown = set(node) - DIAGNOSTIC_KEYS
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) {sorted(unknown)} in acquire.diagnostic; allowed: "
-            f"{', '.join(sorted(DIAGNOSTIC_KEYS))}"
-        )
-    settings = {**DEFAULTS, **node}
+    acq = acquire_settings(cfg)  # keys and types checked
+    settings = asdict(acq.diagnostic)
     classes = settings["classes"]
     if not isinstance(classes, Mapping) or len(classes) < 2:
         raise ConfigError(
@@ -84,7 +72,7 @@ def diagnostic_settings(cfg: Any) -> dict[str, Any]:
                 f"acquire.diagnostic.operations names unknown class(es) {sorted(extra)}; "
                 f"classes: {', '.join(classes)}"
             )
-        per_class = {c: counts.get(c, DEFAULTS["operations"]) for c in classes}
+        per_class = {c: counts.get(c, DiagnosticSettings().operations) for c in classes}
     else:
         per_class = {c: counts for c in classes}
     for name, count in per_class.items():
@@ -109,7 +97,6 @@ def diagnostic_settings(cfg: Any) -> dict[str, Any]:
 
 def _check(cfg: Any) -> None:
     diagnostic_settings(cfg)
-    start_minutes(acquire_settings(cfg))
     check_twin_settings(cfg.robot)
 
 
@@ -123,8 +110,8 @@ def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Simulate labelled diagnostic operations of every configured class (training data)."""
     settings = diagnostic_settings(cfg)
     twin, meta = sweep_twin(cfg, settings["joints"])
-    seed = acquire_seed(cfg.get("acquire"))
-    start_min = start_minutes(acquire_settings(cfg))
+    acq = acquire_settings(cfg)
+    seed, start_min = acq.seed, acq.start_min
     parts = []
     for k, (name, fault_cfg) in enumerate(settings["classes"].items()):
         faults = build_faults(fault_cfg, twin.robot)
@@ -172,8 +159,8 @@ def current_operations(cfg: Any, ctx: StageContext | None = None) -> Recording:
     settings = diagnostic_settings(cfg)
     fleet = fleet_settings(cfg)
     joints = settings["joints"] or task_joints(cfg)
-    seed = acquire_seed(cfg.get("acquire"))
-    start = start_minutes(acquire_settings(cfg))
+    acq = acquire_settings(cfg)
+    seed, start = acq.seed, acq.start_min
     parts = []
     for k, joint in enumerate(joints):
         twin, meta = sweep_twin(cfg, [joint])

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -24,13 +24,13 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import parameters, stage
+from robodiag.settings import read_settings
 from robodiag_sim import budget
 from robodiag_sim.acquire import acquire_settings, build_twin, check_twin_settings, sweep_task
 from robodiag_sim.config import check_keys, plain
 from robodiag_sim.faults import build_faults
 from robodiag_sim.settings import FleetSettings
 
-FLEET_KEYS = {f.name for f in fields(FleetSettings)}
 KIND_KEYS = {"fault", "joints", "scale", "severities"}
 #: first stream of the fleet's operations (others: acquire.STREAMS, OPERATIONS_STREAM + k)
 FLEET_STREAM = 1000
@@ -73,10 +73,7 @@ def _count(value: Any, where: str, low: int) -> int:
 
 def fleet_settings(cfg: Any) -> dict[str, Any]:
     """The ``fleet`` node checked (keys, counts, lists); kinds are checked by `fleet_groups`."""
-    node = dict(plain(cfg.get("fleet")) or {})
-    check_keys(node, FLEET_KEYS, "fleet")
-    defaults = FleetSettings()
-    values = {f.name: node.get(f.name, getattr(defaults, f.name)) for f in fields(FleetSettings)}
+    values = asdict(read_settings(cfg.get("fleet"), FleetSettings, "fleet"))
     _count(values["units"], "fleet.units", 1)
     _count(values["first_seed"], "fleet.first_seed", 0)
     for key in ("reference", "healthy", "operations"):
@@ -215,8 +212,8 @@ def _check(cfg: Any) -> None:
     acq = acquire_settings(cfg)
     per_unit = sum(g.count for g in groups)
     task = sweep_task(acq, [groups[0].joint])
-    budget.check_simulation(cfg.robot, task, cfg.sensors, acq, per_unit * settings["units"],
-                            "fleet.units x the operations per unit")
+    budget.check_simulation(cfg.robot, task, cfg.sensors, acq.max_memory_gb,
+                            per_unit * settings["units"], "fleet.units x the operations per unit")
 
 
 def _simulate_unit(robot_cfg: Any, sensors_cfg: Any, task: dict[str, Any], seed: int,

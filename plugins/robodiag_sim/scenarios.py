@@ -29,6 +29,7 @@ from robodiag.context import StageContext
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import stage
+from robodiag.settings import read_settings
 from robodiag_sim.acquire import (
     acquire_seed,
     acquire_settings,
@@ -36,7 +37,6 @@ from robodiag_sim.acquire import (
     recordings_start,
     simulate_recording,
 )
-from robodiag_sim.config import check_keys, plain
 from robodiag_sim.faults import build_faults
 from robodiag_sim.settings import ScenarioSettings
 
@@ -103,10 +103,7 @@ class ScenarioDraw:
 
 def scenario_settings(node: Any) -> dict[str, Any]:
     """Checked ``scenarios`` settings: count, seed, onset range and the mix of kinds."""
-    defaults = asdict(ScenarioSettings())
-    values = dict(plain(node) or {})
-    check_keys(values, defaults, "scenarios")
-    values = {**defaults, **values}
+    values = asdict(read_settings(node, ScenarioSettings, "scenarios"))
     count = values["count"]
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ConfigError(f"scenarios.count must be an integer >= 1, got {count!r}")

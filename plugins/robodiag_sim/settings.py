@@ -13,6 +13,7 @@ from typing import Any
 
 from robodiag.errors import ConfigError
 from robodiag.robot.schema import TaskSchema
+from robodiag.settings import read_settings
 
 
 @dataclass
@@ -232,3 +233,11 @@ class ScenarioSettings:
         "healthy": 0.2, "joint": 0.2, "link": 0.15, "sensor": 0.15, "multiple": 0.15,
         "simultaneous": 0.15,
     })
+
+
+def twin_settings(robot_cfg: Any) -> TwinSettings:
+    """``robot.twin`` of the robot config node as typed settings (its sections unchecked
+    beyond their types: `robodiag_sim.variation.Variation.from_config` checks their values)."""
+    from robodiag_sim.config import plain
+
+    return read_settings(plain((robot_cfg or {}).get("twin")), TwinSettings, "robot.twin")

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from robodiag.errors import ConfigError
-from robodiag_sim.config import check_keys
+from robodiag.settings import read_settings
 from robodiag_sim.settings import (
     CycleVariationSettings,
     DriftSettings,
@@ -54,18 +54,11 @@ class Variation:
 
 
 def _settings(kind: type, node: Any, where: str) -> Any:
-    node = dict(node or {})
-    check_keys(node, (f.name for f in fields(kind)), where)
-    out = kind()
-    for key, value in node.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-            math.isfinite(value) and value >= 0
-        ):
-            raise ConfigError(f"{where}.{key} must be a finite number >= 0, got {value!r}")
-        whole = isinstance(getattr(out, key), int)  # the field's type, from its default
-        if whole and value != int(value):
-            raise ConfigError(f"{where}.{key} must be a whole number, got {value!r}")
-        setattr(out, key, int(value) if whole else float(value))
+    out = read_settings(node, kind, where)  # keys and types
+    for f in fields(kind):
+        value = getattr(out, f.name)
+        if not (math.isfinite(value) and value >= 0):
+            raise ConfigError(f"{where}.{f.name} must be a finite number >= 0, got {value!r}")
     check = getattr(out, "check", None)  # the kind's own further checks
     if check is not None:
         check(where)
