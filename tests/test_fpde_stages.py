@@ -120,7 +120,7 @@ def test_evaluate_stage_scores_against_truth(bounds, tmp_path):
 
 
 def test_stage_config_and_data_errors(bounds, tmp_path):
-    with pytest.raises(ConfigError, match="unknown key\\(s\\) fpde.axis"):
+    with pytest.raises(ConfigError, match="unknown key 'fpde.axis'"):
         run("fpde.detect", {"recordings": recording([[]]), "fpde_bounds": bounds},
             config(axis=["x"]), tmp_path)
     with pytest.raises(DataError, match="axes \\['x', 'y'\\], fpde.axes is \\['x'\\]"):
@@ -143,7 +143,7 @@ def test_stage_config_and_data_errors(bounds, tmp_path):
 @pytest.mark.parametrize(("key", "value", "message"), [
     ("ee_source", "camera", "fpde.ee_source: 'camera' is not one of auto, measured, model"),
     ("isolation", "fuzzy", "fpde.isolation: 'fuzzy' is not one of dynamic, kinematic"),
-    ("gripper_windows", 1.0, "fpde.gripper_windows must be a list"),
+    ("gripper_windows", 1.0, "fpde.gripper_windows: expected list"),
     ("residual_window", 0, "fpde.residual_window must be an int >= 1, got 0"),
     ("residual_margin", 0.0, "fpde.residual_margin must be > 0, got 0.0"),
     ("report_cycle", -1, "fpde.report_cycle must be an int >= 0, got -1"),
@@ -152,6 +152,6 @@ def test_stage_config_and_data_errors(bounds, tmp_path):
 def test_fpde_settings_reject_bad_values(key, value, message):
     from robodiag_fpde.settings import fpde_settings
 
-    assert fpde_settings(config())["residual_window"] == 25
+    assert fpde_settings(config()).residual_window == 25
     with pytest.raises(ConfigError, match=message):
         fpde_settings(config(**{key: value}))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import robodiag_health.plugin  # noqa: F401
 from omegaconf import OmegaConf
-from robodiag_health.settings import HealthConfig
+from robodiag_health.settings import HealthSettings
 
 from robodiag import artifacts
 from robodiag.context import StageContext
@@ -52,7 +52,7 @@ def config(**health):
     cfg = OmegaConf.create({
         "robot": {"name": "synthetic"},
         "fuzzy": OmegaConf.load(config_file("fuzzy", "rhi_mamdani")),
-        "health": asdict(HealthConfig()),  # plain: health_settings checks it alone
+        "health": asdict(HealthSettings()),  # plain: health_settings checks it alone
     })
     for key, value in health.items():
         OmegaConf.update(cfg, f"health.{key}", value, merge=False)
@@ -222,7 +222,7 @@ def test_bad_health_config_is_a_config_error(original, baseline, tmp_path):
         run_evaluate(operations(10, seed=2), baseline, config(alarm_level=float("nan")), tmp_path)
     cfg = config()
     cfg.health.alarm = 0.3
-    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['alarm'\] in health"):
+    with pytest.raises(ConfigError, match=r"unknown key 'health.alarm'"):
         run_baseline(original, cfg, tmp_path)
     with pytest.raises(ConfigError, match=r"unknown index 'gauss'"):
         run_evaluate(operations(10, seed=2), baseline, config(index={"name": "gauss"}), tmp_path)

@@ -22,16 +22,16 @@ class IntervalJudge:
         self.bounds, self.settings = bounds, settings
         self.robot = _robot(cfg)
         self.filter = build("filter", cfg.get("filter"), "filter")
-        self.reasoner = build("reasoner", settings["reasoner"], "fpde.reasoner")
-        self.sensor = build("sensor_check", settings["sensor_check"], "fpde.sensor_check")
+        self.reasoner = build("reasoner", settings.reasoner, "fpde.reasoner")
+        self.sensor = build("sensor_check", settings.sensor_check, "fpde.sensor_check")
         self.policy = build("reaction", cfg.get("reaction"), "reaction").fit()
 
     def judge(self, rec: Recording) -> dict[str, Any]:
         """`run_fpde` on `rec` (its cycles), its fault lists, verdicts and reactions."""
         s = self.settings
         det = run_fpde(rec, self.bounds, self.robot, self.filter, self.reasoner, self.sensor,
-                       s["ee_source"], s["gripper_windows"], s["isolation"],
-                       s["residual_window"])
+                       s.ee_source, s.gripper_windows, s.isolation,
+                       s.residual_window)
         det.pop("values")
         det["reactions"] = [self.policy.decide(cyc) for cyc in det["faults"]]
         return det

@@ -12,7 +12,7 @@ from robodiag.recording import Recording
 from robodiag.registry import stage
 from robodiag_fpde.engine import run_fpde_chunked
 from robodiag_fpde.evaluation import score
-from robodiag_fpde.settings import build, fpde_settings
+from robodiag_fpde.settings import FpdeSettings, build, fpde_settings
 
 
 def _robot(cfg: Any) -> Any:
@@ -40,7 +40,7 @@ def planned_motion(rec: Recording, n_joints: int) -> tuple[np.ndarray, np.ndarra
 
 
 def healthy_residuals(
-    rec: Recording, bundle: dict[str, Any], robot: Any, settings: dict[str, Any]
+    rec: Recording, bundle: dict[str, Any], robot: Any, settings: FpdeSettings
 ) -> list[str]:
     """Add per-joint dynamic residual thresholds from the healthy reference cycles."""
     from robodiag_fpde.dynamics import (
@@ -50,7 +50,7 @@ def healthy_residuals(
         residual_threshold,
     )
 
-    if settings["isolation"] != "dynamic":
+    if settings.isolation != "dynamic":
         return []
     n = robot.n_joints
     names = [f"q_fb_{i}" for i in range(1, n + 1)] + [f"qd_fb_{i}" for i in range(1, n + 1)]
@@ -68,9 +68,9 @@ def healthy_residuals(
     )
     residual = control_residual(robot, data[..., :n], data[..., n:], q, qd,
                                 bundle["plan_tau_ff"], rec.sample_time,
-                                settings["residual_window"],
+                                settings.residual_window,
                                 (bundle["gains_kp"], bundle["gains_kd"]))
-    bundle["residual_threshold"] = residual_threshold(residual, settings["residual_margin"])
+    bundle["residual_threshold"] = residual_threshold(residual, settings.residual_margin)
     return []
 
 
@@ -106,7 +106,7 @@ def bounds_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     robot = _robot(cfg)
     t, q, qd = planned_motion(inputs["reference"], robot.n_joints)
     gen = build("bounds", cfg.get("bounds"), "bounds")
-    gen.fit(t, q, qd, robot, tuple(settings["axes"]))
+    gen.fit(t, q, qd, robot, tuple(settings.axes))
     bundle = bounds_bundle(gen, inputs["reference"].sample_time, robot.name)
     bundle["plan_q"], bundle["plan_qd"] = q, qd
     notes = healthy_residuals(inputs["reference"], bundle, robot, settings)
@@ -138,17 +138,17 @@ def detect_recording(
     settings = fpde_settings(cfg)
     robot = _robot(cfg)
     filt = build("filter", cfg.get("filter"), "filter")
-    reasoner = build("reasoner", settings["reasoner"], "fpde.reasoner")
-    sensor = build("sensor_check", settings["sensor_check"], "fpde.sensor_check")
+    reasoner = build("reasoner", settings.reasoner, "fpde.reasoner")
+    sensor = build("sensor_check", settings.sensor_check, "fpde.sensor_check")
     policy = build("reaction", cfg.get("reaction"), "reaction").fit()
-    if list(bounds["axes"]) != settings["axes"]:
+    if list(bounds["axes"]) != settings.axes:
         raise DataError(
             f"fpde_bounds were built for axes {list(bounds['axes'])}, fpde.axes is "
-            f"{settings['axes']}; rebuild the bounds (force=true) or set fpde.axes"
+            f"{settings.axes}; rebuild the bounds (force=true) or set fpde.axes"
         )
     det = run_fpde_chunked(
-        rec, bounds, robot, filt, reasoner, sensor, settings["ee_source"],
-        settings["gripper_windows"], settings["isolation"], settings["residual_window"],
+        rec, bounds, robot, filt, reasoner, sensor, settings.ee_source,
+        settings.gripper_windows, settings.isolation, settings.residual_window,
         progress=ctx.progress if ctx is not None else None,
     )
     if not keep_values:
@@ -193,8 +193,8 @@ def _check_detect(cfg: Any) -> None:
     """Before any stage: the filter, reasoner, sensor check and reaction settings."""
     settings = fpde_settings(cfg)
     build("filter", cfg.get("filter"), "filter")
-    build("reasoner", settings["reasoner"], "fpde.reasoner")
-    build("sensor_check", settings["sensor_check"], "fpde.sensor_check")
+    build("reasoner", settings.reasoner, "fpde.reasoner")
+    build("sensor_check", settings.sensor_check, "fpde.sensor_check")
     build("reaction", cfg.get("reaction"), "reaction").fit()
 
 
@@ -248,7 +248,7 @@ def report_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     settings = fpde_settings(cfg)
     det = inputs["fpde_detection"]
     n_cycles = len(det["faults"])
-    cycle = settings["report_cycle"]
+    cycle = settings.report_cycle
     if cycle >= n_cycles:
         raise DataError(f"fpde.report_cycle={cycle} but the detection has {n_cycles} cycle(s)")
     cols = columns(list(det["axes"]))
@@ -266,7 +266,7 @@ def report_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     )
     report = to_json(det, list(det["reactions"]))
     files: dict[str, Any] = {"fpde_report.csv": to_csv(det), "fpde_report.json": report}
-    if settings["plots"]:
+    if settings.plots:
         from robodiag_fpde.plots import end_effector_figure, joint_figure
 
         files["fpde_end_effector.png"] = end_effector_figure(det, cycle)

@@ -2,7 +2,7 @@
 
 from robodiag.registry import config_group
 from robodiag_health import kinds, mamdani, overlap, stages  # noqa: F401  (registrations)
-from robodiag_health.settings import HealthConfig
+from robodiag_health.settings import HealthSettings
 
 config_group("fuzzy", kind="fuzzy", default="rhi_monotone")
-config_group("health", schema=HealthConfig)
+config_group("health", schema=HealthSettings)

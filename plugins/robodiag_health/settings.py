@@ -1,4 +1,4 @@
-"""The ``health`` config group, checked: alarm level, when health is due, operation counts."""
+"""The ``health`` config group: its settings dataclass (keys, types, defaults) and checks."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag.settings import read_settings
 
 
 @dataclass
-class HealthConfig:
+class HealthSettings:
     """The ``health`` group (paper 001 §3.3, §4.4): JAEI/JTI overlap indices and the fuzzy RHI.
 
     The Mamdani system itself is the ``fuzzy`` group. When health runs (paper 001 Fig. 1) is
@@ -37,21 +38,6 @@ class HealthConfig:
     surface_points: int = 51
 
 
-DEFAULTS: dict[str, Any] = asdict(HealthConfig())
-
-
-@dataclass(frozen=True)
-class HealthSettings:
-    """Validated ``health`` settings (see HealthConfig)."""
-
-    alarm_level: float
-    min_original: int
-    min_current: int
-    index: dict
-    plots: bool
-    surface_points: int
-
-
 def _number(values: Mapping[str, Any], key: str, low: float, high: float) -> float:
     value = values[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -71,21 +57,10 @@ def _integer(values: Mapping[str, Any], key: str, low: int) -> int:
 
 
 def health_settings(cfg: Any) -> HealthSettings:
-    """HealthSettings from the ``health`` config node (defaults for absent keys)."""
-    from omegaconf import DictConfig, OmegaConf
-
-    node = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
-    node = dict(node or {})
-    unknown = set(node) - set(DEFAULTS)
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) {sorted(unknown)} in health; allowed: {', '.join(DEFAULTS)}"
-        )
-    values = {**DEFAULTS, **node}
-    if not isinstance(values["index"], Mapping) or "name" not in values["index"]:
+    """The ``health`` config node as HealthSettings, checked (defaults for absent keys)."""
+    values = asdict(read_settings(cfg, HealthSettings, "health"))  # keys and types
+    if "name" not in values["index"]:
         raise ConfigError(f"health.index must be {{name: overlap, ...}}, got {values['index']!r}")
-    if not isinstance(values["plots"], bool):
-        raise ConfigError(f"health.plots must be true or false, got {values['plots']!r}")
     return HealthSettings(
         alarm_level=_number(values, "alarm_level", 0.0, 1.0),
         min_original=_integer(values, "min_original", 2),

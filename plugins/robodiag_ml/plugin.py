@@ -13,10 +13,10 @@ from robodiag_ml import (  # noqa: F401  (registrations)
     statistics,
     sweep_features,
 )
-from robodiag_ml.settings import DiagnoseConfig, EvaluateConfig, TrainConfig
+from robodiag_ml.settings import DiagnoseSettings, EvaluateSettings, TrainSettings
 
 config_group("features", kind="features", default="channel_stats")
 config_group("classifier", kind="classifier", default="svm_ovo")
-config_group("train", schema=TrainConfig)
-config_group("evaluate", schema=EvaluateConfig)
-config_group("diagnose", schema=DiagnoseConfig)
+config_group("train", schema=TrainSettings)
+config_group("evaluate", schema=EvaluateSettings)
+config_group("diagnose", schema=DiagnoseSettings)

@@ -1,8 +1,8 @@
 """The ``train``, ``evaluate`` and ``diagnose`` config groups: keys, types, defaults, checks.
 
-The ``*Config`` dataclasses are the groups' schemas (Hydra merges the config onto them while
-composing: the one source of keys, types and defaults); ``*_settings(cfg)`` check the values
-and return the frozen ``*Settings`` the stages use.
+Each ``*Settings`` dataclass is its group's schema (Hydra merges the config onto it while
+composing) and the typed settings its stages get: the one source of keys, types and defaults.
+``*_settings(cfg)`` read a node through the core's reader and check the values' ranges.
 """
 
 from __future__ import annotations
@@ -13,15 +13,15 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag.settings import read_settings
 
 METRICS = ("accuracy", "macro_f1")
 BASELINES = ("none", "raw", "stats_forest")
 CALIBRATIONS = ("sigmoid", "isotonic")
 
 
-
 @dataclass
-class TrainConfig:
+class TrainSettings:
     """``train`` (ml.train): seeded stratified split of the labelled operations (paper 001
     §4.3: 120 per class, 75/25). The model is registered in MLflow as ``model_name`` (null:
     robodiag-<robot>); alias ``alias`` moves to it only when it beats the alias holder on
@@ -49,7 +49,7 @@ class TrainConfig:
 
 
 @dataclass
-class EvaluateConfig:
+class EvaluateSettings:
     """``evaluate`` (ml.evaluate): scores on held-out operations. ``cv_folds`` 0: one seeded
     stratified holdout of ``test_size``; k >= 2: seeded stratified k-fold (every operation
     tested once). Features and classifier are fitted inside each training fold only.
@@ -73,7 +73,7 @@ class EvaluateConfig:
 
 
 @dataclass
-class DiagnoseConfig:
+class DiagnoseSettings:
     """``diagnose`` (ml.diagnose): the registered model (robodiag-<robot>, see train) that
     classifies the current robot's diagnostic operations: by ``model_alias``, or by version
     when ``model_version`` is set. ``alarm``: detection alarmed on this robot (a detection
@@ -84,65 +84,12 @@ class DiagnoseConfig:
     alarm: bool = False
 
 
-TRAIN_DEFAULTS: dict[str, Any] = asdict(TrainConfig())
-EVALUATE_DEFAULTS: dict[str, Any] = asdict(EvaluateConfig())
-DIAGNOSE_DEFAULTS: dict[str, Any] = asdict(DiagnoseConfig())
-
 _NAME = re.compile(r"^[A-Za-z0-9_.\-]+$")
 
 
-@dataclass(frozen=True)
-class TrainSettings:
-    """Validated ``train`` settings: the seeded stratified split, registry name and alias."""
-
-    test_size: float
-    seed: int
-    classes: list[str] | None
-    metric: str
-    model_name: str | None
-    alias: str
-    calibration_folds: int = 4
-    calibration: str = "sigmoid"
-    min_calibration_units: int = 8
-    novelty_quantile: float = 0.99
-    novelty_margin: float = 2.0
-
-
-@dataclass(frozen=True)
-class EvaluateSettings:
-    """Validated ``evaluate`` settings: holdout or k-fold, baseline, importance, plots."""
-
-    test_size: float
-    cv_folds: int
-    seed: int
-    classes: list[str] | None
-    baseline: str
-    baseline_channels: list[str] | None
-    importance_repeats: int
-    plots: bool
-    group_folds: int = 3
-
-
-@dataclass(frozen=True)
-class DiagnoseSettings:
-    """Validated ``diagnose`` settings: which registered model version to load."""
-
-    model_alias: str
-    model_version: int | None
-    alarm: bool = False
-
-
-def _node(cfg: Any, group: str, defaults: Mapping[str, Any]) -> dict[str, Any]:
-    from omegaconf import DictConfig, OmegaConf
-
-    node = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
-    node = dict(node or {})
-    unknown = set(node) - set(defaults)
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) {sorted(unknown)} in {group}; allowed: {', '.join(defaults)}"
-        )
-    return {**defaults, **node}
+def _values(node: Any, schema: type, group: str) -> dict[str, Any]:
+    """The group's node read by the core (keys, types), as a dict of every field."""
+    return asdict(read_settings(node, schema, group))
 
 
 def _int(values: Mapping[str, Any], group: str, key: str, low: int) -> int:
@@ -184,8 +131,8 @@ def _margin(value: Any) -> float:
 
 
 def train_settings(cfg: Any) -> TrainSettings:
-    """TrainSettings from the ``train`` node (defaults for absent keys)."""
-    values = _node(cfg, "train", TRAIN_DEFAULTS)
+    """The ``train`` node as TrainSettings, checked (defaults for absent keys)."""
+    values = _values(cfg, TrainSettings, "train")
     if values["metric"] not in METRICS:
         raise ConfigError(f"train.metric '{values['metric']}' is unknown; choose "
                           f"{', '.join(METRICS)}")
@@ -213,8 +160,8 @@ def train_settings(cfg: Any) -> TrainSettings:
 
 
 def evaluate_settings(cfg: Any) -> EvaluateSettings:
-    """EvaluateSettings from the ``evaluate`` node (defaults for absent keys)."""
-    values = _node(cfg, "evaluate", EVALUATE_DEFAULTS)
+    """The ``evaluate`` node as EvaluateSettings, checked (defaults for absent keys)."""
+    values = _values(cfg, EvaluateSettings, "evaluate")
     folds = _int(values, "evaluate", "cv_folds", 0)
     if folds == 1:
         raise ConfigError("evaluate.cv_folds must be 0 (holdout, evaluate.test_size) or >= 2")
@@ -243,8 +190,8 @@ def evaluate_settings(cfg: Any) -> EvaluateSettings:
 
 
 def diagnose_settings(cfg: Any) -> DiagnoseSettings:
-    """DiagnoseSettings from the ``diagnose`` node (defaults for absent keys)."""
-    values = _node(cfg, "diagnose", DIAGNOSE_DEFAULTS)
+    """The ``diagnose`` node as DiagnoseSettings, checked (defaults for absent keys)."""
+    values = _values(cfg, DiagnoseSettings, "diagnose")
     version = values["model_version"]
     if version is not None:
         version = _int(values, "diagnose", "model_version", 1)
