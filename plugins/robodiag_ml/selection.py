@@ -20,6 +20,12 @@ from robodiag.errors import ConfigError
 from robodiag.registry import component, create_from_config
 
 SCORINGS = ("f1_macro", "accuracy", "balanced_accuracy")
+#: the default candidates: a 500-tree random forest, then gradient-boosted trees (each with its
+#: own defaults otherwise); the forest is kept unless the trees beat it by more than the noise
+CANDIDATES: tuple[dict[str, Any], ...] = (
+    {"name": "random_forest", "n_estimators": 500},
+    {"name": "gradient_boosting"},
+)
 RULES = ("best", "one_standard_error")
 
 
@@ -48,10 +54,11 @@ class NestedSelection:
         "sklearn.metrics._classification.balanced_accuracy_score",
     )
 
-    def __init__(self, candidates: list | None = None, inner_folds: int = 3,
+    def __init__(self, candidates: Any = CANDIDATES, inner_folds: int = 3,
                  scoring: str = "f1_macro", rule: str = "one_standard_error",
                  seed: int = 0) -> None:
-        self.candidates = candidates or []
+        self.candidates = [dict(c) if isinstance(c, Mapping) else c for c in candidates] if (
+            isinstance(candidates, (list, tuple))) else candidates
         self.inner_folds = inner_folds
         self.scoring = scoring
         self.rule = rule

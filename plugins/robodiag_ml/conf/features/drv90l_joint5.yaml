@@ -6,13 +6,13 @@
 # (ANOVA F; fitted inside each training fold). On the twin the 38/68 Hz lines alone give 0.91
 # holdout accuracy (plugins/robodiag_ml/README.md). sample_time: the operations' sampling, so
 # that a line above the Nyquist frequency is refused before anything runs.
-name: signal_features
+defaults:
+  - signal_features  # the component with its own defaults
+  - _self_
 stats_channels: [q_err_5, tau_fb_5]
 stats: [mean, var]
 fft_channels: [tau_fb_5, q_err_5, acc_z]
 fft_hz: [38.0, 68.0]
 auto_lines: 1
 auto_band_hz: [20.0, 80.0]
-min_separation_hz: 2.0
-segment: null
 sample_time: ${acquire.evaluation.task.sample_time}

@@ -1,4 +1,0 @@
-# standardisation + k nearest neighbours
-name: knn
-n_neighbors: 5
-weights: uniform
