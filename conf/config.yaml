@@ -3,23 +3,17 @@
 # config group; the plugins' groups ship inside the plugin packages (their conf/ dirs).
 defaults:
   - robodiag_schema
-  # every installed plugin's config groups with their default options (generated from what
-  # each plugin declares; a robot config overrides them, e.g. `- override /fault: friction_j5`)
+  # tracking and every installed plugin's config groups with their default options (generated
+  # from the schemas and what each plugin declares; a robot config overrides them, e.g.
+  # `- override /fault: friction_j5`)
   - robodiag_plugins
   - pipeline: none
-  - tracking: sqlite
   # robodiag prints what a run says; Hydra's job log file would stay empty (app.log)
   - override hydra/job_logging: none
   - _self_
 
-# when health evaluation is due (pipeline follow_ups): the robot's operating-hours counter
-schedule:
-  work_hours: 0.0
-  health_every_work_hours: 500.0
-
-force: false          # recompute stage results even when a finished run has the same fingerprint
-fail_on_fault: false  # exit code 3 when a judging stage detects a fault
-quiet: false
+# The core's keys (schedule, force, fail_on_fault, quiet, ...) and every group's settings take
+# their defaults from their schemas (`python -m robodiag --help` lists them).
 
 hydra:
   run:

@@ -26,10 +26,14 @@ PLUGIN_DEFAULTS = "robodiag_plugins"
 
 @dataclass
 class TrackingSchema:
+    """``tracking``: where runs are logged. The default is the embedded MLflow store, a SQLite
+    file with an artifact folder beside it (no server needed); ``tracking=server``: a shared
+    MLflow tracking server at ``uri``; ``tracking=none``: nothing logged, no result reused."""
+
     backend: str = "sqlite"  # sqlite | server | none
-    path: str = "outputs/mlflow.db"
-    artifacts: str | None = None
-    uri: str | None = None
+    path: str = "outputs/mlflow.db"  # the SQLite file (backend sqlite)
+    artifacts: str | None = None  # artifact folder; null: mlartifacts beside the SQLite file
+    uri: str | None = None  # the server's http(s) address (backend server)
     experiment: str = "robodiag"
     # runs still RUNNING after this many hours were killed: the next run marks them FAILED
     stale_after_hours: float | None = 24.0
@@ -46,6 +50,9 @@ class PipelineSchema:
 
 @dataclass
 class ScheduleSchema:
+    """``schedule``: when health evaluation is due (pipeline follow-ups), from the robot's
+    operating-hours counter."""
+
     work_hours: float = 0.0  # operating hours since the last health evaluation
     health_every_work_hours: float = 500.0
     health_due: Any = "${robodiag.at_least:${.work_hours},${.health_every_work_hours}}"
@@ -71,9 +78,9 @@ class RobodiagSchema:
     tracking: TrackingSchema = field(default_factory=TrackingSchema)
     compare: CompareSchema = field(default_factory=CompareSchema)
     schedule: ScheduleSchema = field(default_factory=ScheduleSchema)
-    force: bool = False
-    fail_on_fault: bool = False
-    quiet: bool = False
+    force: bool = False  # recompute stage results even when a finished run has the same fingerprint
+    fail_on_fault: bool = False  # exit code 3 when a judging stage detects a fault
+    quiet: bool = False  # no progress output
     task: Any = None  # the robot's motion (robodiag.robot.motion), selected by the robot config
     # free settings of code that declares no config group (tests, scripts): ext.<name>.<key>
     ext: dict[str, Any] = field(default_factory=dict)
@@ -146,11 +153,13 @@ def component_node(kind: str, name: str) -> dict[str, Any]:
 
 
 def plugin_defaults() -> list[dict[str, str]]:
-    """The defaults list of the plugins' groups: ``[{<group>: <its default option>}, ...]``."""
+    """The generated defaults list: ``tracking`` (its schema's backend) and the plugins' groups,
+    ``[{<group>: <its default option>}, ...]``."""
     from robodiag import registry
 
-    return [{name: g.default} for name, g in sorted(registry.groups().items())
-            if g.default is not None]
+    return [{"tracking": TrackingSchema.backend},
+            *({name: g.default} for name, g in sorted(registry.groups().items())
+              if g.default is not None)]
 
 
 def register_configs() -> None:
@@ -183,6 +192,8 @@ def register_configs() -> None:
                 if installed and not _has_yaml(name, option):
                     cs.store(group=name, name=option, node=component_node(group.kind, option))
     cs.store(group="tracking", name="tracking_schema", node=TrackingSchema)
+    # the default option, named by its backend: the schema's own defaults
+    cs.store(group="tracking", name=TrackingSchema.backend, node=TrackingSchema)
     cs.store(group="pipeline", name="none", node=PipelineSchema(name="none"))
     for path in sorted(pipelines_dir().glob("*.yaml")):
         node = OmegaConf.load(path)

@@ -159,14 +159,23 @@ def _retry(fn: Callable[..., T], *args: Any, attempts: int = 12, **kwargs: Any) 
     raise AssertionError("unreachable")
 
 
+def backend_of(cfg: Mapping[str, Any]) -> str:
+    """``tracking.backend`` of a `tracking` node (absent: the schema's default)."""
+    from robodiag.schema import TrackingSchema
+
+    return str(cfg.get("backend", TrackingSchema.backend))
+
+
 def sqlite_path(cfg: Mapping[str, Any]) -> Path:
     """Absolute path of the embedded SQLite store."""
-    return Path(str(cfg.get("path") or "outputs/mlflow.db")).expanduser().resolve()
+    from robodiag.schema import TrackingSchema
+
+    return Path(str(cfg.get("path") or TrackingSchema.path)).expanduser().resolve()
 
 
 def store_uri(cfg: Mapping[str, Any]) -> tuple[str, str | None]:
     """(tracking URI, artifact location or None) for a `tracking` config node."""
-    backend = cfg.get("backend", "sqlite")
+    backend = backend_of(cfg)
     if backend == "sqlite":
         db = sqlite_path(cfg)
         artifacts = Path(str(cfg.get("artifacts") or db.parent / "mlartifacts")).resolve()
@@ -272,10 +281,10 @@ def check_store_file(db: Path) -> None:
 
 def check_settings(cfg: Mapping[str, Any]) -> None:
     """Judge the `tracking` settings that need no store (before anything runs)."""
-    if cfg.get("backend", "sqlite") == "none":
+    if backend_of(cfg) == "none":
         return
     store_uri(cfg)
-    if cfg.get("backend", "sqlite") == "sqlite":
+    if backend_of(cfg) == "sqlite":
         check_store_file(sqlite_path(cfg))
     experiment = str(cfg.get("experiment") or "robodiag")
     if len(experiment) > MAX_EXPERIMENT_NAME:
@@ -568,7 +577,7 @@ def end_quietly(tracker: Any, run_id: str | None, status: str) -> None:
 
 def make_tracker(cfg: Mapping[str, Any]) -> NullTracker | MlflowTracker:
     """The tracker a `tracking` config node asks for."""
-    if cfg.get("backend", "sqlite") == "none":
+    if backend_of(cfg) == "none":
         return NullTracker()
     return MlflowTracker(cfg)
 
@@ -586,7 +595,7 @@ class MultirunStoreSetup(Callback):
         MultirunStoreSetup.faulty_jobs = []
         MultirunStoreSetup.started = time.time()
         tracking = config.get("tracking") or {}
-        if tracking.get("backend", "sqlite") != "none":
+        if backend_of(tracking) != "none":
             prepare_store(tracking)
 
     def on_multirun_end(self, config: Any, **_: Any) -> None:

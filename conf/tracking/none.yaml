@@ -1,3 +1,2 @@
 # No tracking: nothing is logged and no result is reused.
 backend: none
-experiment: robodiag

@@ -11,6 +11,7 @@ import numpy as np
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag_spc.model import SpcModel
+from robodiag_spc.settings import SpcSettings
 
 
 @dataclass
@@ -77,7 +78,8 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     return out
 
 
-def monitor(model: SpcModel, y: np.ndarray, rules: Any, center_ewma: float | None = None,
+def monitor(model: SpcModel, y: np.ndarray, rules: Any,
+            center_ewma: float | None = SpcSettings.center_ewma,
             alarmed: Callable[[dict[int, np.ndarray]], bool] | None = None) -> Monitored:
     """Chart the PCA scores `y` (cycles, samples, k): Xbar-R groups, limits, rule flags.
 
@@ -85,7 +87,8 @@ def monitor(model: SpcModel, y: np.ndarray, rules: Any, center_ewma: float | Non
     and after each cycle that `alarmed` (its rule flags, (1, k, G) per rule) does not alarm,
     centre ← (1 − λ) centre + λ Xbar of that cycle. Alarmed cycles leave it unchanged, so a
     fault that appears from one cycle to the next keeps alarming; the zone sigma stays the
-    reference's. Without it, every cycle is judged against the reference centre (paper 001).
+    reference's. Without it (the ``spc.center_ewma`` default), every cycle is judged against
+    the reference centre (paper 001).
     """
     chart = model.chart
     xbar, r = chart.groups(y)

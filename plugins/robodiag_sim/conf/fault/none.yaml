@@ -1,2 +1,1 @@
-# healthy robot
-faults: []
+# The healthy robot: no injected fault (the fault group's own defaults).

@@ -3,6 +3,5 @@ units: 12
 joints: [2, 5]
 start_min: [240.0]
 reference: 2
-healthy: 2
 severities: [0.5, 2.0]
 workers: 1
