@@ -24,8 +24,30 @@ def _wrapped(label: str, names: list[str]) -> str:
                          subsequent_indent=" " * 12)
 
 
-def usage(composed: Any, loader: Any) -> str:
-    """The help text for a composed config (its pipeline's stages) and Hydra's config loader."""
+def settings_text(only: list[str] | None = None) -> str:
+    """The settings of every settings group (or of the groups in `only`, component groups
+    too), from their dataclasses and the components' constructors."""
+    from robodiag import registry
+    from robodiag.settings_help import component_help, group_help, settings_groups
+
+    groups = settings_groups()
+    kinds = {name: g.kind for name, g in registry.groups().items() if g.kind is not None}
+    lines: list[str] = []
+    for name in only or list(groups):
+        if lines:
+            lines.append("")
+        if name in groups:
+            lines += group_help(name, groups[name], WIDTH)
+        elif name in kinds:
+            lines += component_help(name, str(kinds[name]), WIDTH)
+    return "\n".join(lines)
+
+
+def usage(composed: Any, loader: Any, only: list[str] | None = None) -> str:
+    """The help text for a composed config (its pipeline's stages) and Hydra's config loader;
+    with `only` (group names), the settings of those groups alone."""
+    if only:
+        return settings_text(only)
     robot = composed.get("robot")
     pipeline = composed.get("pipeline") or {}
     stages = list((pipeline.get("stages") or {}).keys())
@@ -59,6 +81,12 @@ def usage(composed: Any, loader: Any) -> str:
         "",
         "examples:",
         *("  " + line for line in EXAMPLES.splitlines()),
+        "",
+        "settings of every group: group.key  type = default  meaning (set one with "
+        "group.key=value;",
+        "a component group's parameters: +stage=plugins)",
+        "",
+        settings_text(),
     ]
     return "\n".join(lines)
 

@@ -208,11 +208,11 @@ class AcquireSettings:
     ``reference_cycles``.
     """
 
-    cycles: int = 4
-    reference_cycles: int = 30
+    cycles: int = 4  # cycles simulated under ``fault`` (recordings)
+    reference_cycles: int = 30  # healthy reference cycles simulated first (reference)
     seed: int = 0  # also the robot: its manufacturing draw (robot.twin.robot_spread)
     start_min: float = 60.0  # minutes of operation at the first reference cycle (warm robot)
-    path: str | None = None
+    path: str | None = None  # a Recording NPZ loaded instead of simulating
     max_memory_gb: float | None = None  # null: half of the memory available at the start
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
     diagnostic: DiagnosticSettings = field(default_factory=DiagnosticSettings)
