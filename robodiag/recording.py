@@ -10,7 +10,7 @@ import json
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -170,7 +170,8 @@ class Recording:
             row = 0
             for r in recordings:
                 for j, c in enumerate(r.truth_components):
-                    truth[row : row + r.n_cycles, :, comps.index(c)] = r.truth[:, :, j]
+                    part = cast(np.ndarray, r.truth)  # it names truth components
+                    truth[row : row + r.n_cycles, :, comps.index(c)] = part[:, :, j]
                 row += r.n_cycles
         return replace(
             first,

@@ -126,9 +126,9 @@ def _plain_default(value: Any) -> tuple[bool, Any]:
         items = [_plain_default(v) for v in value]
         return all(ok for ok, _ in items), [v for _, v in items]
     if isinstance(value, dict):
-        items = {k: _plain_default(v) for k, v in value.items()}
-        return all(isinstance(k, str) and ok for k, (ok, _) in items.items()), {
-            k: v for k, (_, v) in items.items()}
+        pairs = {k: _plain_default(v) for k, v in value.items()}
+        return all(isinstance(k, str) and ok for k, (ok, _) in pairs.items()), {
+            k: v for k, (_, v) in pairs.items()}
     return False, None
 
 

@@ -127,10 +127,11 @@ def read_settings(node: Any, schema: type[T], group: str) -> T:
         return schema()
     if isinstance(node, schema):
         return node
-    values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+    values: Any = OmegaConf.to_container(node, resolve=True) if isinstance(
+        node, DictConfig) else node
     if not isinstance(values, Mapping):
         raise ConfigError(f"{group}: expected a mapping of settings, got {values!r}")
-    hints = field_types(schema)
+    hints = field_types(schema)  # type: ignore[arg-type]
     allowed = {f.name for f in fields(schema)}  # type: ignore[arg-type]
     for key in values:
         if key not in allowed:

@@ -28,7 +28,7 @@ from robodiag_ml.features import resolve_channels, signals
 
 def _moments(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     centred = x - x.mean(axis=1, keepdims=True)
-    return tuple((centred**k).mean(axis=1) for k in (2, 3, 4))  # type: ignore[return-value]
+    return tuple((centred**k).mean(axis=1) for k in (2, 3, 4))
 
 
 def _skew(x: np.ndarray) -> np.ndarray:

@@ -54,7 +54,7 @@ class Variation:
 
 
 def _settings(kind: type, node: Any, where: str) -> Any:
-    out = read_settings(node, kind, where)  # keys and types
+    out: Any = read_settings(node, kind, where)  # keys and types
     for f in fields(kind):
         value = getattr(out, f.name)
         if not (math.isfinite(value) and value >= 0):

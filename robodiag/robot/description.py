@@ -296,7 +296,7 @@ def parse_chain(cfg: Mapping[str, Any]) -> ChainSpec:
     elif cfg.get("links") is not None:
         joints_raw, tool = _planar_links(cfg)
     else:
-        joints_raw = cfg.get("joints")
+        joints_raw = cfg.get("joints")  # type: ignore[assignment]
         if not joints_raw:
             raise ConfigError(
                 f"robot '{name}' has no kinematic description (no robot.joints or robot.file: "
@@ -419,7 +419,7 @@ def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
     pending = np.eye(4)  # fixed transforms since the last revolute joint
     link = roots[0]
     while True:
-        kids = children.get(link, [])
+        kids = children.get(link, [])  # type: ignore[arg-type]
         if len(kids) > 1:
             raise ConfigError(f"robot.file '{path}': link '{link}' branches; only serial chains")
         if not kids or link == tool_link:

@@ -35,7 +35,7 @@ def mjcf_chain(path: Path, cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]]
         first = (str(exc).strip().splitlines() or ["compile error"])[0]
         raise ConfigError(f"robot.file '{path}' is not a valid MJCF model ({first})") from None
     joints: list[dict[str, Any]] = []
-    pending = np.eye(4)  # transform since the last joint frame
+    pending: np.ndarray = np.eye(4)  # transform since the last joint frame
     body = 0
     while True:
         kids = [b for b in range(1, m.nbody) if m.body_parentid[b] == body]

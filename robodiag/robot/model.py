@@ -183,5 +183,6 @@ def load_robot(cfg: Mapping[str, Any]) -> RobotModel:
 
     if cfg is None:
         raise ConfigError("no robot selected; add +robot=<name> (e.g. +robot=delta_drv90l)")
-    plain = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+    plain: Any = OmegaConf.to_container(cfg, resolve=True) if isinstance(
+        cfg, DictConfig) else dict(cfg)
     return RobotModel(parse_chain(plain), plain)

@@ -118,7 +118,7 @@ def plan(robot: Any, task_cfg: Any, sample_time: float | None = None) -> Traject
     if set(task) - allowed:
         raise ConfigError(
             f"unknown key(s) {sorted(set(task) - allowed)} in task '{task.get('name', kind)}'; "
-            f"a {kind} task reads: {', '.join(sorted(TASK_KEYS.get(kind, allowed)))}"
+            f"a {kind} task reads: {', '.join(sorted(TASK_KEYS.get(str(kind), allowed)))}"
         )
     if kind == "joint_waypoints":
         q, qd, qdd = _joint_waypoints(robot, task, t, duration)
