@@ -61,7 +61,11 @@ def _value(value: Any, hint: Any, where: str) -> Any:
     if origin is Union or origin is types.UnionType:
         if value is None and _NONE in args:
             return None
-        for arg in (a for a in args if a is not _NONE):
+        options = [a for a in args if a is not _NONE]
+        if len(options) == 1 and (is_dataclass(options[0]) or get_origin(options[0]) in (
+                list, tuple, dict)) and isinstance(value, (Mapping, list, tuple)):
+            return _value(value, options[0], where)  # its own error names the inner key
+        for arg in options:
             try:
                 return _value(value, arg, where)
             except ConfigError:
