@@ -79,5 +79,6 @@ def test_a_step_fault_keeps_alarming_with_a_following_centre() -> None:
 
 @pytest.mark.parametrize("value", [0, 1.5, -0.1, True, "fast"])
 def test_center_ewma_must_be_in_zero_one(value) -> None:
-    with pytest.raises(ConfigError, match=r"spc.center_ewma: (must be a number in \(0, 1\]|expected float \| null)"):
+    message = r"spc.center_ewma: (must be a number in \(0, 1\]|expected float \| null)"
+    with pytest.raises(ConfigError, match=message):
         parse_settings({"center_ewma": value})
