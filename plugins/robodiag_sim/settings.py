@@ -13,6 +13,7 @@ from typing import Any
 
 from robodiag.errors import ConfigError
 from robodiag.robot.schema import TaskSchema
+from robodiag.settings import read_settings
 
 
 @dataclass
@@ -207,11 +208,11 @@ class AcquireSettings:
     ``reference_cycles``.
     """
 
-    cycles: int = 4
-    reference_cycles: int = 30
+    cycles: int = 4  # cycles simulated under ``fault`` (recordings)
+    reference_cycles: int = 30  # healthy reference cycles simulated first (reference)
     seed: int = 0  # also the robot: its manufacturing draw (robot.twin.robot_spread)
     start_min: float = 60.0  # minutes of operation at the first reference cycle (warm robot)
-    path: str | None = None
+    path: str | None = None  # a Recording NPZ loaded instead of simulating
     max_memory_gb: float | None = None  # null: half of the memory available at the start
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
     diagnostic: DiagnosticSettings = field(default_factory=DiagnosticSettings)
@@ -232,3 +233,11 @@ class ScenarioSettings:
         "healthy": 0.2, "joint": 0.2, "link": 0.15, "sensor": 0.15, "multiple": 0.15,
         "simultaneous": 0.15,
     })
+
+
+def twin_settings(robot_cfg: Any) -> TwinSettings:
+    """``robot.twin`` of the robot config node as typed settings (its sections unchecked
+    beyond their types: `robodiag_sim.variation.Variation.from_config` checks their values)."""
+    from robodiag_sim.config import plain
+
+    return read_settings(plain((robot_cfg or {}).get("twin")), TwinSettings, "robot.twin")
