@@ -5,45 +5,15 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-import traceback
+import time
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import NoReturn
 
+from robodiag.exits import full_errors, reader_gone, report
 
-@contextlib.contextmanager
-def full_errors() -> Iterator[None]:
-    """Let Hydra raise exceptions instead of printing its own report and exiting 1."""
-    saved = os.environ.get("HYDRA_FULL_ERROR")
-    os.environ["HYDRA_FULL_ERROR"] = "1"
-    try:
-        yield
-    finally:
-        if saved is None:
-            os.environ.pop("HYDRA_FULL_ERROR", None)
-        else:
-            os.environ["HYDRA_FULL_ERROR"] = saved
-
-
-def report(exc: BaseException) -> int:
-    """Print a robodiag error the way the CLI does; return its exit code."""
-    from robodiag.errors import BadInput
-
-    code = getattr(exc, "exit_code", 1)
-    if isinstance(exc, BadInput):
-        print(f"robodiag: error: {exc}", file=sys.stderr)
-    else:
-        if exc.__cause__ is not None:
-            traceback.print_exception(exc.__cause__)
-        print(f"robodiag: {exc}", file=sys.stderr)
-    sys.stderr.flush()
-    return code
-
-
-def reader_gone() -> int:
-    """The reader of stdout went away (``... | head``): nothing more to say; exit code 0.
-    Later writes and the final flush go to /dev/null instead of failing again."""
-    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-    return 0
+__all__ = ["drop_working_dir", "entry", "full_errors", "leave", "main", "reader_gone",
+           "report"]
 
 
 def _terminate(signum: int, frame: object) -> None:
@@ -141,7 +111,7 @@ def _main(args: list[str]) -> int:
     from omegaconf.errors import OmegaConfBaseException
 
     from robodiag.errors import RobodiagError
-    from robodiag.guard import hydra_error_line, judge, parse_argv
+    from robodiag.guard import JudgedSweep, hydra_error_line, judge, parse_argv
 
     try:
         invocation = parse_argv(args)
@@ -156,12 +126,18 @@ def _main(args: list[str]) -> int:
         app.cli_mode = True
         saved_argv = sys.argv
         sys.argv = [sys.argv[0] if sys.argv else "robodiag", *invocation.argv()]
+        started = time.time()
         try:
             with full_errors():  # a run or a sweep runs the very configs that were judged
                 app.run_judged_any(invocation, judged)
         finally:  # robodiag.run in the same process raises instead of exiting
             app.cli_mode = False
             sys.argv = saved_argv
+        if isinstance(judged, JudgedSweep):
+            from robodiag.sweep_report import close_sweep
+
+            close_sweep(judged.plan, Path(judged.sweep_dir), started,
+                        quiet=bool(judged.master.get("quiet", False)))
         from robodiag.tracking import MultirunStoreSetup
 
         if invocation.multirun and MultirunStoreSetup.faulty_jobs:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, is_dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
-from robodiag.guard import quote as _quote
+from robodiag.plain import quote as _quote
 from robodiag.searchpath import ENTRY_POINT_GROUP, plugin_packages
 
 __all__ = ["ENTRY_POINT_GROUP", "ContractError", "check_component", "component", "config_group",

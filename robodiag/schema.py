@@ -100,11 +100,12 @@ def root_schema() -> type:
     return make_dataclass("RobodiagConfig", extra, bases=(RobodiagSchema,))
 
 
-def config_dirs() -> list[Path]:
+@lru_cache(maxsize=1)
+def config_dirs() -> tuple[Path, ...]:
     """The core's config dir and the installed plugins' (as on Hydra's search path)."""
     from robodiag.searchpath import search_path_entries
 
-    return [conf_dir(), *(Path(e.removeprefix("file://")) for e in search_path_entries())]
+    return (conf_dir(), *(Path(e.removeprefix("file://")) for e in search_path_entries()))
 
 
 def _has_yaml(group: str, option: str) -> bool:

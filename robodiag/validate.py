@@ -1,4 +1,5 @@
-"""Checks of the composed config, before anything runs (the command line: robodiag.guard)."""
+"""Checks of the composed config, before anything runs (the command line and Hydra's own
+node: robodiag.guard)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from robodiag import registry
 from robodiag.errors import ConfigError
-from robodiag.guard import quote, sanitise, scan_callables
+from robodiag.plain import quote, sanitise, scan_callables
 
 #: Stages that need no robot.
 ROBOTLESS_STAGES = ("plugins", "compare")

@@ -1,0 +1,254 @@
+"""Hydra set up and run the way ``@hydra.main`` does it: the one module that uses Hydra's
+internals (``hydra._internal``).
+
+The gate (robodiag.guard) composes and judges through :func:`hydra_session` and
+:func:`compose`; the application (robodiag.app) runs the judged configs through
+:func:`run_job` and :func:`run_sweep`, which do what ``Hydra.run`` and ``Hydra.multirun`` do
+(logging set-up, callbacks, run dir, sweeper and launcher) without composing again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+#: The file of the ``@hydra.main`` task (robodiag.app): Hydra derives the search path and the
+#: job name (``app``) from it, so a composition here and a run there agree.
+TASK_FILE = str(Path(__file__).with_name("app.py"))
+
+
+#: The Hydra version whose defaults robodiag's configs are written for (``@hydra.main``'s
+#: ``version_base``).
+VERSION_BASE = "1.3"
+
+#: The primary config, and the one that holds only its Hydra part (its ``hydra`` node and
+#: the defaults entries of Hydra's own groups): the project's own Hydra node is composed from
+#: it, without the plugins' groups.
+PRIMARY_CONFIG = "config"
+HYDRA_ONLY_CONFIG = "robodiag_hydra_only"
+
+_registered = False
+
+
+def register_configs() -> None:
+    """Hydra's version base set, and robodiag's schemas, plugin groups and pipelines in
+    Hydra's ConfigStore (robodiag.schema.register_configs): once per process."""
+    global _registered
+    if not _registered:
+        from hydra import version
+
+        from robodiag import schema
+
+        version.setbase(VERSION_BASE)
+        schema.register_configs()
+        _store_hydra_only()
+        _registered = True
+
+
+def _store_hydra_only() -> None:
+    """Store :data:`HYDRA_ONLY_CONFIG`: the primary config's ``hydra`` node and its defaults
+    entries of Hydra's groups (``override hydra/...``), nothing else."""
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf
+
+    from robodiag.paths import conf_dir
+
+    primary = OmegaConf.to_container(OmegaConf.load(conf_dir() / f"{PRIMARY_CONFIG}.yaml"),
+                                     resolve=False)
+    defaults = [entry for entry in primary.get("defaults") or []
+                if entry == "_self_" or (isinstance(entry, dict) and all(
+                    str(key).split()[-1].startswith("hydra/") for key in entry))]
+    ConfigStore.instance().store(name=HYDRA_ONLY_CONFIG,
+                                 node={"defaults": defaults, "hydra": primary.get("hydra") or {}})
+
+
+@contextlib.contextmanager
+def hydra_session(config_dir: str | None) -> Iterator[Any]:
+    """A Hydra set up like ``@hydra.main`` sets it up (the same search path and config dir),
+    global while the block runs, cleared after it."""
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import create_automatic_config_search_path, detect_task_name
+    from hydra.core.config_search_path import SearchPathQuery
+    from hydra.core.global_hydra import GlobalHydra
+
+    from robodiag.paths import conf_dir
+
+    register_configs()
+    search_path = create_automatic_config_search_path(TASK_FILE, None, str(conf_dir()))
+    if config_dir is not None:
+        search_path.prepend(provider="command-line",
+                            path=f"file://{os.path.abspath(config_dir)}",
+                            anchor=SearchPathQuery(provider="schema"))
+    GlobalHydra.instance().clear()
+    try:
+        yield Hydra.create_main_hydra2(task_name=detect_task_name(TASK_FILE, None),
+                                       config_search_path=search_path)
+    finally:
+        GlobalHydra.instance().clear()
+
+
+@contextlib.contextmanager
+def strict_booleans() -> Iterator[None]:
+    """While the block runs, a boolean setting takes only true or false: OmegaConf would read
+    any integer (``quiet=2``) or 'yes'/'off' as a boolean. The gate composes inside it."""
+    from omegaconf.errors import ValidationError
+    from omegaconf.nodes import BooleanNode
+
+    def convert(node: Any, value: Any) -> bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "false"):
+            return value.lower() == "true"
+        raise ValidationError("Value '$VALUE' is not a valid bool (type $VALUE_TYPE): a boolean "
+                              "setting takes true or false")
+
+    saved = BooleanNode.__dict__["_validate_and_convert_impl"]
+    BooleanNode._validate_and_convert_impl = convert  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        BooleanNode._validate_and_convert_impl = saved  # type: ignore[method-assign]
+
+
+def compose(config_dir: str | None, overrides: list[str], multirun: bool = False,
+            then: Callable[[Any], None] | None = None) -> Any:
+    """Compose like ``@hydra.main`` does: the same search path, config dir and overrides.
+
+    `then(cfg)`, if given, runs while Hydra's global state is set (as inside a task).
+    """
+    from hydra.types import RunMode
+
+    with strict_booleans(), hydra_session(config_dir) as hydra:
+        mode = RunMode.MULTIRUN if multirun else RunMode.RUN
+        cfg = hydra.compose_config(PRIMARY_CONFIG, overrides, run_mode=mode,
+                                   with_log_configuration=False)
+        if then is not None:
+            then(cfg)
+        return cfg
+
+
+def compose_hydra(overrides: list[str], multirun: bool) -> Any:
+    """The project's own ``hydra`` node with `overrides` (of Hydra's own settings), composed
+    from the primary config's Hydra part only, without any user input (no config dir)."""
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf, open_dict
+
+    with strict_booleans(), hydra_session(None) as hydra:
+        mode = RunMode.MULTIRUN if multirun else RunMode.RUN
+        cfg = hydra.compose_config(HYDRA_ONLY_CONFIG, overrides, run_mode=mode,
+                                   with_log_configuration=False)
+        with open_dict(cfg):  # as composed from the primary config, whose part it is
+            OmegaConf.set_readonly(cfg.hydra, False)
+            cfg.hydra.job.config_name = PRIMARY_CONFIG
+        return cfg.hydra
+
+
+def compose_with(config_dir: str | None, overrides: list[str], multirun: bool,
+                 fn: Callable[[Any, Any], None]) -> None:
+    """Compose a config and call ``fn(cfg, config_loader)`` while Hydra is set up."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    compose(config_dir, overrides, multirun,
+            then=lambda cfg: fn(cfg, GlobalHydra.instance().config_loader()))
+
+
+def compose_sweep(config_dir: str | None, overrides: list[str],
+                  on_master: Callable[[Any], None], on_count: Callable[[int], None],
+                  on_job: Callable[[Any, list[str]], None],
+                  ) -> tuple[Any, list[tuple[tuple[str, ...], Any]]]:
+    """Compose a sweep as Hydra's multirun does, then every job as its basic sweeper and the
+    launchers would (the same overrides, in the same order).
+
+    ``on_master(cfg)`` judges the multirun config, ``on_count(n)`` the number of jobs before
+    any is composed, ``on_job(cfg, overrides)`` each job's config with Hydra's record of the
+    hydra overrides and the job's own. Returns the multirun config and each job's overrides
+    and config, in order.
+    """
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf
+
+    with strict_booleans(), hydra_session(config_dir) as hydra:
+        master = hydra.compose_config(PRIMARY_CONFIG, overrides, run_mode=RunMode.MULTIRUN,
+                                      with_log_configuration=False)
+        on_master(master)
+        params = [f"{k}={v}" for k, v in (master.hydra.sweeper.get("params") or {}).items()]
+        recorded = OmegaConf.to_container(master.hydra.overrides, resolve=False)
+        task = [str(o) for o in recorded["task"]]
+        parser = OverridesParser.create(config_loader=hydra.config_loader)
+        batches = BasicSweeper.split_arguments(parser.parse_overrides([*params, *task]),
+                                               master.hydra.sweeper.get("max_batch_size"))
+        jobs = [list(job) for batch in batches for job in batch]
+        on_count(len(jobs))
+        configs = []
+        for job in jobs:
+            cfg = hydra.config_loader.load_sweep_config(master, job)
+            on_job(cfg, [*recorded["hydra"], *job])
+            configs.append((tuple(job), cfg))
+        return master, configs
+
+
+def run_job(config_dir: str | None, overrides: list[str], cfg: Any,
+            task: Callable[[Any], Any]) -> None:
+    """Run `task` on `cfg`, a config composed and judged before, as ``Hydra.run`` runs a job:
+    its logging set-up, callbacks, run dir and job runtime. Nothing is composed again."""
+    import logging
+
+    import hydra._internal.hydra as hydra_module
+    from hydra._internal.callbacks import Callbacks
+    from hydra.core.utils import configure_log
+    from hydra.core.utils import run_job as hydra_run_job
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import open_dict, read_write
+
+    with read_write(cfg.hydra), open_dict(cfg.hydra):  # as Hydra records a run it composed
+        cfg.hydra.mode = RunMode.RUN
+        cfg.hydra.overrides.hydra.append("hydra.mode=RUN")
+    with hydra_session(config_dir) as hydra:
+        configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        # what Hydra.run's compose_config logs with hydra.verbose (it composes for the listing
+        # only; the run keeps `cfg`)
+        hydra_module.log = logging.getLogger(hydra_module.__name__)
+        hydra._print_debug_info(PRIMARY_CONFIG, [*overrides, "hydra.mode=RUN"], RunMode.RUN)
+        callbacks = Callbacks(cfg)
+        callbacks.on_run_start(config=cfg, config_name=PRIMARY_CONFIG)
+        done = hydra_run_job(hydra_context=HydraContext(config_loader=hydra.config_loader,
+                                                        callbacks=callbacks),
+                             task_function=task, config=cfg, job_dir_key="hydra.run.dir",
+                             job_subdir_key=None, configure_logging=True)
+        callbacks.on_run_end(config=cfg, config_name=PRIMARY_CONFIG, job_return=done)
+        _ = done.return_value  # raises the task's exception, as Hydra.run does
+
+
+def run_sweep(config_dir: str | None, overrides: list[str], master: Any,
+              task: Callable[[Any], Any], loader: Callable[[Any], Any]) -> None:
+    """Run a sweep as ``Hydra.multirun`` runs one (logging set-up, callbacks, sweeper and
+    launcher) on `master`, a multirun config composed and judged before. The sweeper and the
+    launcher ask ``loader(hydra's config loader)`` for each job's config."""
+    import logging
+
+    import hydra._internal.hydra as hydra_module
+    from hydra._internal.callbacks import Callbacks
+    from hydra.core.plugins import Plugins
+    from hydra.core.utils import configure_log
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import OmegaConf
+
+    with hydra_session(config_dir) as hydra:
+        configure_log(master.hydra.hydra_logging, master.hydra.verbose)
+        hydra_module.log = logging.getLogger(hydra_module.__name__)
+        hydra._print_debug_info(PRIMARY_CONFIG, [*overrides, "hydra.mode=MULTIRUN"],
+                                RunMode.MULTIRUN)
+        callbacks = Callbacks(master)
+        callbacks.on_multirun_start(config=master, config_name=PRIMARY_CONFIG)
+        sweeper = Plugins.instance().instantiate_sweeper(
+            config=master, task_function=task,
+            hydra_context=HydraContext(config_loader=loader(hydra.config_loader),
+                                       callbacks=callbacks))
+        task_overrides = OmegaConf.to_container(master.hydra.overrides.task, resolve=False)
+        sweeper.sweep(arguments=task_overrides)
+        callbacks.on_multirun_end(config=master, config_name=PRIMARY_CONFIG)
