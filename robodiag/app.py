@@ -18,6 +18,8 @@ _last_summary: dict[str, Any] | None = None
 
 #: Set by the CLI: report robodiag errors here and exit, so Hydra adds no lines of its own.
 cli_mode = False
+#: True while this process runs configs the gate judged (robodiag.guard): their checks ran.
+_judged = False
 
 
 def _task(cfg: DictConfig) -> dict[str, Any]:
@@ -50,7 +52,8 @@ def _execute(cfg: DictConfig, hydra_cfg: Any, multirun: bool, job: str | None
 
     try:
         try:
-            check_config(cfg)
+            if not _judged:  # e.g. a sweep job in a worker process of its own
+                check_config(cfg)
             runner = Runner(cfg, Path(hydra_cfg.runtime.output_dir), multirun=multirun,
                             job=job, choices=dict(hydra_cfg.runtime.choices),
                             overrides=list(hydra_cfg.overrides.task))
@@ -80,16 +83,22 @@ def run_judged_any(inv: Any, judged: Any) -> None:
     sweep's judged jobs (its launcher gets each job's config from
     :class:`robodiag.guard.JudgedConfigLoader`), a single run's judged config, or (None: a
     command that runs no job) Hydra's own ``@hydra.main``."""
+    global _judged
     from robodiag.guard import JudgedConfigLoader, JudgedSweep
     from robodiag.hydra_runtime import run_job, run_sweep
 
-    if isinstance(judged, JudgedSweep):
-        run_sweep(inv.config_dir, inv.overrides, judged.master, _task,
-                  loader=lambda inner: JudgedConfigLoader(inner, judged.jobs))
-    elif judged is not None:
-        run_job(inv.config_dir, inv.overrides, judged, _task)
-    else:
+    if judged is None:
         hydra_entry()
+        return
+    _judged = True
+    try:
+        if isinstance(judged, JudgedSweep):
+            run_sweep(inv.config_dir, inv.overrides, judged.master, _task,
+                      loader=lambda inner: JudgedConfigLoader(inner, judged.jobs))
+        else:
+            run_job(inv.config_dir, inv.overrides, judged, _task)
+    finally:
+        _judged = False
 
 
 def run_overrides(overrides: list[str]) -> dict[str, Any]:
