@@ -190,7 +190,7 @@ def _judge_sweep(inv: Invocation, check: Callable) -> JudgedSweep:
         probe = cfg.copy()
         with read_write(probe.hydra), open_dict(probe.hydra):
             probe.hydra.job.num = count  # as the launchers number the jobs
-        dirs.append(os.path.join(sweep_dir, check_subdir(probe, sweep_dir)))
+        dirs.append(os.path.abspath(os.path.join(sweep_dir, check_subdir(probe, sweep_dir))))
         count += 1
 
     master, jobs = compose_sweep(inv.config_dir, overrides, on_master, on_count, on_job)
@@ -200,7 +200,8 @@ def _judge_sweep(inv: Invocation, check: Callable) -> JudgedSweep:
         with read_write(cfg.hydra), open_dict(cfg.hydra):  # the job says which it is on its
             cfg.hydra.job.env_set[LABEL_KEY] = label  # lines (robodiag.app)
         plan.append(SweepJob(num, job, label, run_dir))
-    return JudgedSweep(master=master, jobs=dict(jobs), plan=plan, sweep_dir=sweep_dir)
+    return JudgedSweep(master=master, jobs=dict(jobs), plan=plan,
+                       sweep_dir=os.path.abspath(sweep_dir))
 
 
 def judge(inv: Invocation) -> Any:
