@@ -12,106 +12,26 @@ from __future__ import annotations
 
 import inspect
 import sys
-import types
 import typing
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, is_dataclass
+from dataclasses import is_dataclass
 from typing import Any
 
 from robodiag.errors import ConfigError
+from robodiag.interfaces import check_protocol, value_fits
 from robodiag.plain import quote as _quote
+from robodiag.registry_types import (
+    ContractError,
+    Entry,
+    GroupDef,
+    KindDef,
+    StageDef,
+    StageProtocol,
+)
 from robodiag.searchpath import ENTRY_POINT_GROUP, plugin_packages
 
 __all__ = ["ENTRY_POINT_GROUP", "ContractError", "check_component", "component", "config_group",
            "create", "create_from_config", "get", "kind", "names", "robot_section", "stage"]
-
-
-class ContractError(TypeError):
-    """A component or stage does not fulfil its kind's interface (raised at registration)."""
-
-
-@dataclass(frozen=True)
-class KindDef:
-    """A kind of component: what it is for and the interface (a typing.Protocol) it has."""
-
-    name: str
-    description: str
-    protocol: type | None
-    plugin: str
-    #: judges a constructed component before any work; raises ValueError (or ConfigError)
-    check: Callable[[Any], None] | None = None
-
-
-@dataclass(frozen=True)
-class GroupDef:
-    """A config group owned by a plugin.
-
-    Attributes:
-        name: top-level config key and Hydra group (``my_settings``).
-        plugin: the owning plugin.
-        schema: settings dataclass (keys, types and defaults: the one source of truth), or None
-            for a component group.
-        kind: registry kind of a component group (``{name: <registered>, <param>: ...}``).
-        default: option chosen unless the user picks another (``my_group: my_option``); for a
-            settings group ``default`` is the schema's defaults. None: not in the defaults list
-            (a robot config selects it, e.g. ``- /my_group: my_robot``).
-    """
-
-    name: str
-    plugin: str
-    schema: type | None = None
-    kind: str | None = None
-    default: str | None = None
-
-
-@dataclass(frozen=True)
-class StageDef:
-    """A stage plugin: what it needs, what it makes, which config it reads.
-
-    Attributes:
-        name: registered name, ``<plugin>.<stage>`` by convention (``my_plugin.detect``).
-        fn: ``fn(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict``.
-        needs: artifact name -> artifact type it consumes.
-        makes: artifact name -> artifact type it produces.
-        config: top-level config keys the stage reads; only these are passed in ``cfg`` and
-            hashed into the fingerprint.
-        cache: reuse a finished result with the same fingerprint (``force=true`` recomputes).
-        judges: the stage judges a robot (its summary has ``fault_detected``).
-        check: optional ``check(cfg)`` that raises ConfigError for bad settings; the runner
-            calls it for every planned stage before any stage runs.
-        sources: optional ``sources(cfg) -> [path, ...]``: files the stage reads; their content
-            hashes join the fingerprint, so a changed log file is never served from cache.
-    """
-
-    name: str
-    fn: Callable[..., dict]
-    needs: Mapping[str, str] = field(default_factory=dict)
-    makes: Mapping[str, str] = field(default_factory=dict)
-    config: tuple[str, ...] = ()
-    cache: bool = True
-    judges: bool = False
-    doc: str = ""
-    check: Callable[[Any], None] | None = None
-    sources: Callable[[Any], list[str]] | None = None
-
-
-class StageProtocol(typing.Protocol):
-    """A stage: a pure ``fn(inputs, cfg, ctx) -> outputs`` (see StageDef)."""
-
-    def __call__(self, inputs: dict, cfg: Any, ctx: Any) -> dict: ...
-
-
-@dataclass(frozen=True)
-class Entry:
-    """A registered stage or component and the plugin (and distribution) that registered it."""
-
-    kind: str
-    name: str
-    obj: Any
-    module: str
-    doc: str
-    plugin: str = ""
-    package: str = ""
 
 
 CORE = "core"
@@ -223,34 +143,6 @@ def broken() -> dict[str, str]:
     return dict(_broken)
 
 
-def _members(protocol: type) -> dict[str, Any]:
-    """Public methods and attributes a protocol requires: name -> function or annotation."""
-    members: dict[str, Any] = {}
-    for base in reversed(protocol.__mro__):
-        if base in (object, typing.Protocol, typing.Generic):
-            continue
-        for key, value in vars(base).items():
-            if not key.startswith("_") and callable(value):
-                members[key] = value
-        for key in getattr(base, "__annotations__", {}):
-            if not key.startswith("_"):
-                members.setdefault(key, None)
-    if "__call__" in vars(protocol):
-        members["__call__"] = vars(protocol)["__call__"]
-    return members
-
-
-def _positional(fn: Any, drop_self: bool) -> tuple[int, int, bool]:
-    """(required positional, total positional, takes *args) parameters of `fn`."""
-    params = list(inspect.signature(fn).parameters.values())
-    if drop_self and params:
-        params = params[1:]
-    pos = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
-    required = [p for p in pos if p.default is p.empty]
-    varargs = any(p.kind is p.VAR_POSITIONAL for p in params)
-    return len(required), len(pos), varargs
-
-
 def check_component(kind_name: str, obj: Any) -> None:
     """Check that `obj` fulfils the interface of `kind_name`; ContractError saying what lacks.
 
@@ -281,26 +173,8 @@ def check_component(kind_name: str, obj: Any) -> None:
         if any(p.kind is p.VAR_POSITIONAL for p in init):
             raise ContractError(f"{label}: the constructor must take keyword parameters, "
                                 "not *args (config sets each parameter by name)")
-    protocol = definition.protocol
-    if protocol is None:
-        return
-    for member, spec in _members(protocol).items():
-        have = target if member == "__call__" else getattr(target, member, None)
-        if have is None and member not in dir(target):
-            what = "method" if callable(spec) else "attribute"
-            raise ContractError(f"{label} lacks the {what} '{member}' of the {kind_name} "
-                                f"interface ({protocol.__name__}); add it")
-        if not callable(spec):
-            continue
-        if not callable(have):
-            raise ContractError(f"{label}: '{member}' must be a method ({protocol.__name__})")
-        need_req, need_pos, _ = _positional(spec, drop_self=True)
-        has_req, has_pos, has_var = _positional(have, drop_self=kind_name != "stage")
-        if has_req > need_req or (has_pos < need_pos and not has_var):
-            raise ContractError(
-                f"{label}: {member}{inspect.signature(have)} does not match the "
-                f"{kind_name} interface {member}{inspect.signature(spec)} ({protocol.__name__})"
-            )
+    if definition.protocol is not None:
+        check_protocol(label, kind_name, target, definition.protocol)
 
 
 def _register(kind_name: str, name: str, obj: Any) -> None:
@@ -463,29 +337,6 @@ def parameters(kind: str, name: str) -> dict[str, inspect.Parameter]:
     }
 
 
-def _type_ok(value: Any, annotation: Any) -> bool:
-    if annotation is inspect.Parameter.empty or annotation is Any:
-        return True
-    origin = typing.get_origin(annotation)
-    if origin in (typing.Union, getattr(types, "UnionType", None)):
-        return any(_type_ok(value, a) for a in typing.get_args(annotation))
-    if annotation is type(None):
-        return value is None
-    if annotation is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
-    if annotation is int:
-        return isinstance(value, int) and not isinstance(value, bool)
-    if annotation is bool:
-        return isinstance(value, bool)
-    if annotation is str:
-        return isinstance(value, str)
-    if origin in (list, tuple, typing.Sequence) or annotation in (list, tuple):
-        return isinstance(value, (list, tuple))
-    if origin in (dict, typing.Mapping) or annotation is dict:
-        return isinstance(value, Mapping)
-    return True
-
-
 def check_params(kind: str, name: str, params: Mapping[str, Any], where: str = "") -> None:
     """ConfigError naming the key, value and allowed keys if `params` do not fit `kind`/`name`."""
     allowed = parameters(kind, name)
@@ -499,7 +350,7 @@ def check_params(kind: str, name: str, params: Mapping[str, Any], where: str = "
                 f"allowed: {', '.join(allowed) or 'none'}"
             )
         annotation = hints.get(key, allowed[key].annotation)
-        if not _type_ok(value, annotation):
+        if not value_fits(value, annotation):
             tname = getattr(annotation, "__name__", str(annotation))
             raise ConfigError(
                 f"wrong type for '{key}'{place}: {_quote(value)} is not {tname} ({kind} '{name}')"
