@@ -54,24 +54,32 @@ def job_labels(jobs: Sequence[Sequence[str]]) -> list[str]:
 
 
 class LinePrefix(io.TextIOBase):
-    """A text stream that writes `prefix` at the start of every line to `inner`."""
+    """A text stream that writes `prefix` at the start of every line to `inner`.
+
+    Each complete line goes out in one write, flushed at once: the lines of parallel jobs
+    sharing one terminal or pipe interleave whole, never within a line.
+    """
 
     def __init__(self, inner: TextIO, prefix: str) -> None:
         self._inner = inner
         self._prefix = prefix
-        self._at_start = True
+        self._pending = ""  # the start of a line not yet ended
+        self._at_start = True  # the next text written to `inner` starts a line
 
     def write(self, text: str) -> int:
-        out = []
-        for piece in text.splitlines(keepends=True):
-            if self._at_start:
-                out.append(self._prefix)
-            out.append(piece)
-            self._at_start = piece.endswith("\n")
-        self._inner.write("".join(out))
+        *lines, self._pending = (self._pending + text).split("\n")
+        if lines:
+            lead = self._prefix if self._at_start else ""
+            self._inner.write(lead + "\n".join(self._prefix + line if i else line
+                                               for i, line in enumerate(lines)) + "\n")
+            self._inner.flush()
+            self._at_start = True
         return len(text)
 
     def flush(self) -> None:
+        if self._pending:
+            self._inner.write((self._prefix if self._at_start else "") + self._pending)
+            self._pending, self._at_start = "", False
         self._inner.flush()
 
     def fileno(self) -> int:

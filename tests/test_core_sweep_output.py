@@ -75,13 +75,31 @@ def test_labels_name_what_tells_the_jobs_apart():
     assert job_labels([["k=" + "\x1b" * 80], ["k=1"]])[0].isprintable()
 
 
+class _Writes(io.StringIO):
+    """A stream that records each write it gets."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.writes: list[str] = []
+
+    def write(self, text: str) -> int:
+        self.writes.append(text)
+        return super().write(text)
+
+
 def test_the_prefix_starts_every_line_whatever_the_writes():
-    out = io.StringIO()
+    out = _Writes()
     stream = LinePrefix(out, "[job 1] ")
     stream.write("one\ntw")
     stream.write("o\n\nthree")
     stream.write("\n")
     assert out.getvalue() == "[job 1] one\n[job 1] two\n[job 1] \n[job 1] three\n"
+    # whole lines only, each in one write: parallel jobs' lines never mix within a line
+    assert all(w.endswith("\n") for w in out.writes)
+    stream.write("partial")
+    stream.flush()
+    stream.write(" end\nnext\n")
+    assert out.getvalue().endswith("[job 1] partial end\n[job 1] next\n")
 
 
 def test_a_job_without_a_summary_of_this_sweep_is_said_so(tmp_path, capsys):
