@@ -41,7 +41,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from robodiag.command_line import Invocation, parse_argv
+from robodiag.command_line import Invocation
+from robodiag.command_line import parse_argv as parse_argv  # the gate's entry, with judge
 from robodiag.config_dir import check_config_dir
 from robodiag.errors import ConfigError
 from robodiag.hydra_node import (
@@ -64,9 +65,6 @@ from robodiag.overrides import (
 )
 from robodiag.plain import sanitise, scan_callables
 from robodiag.sweep_report import LABEL_KEY, SweepJob, job_labels
-
-__all__ = ["Invocation", "JudgedConfigLoader", "JudgedSweep", "hydra_error_line", "judge",
-           "parse_argv"]
 
 
 def _preflight(cfg: Any) -> None:

@@ -9,11 +9,11 @@ overrides, verdict, headline figures, summary path) and writes ``<sweep dir>/sum
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
+from io import TextIOBase
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -53,7 +53,7 @@ def job_labels(jobs: Sequence[Sequence[str]]) -> list[str]:
             for num, own in enumerate(varying(jobs))]
 
 
-class LinePrefix(io.TextIOBase):
+class LinePrefix(TextIOBase):
     """A text stream that writes `prefix` at the start of every line to `inner`.
 
     Each complete line goes out in one write, flushed at once: the lines of parallel jobs
