@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from robodiag import launcher_ray
 from robodiag.errors import ConfigError
 
 PLAIN_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -51,6 +52,7 @@ CALLABLE_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_", 
 LAUNCHERS = {
     "basic": "hydra._internal.core_plugins.basic_launcher.BasicLauncher",
     "joblib": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
+    "ray": "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher",
 }
 
 #: Parts of the composed ``hydra`` node a user may change (dotted prefixes). Everything else
@@ -617,7 +619,7 @@ def _judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | N
             f"setting 'hydra.{changed[0]}' (from {origin}) is refused: of Hydra's own config "
             "a run may change "
             "only hydra.run.dir, hydra.sweep.dir, hydra.sweep.subdir, hydra.job.chdir, "
-            "hydra.verbose and the launcher's parameters (hydra/launcher=basic|joblib)")
+            f"hydra.verbose and the launcher's parameters (hydra/launcher={'|'.join(LAUNCHERS)})")
     sources = list((ours.get("runtime") or {}).get("config_sources") or [])
     if config_dir is not None:
         sources.insert(-1, {"path": os.path.abspath(config_dir), "schema": "file",
@@ -629,9 +631,11 @@ def _judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | N
     reference = ours.get("launcher") or {}
     extra = sorted(set(launcher) - set(reference))
     if launcher.get("_target_") != reference.get("_target_") or extra:
-        raise ConfigError(f"hydra.launcher is refused: use hydra/launcher=basic|joblib and "
+        raise ConfigError("hydra.launcher is refused: use "
+                          f"hydra/launcher={'|'.join(LAUNCHERS)} and "
                           f"its own parameters{' (not ' + ', '.join(extra) + ')' if extra else ''}")
     scan_callables({k: v for k, v in launcher.items() if k != "_target_"}, "hydra.launcher")
+    launcher_ray.check_settings(launcher)
     subdir = str((mine.get("sweep") or {}).get("subdir", ""))
     plain = subdir
     for allowed in SUBDIR_INTERPOLATIONS:
@@ -699,6 +703,8 @@ def _launcher_choice(parsed: Sequence[Any]) -> str:
     if choice not in LAUNCHERS:
         raise ConfigError(f"hydra/launcher={choice} is refused: choose one of "
                           f"{', '.join(LAUNCHERS)}")
+    if choice == "ray":
+        launcher_ray.check_installed()
     return choice
 
 
@@ -801,7 +807,8 @@ def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> 
         chosen = ((hydra_node.get("runtime") or {}).get("choices") or {}).get("hydra/launcher")
         if chosen != launcher:
             raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
-                              "the launcher on the command line (hydra/launcher=basic|joblib)")
+                              "the launcher on the command line "
+                              f"(hydra/launcher={'|'.join(LAUNCHERS)})")
         _judge_hydra(hydra_node, reference, inv.config_dir, overrides)
         if preflight and inv.runs_jobs:
             _preflight(node)
@@ -871,7 +878,9 @@ def judge(inv: Invocation) -> Any:
     check = _judged_check(inv, launcher, reference)
     try:
         if sweep:
-            return _judge_sweep(inv, check)
+            judged_sweep = _judge_sweep(inv, check)
+            launcher_ray.check_head_answers(judged_sweep.master.hydra.launcher)
+            return judged_sweep
         for overrides in _sweep_variants(parsed):
             variant = _parse_overrides(overrides)
             judged = _compose(inv, overrides, then=lambda node, v=variant: check(node, v))
