@@ -30,6 +30,8 @@ class TrackingSchema:
     path: str = "outputs/mlflow.db"
     artifacts: str | None = None
     uri: str | None = None
+    # tracking=server without tracking.uri: the local YAML file that holds it (`uri: ...`)
+    uri_file: str = "~/.robodiag/tracking.yaml"
     experiment: str = "robodiag"
     # runs still RUNNING after this many hours were killed: the next run marks them FAILED
     stale_after_hours: float | None = 24.0

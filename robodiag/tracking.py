@@ -172,11 +172,9 @@ def store_uri(cfg: Mapping[str, Any]) -> tuple[str, str | None]:
         artifacts = Path(str(cfg.get("artifacts") or db.parent / "mlartifacts")).resolve()
         return f"sqlite:///{db}", artifacts.as_uri()
     if backend == "server":
-        uri = cfg.get("uri")
-        if not uri or not str(uri).startswith(("http://", "https://")):
-            raise ConfigError(f"tracking=server needs tracking.uri=http(s)://host:port, got "
-                              f"{uri!r} (the MLflow file store is not supported)")
-        return str(uri), None
+        from robodiag.tracking_server import server_uri
+
+        return server_uri(cfg)  # tracking.uri, or the local tracking file's
     raise ConfigError(f"tracking.backend '{backend}' is unknown; choose sqlite, server or none")
 
 
@@ -295,6 +293,9 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     """
     check_settings(cfg)
     uri, artifact_location = store_uri(cfg)
+    from robodiag.tracking_server import check_database
+
+    check_database(uri)  # a PostgreSQL store: its login, in one line without the password
     experiment = str(cfg.get("experiment") or "robodiag")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")
@@ -393,7 +394,9 @@ class MlflowTracker:
         The UI opens experiments in its GenAI view; ``workflowType=machine_learning`` opens
         the runs table. For the embedded store the UI is ``mlflow ui`` on this machine.
         """
-        if self.uri.startswith("sqlite:///"):
+        from robodiag.tracking_server import is_database
+
+        if self.uri.startswith("sqlite:///") or is_database(self.uri):
             base = "http://127.0.0.1:5000"
             links = {"ui_command": f"mlflow ui --backend-store-uri {self.uri}"}
         else:

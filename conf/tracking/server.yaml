@@ -1,4 +1,6 @@
-# A shared MLflow tracking server, e.g. `mlflow server --backend-store-uri sqlite:///mlflow.db`.
+# A shared MLflow tracking server (`mlflow server ... --serve-artifacts`, e.g. on PostgreSQL),
+# or its PostgreSQL database. Its URI is read from the local file tracking.uri_file
+# (`uri: http://host:5000`, written once per machine) unless tracking.uri is given.
 backend: server
-uri: http://127.0.0.1:5000
+uri: null
 experiment: robodiag
