@@ -113,21 +113,23 @@ def check_settings(launcher: dict[str, Any]) -> None:
 
 
 def check_head_answers(launcher: Any, check: RayHeadCheck | None = None) -> None:
-    """A sweep's Ray head (``hydra.launcher.ray.init.address`` host:port) answers Ray's gRPC
-    within the timeout; BadInput (one line, exit 2) otherwise. A local Ray needs no check."""
+    """A sweep's Ray head (``hydra.launcher.ray.init.address`` or, without one, ``RAY_ADDRESS``:
+    host:port) answers Ray's gRPC within the timeout; BadInput (one line, exit 2) otherwise. A
+    local Ray needs no check."""
     from omegaconf import DictConfig, OmegaConf
 
-    node = OmegaConf.to_container(launcher, resolve=True) if isinstance(
-        launcher, DictConfig) else dict(launcher or {})
+    node: dict[str, Any] = (OmegaConf.to_container(launcher, resolve=True)  # type: ignore[assignment]
+                            if isinstance(launcher, DictConfig) else dict(launcher or {}))
     if node.get("_target_") != RAY_LAUNCHER:
         return
     address = ((node.get("ray") or {}).get("init") or {}).get("address")
+    source = "hydra.launcher.ray.init.address"
+    if address in (None, "auto") and os.environ.get("RAY_ADDRESS"):
+        address, source = os.environ["RAY_ADDRESS"], "RAY_ADDRESS"  # what ray.init reads
     if address in (None, "local"):
         return
     if address == "auto":
-        if os.environ.get("RAY_ADDRESS"):
-            address = os.environ["RAY_ADDRESS"]
-        elif not os.path.exists("/tmp/ray/ray_current_cluster"):
+        if not os.path.exists("/tmp/ray/ray_current_cluster"):
             raise BadInput("hydra.launcher.ray.init.address=auto: no Ray cluster runs on this "
                            "machine (start one with ray start --head) and RAY_ADDRESS is not "
                            "set; give the head's host:port")
@@ -135,11 +137,11 @@ def check_head_answers(launcher: Any, check: RayHeadCheck | None = None) -> None
             return
     match = _HOST_PORT.match(str(address))
     if match is None:
-        raise ConfigError(f"RAY_ADDRESS={str(address)[:40]!r}: give the head's host:port")
+        raise ConfigError(f"{source}={str(address)[:40]!r}: give the head's host:port")
     check = check or RayHeadCheck.from_env()
     target = f"{match['host']}:{match['port']}"
     if not _grpc_answers(target, check.timeout_s):
-        raise BadInput(f"Ray head {target} (hydra.launcher.ray.init.address) does not answer "
+        raise BadInput(f"Ray head {target} ({source}) does not answer "
                        f"within {check.timeout_s:g} s; start it there with ray start --head "
                        f"--port={match['port']}, fix the address, or drop it to run on a local "
                        "Ray (timeout: ROBODIAG_RAY_TIMEOUT_S)")

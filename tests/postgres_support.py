@@ -8,14 +8,17 @@ import contextlib
 import glob
 import os
 import shutil
+import signal
 import subprocess
+import sys
 import tempfile
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from mlflow_server_support import free_port, mlflow_process
+from mlflow_server_support import free_port
 
 USER = "robodiag"
 DATABASE = "mlflow"
@@ -97,12 +100,34 @@ def postgres_server(password: str = "right-pw-4711") -> Iterator[Postgres]:
 
 
 @contextlib.contextmanager
-def mlflow_on_postgres(pg: Postgres, artifacts: Path, workers: int = 2) -> Iterator[str]:
-    """``mlflow server`` on `pg` serving the artifacts from `artifacts`; yields its URL."""
+def mlflow_on_postgres(pg: Postgres, artifacts: Path, workers: int = 1,
+                       timeout: float = 900.0) -> Iterator[str]:
+    """``mlflow server`` on `pg` serving the artifacts from `artifacts`, once its ``/health``
+    answers; yields its URL. Killed (with its workers) on exit."""
+    import urllib.request
+
     db = pg.uri().replace("postgresql://", "postgresql+psycopg://", 1)
-    with mlflow_process("server", "--backend-store-uri", db, "--serve-artifacts",
-                        "--artifacts-destination", str(artifacts), "--workers",
-                        str(workers)) as (proc, port):
-        if proc.poll() is not None:
-            pytest.skip("mlflow server did not start on PostgreSQL")
-        yield f"http://127.0.0.1:{port}"
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", db,
+         "--serve-artifacts", "--artifacts-destination", str(artifacts), "--workers",
+         str(workers), "--host", "127.0.0.1", "--port", str(port)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + timeout
+        while True:
+            if proc.poll() is not None:
+                pytest.skip(f"mlflow server on PostgreSQL exited ({proc.returncode})")
+            with contextlib.suppress(OSError):
+                with urllib.request.urlopen(f"{url}/health", timeout=5) as reply:
+                    if reply.status == 200:
+                        break
+            if time.monotonic() > deadline:
+                pytest.skip(f"mlflow server on PostgreSQL did not answer in {timeout:.0f} s")
+            time.sleep(0.5)
+        yield url
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()

@@ -83,8 +83,15 @@ def test_a_ray_head_that_does_not_answer_is_refused_with_the_timeout():
     assert "ray start --head" in line and "\n" not in line
 
 
-def test_a_local_ray_needs_no_head():
+def test_a_local_ray_needs_no_head(monkeypatch):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
     launcher_ray.check_head_answers(ray_node(), launcher_ray.RayHeadCheck(timeout_s=0.01))
+
+
+def test_without_an_address_ray_address_is_checked(monkeypatch):
+    with silent_server() as port, pytest.raises(BadInput, match=r"\(RAY_ADDRESS\)"):
+        monkeypatch.setenv("RAY_ADDRESS", f"127.0.0.1:{port}")
+        launcher_ray.check_head_answers(ray_node(), launcher_ray.RayHeadCheck(timeout_s=0.3))
 
 
 def test_a_sweep_to_a_silent_ray_address_stops_before_any_job(tmp_path, capsys, monkeypatch):
