@@ -102,8 +102,8 @@ def postgres_server(password: str = "right-pw-4711") -> Iterator[Postgres]:
 @contextlib.contextmanager
 def mlflow_on_postgres(pg: Postgres, artifacts: Path, workers: int = 1,
                        timeout: float = 900.0) -> Iterator[str]:
-    """``mlflow server`` on `pg` serving the artifacts from `artifacts`, once its ``/health``
-    answers; yields its URL. Killed (with its workers) on exit."""
+    """``mlflow server`` on `pg` serving the artifacts from `artifacts`, once it answers an API
+    call; yields its URL. Killed (with its workers) on exit."""
     import urllib.request
 
     db = pg.uri().replace("postgresql://", "postgresql+psycopg://", 1)
@@ -126,6 +126,11 @@ def mlflow_on_postgres(pg: Postgres, artifacts: Path, workers: int = 1,
             if time.monotonic() > deadline:
                 pytest.skip(f"mlflow server on PostgreSQL did not answer in {timeout:.0f} s")
             time.sleep(0.5)
+        # the first API call of a worker opens the store (slow on a busy host): made here, so
+        # the tests' clients meet a warm server
+        ready = f"{url}/api/2.0/mlflow/experiments/search?max_results=1"
+        with urllib.request.urlopen(ready, timeout=timeout) as reply:
+            assert reply.status == 200
         yield url
     finally:
         if proc.poll() is None:

@@ -127,12 +127,13 @@ def test_a_ray_runtime_env_on_the_command_line_is_refused(tmp_path, capsys):
 
 def ray_sweep(values: list[int], workers: int, sweep_dir: Path, tracking: list[str],
               cwd: Path, robot: list[str]) -> subprocess.CompletedProcess:
-    """A detect sweep over ``acquire.seed`` on a local Ray cluster of `workers` CPUs."""
+    """A detect sweep over ``acquire.seed`` on a new local Ray cluster of `workers` CPUs
+    (``address=local``: never one that another process started on this machine)."""
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     env["RAY_USAGE_STATS_ENABLED"] = "0"
     return subprocess.run(
         [sys.executable, "-m", "robodiag", "-m", "hydra/launcher=ray",
-         f"+hydra.launcher.ray.init.num_cpus={workers}",
+         "+hydra.launcher.ray.init.address=local", f"+hydra.launcher.ray.init.num_cpus={workers}",
          "+hydra.launcher.ray.init.include_dashboard=false", *robot, "+stage=detect",
          f"acquire.seed={','.join(str(v) for v in values)}", *tracking, "quiet=true",
          f"hydra.sweep.dir={sweep_dir}"],
