@@ -131,6 +131,9 @@ def ray_sweep(values: list[int], workers: int, sweep_dir: Path, tracking: list[s
     (``address=local``: never one that another process started on this machine)."""
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     env["RAY_USAGE_STATS_ENABLED"] = "0"
+    # Ray runs its workers at nice 15 (made for dedicated nodes); on a shared test machine
+    # that measures the other users' load instead of the sweep
+    env.setdefault("RAY_worker_niceness", "0")
     return subprocess.run(
         [sys.executable, "-m", "robodiag", "-m", "hydra/launcher=ray",
          "+hydra.launcher.ray.init.address=local", f"+hydra.launcher.ray.init.num_cpus={workers}",
