@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from robodiag import launcher_ray
 from robodiag.command_line import Invocation
 from robodiag.command_line import parse_argv as parse_argv  # the gate's entry, with judge
 from robodiag.config_dir import check_config_dir
@@ -153,7 +154,8 @@ def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> 
         chosen = ((hydra_node.get("runtime") or {}).get("choices") or {}).get("hydra/launcher")
         if chosen != launcher:
             raise ConfigError(f"hydra/launcher={chosen} (from a config file) is refused: choose "
-                              "the launcher on the command line (hydra/launcher=basic|joblib)")
+                              "the launcher on the command line "
+                              f"(hydra/launcher={'|'.join(LAUNCHERS)})")
         judge_hydra(hydra_node, reference, inv.config_dir, overrides)
         if preflight and inv.runs_jobs:
             _preflight(node)
@@ -224,7 +226,9 @@ def judge(inv: Invocation) -> Any:
     check = _judged_check(inv, launcher, reference)
     try:
         if sweep:
-            return _judge_sweep(inv, check)
+            judged_sweep = _judge_sweep(inv, check)
+            launcher_ray.check_head_answers(judged_sweep.master.hydra.launcher)
+            return judged_sweep
         for overrides in sweep_variants(parsed):
             variant = parse_overrides(overrides)
             judged = compose(inv.config_dir, overrides, inv.multirun,

@@ -13,6 +13,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from robodiag import launcher_ray
 from robodiag.errors import ConfigError
 from robodiag.plain import PLAIN_NAME, PLAIN_PACKAGE, quote, sanitise, scan_callables
 
@@ -20,6 +21,7 @@ from robodiag.plain import PLAIN_NAME, PLAIN_PACKAGE, quote, sanitise, scan_call
 LAUNCHERS = {
     "basic": "hydra._internal.core_plugins.basic_launcher.BasicLauncher",
     "joblib": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
+    "ray": "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher",
 }
 
 
@@ -84,7 +86,7 @@ def judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | No
             f"setting 'hydra.{changed[0]}' (from {origin}) is refused: of Hydra's own config "
             "a run may change "
             "only hydra.run.dir, hydra.sweep.dir, hydra.sweep.subdir, hydra.job.chdir, "
-            "hydra.verbose and the launcher's parameters (hydra/launcher=basic|joblib)")
+            f"hydra.verbose and the launcher's parameters (hydra/launcher={'|'.join(LAUNCHERS)})")
     sources = list((ours.get("runtime") or {}).get("config_sources") or [])
     if config_dir is not None:
         sources.insert(-1, {"path": os.path.abspath(config_dir), "schema": "file",
@@ -96,9 +98,11 @@ def judge_hydra(mine: dict[str, Any], ours: dict[str, Any], config_dir: str | No
     reference = ours.get("launcher") or {}
     extra = sorted(set(launcher) - set(reference))
     if launcher.get("_target_") != reference.get("_target_") or extra:
-        raise ConfigError(f"hydra.launcher is refused: use hydra/launcher=basic|joblib and "
+        raise ConfigError("hydra.launcher is refused: use "
+                          f"hydra/launcher={'|'.join(LAUNCHERS)} and "
                           f"its own parameters{' (not ' + ', '.join(extra) + ')' if extra else ''}")
     scan_callables({k: v for k, v in launcher.items() if k != "_target_"}, "hydra.launcher")
+    launcher_ray.check_settings(launcher)
     subdir = str((mine.get("sweep") or {}).get("subdir", ""))
     plain = subdir
     for allowed in SUBDIR_INTERPOLATIONS:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from robodiag import launcher_ray
 from robodiag.errors import ConfigError
 from robodiag.hydra_node import LAUNCHERS
 from robodiag.plain import PLAIN_NAME, PLAIN_PACKAGE, sanitise
@@ -103,6 +104,8 @@ def launcher_choice(parsed: Sequence[Any]) -> str:
     if choice not in LAUNCHERS:
         raise ConfigError(f"hydra/launcher={choice} is refused: choose one of "
                           f"{', '.join(LAUNCHERS)}")
+    if choice == "ray":
+        launcher_ray.check_installed()
     return choice
 
 

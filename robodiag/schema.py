@@ -34,6 +34,8 @@ class TrackingSchema:
     path: str = "outputs/mlflow.db"  # the SQLite file (backend sqlite)
     artifacts: str | None = None  # artifact folder; null: mlartifacts beside the SQLite file
     uri: str | None = None  # the server's http(s) address (backend server)
+    # tracking=server without tracking.uri: the local YAML file that holds it (`uri: ...`)
+    uri_file: str = "~/.robodiag/tracking.yaml"
     experiment: str = "robodiag"
     # runs still RUNNING after this many hours were killed: the next run marks them FAILED
     stale_after_hours: float | None = 24.0

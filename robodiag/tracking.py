@@ -192,11 +192,9 @@ def store_uri(cfg: Mapping[str, Any]) -> tuple[str, str | None]:
         artifacts = Path(str(cfg.get("artifacts") or db.parent / "mlartifacts")).resolve()
         return f"sqlite:///{db}", artifacts.as_uri()
     if backend == "server":
-        uri = cfg.get("uri")
-        if not uri or not str(uri).startswith(("http://", "https://")):
-            raise ConfigError(f"tracking=server needs tracking.uri=http(s)://host:port, got "
-                              f"{uri!r} (the MLflow file store is not supported)")
-        return str(uri), None
+        from robodiag.tracking_server import server_uri
+
+        return server_uri(cfg)  # tracking.uri, or the local tracking file's
     raise ConfigError(f"tracking.backend '{backend}' is unknown; choose sqlite, server or none")
 
 
@@ -316,6 +314,9 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     """
     check_settings(cfg)
     uri, artifact_location = store_uri(cfg)
+    from robodiag.tracking_server import check_database
+
+    check_database(uri)  # a PostgreSQL store: its login, in one line without the password
     experiment = str(cfg.get("experiment") or "robodiag")
     sqlite = uri.startswith("sqlite:///")
     if sqlite:

@@ -21,10 +21,18 @@ def shared_view() -> str:
                                                          VERDICT_COLUMNS)]})
 
 
+def _local_ui(uri: str) -> bool:
+    """Whether the UI is ``mlflow ui`` started on this machine (a SQLite file or a database),
+    not a tracking server's own."""
+    from robodiag.tracking_server import is_database
+
+    return uri.startswith("sqlite:///") or is_database(uri)
+
+
 def ui_base(uri: str, port: int = 5000) -> str:
     """Where the UI of a store answers: a server's own address, or ``mlflow ui`` on this
-    machine (on `port`) for the embedded store."""
-    if uri.startswith("sqlite:///"):
+    machine (on `port`) for the embedded store or a database the UI is started on."""
+    if _local_ui(uri):
         return f"http://127.0.0.1:{int(port)}"
     return uri.rstrip("/")
 
@@ -35,7 +43,7 @@ def ui_links(uri: str, experiment_id: str, run_id: str | None, port: int = 5000
     the machine-learning layout; for the embedded store the command that starts the UI."""
     base = ui_base(uri, port)
     links = {}
-    if uri.startswith("sqlite:///"):
+    if _local_ui(uri):
         port_flag = "" if int(port) == 5000 else f" --port {int(port)}"
         links["ui_command"] = f"mlflow ui --backend-store-uri {uri}{port_flag}"
     # the experiment page's own share-link form: it opens the runs table with the view
