@@ -20,6 +20,12 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def server_env() -> dict[str, str]:
+    """The environment of a test's MLflow server: without MLflow's job runner, whose consumer
+    processes leave the server's session and would outlive a server killed by the test."""
+    return {**os.environ, "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false"}
+
+
 @contextlib.contextmanager
 def mlflow_process(command: str, *args: str, timeout: float = 180.0, cwd: str | None = None,
                    port: int | None = None) -> Iterator[tuple[subprocess.Popen, int]]:
@@ -29,7 +35,7 @@ def mlflow_process(command: str, *args: str, timeout: float = 180.0, cwd: str | 
     proc = subprocess.Popen(
         [sys.executable, "-m", "mlflow", command, *args, "--host", "127.0.0.1",
          "--port", str(port)], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True)
+        start_new_session=True, env=server_env())
     try:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:

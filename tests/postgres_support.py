@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from mlflow_server_support import free_port
+from mlflow_server_support import free_port, server_env
 
 USER = "robodiag"
 DATABASE = "mlflow"
@@ -112,7 +112,8 @@ def mlflow_on_postgres(pg: Postgres, artifacts: Path, workers: int = 1,
         [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", db,
          "--serve-artifacts", "--artifacts-destination", str(artifacts), "--workers",
          str(workers), "--host", "127.0.0.1", "--port", str(port)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        env=server_env())
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + timeout
