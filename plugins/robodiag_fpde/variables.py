@@ -84,7 +84,7 @@ class ChainPass:
         self.z = [np.einsum("...ij,j->...i", r, j.axis) for r, j in zip(self.rots, chain.joints,
                                                                         strict=True)]
 
-    def take(self, rows: np.ndarray) -> ChainPass:
+    def take(self, rows: np.ndarray | tuple[np.ndarray, ...]) -> ChainPass:
         """The same pass restricted to `rows` of the leading axis (no new frames)."""
         out = object.__new__(ChainPass)
         out.chain = self.chain
@@ -162,8 +162,11 @@ def trajectory_and_bases(
     cols = axis_index(axes)
     fk = chain_pass(robot, q)
     if fk is None:
-        return (*ee_trajectory(robot, q, qd, axes), *link_bases(robot, q, qd, axes))
+        bpos, bvel = link_bases(robot, q, qd, axes)
+        assert bvel is not None  # link_bases with its velocity
+        return (*ee_trajectory(robot, q, qd, axes), bpos, bvel)
     dpos, dvel = fk.bases(qd)
+    assert dvel is not None  # bases() with qd gives the velocity term
     return fk.tool[..., cols], fk.velocity(qd)[..., cols], dpos[..., cols], dvel[..., cols]
 
 
