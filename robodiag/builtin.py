@@ -41,10 +41,10 @@ def _entry_lines(name: str, params: str, doc: str, origin: str, verbose: bool,
     if not verbose:
         room = WIDTH - len(lead) - len(tag) - 2
         if room < 20:  # a long name: the description on the next line
-            return [f"  {name}  {tag}", "      " + _clip(doc, WIDTH - 6)]
+            return [_clip(f"  {name}  {tag}", WIDTH), "      " + _clip(doc, WIDTH - 6)]
         return [f"{lead}{_clip(doc, room):<{room}}  {tag}".rstrip()]
     indent = " " * 6
-    lines = [f"  {name}  {tag}"]
+    lines = [_clip(f"  {name}  {tag}", WIDTH)]
     lines += textwrap.wrap(doc, WIDTH, initial_indent=indent, subsequent_indent=indent)
     if params:
         lines += textwrap.wrap(params, WIDTH, initial_indent=indent + "- ",
@@ -78,7 +78,7 @@ def list_plugins(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict[str, 
     if not verbose:
         lines.append("(plugins.verbose=true: every description and parameter)")
     counts = {name: len(listing.get(name, [])) for name in declared}
-    return {"text": "\n".join(lines),
+    return {"text": "\n".join(_clip(line, WIDTH) for line in lines),
             "summary": {"plugins": counts, "broken_plugins": sorted(failed)}}
 
 
