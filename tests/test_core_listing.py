@@ -10,7 +10,10 @@ import robodiag
 
 def listing(capsys: pytest.CaptureFixture[str], tmp_path, *extra: str) -> list[str]:
     robodiag.run(["+stage=plugins", "tracking=none", f"hydra.run.dir={tmp_path}", *extra])
-    return capsys.readouterr().out.splitlines()
+    # the runner's own lines (the summary's path: as long as the temporary dir) are not the
+    # listing's
+    return [line for line in capsys.readouterr().out.splitlines()
+            if not line.startswith("robodiag: ")]
 
 
 def test_the_listing_fits_100_columns_one_line_per_entry(capsys, tmp_path):
