@@ -581,3 +581,41 @@ def test_resolved_run_and_job_dirs_stay_where_they_belong(argv, fragments, tmp_p
     for fragment in fragments:
         assert fragment in err, err
     assert sorted(tmp_path.rglob("*")) == before  # nothing written anywhere
+
+
+# --------------------------------------------------------------------------- registry
+@pytest.mark.slow
+def test_a_forged_registry_version_is_refused_by_diagnose(tmp_path):
+    """An untrained SVC registered by hand as the robot type's champion names only trusted
+    skops types, so it would load; `+stage=diagnose` refuses it in one line (exit 2) because
+    no robodiag training run recorded its archive's digest, and diagnoses nothing with it."""
+    import mlflow
+    import mlflow.sklearn
+    from mlflow.tracking import MlflowClient
+    from sklearn.svm import SVC
+
+    from robodiag.tracking import prepare_store
+
+    store = {"backend": "sqlite", "path": str(tmp_path / "mlflow.db"),
+             "artifacts": str(tmp_path / "mlartifacts")}
+    uri, exp = prepare_store(store)
+    client = MlflowClient(tracking_uri=uri)
+    run_id = client.create_run(exp).info.run_id  # a run that trained nothing
+    mlflow.set_tracking_uri(uri)
+    info = mlflow.sklearn.log_model(SVC(), name="model", run_id=run_id,
+                                    serialization_format="skops", pip_requirements=[])
+    name = "robodiag-delta_drv90l"
+    client.create_registered_model(name)
+    version = client.create_model_version(name, info.model_uri, run_id=run_id)
+    client.set_registered_model_alias(name, "champion", version.version)
+    client.set_terminated(run_id)
+    proc = _cli("+robot=delta_drv90l", "+stage=diagnose", f"tracking.path={store['path']}",
+                f"tracking.artifacts={store['artifacts']}",
+                f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    # the stage's progress line, then the refusal as the one error line
+    errors = [line for line in proc.stderr.splitlines() if "error" in line]
+    assert len(errors) == 1 and errors[0] == proc.stderr.strip().splitlines()[-1], proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert f"version {version.version}" in errors[0] and "training run" in errors[0]
+    assert not list((tmp_path / "run").rglob("diagnosis.json"))
