@@ -14,7 +14,7 @@ from dataclasses import MISSING, fields, is_dataclass
 from functools import cache
 from typing import Any
 
-from robodiag.settings import describe, field_types
+from robodiag.settings import default_of, describe, field_types
 
 _FIELD = re.compile(r"^\s+(\w+)\s*:[^#]*?(?:#\s*(.*))?$")
 _COMMENT = re.compile(r"^\s+#\s?(.*)$")
@@ -54,14 +54,6 @@ def field_notes(schema: type) -> dict[str, str]:
     return notes
 
 
-def _default(f: Any) -> Any:
-    if f.default is not MISSING:
-        return f.default
-    if f.default_factory is not MISSING:
-        return f.default_factory()
-    return MISSING
-
-
 def _shown(value: Any) -> str:
     if value is MISSING:
         return "(required)"
@@ -78,7 +70,7 @@ def setting_rows(schema: type, prefix: str) -> list[tuple[str, str, str, str]]:
     hints, notes = field_types(schema), field_notes(schema)
     for f in fields(schema):
         key, hint = f"{prefix}.{f.name}", hints[f.name]
-        default = _default(f)
+        default = default_of(f)
         if is_dataclass(default):
             rows += setting_rows(type(default), key)
             continue
@@ -140,7 +132,7 @@ def settings_groups() -> dict[str, type]:
 
     groups: dict[str, type] = {}
     for f in fields(RobodiagSchema):
-        default = _default(f)
+        default = default_of(f)
         if is_dataclass(default) and f.name != "pipeline":  # a pipeline is a DAG, not settings
             groups[f.name] = type(default)
     for name, group in registry.groups().items():
