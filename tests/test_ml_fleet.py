@@ -78,6 +78,22 @@ def _features_of_units(n_units: int, rng, shift: float = 0.0):
     return X, np.asarray(kind), np.ones(len(kind), dtype=int), np.asarray(factor), np.asarray(unit)
 
 
+def test_a_follow_up_sets_aside_the_joints_the_model_never_saw() -> None:
+    from robodiag_ml.fleet_stages import _trained_joints_only
+
+    rec = _sweeps([0, 0, 1, 1], [1.0, 1.0, 1.1, 1.1], ["current"] * 4,
+                  np.random.default_rng(0))
+    rec.labels["joint"] = np.asarray([2, 3, 2, 3])
+    known, untrained = _trained_joints_only(rec, [2, 5], alarm=True)
+    assert untrained == [3] and known is not None
+    assert known.n_cycles == 2 and set(known.labels["joint"].tolist()) == {2}
+    only3 = rec.select_cycles([1, 3])
+    assert _trained_joints_only(only3, [2, 5], alarm=True) == (None, [3])
+    # asked directly (no alarm), nothing is set aside: the extractor refuses joint 3
+    same, none = _trained_joints_only(rec, [2, 5], alarm=False)
+    assert same is rec and none == []
+
+
 def test_calibrated_on_held_out_units_and_unknown_for_what_it_never_saw() -> None:
     from robodiag import registry
 
@@ -186,6 +202,13 @@ def test_train_then_detection_follow_ups_diagnose_the_joint_detection_named(
     assert detected["diagnosis_joint"] == 2
     assert detected["diagnosis"] in ("friction_j2", "unknown")  # never normal
     assert detected["model_version"] == 2  # the champion
+    # joint 3 is not among the small fleet's joints (2, 5): the detection stands, the
+    # follow-up answers unknown and says why, the command does not fail
+    outside = run("detect3", "+stage=detect", "acquire.seed=33",
+                  "fault.faults=[{name:friction,joint:3,severity:2.0}]")
+    assert outside["fault_detected"] and outside["most_responsible_joint"] == 3
+    assert outside["diagnosis"] == "unknown" and outside["diagnosis_joint"] == 3
+    assert "not trained on joint 3" in outside["diagnosis_joints"]["3"]["unknown_because"]
     for name, fault, expected in (("none", "fault=none", "normal"),
                                   ("half", "fault.faults=[{name:friction,joint:5,severity:1.0}]",
                                    "friction_j5")):

@@ -422,6 +422,51 @@ def _answer(kind: str, joint: int) -> str:
     return kind if kind in ("normal", UNKNOWN) else f"{kind}_j{joint}"
 
 
+def _trained_joints_only(rec: Recording, trained: list[int], alarm: bool
+                         ) -> tuple[Recording | None, list[int]]:
+    """The operations of the joints the model was trained on, and the joints left out.
+
+    After an alarm the detection stands whatever the model knows: a joint the model never saw
+    is answered unknown. Asked directly (no alarm), such a joint is the caller's mistake and
+    the extractor refuses it in one line."""
+    joints = np.asarray(rec.labels.get("joint", []), dtype=int)
+    untrained = sorted(set(joints.tolist()) - set(trained))
+    if not alarm or not untrained:
+        return rec, []
+    keep = np.isin(joints, trained)
+    return (rec.select_cycles(np.flatnonzero(keep)) if keep.any() else None), untrained
+
+
+def _untrained_joint(joint: int, trained: list[int], novelty_model: dict | None) -> dict:
+    why = (f"the model was not trained on joint {joint} (trained on "
+           f"{', '.join(map(str, trained))}; fleet.joints)")
+    return {"diagnosis": UNKNOWN, "fault": "unknown", "classifier": None, "confidence": None,
+            "probabilities": {}, "novelty": None,
+            "novelty_threshold": None if novelty_model is None else
+            float(novelty_model["threshold"]), "operations": 0, "unknown_because": why}
+
+
+def _untrained_answer(joints: list[int], trained: list[int], name: str, version: int,
+                      ref: Mapping[str, Any]) -> dict:
+    """The follow-up's answer when every alarmed joint is one the model never saw."""
+    per_joint = {str(j): _untrained_joint(j, trained, None) for j in joints}
+    lead = str(joints[0])
+    headline = f"unknown fault on joint {lead}"
+    summary: dict[str, Any] = {
+               "diagnosis": UNKNOWN, "diagnosis_joint": int(lead), "diagnosis_text": headline,
+               "fault": "unknown", "diagnosis_confidence": None, "diagnosis_joints": per_joint,
+               "model_name": name, "model_version": version,
+               "model_alias": ref.get("model_alias"), "model_classifier": ref.get("classifier")}
+    lines = [f"diagnosis: {headline} (model '{name}' version {version})"]
+    lines += [f"  joint {j}: unknown: {d['unknown_because']}" for j, d in per_joint.items()]
+    bundle: dict[str, Any] = {
+              "diagnosis": UNKNOWN, "confidence": None, "classes": [], "joints": per_joint,
+              "model_version": version}
+    metrics = {"model_version": float(version), "unknown": 1.0}
+    return {"diagnosis": bundle, "metrics": metrics, "summary": summary,
+            "files": {"diagnosis.json": summary}, "text": "\n".join(lines)}
+
+
 @stage(
     "ml.fleet_diagnose",
     needs={"registered_model": "registered_model", "diagnostic_current": "recording"},
@@ -447,8 +492,11 @@ def fleet_diagnose(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     extractor = _features(cfg).with_state(json.loads(tags[TAG_STATE]))
     novelty_model = json.loads(tags[TAG_NOVELTY])
     kind_joints = {k: [int(j) for j in v] for k, v in json.loads(tags[TAG_KIND_JOINTS]).items()}
-    current: Recording = inputs["diagnostic_current"]
-    X, lab = _rows(current, extractor, ("current",))
+    known, untrained = _trained_joints_only(inputs["diagnostic_current"], extractor.joints_,
+                                            settings.alarm)
+    if known is None:
+        return _untrained_answer(untrained, extractor.joints_, name, version, ref)
+    X, lab = _rows(known, extractor, ("current",))
     trained_on = [str(n) for n in getattr(estimator, "feature_names_in_", X.columns)]
     if trained_on != list(X.columns):
         raise DataError(f"model '{name}' version {version} expects features {trained_on}, the "
@@ -476,6 +524,8 @@ def fleet_diagnose(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
             "novelty": float(np.median(score[rows])),
             "novelty_threshold": float(novelty_model["threshold"]),
             "operations": int(rows.sum()), "unknown_because": why}
+    for j in untrained:
+        per_joint[str(j)] = _untrained_joint(j, extractor.joints_, novelty_model)
     faulty = [j for j, d in per_joint.items() if d["fault"] != "none"]
     lead = faulty[0] if faulty else next(iter(per_joint))
     top = per_joint[lead]
@@ -497,6 +547,9 @@ def fleet_diagnose(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     lines = [f"diagnosis: {headline} (model '{name}' version {version}"
              + (f", alias {ref['model_alias']}" if ref.get("model_alias") else "") + ")"]
     for j, d in per_joint.items():
+        if d["classifier"] is None:
+            lines.append(f"  joint {j}: unknown: {d['unknown_because']}")
+            continue
         lines.append(
             f"  joint {j}: {d['diagnosis']}; classifier {d['classifier']} p={d['confidence']:.3f}"
             f"; novelty {d['novelty']:.3g} (threshold {d['novelty_threshold']:.3g})"
