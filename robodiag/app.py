@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import hydra
 from omegaconf import DictConfig
@@ -30,7 +30,7 @@ def _task(cfg: DictConfig) -> dict[str, Any]:
 
     from robodiag.sweep_report import LABEL_KEY, labelled_output
 
-    hydra_cfg = HydraConfig.get()
+    hydra_cfg = cast(DictConfig, HydraConfig.get())  # typed as its schema, it is the node
     multirun = str(hydra_cfg.mode) == "RunMode.MULTIRUN"
     label = hydra_cfg.job.env_set.get(LABEL_KEY) if multirun else None
     with labelled_output(label):

@@ -35,11 +35,12 @@ that uses Hydra's internals.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from robodiag import launcher_ray
 from robodiag.command_line import Invocation
@@ -143,7 +144,13 @@ class JudgedConfigLoader:
         return getattr(self._inner, name)
 
 
-def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> Callable:
+class _Check(Protocol):
+    """Judges one composed config and the overrides it was composed from."""
+
+    def __call__(self, node: Any, overrides: Sequence[Any], preflight: bool = True) -> None: ...
+
+
+def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> _Check:
     """``check(node, overrides)``: judge one composed config (module doc, step 3)."""
 
     def check(node: Any, overrides: Sequence[Any], preflight: bool = True) -> None:
@@ -163,7 +170,7 @@ def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> 
     return check
 
 
-def _judge_sweep(inv: Invocation, check: Callable) -> JudgedSweep:
+def _judge_sweep(inv: Invocation, check: _Check) -> JudgedSweep:
     """Compose the sweep as Hydra's multirun does, then every job as its sweeper and launcher
     would (the same overrides, in the same order), judging each."""
     from omegaconf import OmegaConf, open_dict, read_write
@@ -232,7 +239,7 @@ def judge(inv: Invocation) -> Any:
         for overrides in sweep_variants(parsed):
             variant = parse_overrides(overrides)
             judged = compose(inv.config_dir, overrides, inv.multirun,
-                             then=lambda node, v=variant: check(node, v))
+                             then=functools.partial(check, overrides=variant))
     except (HydraException, OmegaConfBaseException) as exc:
         raise ConfigError(hydra_error_line(exc)) from None
     except (ValueError, UnicodeDecodeError, OSError) as exc:

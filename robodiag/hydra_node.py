@@ -15,6 +15,7 @@ from typing import Any
 
 from robodiag import launcher_ray
 from robodiag.errors import ConfigError
+from robodiag.hydra_runtime import config_repository
 from robodiag.plain import PLAIN_NAME, PLAIN_PACKAGE, quote, sanitise, scan_callables
 
 #: Launchers a run may use, with the class each must name.
@@ -117,9 +118,7 @@ def judge_choices(hydra_node: dict[str, Any]) -> None:
     """Every recorded choice is a plain name and a real option of an existing group: no
     ``../`` path, no package into Hydra's own config, and none made up with
     ``+hydra.runtime.choices.x=...`` (choices become the runs' ``choice.*`` tags)."""
-    from hydra.core.global_hydra import GlobalHydra
-
-    repository = GlobalHydra.instance().config_loader().repository  # no copy per group
+    repository = config_repository()
     choices = (hydra_node.get("runtime") or {}).get("choices") or {}
     for group, option in choices.items():
         path, _, package = str(group).partition("@")

@@ -13,7 +13,12 @@ import contextlib
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
+
+if TYPE_CHECKING:
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.config_repository import ConfigRepository
+    from omegaconf import DictConfig
 
 #: The file of the ``@hydra.main`` task (robodiag.app): Hydra derives the search path and the
 #: job name (``app``) from it, so a composition here and a run there agree.
@@ -55,9 +60,10 @@ def _store_hydra_only() -> None:
     from omegaconf import OmegaConf
 
     from robodiag.paths import conf_dir
+    from robodiag.plain import as_dict
 
-    primary = OmegaConf.to_container(OmegaConf.load(conf_dir() / f"{PRIMARY_CONFIG}.yaml"),
-                                     resolve=False)
+    loaded = OmegaConf.load(conf_dir() / f"{PRIMARY_CONFIG}.yaml")  # the project's: a mapping
+    primary = as_dict(cast("DictConfig", loaded), resolve=False)
     defaults = [entry for entry in primary.get("defaults") or []
                 if entry == "_self_" or (isinstance(entry, dict) and all(
                     str(key).split()[-1].startswith("hydra/") for key in entry))]
@@ -90,6 +96,14 @@ def hydra_session(config_dir: str | None) -> Iterator[Any]:
         GlobalHydra.instance().clear()
 
 
+def config_repository() -> ConfigRepository:
+    """The config repository of the Hydra set up now (one object, where the config loader's
+    ``get_group_options`` builds a new one on every call)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    return cast("ConfigLoaderImpl", GlobalHydra.instance().config_loader()).repository
+
+
 @contextlib.contextmanager
 def strict_booleans() -> Iterator[None]:
     """While the block runs, a boolean setting takes only true or false: OmegaConf would read
@@ -97,7 +111,7 @@ def strict_booleans() -> Iterator[None]:
     from omegaconf.errors import ValidationError
     from omegaconf.nodes import BooleanNode
 
-    def convert(node: Any, value: Any) -> bool:
+    def convert(self: BooleanNode, value: Any) -> bool:  # the method put in place below
         if isinstance(value, bool):
             return value
         if isinstance(value, str) and value.lower() in ("true", "false"):
@@ -170,14 +184,15 @@ def compose_sweep(config_dir: str | None, overrides: list[str],
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
-    from omegaconf import OmegaConf
+
+    from robodiag.plain import as_dict
 
     with strict_booleans(), hydra_session(config_dir) as hydra:
         master = hydra.compose_config(PRIMARY_CONFIG, overrides, run_mode=RunMode.MULTIRUN,
                                       with_log_configuration=False)
         on_master(master)
         params = [f"{k}={v}" for k, v in (master.hydra.sweeper.get("params") or {}).items()]
-        recorded = OmegaConf.to_container(master.hydra.overrides, resolve=False)
+        recorded = as_dict(master.hydra.overrides, resolve=False)
         task = [str(o) for o in recorded["task"]]
         parser = OverridesParser.create(config_loader=hydra.config_loader)
         batches = BasicSweeper.split_arguments(parser.parse_overrides([*params, *task]),
@@ -236,7 +251,8 @@ def run_sweep(config_dir: str | None, overrides: list[str], master: Any,
     from hydra.core.plugins import Plugins
     from hydra.core.utils import configure_log
     from hydra.types import HydraContext, RunMode
-    from omegaconf import OmegaConf
+
+    from robodiag.plain import as_list
 
     with hydra_session(config_dir) as hydra:
         configure_log(master.hydra.hydra_logging, master.hydra.verbose)
@@ -249,6 +265,6 @@ def run_sweep(config_dir: str | None, overrides: list[str], master: Any,
             config=master, task_function=task,
             hydra_context=HydraContext(config_loader=loader(hydra.config_loader),
                                        callbacks=callbacks))
-        task_overrides = OmegaConf.to_container(master.hydra.overrides.task, resolve=False)
+        task_overrides = as_list(master.hydra.overrides.task, resolve=False)
         sweeper.sweep(arguments=task_overrides)
         callbacks.on_multirun_end(config=master, config_name=PRIMARY_CONFIG)

@@ -8,9 +8,12 @@ config value can be a file's text, which an error line never shows.
 from __future__ import annotations
 
 import re
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from robodiag.errors import ConfigError
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig, ListConfig
 
 PLAIN_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 
@@ -62,6 +65,22 @@ def yaml_problem(exc: Exception) -> str:
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
     return sanitise(problem, 80) + where
+
+
+def as_dict(node: DictConfig, resolve: bool = True) -> dict[str, Any]:
+    """A mapping config node as plain dicts and lists (interpolations resolved unless
+    `resolve` is false)."""
+    from omegaconf import OmegaConf
+
+    return cast("dict[str, Any]", OmegaConf.to_container(node, resolve=resolve))
+
+
+def as_list(node: ListConfig, resolve: bool = True) -> list[Any]:
+    """A sequence config node as plain lists and dicts (interpolations resolved unless
+    `resolve` is false)."""
+    from omegaconf import OmegaConf
+
+    return cast("list[Any]", OmegaConf.to_container(node, resolve=resolve))
 
 
 def scan_callables(node: Any, path: str = "") -> None:

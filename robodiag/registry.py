@@ -19,6 +19,7 @@ from typing import Any
 
 from robodiag.errors import ConfigError
 from robodiag.interfaces import check_protocol, value_fits
+from robodiag.plain import as_dict
 from robodiag.plain import quote as _quote
 from robodiag.registry_types import (
     ContractError,
@@ -155,6 +156,7 @@ def check_component(kind_name: str, obj: Any) -> None:
     if definition is None:
         raise ContractError(f"unknown kind '{kind_name}'; declared kinds: {', '.join(_kinds)}")
     label = f"{kind_name} '{getattr(obj, 'name', getattr(obj, '__name__', obj))}'"
+    target: object  # what the protocol judges: the stage's function or the component class
     if kind_name == "stage":
         if not isinstance(obj, StageDef):
             raise ContractError(f"{label}: a stage is registered with @stage, got {obj!r}")
@@ -206,7 +208,7 @@ def component(kind: str, name: str) -> Callable[[type], type]:
     """
 
     def decorate(cls: type) -> type:
-        cls.registered_name = name
+        setattr(cls, "registered_name", name)  # noqa: B010 (not an attribute `type` declares)
         _register(kind, name, cls)
         return cls
 
@@ -375,9 +377,9 @@ def create(kind: str, name: str, **params: Any) -> Any:
 
 def create_from_config(kind: str, cfg: Mapping[str, Any], where: str = "") -> Any:
     """Build a component from a config node ``{name: <registered name>, <param>: ...}``."""
-    from omegaconf import DictConfig, OmegaConf
+    from omegaconf import DictConfig
 
-    params = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+    params = as_dict(cfg) if isinstance(cfg, DictConfig) else dict(cfg)
     if "name" not in params:
         raise ConfigError(f"{where or kind}: missing 'name'; registered: {', '.join(names(kind))}")
     name = params.pop("name")

@@ -14,6 +14,7 @@ import shutil
 import sys
 import textwrap
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,7 @@ from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
+from robodiag.plain import as_dict
 from robodiag.tracking import (
     COMPUTED_TAG,
     DIGEST_TAG,
@@ -144,7 +146,7 @@ def _stage_config(resolved: DictConfig, keys: tuple[str, ...],
     node = OmegaConf.masked_copy(resolved, [k for k in keys if k in resolved])
     robot = node.get("robot")
     if fleet_wide and isinstance(robot, DictConfig) and "unit" in robot:
-        node.robot = OmegaConf.masked_copy(robot, [k for k in robot if k != "unit"])
+        node.robot = OmegaConf.masked_copy(robot, [str(k) for k in robot if k != "unit"])
     return node
 
 
@@ -162,7 +164,7 @@ class Runner:
         # every line a sweep job prints says which job it is
         self.tag = f"robodiag[job {job}]: " if multirun and job is not None else "robodiag: "
         self.computed: list[str] = []  # stages whose results this run wrote to its run dir
-        self.resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+        self.resolved: DictConfig = OmegaConf.create(as_dict(cfg))
         self.run_dir = run_dir
         self.quiet = bool(cfg.get("quiet", False))
         pipeline = cfg.pipeline
@@ -189,7 +191,7 @@ class Runner:
 
         # The plugin listing must stay fast: it never opens the store.
         tracking = {"backend": "none"} if self.target == "plugins" else self.cfg.tracking
-        tracker = make_tracker(tracking)
+        tracker: Any = make_tracker(tracking)  # duck-typed, as in the methods below
         schedule = self._work_hours(tracker)
         summary: dict[str, Any] = {
             "robot": self.robot,
@@ -342,7 +344,7 @@ class Runner:
             input_fps[f"file:{path}"] = file_digest(str(path))
         if self.unit and not sd.fleet_wide:  # a unit's result is its own, whatever it reads
             input_fps["robot.unit"] = self.unit
-        fp = fingerprint(sd.name, OmegaConf.to_container(stage_cfg, resolve=True), input_fps)
+        fp = fingerprint(sd.name, as_dict(stage_cfg), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
         tags = {k: v for k, v in base_tags.items() if not k.startswith("component.")}
         tags.update(_component_tags(self.cfg, set(sd.config)))
@@ -511,7 +513,7 @@ class Runner:
             print(fit_width(str(outputs["text"])))
         return outputs, stage_summary
 
-    def _check_follow_ups(self, follow_ups: DictConfig) -> None:
+    def _check_follow_ups(self, follow_ups: Mapping[str, Any]) -> None:
         """Malformed or unplannable follow-up rules fail before anything runs."""
         for after, rules in follow_ups.items():
             ok = OmegaConf.is_list(rules) and all(

@@ -10,7 +10,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from robodiag import registry
 from robodiag.errors import ConfigError
-from robodiag.plain import quote, sanitise, scan_callables
+from robodiag.plain import as_dict, quote, sanitise, scan_callables
 
 #: Stages that need no robot.
 ROBOTLESS_STAGES = ("plugins", "compare")
@@ -102,9 +102,9 @@ def check_config(cfg: DictConfig) -> None:
     scan_callables(OmegaConf.to_container(cfg, resolve=False))
     check_finite(cfg)
     known = {f.name for f in fields(root_schema())} | {"stage"}
-    for key in cfg.keys():
+    for key in map(str, cfg.keys()):
         if key not in known:
-            raise ConfigError(f"unknown config key '{key}'; {allowed_keys_hint(str(key))}")
+            raise ConfigError(f"unknown config key '{key}'; {allowed_keys_hint(key)}")
     stage = cfg.get("stage")
     robot = cfg.get("robot")
     if stage not in ROBOTLESS_STAGES and not isinstance(robot, DictConfig):
@@ -142,7 +142,7 @@ def check_config(cfg: DictConfig) -> None:
                 f"config group '{group}' must be {{name: <registered {kind}>, ...}}; "
                 f"registered: {', '.join(registry.names(kind)) or 'none'}"
             )
-        params = OmegaConf.to_container(node, resolve=True)
+        params = as_dict(node)
         name = params.pop("name")
         registry.check_params(kind, name, params, where=f"'{group}'")
         # Components that can judge their own config (e.g. a rule base) do so before
@@ -161,7 +161,7 @@ def check_components(cfg: DictConfig, groups: set[str]) -> None:
     for group, kind in component_groups().items():
         node = cfg.get(group)
         if group in groups and isinstance(node, DictConfig):
-            params = OmegaConf.to_container(node, resolve=True)
+            params = as_dict(node)
             check_component(group, kind, params.pop("name"), params)
 
 
