@@ -195,12 +195,11 @@ class RhiMamdani:
 
     def _rule_strengths(self, columns: list[np.ndarray]) -> np.ndarray:
         """Firing strength (min AND) of every rule at every point, shape (n, rules)."""
-        strength = None
-        for j, name in enumerate(self.input_names):
-            mu = self.memberships(name, columns[j])[:, self.rule_table_[:, j]]
-            if strength is None:
-                strength = mu
-            elif self.conjunction == "product":
+        first, *others = (self.memberships(name, columns[j])[:, self.rule_table_[:, j]]
+                          for j, name in enumerate(self.input_names))
+        strength: np.ndarray = first
+        for mu in others:
+            if self.conjunction == "product":
                 strength = strength * mu
             else:
                 strength = np.minimum(strength, mu)

@@ -21,7 +21,7 @@ def rhi_surface(
 
     (a0, a1), (t0, t1) = fuzzy.input_universes_["raei"], fuzzy.input_universes_["rti"]
     raei, rti = np.meshgrid(np.linspace(a0, a1, points), np.linspace(t0, t1, points))
-    rhi = fuzzy.evaluate(raei, rti)
+    rhi = np.asarray(fuzzy.evaluate(raei, rti))  # an array for the grid's arrays
     fig = Figure(figsize=(6.4, 5.0))
     ax = fig.add_subplot(projection="3d")
     ax.plot_surface(raei, rti, rhi, cmap="viridis", linewidth=0, antialiased=True, alpha=0.8)

@@ -262,6 +262,7 @@ def assemble(
     report.samples = samples
     report.trimmed = int((available - samples).sum())
     if resampled:
+        assert rel is not None  # resampled only with a time column
         data = _interpolate(values, rel, starts, counts, samples, st)
     else:
         index = starts[:, None] + np.arange(samples)[None, :]

@@ -75,9 +75,9 @@ class Sanity:
         nullable = ("max_gap_share", "max_step_ratio")
         for key, low in (("max_gap_share", 0.0), ("max_step_ratio", 1.0),
                          ("limit_margin_deg", None), ("max_turns", 0.0)):
-            value = values.get(key)
-            if key not in values or (value is None and key in nullable):
+            if key not in values or (values[key] is None and key in nullable):
                 continue
+            value = values[key]
             ok = not isinstance(value, bool) and isinstance(value, (int, float)) and \
                 math.isfinite(value) and (value >= 0 if low is None else value > low)
             if not ok:
@@ -221,7 +221,7 @@ def _check_angles(table: Table, channels: list[MappedChannel], settings: Sanity,
         spec = ch.spec
         if spec.kind not in ANGLE_KINDS or spec.unit != "rad":
             continue
-        if limits is not None and spec.joint in limits:
+        if limits is not None and spec.joint is not None and spec.joint in limits:
             low, high = limits[spec.joint]
             low, high = low - margin, high + margin
             what = (f"robot joint {spec.joint}'s limits [{math.degrees(low + margin):g}, "

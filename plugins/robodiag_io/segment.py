@@ -205,6 +205,7 @@ def _starts(table: Table, channels: Sequence[MappedChannel], settings: CycleSett
             column: np.ndarray | None) -> np.ndarray:
     """Piece starts (absolute rows) of block [b0, b1)."""
     if settings.by == "column":
+        assert column is not None  # cut reads the column to cut by
         col = column[b0:b1]
         change = np.flatnonzero(col[1:] != col[:-1]) + 1
         return np.concatenate([[0], change]) + b0
@@ -213,6 +214,7 @@ def _starts(table: Table, channels: Sequence[MappedChannel], settings: CycleSett
         k = np.floor((t - t[0] - settings.offset) / settings.window).astype(np.int64)
         change = np.flatnonzero(k[1:] != k[:-1]) + 1
         return np.concatenate([[0], change]) + b0
+    assert motion is not None  # cut reads the motion to cut by (or refuses the data)
     s = _motion_starts(motion[b0:b1, joint_col])
     return np.unique(np.concatenate([[0], s])) + b0
 

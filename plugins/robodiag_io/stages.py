@@ -18,6 +18,7 @@ import numpy as np
 
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError, DataError
+from robodiag.plain import as_dict
 from robodiag.recording import Recording
 from robodiag.registry import create_from_config, names, stage
 from robodiag_io.assemble import Report
@@ -30,7 +31,7 @@ MIN_REFERENCE_CYCLES = 2
 
 def data_node(cfg: Any) -> dict[str, Any]:
     """The composed ``data`` node: the source's name and parameters."""
-    from omegaconf import DictConfig, OmegaConf
+    from omegaconf import DictConfig
 
     node = cfg.get("data") if cfg is not None else None
     if node is None:
@@ -38,7 +39,7 @@ def data_node(cfg: Any) -> dict[str, Any]:
             f"no data source configured: choose one with data=<map> (conf/data/) or give "
             f"data.name ({', '.join(names('source'))}) and its channel map"
         )
-    plain = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+    plain = as_dict(node) if isinstance(node, DictConfig) else node
     if not isinstance(plain, Mapping):
         raise ConfigError("data must be a mapping {name: <source>, channels: [...], ...}")
     return dict(plain)

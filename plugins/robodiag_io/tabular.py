@@ -70,8 +70,9 @@ class TableSource(MappedSource):
         """Columns read besides the channels: the cycle column of ``cycles: {by: column}``."""
         c = self.cycles_
         mapped = {m.source for m in self.mapped_}
-        return [c.column] if c is not None and c.by == "column" and c.column not in mapped \
-            else []
+        if c is None or c.by != "column" or c.column is None or c.column in mapped:
+            return []
+        return [c.column]
 
     def read(self) -> tuple[Recording, Report]:
         tables = []

@@ -23,6 +23,7 @@ import re
 from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from robodiag.errors import ConfigError, DataError
 from robodiag.recording import Recording
@@ -113,7 +114,7 @@ def spectrum(x: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return np.fft.rfftfreq(n, dt), amp
 
 
-def line_amplitudes(x: np.ndarray, dt: float, lines: np.ndarray) -> np.ndarray:
+def line_amplitudes(x: np.ndarray, dt: float, lines: ArrayLike) -> np.ndarray:
     """:func:`spectrum` at the bins nearest to `lines` only (a small DFT), shape (ops, lines)."""
     n = x.shape[0] if x.ndim == 1 else x.shape[1]
     bins = np.abs(np.fft.rfftfreq(n, dt)[None, :] - np.asarray(lines)[:, None]).argmin(axis=1)

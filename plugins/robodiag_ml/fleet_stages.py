@@ -437,8 +437,9 @@ def fleet_diagnose(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     settings = diagnose_settings(cfg.get("diagnose"))
     ref: Mapping[str, Any] = inputs["registered_model"]
     if ref.get("missing"):
-        summary = {"diagnosis": None, "diagnosis_text": f"not diagnosed: {ref['missing']}",
-                   "model_name": str(ref["registered_name"]), "model_version": None}
+        summary: dict[str, Any] = {
+            "diagnosis": None, "diagnosis_text": f"not diagnosed: {ref['missing']}",
+            "model_name": str(ref["registered_name"]), "model_version": None}
         return {"diagnosis": {"diagnosis": None}, "summary": summary,
                 "files": {"diagnosis.json": summary}, "text": summary["diagnosis_text"]}
     name, version = str(ref["registered_name"]), int(ref["model_version"])
