@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sized
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -58,8 +58,8 @@ class StageContext:
         self, items: Iterable[T], total: int | None = None, description: str = ""
     ) -> Iterator[T]:
         """Yield `items`, drawing a progress bar on stderr for long work."""
-        if total is None and hasattr(items, "__len__"):
-            total = len(items)  # type: ignore[arg-type]
+        if total is None and isinstance(items, Sized):
+            total = len(items)
         if self.quiet or not sys.stderr.isatty():
             start = time.perf_counter()
             count = 0

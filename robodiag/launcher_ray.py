@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from robodiag.errors import BadInput, ConfigError
+from robodiag.plain import as_dict
 
 #: The launcher class ``hydra/launcher=ray`` names.
 RAY_LAUNCHER = "hydra_plugins.hydra_ray_launcher.ray_launcher.RayLauncher"
@@ -116,10 +117,9 @@ def check_head_answers(launcher: Any, check: RayHeadCheck | None = None) -> None
     """A sweep's Ray head (``hydra.launcher.ray.init.address`` or, without one, ``RAY_ADDRESS``:
     host:port) answers Ray's gRPC within the timeout; BadInput (one line, exit 2) otherwise. A
     local Ray needs no check."""
-    from omegaconf import DictConfig, OmegaConf
+    from omegaconf import DictConfig
 
-    node: dict[str, Any] = (OmegaConf.to_container(launcher, resolve=True)  # type: ignore[assignment]
-                            if isinstance(launcher, DictConfig) else dict(launcher or {}))
+    node = as_dict(launcher) if isinstance(launcher, DictConfig) else dict(launcher or {})
     if node.get("_target_") != RAY_LAUNCHER:
         return
     address = ((node.get("ray") or {}).get("init") or {}).get("address")

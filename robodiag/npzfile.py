@@ -41,7 +41,7 @@ def write(path: Path, arrays: Mapping[str, np.ndarray]) -> Path:
     arrays = {k: np.asarray(v) for k, v in arrays.items()}
     arrays[DIGEST_KEY] = np.array(content_digest(arrays))
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)  # type: ignore[arg-type]
+        np.savez(fh, **arrays)  # type: ignore[arg-type]  # numpy: a name could be allow_pickle
     return path
 
 

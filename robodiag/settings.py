@@ -15,11 +15,14 @@ import typing
 from collections.abc import Mapping
 from dataclasses import MISSING, Field, fields, is_dataclass
 from functools import cache
-from typing import Any, TypeVar, Union, get_args, get_origin
+from typing import TYPE_CHECKING, Any, TypeVar, Union, get_args, get_origin
 
 from robodiag.errors import ConfigError
 
-T = TypeVar("T")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+T = TypeVar("T", bound="DataclassInstance")
 
 _NONE = type(None)
 
@@ -135,8 +138,8 @@ def read_settings(node: Any, schema: type[T], group: str) -> T:
         node, DictConfig) else node
     if not isinstance(values, Mapping):
         raise ConfigError(f"{group}: expected a mapping of settings, got {values!r}")
-    hints = field_types(schema)  # type: ignore[arg-type]
-    allowed = {f.name for f in fields(schema)}  # type: ignore[arg-type]
+    hints = field_types(schema)
+    allowed = {f.name for f in fields(schema)}
     for key in values:
         if key not in allowed:
             raise ConfigError(f"unknown key '{group}.{key}'; allowed: "

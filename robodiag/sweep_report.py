@@ -89,7 +89,7 @@ class LinePrefix(TextIOBase):
         return self._inner.isatty()
 
     @property
-    def encoding(self) -> str:  # type: ignore[override]
+    def encoding(self) -> str:  # type: ignore[override]  # an attribute in TextIO, read-only here
         return getattr(self._inner, "encoding", "utf-8")
 
 
