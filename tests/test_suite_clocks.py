@@ -4,7 +4,9 @@ Every ``assert`` of tests/test_*.py is read (its syntax tree): it may not call a
 (``time.time``, ``perf_counter``, ``monotonic``, ``process_time`` and their ``_ns`` forms,
 ``timeit``) nor use a name that holds a clock's reading or a value computed from one. Clocks
 stay allowed for deadlines of a wait (``while time.monotonic() < deadline``) and in the
-benchmarks (tests/bench_*.py), which assert ratios measured in the same run.
+benchmarks (tests/bench_*.py), which assert ratios measured in the same run. The check's own
+examples are source files under tests/data/clock_asserts/ (``timed/`` must be reported,
+``untimed/`` not), so that no test file holds a timed assert even as a string.
 """
 
 from __future__ import annotations
@@ -107,35 +109,46 @@ def timed_asserts(source: str) -> list[int]:
     return sorted(lines)
 
 
-@pytest.mark.parametrize("source", [
-    "import time\ndef test():\n    assert time.perf_counter() > 0\n",
-    "import time\ndef test():\n    t0 = time.monotonic()\n    run()\n"
-    "    elapsed = time.monotonic() - t0\n    assert elapsed < 5\n",
-    "from time import perf_counter as pc\ndef test():\n    start = pc()\n    run()\n"
-    "    took = pc() - start\n    per_item = took / 10\n    assert per_item < 0.1, per_item\n",
-    "import timeit\ndef test():\n    assert timeit.timeit(run, number=3) < 1\n",
-])
-def test_the_check_finds_a_timed_assert(source):
-    assert timed_asserts(source), source
+PLANTED = TESTS / "data" / "clock_asserts"
 
 
-@pytest.mark.parametrize("source", [
-    "import time\ndef test():\n    deadline = time.monotonic() + 10\n"
-    "    while not done() and time.monotonic() < deadline:\n        time.sleep(0.1)\n"
-    "    assert done()\n",
-    "def test():\n    sample_time = 0.006\n    assert sample_time > 0\n",
-    "import time\ndef test(d):\n    d['cpu'] = time.process_time()\n    assert d['ok']\n",
-    "import time\ndef test(c):\n    old = c.create_run(start=int(time.time() - 3600))\n"
-    "    folder = f'runs/{time.time_ns()}'\n    assert c.status(old) == 'FAILED', folder\n",
-])
-def test_the_check_leaves_deadlines_and_sample_times_alone(source):
+def _planted(kind: str) -> list[Path]:
+    return sorted((PLANTED / kind).glob("*.txt"))
+
+
+def hits_in(files: list[Path]) -> list[str]:
+    """``name:line`` of each timed assert in `files`."""
+    return [f"{path.name}:{line}" for path in files
+            for line in timed_asserts(path.read_text(encoding="utf-8"))]
+
+
+def test_the_planted_examples_are_there():
+    assert len(_planted("timed")) >= 4 and len(_planted("untimed")) >= 4
+
+
+@pytest.mark.parametrize("path", _planted("timed"), ids=lambda p: p.stem)
+def test_the_check_finds_a_timed_assert(path):
+    source = path.read_text(encoding="utf-8")
+    lines = timed_asserts(source)
+    assert lines, source
+    assert all(source.splitlines()[n - 1].lstrip().startswith("assert") for n in lines)
+
+
+@pytest.mark.parametrize("path", _planted("untimed"), ids=lambda p: p.stem)
+def test_the_check_leaves_deadlines_and_sample_times_alone(path):
+    source = path.read_text(encoding="utf-8")
     assert not timed_asserts(source), source
+
+
+def test_the_scan_reports_a_planted_file_by_name_and_line():
+    timed = _planted("timed")
+    hits = hits_in(timed + _planted("untimed"))
+    assert {hit.split(":")[0] for hit in hits} == {path.name for path in timed}
 
 
 def test_no_default_test_asserts_a_wall_time():
     files = sorted(TESTS.glob("test_*.py"))
     assert len(files) > 50
-    hits = [f"{path.name}:{line}" for path in files
-            for line in timed_asserts(path.read_text(encoding="utf-8"))]
+    hits = hits_in(files)
     assert not hits, "asserts on a clock (assert a ratio in a tests/bench_*.py instead): " + (
         ", ".join(hits))
