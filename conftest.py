@@ -4,7 +4,10 @@ The separately packaged example plugin (examples/plugin_template) is made visibl
 process and its subprocesses by path, as an installed distribution would be: a temporary
 ``*.dist-info`` directory with its entry points, and its source directory, go first on
 ``sys.path`` and ``PYTHONPATH``. Nothing is installed into the environment running pytest, and
-the temporary directory is removed at the end of the run.
+the temporary directory is removed at the end of the run. The run checks that it leaves the
+environment as it found it: the robodiag entries of site-packages and of the scripts folder
+(the installed distribution, its ``.pth`` and finder, the ``robodiag`` command) are listed with
+their modification times, sizes and digests before and after, and a difference fails the run.
 
 The default suite runs on every core (pytest-xdist, ``-n auto`` in pyproject.toml); the
 benchmarks measure speed, so a run that selects them (``-m benchmark``) stays in one process.
@@ -12,10 +15,14 @@ benchmarks measure speed, so a run that selects them (``-m benchmark``) stays in
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
+import site
 import sys
+import sysconfig
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 import pytest
@@ -24,9 +31,36 @@ PLUGIN_TEMPLATE = Path(__file__).resolve().parent / "examples" / "plugin_templat
 _added: list[str] = []
 
 
+def environment_folders() -> set[Path]:
+    """The environment's site-packages and scripts folders."""
+    paths = sysconfig.get_paths()
+    return {Path(d) for d in (paths["purelib"], paths["platlib"], paths["scripts"],
+                              *site.getsitepackages()) if Path(d).is_dir()}
+
+
+def environment_entries(folders: Iterable[Path] | None = None) -> dict[str, tuple]:
+    """Each entry named like robodiag at the top of `folders` (the environment's, by default),
+    and each file below such an entry, with its modification time, size and digest."""
+    out: dict[str, tuple] = {}
+    for folder in environment_folders() if folders is None else folders:
+        for top in Path(folder).iterdir():
+            if "robodiag" not in top.name.lower():
+                continue
+            for path in [top, *sorted(top.rglob("*"))] if top.is_dir() else [top]:
+                info = path.stat()
+                digest = (hashlib.sha256(path.read_bytes()).hexdigest()
+                          if path.is_file() and info.st_size < 1 << 20 else "")
+                out[str(path)] = (info.st_mtime_ns, info.st_size, digest)
+    return out
+
+
 def pytest_configure(config: pytest.Config) -> None:
-    """Put the template plugin on the path (first, so that it is this checkout's copy)."""
+    """Put the template plugin on the path (first, so that it is this checkout's copy), and
+    note the environment's robodiag entries (in the process that runs the session)."""
     from robodiag.testing import plugin_on_path
+
+    if not hasattr(config, "workerinput"):
+        config.stash[_ENTRIES] = environment_entries()
 
     where = Path(tempfile.mkdtemp(prefix="robodiag-template-"))
     config.stash[_TEMP] = where
@@ -45,6 +79,24 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
     return 0 if "benchmark" in selected else None
 
 
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """Fail the run if it changed a robodiag entry of the environment."""
+    before = session.config.stash.get(_ENTRIES, None)
+    if before is None:
+        return
+    after = environment_entries()
+    changed = sorted(k for k in before.keys() | after.keys() if before.get(k) != after.get(k))
+    if changed:
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        line = ("the test run changed the environment it ran in (a test must not install "
+                "into it): " + ", ".join(changed[:5]))
+        if reporter is not None:
+            reporter.write_line(line, red=True)
+        else:
+            print(line, file=sys.stderr)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
 def pytest_unconfigure(config: pytest.Config) -> None:
     for path in _added:
         if path in sys.path:
@@ -61,3 +113,4 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 _TEMP = pytest.StashKey[Path]()
 _OLD_PYTHONPATH = pytest.StashKey["str | None"]()
+_ENTRIES = pytest.StashKey[dict]()

@@ -1,11 +1,14 @@
 """The suite installs nothing into the environment that runs it: the example plugin is seen
 by path (conftest.py), from this checkout, and a pytest run leaves site-packages as it was
 (no entry added, removed or rewritten at its top, no file added or removed in any folder below:
-a folder's modification time changes with its list of entries)."""
+a folder's modification time changes with its list of entries). Every run also checks itself:
+conftest.py lists the environment's robodiag entries before and after and fails the run if they
+differ."""
 
 from __future__ import annotations
 
 import importlib.metadata
+import importlib.util
 import os
 import site
 import subprocess
@@ -13,6 +16,9 @@ import sys
 import sysconfig
 import tempfile
 from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -52,3 +58,49 @@ def test_a_pytest_run_changes_nothing_in_site_packages(tmp_path):
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert "1 passed" in done.stdout
     assert site_listing() == before
+
+
+def root_conftest():
+    """The repository's conftest.py, loaded under a name of its own (pytest holds it as
+    ``conftest``, a name the tests' own conftest.py shares)."""
+    spec = importlib.util.spec_from_file_location("robodiag_root_conftest", ROOT / "conftest.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_entries_listing_sees_what_an_install_changes(tmp_path):
+    entries = root_conftest().environment_entries
+    info = tmp_path / "robodiag-0.1.0.dist-info"
+    info.mkdir()
+    (info / "RECORD").write_text("robodiag/__init__.py\n")
+    (tmp_path / "numpy").mkdir()
+    before = entries([tmp_path])
+    assert set(before) == {str(info), str(info / "RECORD")}
+    (tmp_path / "numpy" / "new.py").write_text("")  # not robodiag's: not watched
+    assert entries([tmp_path]) == before
+    (info / "RECORD").write_text("robodiag/__init__.py\nrobodiag/x.py\n")
+    assert entries([tmp_path]) != before
+    before = entries([tmp_path])
+    (tmp_path / "__editable__.robodiag_plugin_template-0.1.pth").write_text("/src\n")
+    assert set(entries([tmp_path])) - set(before) == {
+        str(tmp_path / "__editable__.robodiag_plugin_template-0.1.pth")}
+
+
+@pytest.mark.parametrize("install", [False, True], ids=["untouched", "installed into"])
+def test_a_run_that_changes_the_environment_fails(tmp_path, monkeypatch, capsys, install):
+    module = root_conftest()
+    monkeypatch.setattr(module, "environment_folders", lambda: {tmp_path})
+    (tmp_path / "robodiag.pth").write_text("/work\n")
+    config = SimpleNamespace(stash={module._ENTRIES: module.environment_entries()},
+                             pluginmanager=SimpleNamespace(get_plugin=lambda name: None))
+    session = SimpleNamespace(config=config, exitstatus=pytest.ExitCode.OK)
+    if install:
+        (tmp_path / "robodiag_template-0.1.0.dist-info").mkdir()
+    module.pytest_sessionfinish(session)
+    err = capsys.readouterr().err
+    if install:
+        assert session.exitstatus == pytest.ExitCode.TESTS_FAILED
+        assert "changed the environment" in err and "robodiag_template-0.1.0.dist-info" in err
+    else:
+        assert session.exitstatus == pytest.ExitCode.OK and not err
