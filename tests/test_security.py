@@ -260,8 +260,9 @@ def test_the_reported_route_is_closed_end_to_end(tmp_path):
 
 @pytest.mark.parametrize("flags", [["--cfg", "hydra"], ["--cfg", "hydra", "-p", "hydra.run"],
                                    ["-c", "all", "--resolve"], ["--info", "searchpath"]])
-def test_showing_the_config_is_allowed(flags, tmp_path):
-    proc = _cli(*flags, "+robot=beagle2", "+stage=detect", cwd=tmp_path)
+def test_showing_the_config_is_allowed(flags, robodiag_cli):
+    # what the gate lets through, in this process (cli.main, what the command runs)
+    proc = robodiag_cli(*flags, "+robot=beagle2", "+stage=detect")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip()
 
@@ -365,6 +366,7 @@ def test_hydra_help_reads_no_file_rewritten_after_the_judgement(tmp_path, capsys
     config-dir copy of Hydra's own logging config passes the judgement, then gains a factory:
     --hydra-help gets neither the config dir nor the overrides, so it is not read."""
     import hydra
+    from hydra._internal.hydra import Hydra
 
     import robodiag.guard as guard
 
@@ -382,11 +384,16 @@ def test_hydra_help_reads_no_file_rewritten_after_the_judgement(tmp_path, capsys
         return judged
 
     monkeypatch.setattr(guard, "judge", judge_then_swap)
+    # the help's listing of every config group walks the whole search path twice (most of
+    # the command's time) and reads no file's content, so no '()' factory: it is stood in for
+    listed = []
+    monkeypatch.setattr(Hydra, "format_config_groups",
+                        lambda self, predicate, compact=True: listed.append(predicate) or "")
     code = main(["--hydra-help", "--config-dir", str(tmp_path / "conf"),
                  "hydra/hydra_logging=mine"])
     out, err = capsys.readouterr()
     assert code == 0, err
-    assert "Hydra" in out
+    assert "Hydra" in out and len(listed) == 2
     assert "pwn" in mine.read_text()
     assert not marker.exists()
 
@@ -418,15 +425,18 @@ class _Rewriter:
         self.thread.join()
 
 
-@pytest.mark.parametrize("launcher", ["basic", "joblib"])
-def test_a_file_rewritten_while_a_sweep_runs_never_fires(launcher, tmp_path):
+@pytest.mark.parametrize(("launcher", "rounds"), [
+    ("basic", 1), ("joblib", 1),
+    # more rounds, more chances to hit the race: the same test, longer
+    pytest.param("basic", 3, marks=pytest.mark.slow)])
+def test_a_file_rewritten_while_a_sweep_runs_never_fires(launcher, rounds, tmp_path):
     """A config-dir file flips between a plain robot and one with a '()' logging factory
     while 3-job sweeps run (a real process each): a sweep either runs the plain version in all
     its jobs (exit 0) or is refused in one line (exit 2); the payload never fires."""
     marker = tmp_path / "marker"
     robot, evil = _user_conf(tmp_path, marker)
     outcomes = []
-    for round_ in range(3 if launcher == "basic" else 1):
+    for round_ in range(rounds):
         sweep_dir = tmp_path / f"sweep{round_}"
         with _Rewriter(robot, (evil, USER_ROBOT)) as rewriter:
             proc = _cli("-m", f"hydra/launcher={launcher}", "--config-dir",
