@@ -26,11 +26,18 @@ TOY_CLI = ("import sys; sys.path.insert(0, {tests!r}); import toy_plugins; "
            "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")
 
 
+def _as_from_a_terminal() -> None:
+    """Ctrl-C's default action, as in a terminal: a suite started in the background (``&``)
+    ignores SIGINT, and its children would inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def toy_process(*args: str, cwd: Path) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     return subprocess.Popen(
         [sys.executable, "-c", TOY_CLI.format(tests=str(TESTS)), "--config-dir", CONF,
-         "+robot=toy", *args], cwd=cwd, env=env, stderr=subprocess.PIPE, text=True)
+         "+robot=toy", *args], cwd=cwd, env=env, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_as_from_a_terminal)
 
 
 def wait_for_line(proc: subprocess.Popen, fragment: str, timeout: float = 60.0) -> list[str]:
