@@ -23,7 +23,13 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
+#: one case in a real process by default; the others' process runs duplicate the in-process
+#: test below (the same exit, line and structural checks), so they carry the slow marker
+PROCESS_CASES = [name if name == "negative cycle count"
+                 else pytest.param(name, marks=pytest.mark.slow) for name in sorted(CASES)]
+
+
+@pytest.mark.parametrize("name", PROCESS_CASES)
 def test_judged_before_anything_runs(name, tmp_path):
     override, fragment = CASES[name]
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
@@ -72,7 +78,9 @@ def test_no_stage_and_no_store_is_touched(name, recorders, tmp_path, monkeypatch
     monkeypatch.chdir(tmp_path)
     code = main(["+robot=beagle2", "+stage=detect", override])
     err = capsys.readouterr().err.strip()
-    assert code == 2 and fragment in err.splitlines()[-1], err
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and fragment in err, err
+    assert "running" not in err and "Traceback" not in err
     assert recorders == []
     assert not (tmp_path / "outputs").exists()
 
