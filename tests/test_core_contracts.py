@@ -4,6 +4,8 @@ exercised by its kind's contract check (robodiag.testing.check_contract)."""
 
 from __future__ import annotations
 
+import functools
+
 import pytest
 
 from robodiag.testing import check_contract, components
@@ -20,14 +22,20 @@ def _installed(kind: str, name: str) -> bool:
 COMPONENTS = [(k, n) for k, n in components() if _installed(k, n)]
 
 
+@functools.cache
+def checked(kind: str, name: str):
+    """`check_contract` of a component as shipped, once per run (a check fits the component)."""
+    return check_contract(kind, name)
+
+
 def test_every_kind_with_a_contract_check_is_exercised():
-    reports = [check_contract("classifier", name) for name in ("svm_ovo", "random_forest")]
+    reports = [checked("classifier", name) for name in ("svm_ovo", "random_forest")]
     assert all(r.exercised and r.built_from.startswith("classifier=") for r in reports)
 
 
 @pytest.mark.parametrize(("kind", "name"), COMPONENTS, ids=[f"{k}-{n}" for k, n in COMPONENTS])
 def test_component_keeps_its_kinds_contract(kind, name):
-    report = check_contract(kind, name)
+    report = checked(kind, name)
     assert report.kind == kind and report.name == name
 
 
