@@ -47,9 +47,10 @@ def environment_entries(folders: Iterable[Path] | None = None) -> dict[str, tupl
             if "robodiag" not in top.name.lower():
                 continue
             for path in [top, *sorted(top.rglob("*"))] if top.is_dir() else [top]:
-                info = path.stat()
+                info = path.lstat()  # a link as itself (it may point nowhere)
                 digest = (hashlib.sha256(path.read_bytes()).hexdigest()
-                          if path.is_file() and info.st_size < 1 << 20 else "")
+                          if path.is_file() and not path.is_symlink()
+                          and info.st_size < 1 << 20 else "")
                 out[str(path)] = (info.st_mtime_ns, info.st_size, digest)
     return out
 

@@ -85,6 +85,9 @@ def test_the_entries_listing_sees_what_an_install_changes(tmp_path):
     (tmp_path / "__editable__.robodiag_plugin_template-0.1.pth").write_text("/src\n")
     assert set(entries([tmp_path])) - set(before) == {
         str(tmp_path / "__editable__.robodiag_plugin_template-0.1.pth")}
+    before = entries([tmp_path])
+    (tmp_path / "robodiag.egg-link").symlink_to(tmp_path / "nowhere")  # a link to nothing
+    assert set(entries([tmp_path])) - set(before) == {str(tmp_path / "robodiag.egg-link")}
 
 
 @pytest.mark.parametrize("install", [False, True], ids=["untouched", "installed into"])
