@@ -73,38 +73,99 @@ class ChainPass:
     """One forward-kinematics pass of a serial revolute chain over joint values (..., n).
 
     The tool point, its velocity, its positional Jacobian and its per-link bases all come from
-    the same joint frames, so a caller needing several of them computes the frames once.
+    the same joint frames, so a caller needing several of them computes the frames once. The
+    samples are kept on the last axis (every array (..., S), contiguous): per joint, one matrix
+    product of the previous frame with the joint's constant columns gives its rotation
+    (Rodrigues: ``F (I + sin q K + (1 - cos q) K^2)``), its axis in the world, the origin of
+    its frame and the direction of the link before it.
     """
 
     def __init__(self, chain: Any, q: np.ndarray, lengths: np.ndarray | None = None) -> None:
-        from robodiag.robot.kinematics import joint_frames
+        from robodiag.robot.description import rpy_matrix
 
-        self.chain = chain
-        self.rots, self.poss, self.tool = joint_frames(chain, q, lengths)
-        self.z = [np.einsum("...ij,j->...i", r, j.axis) for r, j in zip(self.rots, chain.joints,
-                                                                        strict=True)]
+        q = np.asarray(q, dtype=float)
+        self.lead = q.shape[:-1]
+        joints = chain.joints
+        flat = q.reshape(-1, q.shape[-1]).T  # (n, S)
+        raw = [np.asarray(j.offset, dtype=float) for j in joints[1:]] + [
+            np.asarray(chain.tool, dtype=float)]
+        norms = [float(np.linalg.norm(o)) for o in raw]
+        units = [o / m if m > 0 else 0.0 * o for o, m in zip(raw, norms, strict=True)]
+        offsets = raw
+        if lengths is not None:
+            lengths = np.asarray(lengths, dtype=float)
+            offsets = [o * (lengths[i] / m) if m > 0 else o
+                       for i, (o, m) in enumerate(zip(raw, norms, strict=True))]
+        sin, one_cos = np.sin(flat), 1.0 - np.cos(flat)
+        samples = flat.shape[1]
+        z = np.empty((len(joints), 3, samples))
+        p = np.empty((len(joints), 3, samples))
+        d = np.empty((len(joints), 3, samples))
+        pos = np.broadcast_to(np.asarray(joints[0].offset, dtype=float)[:, None], (3, samples))
+        rot: np.ndarray | None = None  # (3 rows, 3 columns, S)
+        for i, joint in enumerate(joints):
+            f = rpy_matrix(joint.rpy)
+            k = _skew(joint.axis)
+            fk = f @ k
+            cols = [f, fk, fk @ k, (f @ joint.axis)[:, None]]
+            if rot is not None:  # the previous frame also carries the link before this joint
+                cols += [offsets[i - 1][:, None], units[i - 1][:, None]]
+            parts = np.concatenate(cols, axis=1)  # (3, C)
+            if rot is None:
+                out = np.broadcast_to(parts[..., None], parts.shape + (samples,))
+            else:
+                out = parts.T[None] @ rot  # (3 rows, C, S)
+                pos = pos + out[:, 10]
+                d[i - 1] = out[:, 11]
+            rot = out[:, 0:3] + sin[i] * out[:, 3:6] + one_cos[i] * out[:, 6:9]
+            z[i] = out[:, 9]
+            p[i] = pos
+        assert rot is not None  # a chain has at least one joint
+        last = np.stack([offsets[-1], units[-1]], axis=0)[None] @ rot  # (3, 2, S)
+        d[-1] = last[:, 1]
+        self._tool = pos + last[:, 0]  # (3, S)
+        self._z, self._p, self._d = z, p, d  # (n, 3, S) joint axes, origins, link directions
+
+    def _out(self, a: np.ndarray) -> np.ndarray:
+        """(k..., S) -> (..., k...) in the caller's sample layout."""
+        a = np.moveaxis(a, -1, 0)
+        return np.ascontiguousarray(a).reshape(self.lead + a.shape[1:])
+
+    @property
+    def tool(self) -> np.ndarray:
+        """Tool-point position (..., 3)."""
+        return self._out(self._tool)
 
     def take(self, rows: np.ndarray | tuple[np.ndarray, ...]) -> ChainPass:
-        """The same pass restricted to `rows` of the leading axis (no new frames)."""
+        """The same pass restricted to `rows` of the leading axes (no new frames)."""
         out = object.__new__(ChainPass)
-        out.chain = self.chain
-        out.rots = [r[rows] for r in self.rots]
-        out.poss = [p[rows] for p in self.poss]
-        out.tool, out.z = self.tool[rows], [z[rows] for z in self.z]
+        key = rows if isinstance(rows, tuple) else (rows,)
+
+        def pick(a: np.ndarray) -> np.ndarray:
+            full = a.reshape(a.shape[:-1] + self.lead)[(slice(None),) * (a.ndim - 1) + key]
+            out.lead = full.shape[a.ndim - 1:]
+            return np.ascontiguousarray(full.reshape(a.shape[:-1] + (-1,)))
+
+        out._tool, out._z, out._p, out._d = (pick(a) for a in (self._tool, self._z, self._p,
+                                                               self._d))
         return out
+
+    def _samples(self, x: np.ndarray) -> np.ndarray:
+        """Joint values (..., n) of the caller's layout as (n, S)."""
+        return np.asarray(x, dtype=float).reshape(-1, self._z.shape[0]).T
+
+    def _columns(self) -> np.ndarray:
+        """``z_i x (tool - p_i)`` of every joint: (n, 3, S)."""
+        return _cross(self._z, self._tool[None] - self._p)
 
     def velocity(self, qd: np.ndarray) -> np.ndarray:
         """Tool-point velocity (..., 3), the sum of ``z_i x (tool - p_i) qd_i``."""
-        qd = np.asarray(qd, dtype=float)
-        vel = np.zeros(self.tool.shape)
-        for i, z in enumerate(self.z):
-            vel = vel + np.cross(z, self.tool - self.poss[i]) * qd[..., i : i + 1]
-        return vel
+        cols = self._columns()
+        return self._out((cols * self._samples(qd)[:, None]).sum(axis=0))
 
     def jacobian(self) -> np.ndarray:
         """Positional Jacobian (..., 3, n): column i is ``z_i x (tool - p_i)``."""
-        return np.stack([np.cross(z, self.tool - p) for z, p in zip(self.z, self.poss,
-                                                                    strict=True)], axis=-1)
+        return self._out(np.swapaxes(self._columns(), 0, 1))
 
     def bases(self, qd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """Tool-point position and velocity per metre of each link: (..., n, 3) each.
@@ -113,19 +174,23 @@ class ChainPass:
         ω_i = Σ_{j <= i} qd_j z_j (the tool point is affine in the link lengths). Velocity None
         without `qd`.
         """
-        offsets = [j.offset for j in self.chain.joints[1:]] + [self.chain.tool]
-        units = [o / np.linalg.norm(o) if np.linalg.norm(o) > 0 else 0.0 * o for o in offsets]
-        d = [np.einsum("...ij,j->...i", r, u) for r, u in zip(self.rots, units, strict=True)]
-        dpos = np.stack(d, axis=-2)
+        dpos = self._out(self._d)
         if qd is None:
             return dpos, None
-        qd = np.asarray(qd, dtype=float)
-        omega = np.zeros(self.tool.shape)
-        dvel = []
-        for i, z in enumerate(self.z):
-            omega = omega + z * qd[..., i : i + 1]
-            dvel.append(np.cross(omega, d[i]))
-        return dpos, np.stack(dvel, axis=-2)
+        omega = np.cumsum(self._z * self._samples(qd)[:, None], axis=0)
+        return dpos, self._out(_cross(omega, self._d))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over axis -2 (3 components, samples last) of broadcastable arrays."""
+    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-2)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def chain_pass(robot: Kinematics, q: np.ndarray,
