@@ -10,6 +10,7 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
+from robodiag_spc.charts import T2SpeChart
 from robodiag_spc.model import SpcModel
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
@@ -69,11 +70,24 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
         out.batch_t2, out.batch_spe = np.empty(n), np.empty(n)
     t2_chart, mpca = model.t2_spe, model.mpca
     to_t2 = _t2_offset(model) if charts else None
+    direct = charts and to_t2 is not None and _orthonormal(t2_chart.components_)
+    dev = np.empty(0)
     for cycles, z in model.preprocess.chunks(rec):
-        out.y[cycles] = model.projection.transform(z)
         if not charts:
+            out.y[cycles] = model.projection.transform(z)
             continue
-        t2, spe = t2_chart.statistics(z, None if to_t2 is None else out.y[cycles] + to_t2)
+        if direct:  # the deviations from the mean trajectory give scores, T² and SPE at once
+            assert to_t2 is not None
+            if dev.shape != z.shape:
+                dev = np.empty(z.shape)
+            t2, spe = _t2_spe_of(t2_chart, np.subtract(z, t2_chart.mean_trajectory_, out=dev),
+                                 out.y[cycles])
+            out.y[cycles] -= to_t2
+        else:
+            out.y[cycles] = model.projection.transform(z)
+            t2, spe = t2_chart.statistics(z, None if to_t2 is None else out.y[cycles] + to_t2)
+        assert out.t2 is not None and out.spe is not None and out.batch_t2 is not None
+        assert out.batch_spe is not None and out.batch_contributions is not None
         out.t2[cycles], out.spe[cycles] = t2, spe
         if out.contributions is not None:
             out.contributions[cycles] = t2_chart.contributions(
@@ -84,6 +98,29 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
         out.batch_contributions[cycles] = mpca.contributions_of(
             rows, b_t2 > mpca.t2_limit_, b_spe > mpca.spe_limit_)
     return out
+
+
+def _orthonormal(p: np.ndarray) -> bool:
+    return bool(np.allclose(p @ p.T, np.eye(p.shape[0]), rtol=0.0, atol=1e-10))
+
+
+def _t2_spe_of(chart: T2SpeChart, dev: np.ndarray, scores: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(T², SPE) per sample from the deviations `dev` (cycles, samples, channels) from the mean
+    trajectory, the T²/SPE scores written into `scores` (cycles, samples, components).
+
+    The chart's components are orthonormal: |e|² = |d|² − |t|², without forming e.
+    """
+    p = chart.components_
+    np.matmul(dev, p.T, out=scores)
+    squares = scores * scores
+    t2 = (squares / chart.score_var_).sum(axis=-1)
+    if p.shape[0] >= p.shape[1]:  # no residual space: SPE is 0, not rounding noise
+        return t2, np.zeros(t2.shape)
+    spe = np.einsum("csj,csj->cs", dev, dev)
+    spe -= squares.sum(axis=-1)
+    np.maximum(spe, 0.0, out=spe)
+    return t2, spe
 
 
 def _t2_offset(model: SpcModel) -> np.ndarray | None:

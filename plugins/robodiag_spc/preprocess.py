@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -72,6 +73,21 @@ def _mix_cycles(rec: Recording, picked: range, w: np.ndarray, used: np.ndarray,
     if not finite:
         for part, cyc in zip(out, picked, strict=True):
             _mix_cycle(rec, cyc, w, used, part)
+
+
+@dataclass(frozen=True)
+class _Mixing:
+    """The affine map of `SpcChannels._errors`: raw @ w + offset, then the velocity differences
+    of columns `qd` (when `grad`); `used` the raw channels it reads, `shift`/`scale` those of
+    the channels."""
+
+    w: np.ndarray
+    offset: np.ndarray
+    used: np.ndarray
+    grad: bool
+    qd: slice
+    scale: np.ndarray
+    shift: np.ndarray
 
 
 def check_finite(rec: Recording, names: list[str]) -> None:
@@ -275,23 +291,21 @@ class SpcChannels:
 
     def _errors(self, rec: Recording, joints: list[int], tau_ref: np.ndarray,
                 scale: np.ndarray | None = None, shift: np.ndarray | None = None,
-                cycles: slice = slice(None), out: np.ndarray | None = None) -> np.ndarray:
+                cycles: slice = slice(None), out: np.ndarray | None = None,
+                mix: _Mixing | None = None) -> np.ndarray:
         """Channels (cycles, samples, channels) of `cycles`, as (x − shift)/scale when given.
 
-        Per cycle (so the passes stay in cache): one product of the raw samples with the scaled
-        mixing matrix and one per-sample offset (tau_ref, shift). Velocity from angles: the qd
-        columns first hold H = q_err/(2·dt·scale) plus a ramp t·κ, κ = −shift/(2·scale), so
-        that H(t+1) − H(t−1) is the scaled central difference and 2·(H(1) − H(0)) the one-sided
-        edge, as np.gradient. Then the vibration channels. Written into `out` when given (its
-        first len(cycles) rows). DataError on non-finite inputs.
+        One product of the raw samples with the scaled mixing matrix and one per-sample offset
+        (tau_ref, shift). Velocity from angles: the qd columns first hold
+        H = q_err/(2·dt·scale) plus a ramp t·κ, κ = −shift/(2·scale), so that H(t+1) − H(t−1)
+        is the scaled central difference and 2·(H(1) − H(0)) the one-sided edge, as
+        np.gradient. Then the vibration channels. Written into `out` when given (its first
+        len(cycles) rows). `mix`: the `_mixing` of the same arguments, when the caller has it
+        (a chunked pass builds it once). DataError on non-finite inputs.
         """
-        nj = len(joints)
-        grad, qd = self._gradient(rec, nj)
-        w, offset = self._affine(rec, joints, tau_ref, scale, shift)
-        n_ch = w.shape[1]
-        scale = np.ones(n_ch) if scale is None else np.asarray(scale, dtype=np.float64)
-        shift = np.zeros(n_ch) if shift is None else np.asarray(shift, dtype=np.float64)
-        used = np.flatnonzero(np.abs(w).sum(axis=1) > 0)
+        if mix is None:
+            mix = self._mixing(rec, joints, tau_ref, scale, shift)
+        n_ch = mix.w.shape[1]
         picked = range(rec.n_cycles)[cycles]
         if out is None:
             out = np.empty((len(picked), rec.n_samples, n_ch))
@@ -299,19 +313,30 @@ class SpcChannels:
             raise ValueError(f"out {out.shape} cannot hold {len(picked)} cycles of "
                              f"({rec.n_samples}, {n_ch})")
         out = out[: len(picked)]
-        _mix_cycles(rec, picked, w, used, out)
-        out += offset
-        if grad:
+        _mix_cycles(rec, picked, mix.w, mix.used, out)
+        out += mix.offset
+        if mix.grad:
             diff = np.empty(max(rec.n_samples - 2, 0) * n_ch)
             for part in out:
-                _difference(part, qd, diff)
+                _difference(part, mix.qd, diff)
         if self.vibration_channels_:
-            first = 3 * nj + len(self.acc_channels_)
+            first = 3 * len(joints) + len(self.acc_channels_)
             vib = self.vibration_of(rec, cycles)
-            vib -= shift[first:]
-            vib /= scale[first:]
+            vib -= mix.shift[first:]
+            vib /= mix.scale[first:]
             out[:, :, first:] = vib
         return out
+
+    def _mixing(self, rec: Recording, joints: list[int], tau_ref: np.ndarray,
+                scale: np.ndarray | None, shift: np.ndarray | None) -> _Mixing:
+        """What `_errors` applies to every cycle of `rec` (see `_affine`)."""
+        grad, qd = self._gradient(rec, len(joints))
+        w, offset = self._affine(rec, joints, tau_ref, scale, shift)
+        n_ch = w.shape[1]
+        return _Mixing(
+            w=w, offset=offset, used=np.flatnonzero(np.abs(w).sum(axis=1) > 0), grad=grad, qd=qd,
+            scale=np.ones(n_ch) if scale is None else np.asarray(scale, dtype=np.float64),
+            shift=np.zeros(n_ch) if shift is None else np.asarray(shift, dtype=np.float64))
 
     def vibration_of(self, rec: Recording, cycles: slice = slice(None)) -> np.ndarray:
         """Unscaled ``vib_<acc>`` channels (cycles, samples, accelerometers) of `rec`."""
@@ -376,10 +401,11 @@ class SpcChannels:
         """
         self._check_usable(rec)
         buffer = np.empty((min(size, rec.n_cycles), rec.n_samples, len(self.channel_names_)))
+        mix = self._mixing(rec, self.joints_, self.tau_ref_, self.scale_, self.shift_)
         for start in range(0, rec.n_cycles, size):
             cycles = slice(start, min(start + size, rec.n_cycles))
             yield cycles, self._errors(rec, self.joints_, self.tau_ref_, self.scale_,
-                                       self.shift_, cycles, buffer)
+                                       self.shift_, cycles, buffer, mix)
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "scale_"):
