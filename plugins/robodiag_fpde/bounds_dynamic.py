@@ -4,6 +4,7 @@ closed-loop response and of the inverse-dynamics torque (paper 000, Algorithm st
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,7 @@ class DynamicBounds:
         self.torque_floor = torque_floor
 
     def fit(
-        self, t: np.ndarray, q: np.ndarray, qd: np.ndarray, robot: object,
+        self, t: np.ndarray, q: np.ndarray, qd: np.ndarray, robot: Any,
         axes: tuple[str, ...] = ("x", "y"),
     ) -> DynamicBounds:
         """Simulate `robot` (a RobotModel) over the parameter box tracking the planned motion."""

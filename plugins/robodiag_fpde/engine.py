@@ -274,9 +274,10 @@ def _consistency(
     samples = np.clip(index[itv, :1] + span[None, :], 0, q.shape[1] - 1)  # (M, L + 2 pad)
     core = np.zeros(samples.shape, dtype=bool)
     core[:, pad : pad + index.shape[1]] = valid[itv]
-    plan = [np.asarray(bounds[k])[samples] for k in ("plan_q", "plan_qd", "plan_tau_ff")]
+    q_cmd, qd_cmd, tau_ff = (np.asarray(bounds[k])[samples]
+                              for k in ("plan_q", "plan_qd", "plan_tau_ff"))
     residual = control_residual(robot, q[cyc[:, None], samples], qd[cyc[:, None], samples],
-                                *plan, float(bounds["sample_time"]), window,
+                                q_cmd, qd_cmd, tau_ff, float(bounds["sample_time"]), window,
                                 (bounds["gains_kp"], bounds["gains_kd"]))
     z = np.abs(residual) / np.asarray(bounds["residual_threshold"])
     out[cyc, itv] = np.where(core[..., None], z, 0.0).max(axis=1)

@@ -70,7 +70,7 @@ def score(
     tp = pred_any & true_ext & scored
     fp = pred_any & ~true_ext & scored
     fn = ~pred_any & true_any & scored
-    healthy = ~true_any.any(axis=1) & ~unscored.any(axis=1)
+    healthy = np.asarray(~true_any.any(axis=1) & ~unscored.any(axis=1))
 
     def ratio(a: int, b: int) -> float:
         return float(a) / b if b else float("nan")

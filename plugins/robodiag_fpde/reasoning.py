@@ -94,7 +94,7 @@ class ComponentReasoner:
         a = len(self.axes_)
         faulty = filtered["faulty"]
         ee_var = faulty[:, :, : 2 * a]
-        ee_faulty = ee_var.any(axis=2)
+        ee_faulty = np.asarray(ee_var.any(axis=2))
         joint_pos = faulty[:, :, 2 * a : 2 * a + n]
         joint_vel = faulty[:, :, 2 * a + n : 2 * a + 2 * n]
         q, qd = values[..., 2 * a : 2 * a + n], values[..., 2 * a + n :]

@@ -138,14 +138,16 @@ def _sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> list[str
     spans = []  # (joint index, stiffness, damping, force limit) of slackening spans
     for i, joint in enumerate(chain.joints):
         if belts[i]:
+            belt = joint.belt
+            assert belt is not None  # belts[i]: the joint has a belt
             band = backlash[i]
             k_taut, limit = belt_springs(joint, tension[i])
             share = 1.0 if limit is None else 0.5
             if limit is not None:
-                spans.append((i, k_taut, share * joint.belt.damping, limit))
+                spans.append((i, k_taut, share * belt.damping, limit))
             lines.append(
                 f'    <fixed name="belt{i + 1}" stiffness="{k_taut:.17g}" '
-                f'damping="{share * joint.belt.damping:.17g}" '
+                f'damping="{share * belt.damping:.17g}" '
                 f'springlength="{-band:.17g} {band:.17g}">'
             )
             lines.append(f'      <joint joint="rotor{i + 1}" coef="1"/>')
@@ -156,12 +158,12 @@ def _sections(chain: ChainSpec, opt: TwinOptions, belts: list[bool]) -> list[str
     for i, joint in enumerate(chain.joints):
         target = f"rotor{i + 1}" if belts[i] else f"j{i + 1}"
         kp, kd = opt.kp[i], opt.kd[i]
-        limit = ""
+        force = ""
         if joint.torque_limit is not None:
-            limit = f' forcerange="{-joint.torque_limit:.17g} {joint.torque_limit:.17g}"'
+            force = f' forcerange="{-joint.torque_limit:.17g} {joint.torque_limit:.17g}"'
         lines.append(
             f'    <general name="servo{i + 1}" joint="{target}" gainprm="{kp:.17g}" '
-            f'biastype="affine" biasprm="0 {-kp:.17g} {-kd:.17g}"{limit}/>'
+            f'biastype="affine" biasprm="0 {-kp:.17g} {-kd:.17g}"{force}/>'
         )
     for i in range(n):
         lines.append(f'    <motor name="disturb{i + 1}" joint="j{i + 1}" gear="1"/>')

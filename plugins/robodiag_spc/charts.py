@@ -145,8 +145,9 @@ class T2SpeChart:
     def set_alpha(self, alpha: float) -> None:
         """Recompute the limits for another confidence level (no refit needed)."""
         self.alpha = alpha
-        self.t2_limit_ = box_limit(*self.t2_stats_, alpha)
-        self.spe_limit_ = box_limit(*self.spe_stats_, alpha)
+        (t2_mean, t2_var), (spe_mean, spe_var) = self.t2_stats_, self.spe_stats_
+        self.t2_limit_ = box_limit(float(t2_mean), float(t2_var), alpha)
+        self.spe_limit_ = box_limit(float(spe_mean), float(spe_var), alpha)
 
     def _stats(self, dev: np.ndarray, scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t2 = (scores**2 / self.score_var_).sum(axis=-1)
@@ -206,7 +207,7 @@ class T2SpeChart:
         resid = dev - scores @ self.components_
         c_t2 = np.clip(((scores / self.score_var_) @ self.components_) * dev, 0.0, None)
         c_spe = resid**2
-        none = ~(mask_t2.any(axis=1) | mask_spe.any(axis=1))
+        none = np.asarray(~(mask_t2.any(axis=1) | mask_spe.any(axis=1)))
         m_t2 = mask_t2 | none[:, None]
         m_spe = mask_spe | none[:, None]
         total = np.einsum("cs,csj->cj", m_t2.astype(float), c_t2) + np.einsum(

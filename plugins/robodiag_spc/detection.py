@@ -71,7 +71,7 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     t2_chart, mpca = model.t2_spe, model.mpca
     to_t2 = _t2_offset(model) if charts else None
     direct = charts and to_t2 is not None and _orthonormal(t2_chart.components_)
-    dev = np.empty(0)
+    dev: np.ndarray = np.empty(0)
     for cycles, z in model.preprocess.chunks(rec):
         if not charts:
             out.y[cycles] = model.projection.transform(z)

@@ -19,7 +19,7 @@ def chart_figure(
     series: np.ndarray,
     center: np.ndarray | None,
     upper: np.ndarray,
-    lower: np.ndarray,
+    lower: np.ndarray | None,
     marks: dict[str, np.ndarray],
     cycles: list[int],
     conditions: list[str],

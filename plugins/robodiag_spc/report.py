@@ -50,7 +50,7 @@ def table_rows(rec: Any, mon: Any, rules: Any, t2_beyond: np.ndarray, spe_beyond
     xb = mon.xbar_beyond.sum(axis=-1)
     rb = mon.r_beyond.sum(axis=-1)
     counts = rules.counts(mon.flags)
-    first = {}
+    first: dict[int, dict[str, Any]] = {}
     for a in alarms:
         first.setdefault(a["cycle"], a)
     top = shares.argmax(axis=1)

@@ -112,7 +112,9 @@ def _beyond(dev: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return dev > limit, dev < -limit
 
 
-def _zones(values: Any, center: Any, sigma: Any) -> tuple[np.ndarray, ...]:
+def _zones(values: Any, center: Any, sigma: Any) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray],
+        tuple[np.ndarray, np.ndarray]]:
     """(deviation, sigma, |deviation|, beyond ±2 sigma pair, beyond ±1 sigma pair)."""
     dev, s = _prepare(values, center, sigma)
     return dev, s, np.abs(dev), _beyond(dev, 2.0 * s), _beyond(dev, s)

@@ -168,8 +168,13 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
 
     mon = monitor(model, scanned.y, rules, settings.center_ewma, xbar_alarmed)
     t2, spe = scanned.t2, scanned.spe
-    t2_beyond = t2 > model.t2_spe.t2_limit_
-    spe_beyond = spe > model.t2_spe.spe_limit_
+    batch_t2, batch_spe = scanned.batch_t2, scanned.batch_spe
+    batch_contributions = scanned.batch_contributions
+    # scan with charts: every chart's series is there
+    assert t2 is not None and spe is not None and batch_t2 is not None
+    assert batch_spe is not None and batch_contributions is not None
+    t2_beyond: np.ndarray = t2 > model.t2_spe.t2_limit_
+    spe_beyond: np.ndarray = spe > model.t2_spe.spe_limit_
     rule_flags = named(mon.flags)
     xbar_alarms = segment_alarms(rule_flags, rule_thr, segments, n - 1, rec.n_samples,
                                  settings.scale_thresholds)
@@ -178,7 +183,6 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
         {"t2": settings.t2_threshold * scale, "spe": settings.spe_threshold * scale},
         segments, 0, rec.n_samples, settings.scale_thresholds,
     )
-    batch_t2, batch_spe = scanned.batch_t2, scanned.batch_spe
     batch_t2_beyond, batch_spe_beyond = batch_t2 > mpca.t2_limit_, batch_spe > mpca.spe_limit_
     mpca_alarms = batch_alarms(batch_t2, batch_spe, mpca.t2_limit_, mpca.spe_limit_,
                                rec.n_samples, settings.mpca_consecutive,
@@ -201,7 +205,7 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
                     key=lambda a: (a["cycle"], a["sample"]))
     for alarm in alarms + other_alarms:
         alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
-    contributions, batch_contributions = scanned.contributions, scanned.batch_contributions
+    contributions = scanned.contributions
     by_batch = np.zeros(rec.n_cycles, dtype=bool)
     by_batch[[a["cycle"] for a in mpca_alarms]] = True
     if settings.judge == "any":  # cycles only the batch chart alarmed: its contributions
@@ -213,7 +217,9 @@ def detect(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     elif settings.judge == "mpca":
         contributions = batch_contributions
     elif settings.judge == "any":
+        assert contributions is not None  # computed for every judge but mpca
         contributions = np.where(by_batch[:, None], batch_contributions, contributions)
+    assert contributions is not None  # the per-sample ones whenever the judge reads them
     batch = {"t2": batch_t2, "spe": batch_spe, "t2_beyond": batch_t2_beyond,
              "spe_beyond": batch_spe_beyond, "contributions": batch_contributions,
              "cusum": sums}
