@@ -187,7 +187,7 @@ class Twin:
     # ------------------------------------------------------------ one cycle
     def friction_factors(self, minutes: float) -> np.ndarray:
         """Friction factor per joint of this robot at `minutes` of operation (unit x drift)."""
-        return self.unit.friction * self.variation.friction_drift(minutes)
+        return self.unit.friction * self.variation.friction_drift(np.asarray(minutes))
 
     def belt_state(self, params: TwinParams) -> tuple[np.ndarray, np.ndarray]:
         """(tension factor, dead band half-width rad) per joint of this robot in a segment."""
@@ -253,10 +253,12 @@ class Twin:
             cache[key] = _belt_stretch(torque, self.variant.chain.joints[i], tension, band)
         return cache[key]
 
-    def simulate(self, faults: list[Fault], rng: np.random.Generator,
-                 minutes: float) -> np.ndarray:
-        """Sensordata of one cycle starting at `minutes` of operation, at the sample instants,
-        (samples, 2, nsensordata): each sample instant and the physics step after it."""
+    def simulate(self, faults: list[Fault], rng: np.random.Generator, minutes: float,
+                 out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Sensordata of one cycle starting at `minutes` of operation at the sample instants,
+        (samples, nsensordata), and the end-effector velocity one physics step after each
+        instant, (samples, 3) (for the acceleration). `out`: the (samples, nsensordata) array
+        to write the sensordata into."""
         import mujoco
         from mujoco import rollout
 
@@ -275,6 +277,7 @@ class Twin:
             if data is None:
                 data = mujoco.MjData(m)
                 state = self.initial_state(m, data, params)
+            assert state is not None  # set with `data` on the first segment
             states, sens = rollout.rollout(m, data, state[None], ctrl[None, a:b])
             if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
                 raise ConfigError(
@@ -283,15 +286,19 @@ class Twin:
                 )
             pieces.append(sens[0])
             state = states[0, -1]
-        sens = np.concatenate(pieces)
-        # two rows per sample: the sample instant and the step after it (for the acceleration),
-        # both at the logger's jittered instant (linear between physics steps)
+        sens = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
+        # the sample instant and the step after it (for the acceleration), both at the logger's
+        # jittered instant (linear between physics steps)
         at = np.arange(self.samples, dtype=float) * self.ratio
         if per_cycle.timing_jitter > 0:
             shift = per_cycle.timing_jitter * rng.standard_normal(self.samples) / self.timestep
             at = np.clip(at + np.clip(shift, -1.0, 1.0), 0.0, len(sens) - 2.0)
-        return np.stack([_interpolate(sens, at), _interpolate(sens, np.minimum(
-            at + 1.0, len(sens) - 1.0))], axis=1)
+        if out is None:
+            out = np.empty((self.samples, sens.shape[1]))
+        _interpolate(sens, at, out)
+        vel = sens[:, sensor_slices(self.robot.n_joints)["ee_vel"]]
+        return out, _interpolate(vel, np.minimum(at + 1.0, len(sens) - 1.0),
+                                 np.empty((self.samples, vel.shape[1])))
 
     def run(
         self,
@@ -306,13 +313,20 @@ class Twin:
         sample instants."""
         rngs = list(rngs)
         items = progress(rngs) if progress else rngs
-        raw = np.stack([self.simulate(faults, rng, start_min + k * self.cycle_minutes)
-                        for k, rng in enumerate(items)])  # (c, samples, 2, ns)
+        now: np.ndarray | None = None  # (c, samples, ns), filled cycle by cycle
+        vel_next = np.empty((len(rngs), self.samples, 3))
+        for k, rng in enumerate(items):
+            sens, vel_next[k] = self.simulate(faults, rng, start_min + k * self.cycle_minutes,
+                                              None if now is None else now[k])
+            if now is None:
+                now = np.empty((len(rngs),) + sens.shape)
+                now[k] = sens
         n = self.robot.n_joints
         sl = sensor_slices(n)
-        now, nxt = raw[:, :, 0], raw[:, :, 1]
+        if now is None:  # no cycle
+            now = np.empty((0, self.samples, 1 + max(int(v.max()) for v in sl.values())))
         vel_now = now[..., sl["ee_vel"]]
-        acc_world = (nxt[..., sl["ee_vel"]] - vel_now) / self.timestep - self.robot.gravity
+        acc_world = (vel_next - vel_now) / self.timestep - self.robot.gravity
         quat = now[..., sl["tool_quat"]]
         ee_acc = _rotate_inverse(quat, acc_world)
         ff = self.tau_ff[:: self.ratio][: self.samples]
@@ -331,12 +345,15 @@ class Twin:
         )
 
 
-def _interpolate(rows: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """Rows at fractional indices `at` (linear between neighbours; exact at whole indices)."""
+def _interpolate(rows: np.ndarray, at: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Rows at fractional indices `at` (linear between neighbours; exact at whole indices),
+    written into `out` (len(at), columns)."""
     lo = np.minimum(np.floor(at).astype(int), len(rows) - 1)
     hi = np.minimum(lo + 1, len(rows) - 1)
     w = (at - lo)[:, None]
-    return rows[lo] * (1.0 - w) + rows[hi] * w
+    np.multiply(rows[lo], 1.0 - w, out=out)
+    out += rows[hi] * w
+    return out
 
 
 def _belt_stretch(torque: float, joint: Any, tension: float, band: float) -> float:
