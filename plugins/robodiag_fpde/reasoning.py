@@ -108,7 +108,7 @@ class ComponentReasoner:
             link, link_estimate, link_explains, delta = self._links(
                 ee_faulty, ee_var, index, valid, q, qd, values[..., :a], values[..., a : 2 * a]
             )
-        joint = self._joints(candidates, index, valid, values, desired, half, delta)
+        named = None  # the joints named by their dynamics, where some are
         if consistency is not None:
             worst = consistency.max(axis=-1, keepdims=True)
             root = (consistency > 1.0) & (consistency >= self.root_ratio * worst)
@@ -120,8 +120,13 @@ class ComponentReasoner:
             # named in the interval before still explain the motion
             before = np.concatenate([np.zeros_like(root[:, :1]), root[:, :-1]], axis=1)
             settling = ~(consistency > 1.0).any(axis=-1, keepdims=True) & (before & candidates)
-            root = root | settling
-            joint = np.where(root.any(axis=-1, keepdims=True), root, joint)
+            named = root | settling
+        # the bounds' greedy explanation only where the dynamics name no joint (it would be
+        # replaced there; each interval is explained on its own)
+        greedy = candidates if named is None else candidates & ~named.any(axis=-1, keepdims=True)
+        joint = self._joints(greedy, index, valid, values, desired, half, delta)
+        if named is not None:
+            joint = np.where(named.any(axis=-1, keepdims=True), named, joint)
 
         # sensitivity of each end-effector coordinate to each joint at its characteristic instant
         ci = np.maximum(filtered["ci"][:, :, : 2 * a], 0)  # (C, N, 2A)

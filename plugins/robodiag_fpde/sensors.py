@@ -88,19 +88,17 @@ class PlausibilityCheck:
         """
         from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-        c, s, k = data.shape
         finite = np.isfinite(data)
-        bits = np.zeros((c, s, k), dtype=np.int64)
-        bits |= (~finite).astype(np.int64) << 0
+        bits = (~finite).view(np.uint8)  # one byte of reason bits per sample (REASONS < 8)
         lo = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[0] for kind in kinds])
         hi = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[1] for kind in kinds])
-        bits |= (finite & ((data < lo) | (data > hi))).astype(np.int64) << 1
+        bits |= (finite & ((data < lo) | (data > hi))).view(np.uint8) << 1
         filled = np.where(finite, data, desired[None])
         w = self.stuck_window
         spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
         planned = maximum_filter1d(desired, w, axis=0) - minimum_filter1d(desired, w, axis=0)
         stuck = (spread <= self.stuck_tolerance) & (planned[None] >= self.stuck_motion)
-        bits |= stuck.astype(np.int64) << 2
+        bits |= stuck.view(np.uint8) << 2
         for p, v in pairs:
             tol = float(self.tolerance_.get(kinds[p], np.inf))
             integral = cumulative_trapezoid(filled[:, :, v], self.sample_time_)
@@ -112,10 +110,10 @@ class PlausibilityCheck:
             blame_p = (np.where(bad, off_p, 0).sum(axis=1) / n_bad) >= (
                 np.where(bad, off_v, 0).sum(axis=1) / n_bad
             )
-            bits[:, :, p] |= (bad & blame_p[:, None]).astype(np.int64) << 3
-            bits[:, :, v] |= (bad & ~blame_p[:, None]).astype(np.int64) << 3
+            bits[:, :, p] |= (bad & blame_p[:, None]).view(np.uint8) << 3
+            bits[:, :, v] |= (bad & ~blame_p[:, None]).view(np.uint8) << 3
         flags = bits != 0
         if self.latch:
             flags = np.maximum.accumulate(flags, axis=1)
-        reasons = np.bitwise_or.reduce(bits, axis=1)
+        reasons = np.bitwise_or.reduce(bits, axis=1).astype(np.int64)
         return flags, reasons
