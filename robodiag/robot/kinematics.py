@@ -12,6 +12,14 @@ import numpy as np
 from robodiag.robot.description import ChainSpec, rpy_matrix
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product over the last axis (3,): the arithmetic of ``np.cross`` (the same results
+    bit for bit) without its per-call axis handling, which dominates on short arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rotations about a unit `axis` by `angle` (...,): shape (..., 3, 3) (Rodrigues)."""
     x, y, z = axis
@@ -64,7 +72,7 @@ def ee_velocity(
     vel = np.zeros(tool.shape)
     for i, joint in enumerate(chain.joints):
         z = np.einsum("...ij,j->...i", rots[i], joint.axis)
-        vel = vel + np.cross(z, tool - poss[i]) * qd[..., i : i + 1]
+        vel = vel + _cross(z, tool - poss[i]) * qd[..., i : i + 1]
     return vel
 
 
@@ -91,23 +99,23 @@ def rnea(
     forces, moments, comps, zs = [], [], [], []
     for i, joint in enumerate(chain.joints):
         r = poss[i] - prev
-        acc = acc + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        acc = acc + _cross(dw, r) + _cross(w, _cross(w, r))
         z = np.einsum("...ij,j->...i", rots[i], joint.axis)
-        dw = dw + z * qdd[..., i : i + 1] + np.cross(w, z) * qd[..., i : i + 1]
+        dw = dw + z * qdd[..., i : i + 1] + _cross(w, z) * qd[..., i : i + 1]
         w = w + z * qd[..., i : i + 1]
         c = np.einsum("...ij,j->...i", rots[i], joint.com)
-        a_c = acc + np.cross(dw, c) + np.cross(w, np.cross(w, c))
+        a_c = acc + _cross(dw, c) + _cross(w, _cross(w, c))
         inertia = rots[i] @ joint.inertia @ np.swapaxes(rots[i], -1, -2)
         force = joint.mass * a_c
-        moment = np.einsum("...ij,...j->...i", inertia, dw) + np.cross(
+        moment = np.einsum("...ij,...j->...i", inertia, dw) + _cross(
             w, np.einsum("...ij,...j->...i", inertia, w)
         )
         if i == chain.n - 1 and chain.payload > 0:
             rp = tool - poss[i]
-            a_p = acc + np.cross(dw, rp) + np.cross(w, np.cross(w, rp))
+            a_p = acc + _cross(dw, rp) + _cross(w, _cross(w, rp))
             f_p = chain.payload * a_p
             # shift the payload force to the link com and add its moment about the com
-            moment = moment + np.cross(rp - c, f_p)
+            moment = moment + _cross(rp - c, f_p)
             force = force + f_p
         forces.append(force)
         moments.append(moment)
@@ -119,7 +127,7 @@ def rnea(
     n_next = np.zeros(shape)
     for i in range(chain.n - 1, -1, -1):
         r_next = (poss[i + 1] - poss[i]) if i + 1 < chain.n else np.zeros(shape)
-        n_i = moments[i] + np.cross(comps[i], forces[i]) + n_next + np.cross(r_next, f_next)
+        n_i = moments[i] + _cross(comps[i], forces[i]) + n_next + _cross(r_next, f_next)
         f_i = forces[i] + f_next
         tau[..., i] = np.einsum("...i,...i->...", n_i, zs[i])
         if armature:
