@@ -116,8 +116,8 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
         best, median = 1000 * min(times), 1000 * np.median(times)
         print(f"FPDE bounds+sensor check+filter+reasoning, 5 s 1 kHz 3 joints, "
               f"isolation={isolation}: best of 15 {best:.1f} ms (median {median:.1f} ms), "
-              f"{best / kinematics:.2f}x the kinematics pass, "
-              f"{best / loop:.2f}x the per-point loop")
+              f"{best / kinematics:.2f}x the kinematics pass (asserted <= {KINEMATICS_PASSES}x), "
+              f"{best / fused:.1f}x FPDE's own pass, {best / loop:.2f}x the per-point loop")
         assert det["fault_detected"][0]
         # the whole engine costs no more than a few Python passes over the samples would
         assert best < 4 * loop, f"{best:.1f} ms >= 4x the per-point loop's {loop:.1f} ms"
@@ -125,11 +125,10 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
             f"{best:.1f} ms > {KINEMATICS_PASSES}x the kinematics pass ({kinematics:.1f} ms)")
 
 
-#: Most times one kinematics pass over the motion that FPDE may take. FPDE itself takes about
-#: 2.2 passes of kinematics (the planned motion's bounds, the encoders against the camera, the
-#: reasoning on the faulty intervals) plus the checks and the filter: 1.6x-3.5x measured on a
-#: shared 2-core machine (docs/benchmarks.md).
-KINEMATICS_PASSES = 4.0
+#: Most times one kinematics pass over the motion that FPDE may take (bounds of the planned
+#: motion, sensor check, filter, reasoning, and with dynamic isolation the joints' Newton-Euler
+#: residuals on the faulty intervals); docs/benchmarks.md has the figures.
+KINEMATICS_PASSES = 2.0
 
 
 def _timed(fn) -> float:

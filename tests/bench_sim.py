@@ -81,8 +81,29 @@ def raw_mujoco_seconds(twin, rng, cycles: int) -> float:
 ACQUIRE_ROLLOUTS, SIMULATION_ROLLOUTS = 1.5, 1.25
 
 
+@pytest.fixture(scope="module")
+def cli_env(tmp_path_factory) -> dict[str, str]:
+    """The environment of the timed commands, as on a user's machine: Python's bytecode cache
+    on (in a temporary ``PYTHONPYCACHEPREFIX``, so that the checkout is not written to),
+    warmed by one untimed tracked acquire of one cycle, so that no timed command compiles
+    the sources it imports."""
+    import subprocess
+    import sys
+
+    scratch = tmp_path_factory.mktemp("warm")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("HYDRA_FULL_ERROR", "PYTHONDONTWRITEBYTECODE")}
+    env["PYTHONPYCACHEPREFIX"] = str(scratch / "pycache")
+    subprocess.run([sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
+                    "acquire.cycles=1", "acquire.reference_cycles=1", "quiet=true",
+                    f"tracking.path={scratch / 'mlflow.db'}",
+                    f"tracking.artifacts={scratch / 'art'}", f"hydra.run.dir={scratch / 'run'}"],
+                   cwd=scratch, env=env, check=True, capture_output=True, timeout=900)
+    return env
+
+
 @pytest.mark.benchmark
-def test_bench_acquire_command_vs_raw_rollouts(tmp_path) -> None:
+def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
     """``+robot=delta_drv90l +stage=acquire`` through the CLI on a new store, against the raw
     ``mujoco.rollout`` calls of the same cycles (same models, controls and steps) in this
     process, in the same run. CPU time (user + system) of the command against that of the
@@ -115,10 +136,10 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path) -> None:
     args = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
             f"tracking.path={tmp_path / 'mlflow.db'}", f"tracking.artifacts={tmp_path / 'art'}",
             f"hydra.run.dir={tmp_path / 'run'}"]
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    subprocess.run(args, cwd=tmp_path, env=env, check=True, capture_output=True, timeout=900)
+    subprocess.run(args, cwd=tmp_path, env=cli_env, check=True, capture_output=True,
+                   timeout=900)
     cli_wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cli_cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -169,15 +190,14 @@ def rollout_seconds(twin, plan, seed: int) -> tuple[float, float]:
 
 
 @pytest.mark.benchmark
-def test_bench_acquire_tracking_cost(tmp_path) -> None:
+def test_bench_acquire_tracking_cost(tmp_path, cli_env) -> None:
     """``+robot=delta_drv90l +stage=acquire`` through the CLI on a new store, against the same
     command with ``tracking=none`` (same run; best of 2 each): logging the stage's artifacts
     costs no more than writing them once."""
     import subprocess
     import sys
 
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    env["ROBODIAG_CACHE"] = str(tmp_path / "cache")
+    env = {**cli_env, "ROBODIAG_CACHE": str(tmp_path / "cache")}
     base = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
             "quiet=true"]
 

@@ -108,8 +108,9 @@ def best_cpu(fn, repeats: int = REPEATS) -> float:
 
 #: Most times one read of the 19 channels from memory that each path may take: the core path
 #: (scores, Xbar-R, 8 rules, counts) and the default judge's stage path (+ per-sample T²/SPE,
-#: MPCA and its contributions).
-CORE_READS, STAGE_READS = 20, 60
+#: MPCA and its contributions). One read runs at about 225 M samples/s on the shared 2-core
+#: machine of docs/benchmarks.md: there these bounds are 10 and 5 M samples/s.
+CORE_READS, STAGE_READS = 22, 45
 
 
 @pytest.mark.benchmark
@@ -155,7 +156,8 @@ def test_spc_stage_and_core_path_vs_memory_read() -> None:
     for label, t, limit in (("core path (scores, Xbar-R, 8 rules, counts)", t_core, CORE_READS),
                             ("stage path, judge mpca", t_stage, STAGE_READS)):
         print(f"  {label:44s}: {samples / t / 1e6:6.2f} M samples/s ({t * 1e3:.0f} ms), "
-              f"{t / t_read:.1f}x the read (asserted <= {limit}x)")
+              f"{t / t_read:.1f}x the read (asserted <= {limit}x: "
+              f"{read_rate / limit / 1e6:.1f} M samples/s at this read rate)")
     print(f"  stage path wall time {wall_stage * 1e3:.0f} ms "
           f"({samples / wall_stage / 1e6:.2f} M samples/s)")
     assert t_core <= CORE_READS * t_read, f"core path {t_core / t_read:.1f}x one read"
