@@ -53,7 +53,9 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     channels up to rounding.
 
     The normalised channels are built a few cycles at a time (`SpcChannels.chunks`) and every
-    statistic is taken while they are in cache, so no full-size copy of them is ever made.
+    statistic is taken while they are in cache, so no full-size copy of them is ever made. When
+    the PCA and T²/SPE charts share orthonormal components, the deviations from the mean
+    trajectory give the scores, T² and SPE in one pass (equal to the charts' own up to rounding).
     Limits must be set first (`T2SpeChart.set_alpha`, `MpcaChart.set_limits`): the
     contributions depend on which samples and cycles are beyond them.
     """
