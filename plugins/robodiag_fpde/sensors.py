@@ -30,6 +30,20 @@ def cumulative_trapezoid(vel: np.ndarray, dt: float) -> np.ndarray:
     return np.concatenate([np.zeros_like(vel[:, :1]), np.cumsum(inc, axis=1)], axis=1)
 
 
+def _maybe_flat(x: np.ndarray, window: int, tolerance: float) -> np.ndarray:
+    """(C, S, K) False where the `window` samples about a sample of `x` (C, S, K) surely
+    spread over more than `tolerance`: two neighbours inside it differ by more (checked on
+    the window shortened by one sample at each end, so whatever its centring)."""
+    step = np.zeros(x.shape, dtype=np.int32)
+    step[:, 1:] = np.abs(np.diff(x, axis=1)) > tolerance  # step j: between samples j-1, j
+    count = np.cumsum(step, axis=1)
+    at = np.arange(x.shape[1])
+    first = np.maximum(at - window // 2 + 1, 0)  # the shortened window [first, last]
+    last = np.minimum(at + (window - 1) // 2 - 1, x.shape[1] - 1)
+    last = np.maximum(last, first)
+    return (count[:, last] - count[:, first]) == 0  # no step j with first < j <= last
+
+
 @component("sensor_check", "plausibility")
 class PlausibilityCheck:
     """Per channel: NaN/inf, out of range, stuck, velocity inconsistent with d(position)/dt."""
@@ -95,10 +109,11 @@ class PlausibilityCheck:
         bits |= (finite & ((data < lo) | (data > hi))).view(np.uint8) << 1
         filled = np.where(finite, data, desired[None])
         w = self.stuck_window
-        spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
         planned = maximum_filter1d(desired, w, axis=0) - minimum_filter1d(desired, w, axis=0)
-        stuck = (spread <= self.stuck_tolerance) & (planned[None] >= self.stuck_motion)
-        bits |= stuck.view(np.uint8) << 2
+        moving = planned >= self.stuck_motion
+        if (_maybe_flat(filled, w, self.stuck_tolerance) & moving[None]).any():
+            spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
+            bits |= ((spread <= self.stuck_tolerance) & moving[None]).view(np.uint8) << 2
         for p, v in pairs:
             tol = float(self.tolerance_.get(kinds[p], np.inf))
             integral = cumulative_trapezoid(filled[:, :, v], self.sample_time_)
