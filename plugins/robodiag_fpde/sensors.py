@@ -30,6 +30,20 @@ def cumulative_trapezoid(vel: np.ndarray, dt: float) -> np.ndarray:
     return np.concatenate([np.zeros_like(vel[:, :1]), np.cumsum(inc, axis=1)], axis=1)
 
 
+def _maybe_flat(x: np.ndarray, window: int, tolerance: float) -> np.ndarray:
+    """(C, S, K) False where the `window` samples about a sample of `x` (C, S, K) surely
+    spread over more than `tolerance`: two neighbours inside it differ by more (checked on
+    the window shortened by one sample at each end, so whatever its centring)."""
+    step = np.zeros(x.shape, dtype=np.int32)
+    step[:, 1:] = np.abs(np.diff(x, axis=1)) > tolerance  # step j: between samples j-1, j
+    count = np.cumsum(step, axis=1)
+    at = np.arange(x.shape[1])
+    first = np.maximum(at - window // 2 + 1, 0)  # the shortened window [first, last]
+    last = np.minimum(at + (window - 1) // 2 - 1, x.shape[1] - 1)
+    last = np.maximum(last, first)
+    return (count[:, last] - count[:, first]) == 0  # no step j with first < j <= last
+
+
 @component("sensor_check", "plausibility")
 class PlausibilityCheck:
     """Per channel: NaN/inf, out of range, stuck, velocity inconsistent with d(position)/dt."""
@@ -88,19 +102,18 @@ class PlausibilityCheck:
         """
         from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
-        c, s, k = data.shape
         finite = np.isfinite(data)
-        bits = np.zeros((c, s, k), dtype=np.int64)
-        bits |= (~finite).astype(np.int64) << 0
+        bits = (~finite).view(np.uint8)  # one byte of reason bits per sample (REASONS < 8)
         lo = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[0] for kind in kinds])
         hi = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[1] for kind in kinds])
-        bits |= (finite & ((data < lo) | (data > hi))).astype(np.int64) << 1
+        bits |= (finite & ((data < lo) | (data > hi))).view(np.uint8) << 1
         filled = np.where(finite, data, desired[None])
         w = self.stuck_window
-        spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
         planned = maximum_filter1d(desired, w, axis=0) - minimum_filter1d(desired, w, axis=0)
-        stuck = (spread <= self.stuck_tolerance) & (planned[None] >= self.stuck_motion)
-        bits |= stuck.astype(np.int64) << 2
+        moving = planned >= self.stuck_motion
+        if (_maybe_flat(filled, w, self.stuck_tolerance) & moving[None]).any():
+            spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
+            bits |= ((spread <= self.stuck_tolerance) & moving[None]).view(np.uint8) << 2
         for p, v in pairs:
             tol = float(self.tolerance_.get(kinds[p], np.inf))
             integral = cumulative_trapezoid(filled[:, :, v], self.sample_time_)
@@ -112,10 +125,10 @@ class PlausibilityCheck:
             blame_p = (np.where(bad, off_p, 0).sum(axis=1) / n_bad) >= (
                 np.where(bad, off_v, 0).sum(axis=1) / n_bad
             )
-            bits[:, :, p] |= (bad & blame_p[:, None]).astype(np.int64) << 3
-            bits[:, :, v] |= (bad & ~blame_p[:, None]).astype(np.int64) << 3
+            bits[:, :, p] |= (bad & blame_p[:, None]).view(np.uint8) << 3
+            bits[:, :, v] |= (bad & ~blame_p[:, None]).view(np.uint8) << 3
         flags = bits != 0
         if self.latch:
             flags = np.maximum.accumulate(flags, axis=1)
-        reasons = np.bitwise_or.reduce(bits, axis=1)
+        reasons = np.bitwise_or.reduce(bits, axis=1).astype(np.int64)
         return flags, reasons
