@@ -114,6 +114,44 @@ def add_shared_view(con: sqlite3.Connection, experiment: str) -> None:
                 (VIEW_TAG, shared_view(), experiment))
 
 
+def _stored_view(con: sqlite3.Connection, experiment: str) -> str | None:
+    from robodiag.tracking_links import VIEW_TAG
+
+    row = con.execute("select t.value from experiment_tags t join experiments e on "
+                      "e.experiment_id = t.experiment_id where e.name = ? and t.key = ?",
+                      (experiment, VIEW_TAG)).fetchone()
+    return row[0] if row else None
+
+
+def shared_view_is_current(db: Path, experiment: str) -> bool:
+    """Whether `experiment` in the store at `db` has robodiag's current view of the runs
+    table (read only, no lock)."""
+    from robodiag.tracking_links import view_is_current
+
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=60)
+        try:
+            return view_is_current(_stored_view(con, experiment))
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return False
+
+
+def refresh_shared_view(db: Path, experiment: str) -> None:
+    """Rewrite `experiment`'s view of the runs table in the store at `db` when it is not
+    robodiag's current one (a store an older robodiag made); the caller holds the lock."""
+    from robodiag.tracking_links import view_is_current
+
+    con = sqlite3.connect(db, timeout=60)
+    try:
+        if not view_is_current(_stored_view(con, experiment)):
+            with con:
+                add_shared_view(con, experiment)
+    finally:
+        con.close()
+
+
 def create_store(db: Path, experiment: str, artifact_location: str) -> None:
     """Make a new store at `db` from the template, with `experiment` at `artifact_location`.
 

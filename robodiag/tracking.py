@@ -276,6 +276,9 @@ def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
             _create_sqlite_store(db, experiment, artifact_location)
         found_runs = SqliteRuns.open(db, experiment)
         if found_runs is not None:
+            from robodiag.store_template import refresh_shared_view
+
+            refresh_shared_view(db, experiment)
             return found_runs.experiment_id
     _quiet_mlflow()
     from mlflow.tracking import MlflowClient
@@ -298,9 +301,10 @@ def _open_or_create(cfg: Mapping[str, Any], uri: str, experiment: str,
         exp_id = found.experiment_id
     if sqlite and schema_revision(db) == template_revision():
         SqliteRuns.add_tag_index(db)  # an older robodiag's store: look-ups by one query
-    from robodiag.tracking_links import VIEW_TAG, shared_view
+    from robodiag.tracking_links import VIEW_TAG, shared_view, view_is_current
 
-    _retry(client.set_experiment_tag, exp_id, VIEW_TAG, shared_view())  # verdict columns
+    if found is None or not view_is_current(found.tags.get(VIEW_TAG)):
+        _retry(client.set_experiment_tag, exp_id, VIEW_TAG, shared_view())  # verdict columns
     return str(exp_id)
 
 
@@ -321,9 +325,10 @@ def prepare_store(cfg: Mapping[str, Any]) -> tuple[str, str]:
     sqlite = uri.startswith("sqlite:///")
     if sqlite:
         from robodiag.store_sqlite import SqliteRuns
+        from robodiag.store_template import shared_view_is_current
 
         found = SqliteRuns.open(sqlite_path(cfg), experiment)
-        if found is not None:
+        if found is not None and shared_view_is_current(sqlite_path(cfg), experiment):
             return uri, found.experiment_id
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", "10")

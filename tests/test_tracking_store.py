@@ -53,6 +53,35 @@ def test_a_new_store_is_the_template_at_mlflows_own_schema(store, tmp_path, temp
     assert store_template.template_path().stat().st_mtime_ns == before
 
 
+def test_the_runs_tables_view_is_a_saved_view_with_the_verdicts_first(store):
+    from mlflow.tracking import MlflowClient
+
+    from robodiag.tracking_links import VERDICT_COLUMNS, VIEW_NAME, VIEW_TAG
+
+    cfg, uri, exp_id = store
+    client = MlflowClient(tracking_uri=uri)
+    record = json.loads(client.get_experiment(exp_id).tags[VIEW_TAG])
+    # the MLflow 3 UI's saved-view record (listed under "Views" by name) ...
+    assert record["name"] == VIEW_NAME and isinstance(record["createdAt"], int)
+    state = json.loads(record["state"])
+    first = [f"tags.`{t}`" for t in VERDICT_COLUMNS]
+    assert state["selectedColumns"][:len(first)] == first == state["columnOrder"][:len(first)]
+    # ... with the layout's own keys beside it, for UIs that read a bare layout
+    assert record["selectedColumns"] == state["selectedColumns"]
+    # a store an older robodiag made (a bare layout without the order) gets the current view;
+    # a current one is left as it is
+    db = tracking.sqlite_path(cfg)
+    with sqlite3.connect(db) as con:
+        con.execute("update experiment_tags set value = ? where key = ?",
+                    (json.dumps({"selectedColumns": ["tags.`robot`"]}), VIEW_TAG))
+    con.close()
+    tracking.prepare_store(cfg)
+    renewed = client.get_experiment(exp_id).tags[VIEW_TAG]
+    assert json.loads(json.loads(renewed)["state"]) == state
+    tracking.prepare_store(cfg)
+    assert client.get_experiment(exp_id).tags[VIEW_TAG] == renewed
+
+
 def test_runs_written_directly_are_mlflows_runs(store):
     from mlflow.tracking import MlflowClient
 
