@@ -75,6 +75,7 @@ def _preflight(cfg: Any) -> None:
     from omegaconf import DictConfig, OmegaConf, open_dict
 
     from robodiag.runner import Runner
+    from robodiag.stage_keys import key_groups
     from robodiag.tracking import check_settings
     from robodiag.validate import check_components, check_config
 
@@ -86,7 +87,7 @@ def _preflight(cfg: Any) -> None:
         check_settings(task.tracking)
     if task.get("stage"):
         runner = Runner(task, Path("."))
-        check_components(task, {key for ps in runner.order for key in ps.definition.config})
+        check_components(task, key_groups(k for ps in runner.order for k in ps.definition.config))
 
 
 def _reference(launcher: str, multirun: bool, mode: str | None = None) -> dict[str, Any]:

@@ -55,8 +55,9 @@ class StageDef:
         fn: ``fn(inputs: dict, cfg: DictConfig, ctx: StageContext) -> dict``.
         needs: artifact name -> artifact type it consumes.
         makes: artifact name -> artifact type it produces.
-        config: top-level config keys the stage reads; only these are passed in ``cfg`` and
-            hashed into the fingerprint.
+        config: config keys the stage reads, whole groups (``acquire``) or dotted sub-keys
+            (``acquire.seed``); only these are passed in ``cfg`` and hashed into the
+            fingerprint (``robodiag.stage_keys``).
         cache: reuse a finished result with the same fingerprint (``force=true`` recomputes).
         judges: the stage judges a robot (its summary has ``fault_detected``).
         check: optional ``check(cfg)`` that raises ConfigError for bad settings; the runner

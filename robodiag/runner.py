@@ -25,6 +25,7 @@ from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
+from robodiag.stage_keys import check_declared, key_groups, select_keys
 from robodiag.tracking import (
     COMPUTED_TAG,
     DIGEST_TAG,
@@ -139,9 +140,9 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
 
 def _stage_config(resolved: DictConfig, keys: tuple[str, ...],
                   fleet_wide: bool = False) -> DictConfig:
-    """The keys a stage reads, from the already resolved config (interpolations keep working);
-    without ``robot.unit`` for a `fleet_wide` stage (its result serves every unit)."""
-    node = OmegaConf.masked_copy(resolved, [k for k in keys if k in resolved])
+    """The keys a stage reads (whole groups or dotted sub-keys), from the already resolved
+    config; without ``robot.unit`` for a `fleet_wide` stage (its result serves every unit)."""
+    node = select_keys(resolved, keys)
     robot = node.get("robot")
     if fleet_wide and isinstance(robot, DictConfig) and "unit" in robot:
         node.robot = OmegaConf.masked_copy(robot, [k for k in robot if k != "unit"])
@@ -170,6 +171,7 @@ class Runner:
         self.target = str(cfg.stage)
         self.stages = stage_map(pipeline.get("stages") or {}, self.pipeline_name)
         self.order: list[PlannedStage] = plan(self.stages, self.target, self.pipeline_name)
+        check_declared(self.stages.values())  # a plugin's sub-keys name real settings
         self._check_follow_ups(pipeline.get("follow_ups") or {})
         for ps in self.order:  # settings a stage can judge alone are judged before any runs
             if ps.definition.check is not None:
@@ -210,7 +212,8 @@ class Runner:
             "stage": self.target,
             "code_version": code_version(),
             **({"robot.unit": self.unit} if self.unit else {}),
-            **_component_tags(self.cfg, {k for ps in self.order for k in ps.definition.config}),
+            **_component_tags(self.cfg, key_groups(k for ps in self.order
+                                                  for k in ps.definition.config)),
         }
         config_yaml = OmegaConf.to_yaml(self.resolved)
         base_tags.update({f"choice.{g}": o for g, o in self.choices.items()})
@@ -345,7 +348,7 @@ class Runner:
         fp = fingerprint(sd.name, OmegaConf.to_container(stage_cfg, resolve=True), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
         tags = {k: v for k, v in base_tags.items() if not k.startswith("component.")}
-        tags.update(_component_tags(self.cfg, set(sd.config)))
+        tags.update(_component_tags(self.cfg, key_groups(sd.config)))
         tags.update({"stage": ps.name, "plugin": sd.name, "fingerprint": fp,
                      "robodiag.kind": "stage",
                      "code_version": code_version(stage_package(sd.name))})

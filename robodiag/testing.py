@@ -77,12 +77,13 @@ def stage_config(name: str, cfg: Any) -> Any:
     from omegaconf import DictConfig, OmegaConf
 
     from robodiag.registry import get_stage
+    from robodiag.stage_keys import select_keys
 
     sd = get_stage(name)
     node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
     resolved = OmegaConf.create(OmegaConf.to_container(node, resolve=True))
     assert isinstance(resolved, DictConfig)
-    return OmegaConf.masked_copy(resolved, [k for k in sd.config if k in resolved])
+    return select_keys(resolved, sd.config)
 
 
 def run_stage(name: str, inputs: Mapping[str, Any], cfg: Any,

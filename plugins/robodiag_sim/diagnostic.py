@@ -100,10 +100,15 @@ def _check(cfg: Any) -> None:
     check_twin_settings(cfg.robot)
 
 
+#: What the diagnostic operations depend on (not the cycle counts of ``acquire``).
+SWEEP_KEYS = ("robot", "sensors", "acquire.seed", "acquire.start_min", "acquire.evaluation.task")
+
+
 @stage(
     "sim.acquire_diagnostic",
     makes={"operations": "recording"},
-    config=("robot", "sensors", "acquire"),
+    config=(*SWEEP_KEYS, "acquire.diagnostic.classes", "acquire.diagnostic.operations",
+            "acquire.diagnostic.joints"),
     check=_check,
 )
 def acquire_diagnostic(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
@@ -184,7 +189,7 @@ def current_operations(cfg: Any, ctx: StageContext | None = None) -> Recording:
 @stage(
     "sim.acquire_diagnostic_current",
     makes={"diagnostic_current": "recording"},
-    config=("robot", "sensors", "fault", "acquire", "fleet"),
+    config=(*SWEEP_KEYS, "acquire.diagnostic", "fault", "fleet"),
     check=_check_current,
 )
 def acquire_diagnostic_current(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
