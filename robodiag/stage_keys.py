@@ -65,7 +65,7 @@ def undeclared_setting(key: str, schema: type) -> str | None:
     hint: Any = schema
     parts = key.split(".")
     for depth, part in enumerate(parts):
-        if not is_dataclass(hint):
+        if not (isinstance(hint, type) and is_dataclass(hint)):
             return None
         hints = field_types(hint)
         if part not in hints:
