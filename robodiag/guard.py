@@ -39,7 +39,7 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from robodiag import launcher_ray
 from robodiag.command_line import Invocation
@@ -67,26 +67,52 @@ from robodiag.overrides import (
 from robodiag.plain import sanitise, scan_callables
 from robodiag.sweep_report import LABEL_KEY, SweepJob, job_labels
 
+if TYPE_CHECKING:
+    from robodiag.validate import Judgements
 
-def _preflight(cfg: Any) -> None:
+
+def _preflight(cfg: Any, judgements: Judgements | None = None) -> None:
     """Judge the settings of the run before Hydra makes a run dir: what the task would judge
-    first (schema, registry, every planned stage's own check), so bad values fail at once."""
+    first (schema, registry, every planned stage's own check), so bad values fail at once.
+
+    With `judgements` (a sweep's), each check runs once for equal settings: the plan once per
+    pipeline and stage, each planned stage's check once per equal settings of the keys it
+    reads, each component once per equal parameters (robodiag.validate.Judgements)."""
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import DictConfig, OmegaConf, open_dict
 
     from robodiag.runner import Runner
     from robodiag.tracking import check_settings
-    from robodiag.validate import check_components, check_config
+    from robodiag.validate import Judgements, check_components, check_config, digest
 
+    judgements = judgements or Judgements()
     HydraConfig.instance().set_config(cfg)
     task = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
     with open_dict(task):
-        check_config(task)
+        check_config(task, judgements)
     if isinstance(task.get("tracking"), DictConfig):
-        check_settings(task.tracking)
+        judgements.once("tracking", OmegaConf.to_container(task.tracking, resolve=True),
+                        lambda: check_settings(task.tracking))
     if task.get("stage"):
-        runner = Runner(task, Path("."))
-        check_components(task, {key for ps in runner.order for key in ps.definition.config})
+        resolved = OmegaConf.to_container(task, resolve=True)
+        plan_key = digest((resolved.get("pipeline"), resolved["stage"]))
+        order = judgements.plans.get(plan_key)
+        if order is None:  # the Runner plans and runs every planned stage's own check
+            order = judgements.plans[plan_key] = Runner(task, Path(".")).order
+            for ps in order:
+                judgements.passed(f"stage:{ps.name}", _reads(resolved, ps))
+        for ps in order:
+            if ps.definition.check is not None:
+                reads = _reads(resolved, ps)
+                judgements.once(f"stage:{ps.name}", reads,
+                                lambda c=ps.definition.check, r=reads: c(OmegaConf.create(r)))
+        check_components(task, {key for ps in order for key in ps.definition.config},
+                         judgements)
+
+
+def _reads(resolved: dict[str, Any], planned: Any) -> dict[str, Any]:
+    """The resolved settings a planned stage's check reads (as robodiag.runner gives them)."""
+    return {key: resolved[key] for key in planned.definition.config if key in resolved}
 
 
 def _reference(launcher: str, multirun: bool, mode: str | None = None) -> dict[str, Any]:
@@ -146,10 +172,15 @@ class JudgedConfigLoader:
 def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> Callable:
     """``check(node, overrides)``: judge one composed config (module doc, step 3)."""
 
+    from robodiag.validate import Judgements
+
+    judgements = Judgements()  # what one job passed, another job with equal settings passes
+
     def check(node: Any, overrides: Sequence[Any], preflight: bool = True) -> None:
         cfg = container(node)
         hydra_node = cfg.pop("hydra", {}) or {}
-        judge_choices(hydra_node)
+        choices = (hydra_node.get("runtime") or {}).get("choices") or {}
+        judgements.once("choices", choices, lambda: judge_choices(hydra_node))
         scan_callables(cfg)
         chosen = ((hydra_node.get("runtime") or {}).get("choices") or {}).get("hydra/launcher")
         if chosen != launcher:
@@ -158,7 +189,7 @@ def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> 
                               f"(hydra/launcher={'|'.join(LAUNCHERS)})")
         judge_hydra(hydra_node, reference, inv.config_dir, overrides)
         if preflight and inv.runs_jobs:
-            _preflight(node)
+            _preflight(node, judgements)
 
     return check
 
@@ -166,7 +197,7 @@ def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> 
 def _judge_sweep(inv: Invocation, check: Callable) -> JudgedSweep:
     """Compose the sweep as Hydra's multirun does, then every job as its sweeper and launcher
     would (the same overrides, in the same order), judging each."""
-    from omegaconf import OmegaConf, open_dict, read_write
+    from omegaconf import MISSING, OmegaConf, open_dict, read_write
 
     overrides = [*inv.overrides, "hydra.mode=MULTIRUN"]
     sweep_dir = ""
@@ -187,10 +218,13 @@ def _judge_sweep(inv: Invocation, check: Callable) -> JudgedSweep:
         nonlocal count
         check(cfg, parse_overrides(job_overrides))
         OmegaConf.set_readonly(cfg.hydra, None)  # as Hydra hands it to a launcher
-        probe = cfg.copy()
-        with read_write(probe.hydra), open_dict(probe.hydra):
-            probe.hydra.job.num = count  # as the launchers number the jobs
-        dirs.append(os.path.abspath(os.path.join(sweep_dir, check_subdir(probe, sweep_dir))))
+        with read_write(cfg.hydra), open_dict(cfg.hydra):
+            cfg.hydra.job.num = count  # as the launchers number the jobs, while it is judged
+            try:
+                subdir = check_subdir(cfg, sweep_dir)
+            finally:
+                cfg.hydra.job.num = MISSING  # the launcher numbers it
+        dirs.append(os.path.abspath(os.path.join(sweep_dir, subdir)))
         count += 1
 
     master, jobs = compose_sweep(inv.config_dir, overrides, on_master, on_count, on_job)

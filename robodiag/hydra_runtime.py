@@ -167,8 +167,6 @@ def compose_sweep(config_dir: str | None, overrides: list[str],
     hydra overrides and the job's own. Returns the multirun config and each job's overrides
     and config, in order.
     """
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
     from omegaconf import OmegaConf
 
@@ -176,20 +174,115 @@ def compose_sweep(config_dir: str | None, overrides: list[str],
         master = hydra.compose_config(PRIMARY_CONFIG, overrides, run_mode=RunMode.MULTIRUN,
                                       with_log_configuration=False)
         on_master(master)
-        params = [f"{k}={v}" for k, v in (master.hydra.sweeper.get("params") or {}).items()]
-        recorded = OmegaConf.to_container(master.hydra.overrides, resolve=False)
-        task = [str(o) for o in recorded["task"]]
-        parser = OverridesParser.create(config_loader=hydra.config_loader)
-        batches = BasicSweeper.split_arguments(parser.parse_overrides([*params, *task]),
-                                               master.hydra.sweeper.get("max_batch_size"))
-        jobs = [list(job) for batch in batches for job in batch]
+        recorded = OmegaConf.to_container(master.hydra.overrides.hydra, resolve=False)
+        jobs = sweep_jobs(hydra.config_loader, master)
         on_count(len(jobs))
         configs = []
-        for job in jobs:
-            cfg = hydra.config_loader.load_sweep_config(master, job)
-            on_job(cfg, [*recorded["hydra"], *job])
-            configs.append((tuple(job), cfg))
+        with shared_defaults(hydra.config_loader):
+            for job in jobs:
+                cfg = hydra.config_loader.load_sweep_config(master, job)
+                on_job(cfg, [*recorded, *job])
+                configs.append((tuple(job), cfg))
         return master, configs
+
+
+def sweep_jobs(config_loader: Any, master: Any) -> list[list[str]]:
+    """Each job's overrides of the multirun config `master`, in order, as Hydra's basic
+    sweeper lists them."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+
+    params = [f"{k}={v}" for k, v in (master.hydra.sweeper.get("params") or {}).items()]
+    task = [str(o) for o in OmegaConf.to_container(master.hydra.overrides.task, resolve=False)]
+    parser = OverridesParser.create(config_loader=config_loader)
+    batches = BasicSweeper.split_arguments(parser.parse_overrides([*params, *task]),
+                                           master.hydra.sweeper.get("max_batch_size"))
+    return [list(job) for batch in batches for job in batch]
+
+
+#: The Hydra release whose composition :func:`shared_defaults` follows step by step; under
+#: another one every job is composed in full.
+SHARED_DEFAULTS_HYDRA = "1.3."
+
+
+@contextlib.contextmanager
+def shared_defaults(config_loader: Any) -> Iterator[None]:
+    """While the block runs, `config_loader` composes the jobs of a sweep that choose the same
+    config-group options from one defaults list, built and merged once.
+
+    Hydra's ``load_configuration`` builds a job's config in two parts: the defaults list and
+    its configs merged (what the config-group overrides choose: the costly part), then the
+    job's other overrides applied to that and recorded in its ``hydra`` node. The first part
+    depends only on the config name, the config sources, the mode and the group overrides, so
+    it is kept per such key and each job gets its own deep copy; the second part is Hydra's
+    own code, run for every job. Each composition still gets a caching config repository of
+    its own (merging takes the loaded configs' nodes without copying them); the repository it
+    caches for is copied once per search path, not for every job.
+    """
+    import hydra
+    from hydra._internal import config_loader_impl
+    from hydra._internal.config_repository import CachingConfigRepository
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    if not hydra.__version__.startswith(SHARED_DEFAULTS_HYDRA):
+        yield
+        return
+    import copy
+    import dataclasses
+
+    build_defaults = config_loader_impl.create_defaults_list
+    merge_defaults = config_loader._compose_config_from_defaults_list
+    lists: dict[tuple[Any, ...], Any] = {}
+    merged: dict[int, Any] = {}
+    delegates: dict[tuple[Any, ...], Any] = {}
+
+    def parse_with_repo(config_name: str | None, overrides: list[str]) -> tuple[list[Any], Any]:
+        # ConfigLoaderImpl._parse_overrides_and_create_caching_repo, with the deep copy of the
+        # repository (CachingConfigRepository.__init__) made once per search-path override
+        parsed = OverridesParser.create().parse_overrides(overrides=overrides)
+        key = (config_name, *(o.input_line for o in parsed
+                              if o.get_key_element() == "hydra.searchpath"))
+        if key not in delegates:
+            delegates[key] = copy.deepcopy(config_loader.repository)
+        repo = CachingConfigRepository.__new__(CachingConfigRepository)
+        repo.delegate, repo.cache = delegates[key], {}
+        config_loader._process_config_searchpath(config_name, parsed, repo)
+        return parsed, repo
+
+    def defaults_list(repo: Any, config_name: str | None, overrides_list: list[Any],
+                      prepend_hydra: bool, skip_missing: bool) -> Any:
+        chosen, values = [], []
+        for override in overrides_list:  # as hydra's defaults_list.Overrides sorts them
+            if override.is_sweep_override():
+                continue
+            is_group = repo.group_exists(override.key_or_group)
+            if isinstance(override.value(), dict) or not is_group:
+                values.append(override)
+            else:
+                chosen.append(override.input_line)
+        sources = tuple((source.provider, source.path) for source in repo.get_sources())
+        key = (config_name, prepend_hydra, skip_missing, sources, tuple(chosen))
+        if key not in lists:
+            lists[key] = build_defaults(repo=repo, config_name=config_name,
+                                        overrides_list=overrides_list,
+                                        prepend_hydra=prepend_hydra, skip_missing=skip_missing)
+        return dataclasses.replace(lists[key], config_overrides=values)
+
+    def compose_defaults(defaults: list[Any], repo: Any) -> Any:
+        if id(defaults) not in merged:
+            merged[id(defaults)] = (defaults, merge_defaults(defaults=defaults, repo=repo))
+        return copy.deepcopy(merged[id(defaults)][1])
+
+    config_loader_impl.create_defaults_list = defaults_list
+    config_loader._compose_config_from_defaults_list = compose_defaults
+    config_loader._parse_overrides_and_create_caching_repo = parse_with_repo
+    try:
+        yield
+    finally:
+        config_loader_impl.create_defaults_list = build_defaults
+        del config_loader._compose_config_from_defaults_list
+        del config_loader._parse_overrides_and_create_caching_repo
 
 
 def run_job(config_dir: str | None, overrides: list[str], cfg: Any,

@@ -3,7 +3,9 @@ node: robodiag.guard)."""
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections.abc import Callable
 from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
@@ -14,6 +16,45 @@ from robodiag.plain import quote, sanitise, scan_callables
 
 #: Stages that need no robot.
 ROBOTLESS_STAGES = ("plugins", "compare")
+
+
+def _canonical(value: Any) -> Any:
+    """`value` (plain containers and scalars) as nested tuples that tell types apart (1, 1.0,
+    True and '1' differ) and do not depend on the order of a mapping's keys."""
+    if isinstance(value, dict):
+        return ("dict", tuple(sorted(((repr(k), _canonical(v)) for k, v in value.items()))))
+    if isinstance(value, (list, tuple)):
+        return ("list", tuple(_canonical(v) for v in value))
+    return (type(value).__qualname__, repr(value))
+
+
+def digest(value: Any) -> str:
+    """A digest of the content of `value`: equal for equal settings, whatever their order."""
+    if isinstance(value, (DictConfig, ListConfig)):
+        value = OmegaConf.to_container(value, resolve=False)
+    return hashlib.sha256(repr(_canonical(value)).encode()).hexdigest()
+
+
+class Judgements:
+    """The checks a judgement has passed, each by a digest of exactly the settings it reads:
+    the jobs of a sweep that give a check the same settings are judged by it once. A check
+    that fails is never recorded, so every job that would fail it fails it."""
+
+    def __init__(self) -> None:
+        self._passed: set[tuple[str, str]] = set()
+        #: the planned stages of a run, by a digest of its pipeline and stage
+        self.plans: dict[str, Any] = {}
+
+    def once(self, check: str, reads: Any, run: Callable[[], Any]) -> None:
+        """Run `run` (the check named `check`) unless it passed on equal `reads` before."""
+        key = (check, digest(reads))
+        if key not in self._passed:
+            run()
+            self._passed.add(key)
+
+    def passed(self, check: str, reads: Any) -> None:
+        """Record that `check` passed on `reads` (it ran elsewhere)."""
+        self._passed.add((check, digest(reads)))
 
 
 def group_options(group: str) -> list[str]:
@@ -44,26 +85,31 @@ def allowed_keys_hint(full_key: str) -> str:
     return "allowed: " + ", ".join(f.name for f in fields(schema))
 
 
-def check_group_schemas(cfg: DictConfig) -> None:
+def check_group_schemas(cfg: DictConfig, judgements: Judgements | None = None) -> None:
     """Merge the core's groups (robot, task) onto their schemas: a typo or wrong type is named.
 
     The plugins' settings groups are typed in the root schema, so Hydra checks them while it
     composes.
     """
-    from omegaconf.errors import OmegaConfBaseException
-
     from robodiag.robot.schema import core_schemas
 
+    judgements = judgements or Judgements()
     for group, schema in core_schemas().items():
         node = cfg.get(group)
-        if not isinstance(node, DictConfig):
-            continue
-        try:
-            OmegaConf.merge(OmegaConf.structured(schema), node)
-        except OmegaConfBaseException as exc:
-            key = f"{group}.{exc.full_key}" if getattr(exc, "full_key", None) else group
-            reason = str(exc).splitlines()[0]
-            raise ConfigError(sanitise(f"bad config at '{key}': {reason}")) from None
+        if isinstance(node, DictConfig):
+            judgements.once(f"schema:{group}", node,
+                            lambda g=group, s=schema, n=node: _check_schema(g, s, n))
+
+
+def _check_schema(group: str, schema: Any, node: DictConfig) -> None:
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        OmegaConf.merge(OmegaConf.structured(schema), node)
+    except OmegaConfBaseException as exc:
+        key = f"{group}.{exc.full_key}" if getattr(exc, "full_key", None) else group
+        reason = str(exc).splitlines()[0]
+        raise ConfigError(sanitise(f"bad config at '{key}': {reason}")) from None
 
 
 def check_finite(node: Any, path: str = "") -> None:
@@ -93,14 +139,19 @@ def pipeline_stages(cfg: DictConfig) -> list[str]:
     return [*stages, *(s for s in BUILTIN_STAGES if s not in stages)]
 
 
-def check_config(cfg: DictConfig) -> None:
-    """Validate a composed config: robot and stage chosen, no forbidden keys, components known."""
+def check_config(cfg: DictConfig, judgements: Judgements | None = None) -> None:
+    """Validate a composed config: robot and stage chosen, no forbidden keys, components known.
+
+    With `judgements`, a group's schema and a component's parameters are judged once for
+    equal settings (a sweep's jobs)."""
     from dataclasses import fields
 
     from robodiag.schema import component_groups, root_schema
 
-    scan_callables(OmegaConf.to_container(cfg, resolve=False))
-    check_finite(cfg)
+    judgements = judgements or Judgements()
+    plain = OmegaConf.to_container(cfg, resolve=False)
+    scan_callables(plain)
+    check_finite(plain)
     known = {f.name for f in fields(root_schema())} | {"stage"}
     for key in cfg.keys():
         if key not in known:
@@ -128,7 +179,7 @@ def check_config(cfg: DictConfig) -> None:
             f"unknown stage '{stage}': pipeline '{cfg.pipeline.name}' has "
             f"{', '.join(pipeline_stages(cfg))} (+stage=<name>, or another pipeline=...)"
         )
-    check_group_schemas(cfg)
+    check_group_schemas(cfg, judgements)
     if isinstance(robot, DictConfig):
         from robodiag.robot.schema import check_unit
 
@@ -143,26 +194,37 @@ def check_config(cfg: DictConfig) -> None:
                 f"registered: {', '.join(registry.names(kind)) or 'none'}"
             )
         params = OmegaConf.to_container(node, resolve=True)
-        name = params.pop("name")
-        registry.check_params(kind, name, params, where=f"'{group}'")
-        # Components that can judge their own config (e.g. a rule base) do so before
-        # anything runs, not after the first stages have spent their time.
-        component = registry.get(kind, name).obj
-        if hasattr(component, "validate_config"):
-            component(**params).validate_config()
+        judgements.once(f"params:{group}", params,
+                        lambda g=group, k=kind, p=params: _check_params(g, k, dict(p)))
 
 
-def check_components(cfg: DictConfig, groups: set[str]) -> None:
+def _check_params(group: str, kind: str, params: dict[str, Any]) -> None:
+    name = params.pop("name")
+    registry.check_params(kind, name, params, where=f"'{group}'")
+    # Components that can judge their own config (e.g. a rule base) do so before
+    # anything runs, not after the first stages have spent their time.
+    component = registry.get(kind, name).obj
+    if hasattr(component, "validate_config"):
+        component(**params).validate_config()
+
+
+def check_components(cfg: DictConfig, groups: set[str],
+                     judgements: Judgements | None = None) -> None:
     """Build the components configured in `groups` (those the planned stages read), so their
     constructors judge their parameters, then run their kinds' own checks (e.g.
-    scikit-learn's parameter constraints, which import a library): before any work."""
+    scikit-learn's parameter constraints, which import a library): before any work. With
+    `judgements`, once for equal parameters."""
     from robodiag.schema import component_groups
 
+    judgements = judgements or Judgements()
     for group, kind in component_groups().items():
         node = cfg.get(group)
         if group in groups and isinstance(node, DictConfig):
             params = OmegaConf.to_container(node, resolve=True)
-            check_component(group, kind, params.pop("name"), params)
+            judgements.once(f"component:{group}", params,
+                            lambda g=group, k=kind, p=params: check_component(
+                                g, k, str(p["name"]), {a: v for a, v in p.items()
+                                                       if a != "name"}))
 
 
 def check_component(group: str, kind: str, name: str, params: dict[str, Any]) -> None:
