@@ -35,8 +35,9 @@ that uses Hydra's internals.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -79,15 +80,37 @@ def _preflight(cfg: Any, judgements: Judgements | None = None) -> None:
     pipeline and stage, each planned stage's check once per equal settings of the keys it
     reads, each component once per equal parameters (robodiag.validate.Judgements)."""
     from hydra.core.hydra_config import HydraConfig
+
+    from robodiag.validate import Judgements
+
+    judgements = judgements or Judgements()
+    HydraConfig.instance().set_config(cfg)
+    with _without_hydra(cfg) as task:
+        _judge_task(task, judgements)
+
+
+@contextlib.contextmanager
+def _without_hydra(cfg: Any) -> Iterator[Any]:
+    """`cfg` without its ``hydra`` node while the block runs (what a task sees of it), with
+    every other node as it is: no copy of the config, the node put back after."""
+    content = cfg.__dict__["_content"]
+    saved = dict(content)
+    content.pop("hydra", None)
+    try:
+        yield cfg
+    finally:
+        content.clear()
+        content.update(saved)
+
+
+def _judge_task(task: Any, judgements: Judgements) -> None:
+    """The preflight's checks of the task's config (:func:`_preflight`)."""
     from omegaconf import DictConfig, OmegaConf, open_dict
 
     from robodiag.runner import Runner
     from robodiag.tracking import check_settings
-    from robodiag.validate import Judgements, check_components, check_config, digest
+    from robodiag.validate import check_components, check_config, digest
 
-    judgements = judgements or Judgements()
-    HydraConfig.instance().set_config(cfg)
-    task = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
     with open_dict(task):
         check_config(task, judgements)
     if isinstance(task.get("tracking"), DictConfig):

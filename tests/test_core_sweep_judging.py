@@ -76,8 +76,27 @@ def test_shared_defaults_compose_what_hydra_composes(name: str) -> None:
         assert (OmegaConf.to_container(mine, resolve=True)
                 == OmegaConf.to_container(hydras, resolve=True))
     containers = [OmegaConf.to_container(c, resolve=False) for c in shared]
-    assert all(a is not b for a, b in zip(shared, shared[1:]))  # each job its own object
+    assert len({id(c) for c in shared}) == len(shared)  # each job its own object
     assert len({digest(c) for c in containers}) == len(containers)
+
+
+def test_a_judged_sweep_runs_what_hydra_composes() -> None:
+    # the gate's whole judgement (preflight included) leaves each job's config as Hydra's own
+    # load_sweep_config gives it, but for the job label the gate adds
+    from robodiag.sweep_report import LABEL_KEY
+
+    judged = judge(parse_argv(["-m", *ROBOT, "hydra.sweep.subdir=${hydra.job.override_dirname}",
+                               "quiet=true,false", "acquire.seed=3,4"]))
+    with hydra_runtime.strict_booleans(), hydra_runtime.hydra_session(None) as hydra:
+        for job, cfg in judged.jobs.items():
+            own = hydra.config_loader.load_sweep_config(judged.master, list(job))
+            mine = OmegaConf.to_container(cfg, resolve=False)
+            assert mine["hydra"]["job"]["env_set"].pop(LABEL_KEY)
+            assert mine == OmegaConf.to_container(own, resolve=False)
+    dirs = [job.run_dir for job in judged.plan]
+    assert [d.rsplit("/", 1)[-1] for d in dirs] == [
+        cfg.hydra.job.override_dirname for cfg in judged.jobs.values()]
+    assert len(set(dirs)) == 4 and all("acquire.seed=" in d for d in dirs)
 
 
 def test_jobs_that_choose_the_same_options_build_one_defaults_list() -> None:

@@ -293,8 +293,8 @@ def test_a_file_swapped_after_the_judgement_does_not_reach_the_run(tmp_path, cap
     evil = USER_ROBOT + "hydra:\n  callbacks:\n    evil:\n" + makedirs(6).format(marker=marker)
     last_check = guard._preflight
 
-    def check_then_swap(cfg):
-        last_check(cfg)
+    def check_then_swap(cfg, *judgements):
+        last_check(cfg, *judgements)
         robot.write_text(evil)
 
     monkeypatch.setattr(guard, "_preflight", check_then_swap)
