@@ -39,6 +39,7 @@ import contextlib
 import os
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -109,7 +110,7 @@ def _judge_task(task: Any, judgements: Judgements) -> None:
 
     from robodiag.runner import Runner
     from robodiag.tracking import check_settings
-    from robodiag.validate import check_components, check_config, digest
+    from robodiag.validate import check_components, check_config, digest, plain_dict
 
     with open_dict(task):
         check_config(task, judgements)
@@ -117,7 +118,7 @@ def _judge_task(task: Any, judgements: Judgements) -> None:
         judgements.once("tracking", OmegaConf.to_container(task.tracking, resolve=True),
                         lambda: check_settings(task.tracking))
     if task.get("stage"):
-        resolved = OmegaConf.to_container(task, resolve=True)
+        resolved = plain_dict(task, resolve=True)
         plan_key = digest((resolved.get("pipeline"), resolved["stage"]))
         order = judgements.plans.get(plan_key)
         if order is None:  # the Runner plans and runs every planned stage's own check
@@ -128,9 +129,15 @@ def _judge_task(task: Any, judgements: Judgements) -> None:
             if ps.definition.check is not None:
                 reads = _reads(resolved, ps)
                 judgements.once(f"stage:{ps.name}", reads,
-                                lambda c=ps.definition.check, r=reads: c(OmegaConf.create(r)))
+                                partial(_check_stage, ps.definition.check, reads))
         check_components(task, {key for ps in order for key in ps.definition.config},
                          judgements)
+
+
+def _check_stage(check: Callable[[Any], Any], reads: dict[str, Any]) -> None:
+    from omegaconf import OmegaConf
+
+    check(OmegaConf.create(reads))
 
 
 def _reads(resolved: dict[str, Any], planned: Any) -> dict[str, Any]:
@@ -289,7 +296,7 @@ def judge(inv: Invocation) -> Any:
         for overrides in sweep_variants(parsed):
             variant = parse_overrides(overrides)
             judged = compose(inv.config_dir, overrides, inv.multirun,
-                             then=lambda node, v=variant: check(node, v))
+                             then=partial(_check_variant, check, variant))
     except (HydraException, OmegaConfBaseException) as exc:
         raise ConfigError(hydra_error_line(exc)) from None
     except (ValueError, UnicodeDecodeError, OSError) as exc:
@@ -302,6 +309,10 @@ def judge(inv: Invocation) -> Any:
         check_dir(resolved(judged, "hydra.run.dir"), "hydra.run.dir")
         return judged
     return None
+
+
+def _check_variant(check: Callable[..., None], variant: Sequence[Any], node: Any) -> None:
+    check(node, variant)
 
 
 def compose_with(inv: Invocation, fn: Callable[[Any, Any], None]) -> None:

@@ -58,6 +58,7 @@ def _store_hydra_only() -> None:
 
     primary = OmegaConf.to_container(OmegaConf.load(conf_dir() / f"{PRIMARY_CONFIG}.yaml"),
                                      resolve=False)
+    assert isinstance(primary, dict)
     defaults = [entry for entry in primary.get("defaults") or []
                 if entry == "_self_" or (isinstance(entry, dict) and all(
                     str(key).split()[-1].startswith("hydra/") for key in entry))]
@@ -106,7 +107,7 @@ def strict_booleans() -> Iterator[None]:
                               "setting takes true or false")
 
     saved = BooleanNode.__dict__["_validate_and_convert_impl"]
-    BooleanNode._validate_and_convert_impl = convert  # type: ignore[method-assign]
+    BooleanNode._validate_and_convert_impl = convert  # type: ignore[method-assign,assignment]
     try:
         yield
     finally:
@@ -168,13 +169,12 @@ def compose_sweep(config_dir: str | None, overrides: list[str],
     and config, in order.
     """
     from hydra.types import RunMode
-    from omegaconf import OmegaConf
 
     with strict_booleans(), hydra_session(config_dir) as hydra:
         master = hydra.compose_config(PRIMARY_CONFIG, overrides, run_mode=RunMode.MULTIRUN,
                                       with_log_configuration=False)
         on_master(master)
-        recorded = OmegaConf.to_container(master.hydra.overrides.hydra, resolve=False)
+        recorded = overrides_of(master.hydra.overrides.hydra)
         jobs = sweep_jobs(hydra.config_loader, master)
         on_count(len(jobs))
         configs = []
@@ -186,15 +186,21 @@ def compose_sweep(config_dir: str | None, overrides: list[str],
         return master, configs
 
 
+def overrides_of(record: Any) -> list[str]:
+    """A list of overrides Hydra recorded (``hydra.overrides.hydra`` or ``.task``)."""
+    from omegaconf import OmegaConf
+
+    return [str(o) for o in OmegaConf.to_container(record, resolve=False) or []]
+
+
 def sweep_jobs(config_loader: Any, master: Any) -> list[list[str]]:
     """Each job's overrides of the multirun config `master`, in order, as Hydra's basic
     sweeper lists them."""
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from omegaconf import OmegaConf
 
     params = [f"{k}={v}" for k, v in (master.hydra.sweeper.get("params") or {}).items()]
-    task = [str(o) for o in OmegaConf.to_container(master.hydra.overrides.task, resolve=False)]
+    task = overrides_of(master.hydra.overrides.task)
     parser = OverridesParser.create(config_loader=config_loader)
     batches = BasicSweeper.split_arguments(parser.parse_overrides([*params, *task]),
                                            master.hydra.sweeper.get("max_batch_size"))
@@ -329,7 +335,6 @@ def run_sweep(config_dir: str | None, overrides: list[str], master: Any,
     from hydra.core.plugins import Plugins
     from hydra.core.utils import configure_log
     from hydra.types import HydraContext, RunMode
-    from omegaconf import OmegaConf
 
     with hydra_session(config_dir) as hydra:
         configure_log(master.hydra.hydra_logging, master.hydra.verbose)
@@ -342,6 +347,5 @@ def run_sweep(config_dir: str | None, overrides: list[str], master: Any,
             config=master, task_function=task,
             hydra_context=HydraContext(config_loader=loader(hydra.config_loader),
                                        callbacks=callbacks))
-        task_overrides = OmegaConf.to_container(master.hydra.overrides.task, resolve=False)
-        sweeper.sweep(arguments=task_overrides)
+        sweeper.sweep(arguments=overrides_of(master.hydra.overrides.task))
         callbacks.on_multirun_end(config=master, config_name=PRIMARY_CONFIG)

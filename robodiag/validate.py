@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
@@ -16,6 +17,13 @@ from robodiag.plain import quote, sanitise, scan_callables
 
 #: Stages that need no robot.
 ROBOTLESS_STAGES = ("plugins", "compare")
+
+
+def plain_dict(node: DictConfig, resolve: bool = False) -> dict[str, Any]:
+    """`node` as a plain dict (its values resolved if `resolve`)."""
+    content = OmegaConf.to_container(node, resolve=resolve)
+    assert isinstance(content, dict)
+    return {str(key): value for key, value in content.items()}
 
 
 def _canonical(value: Any) -> Any:
@@ -97,8 +105,7 @@ def check_group_schemas(cfg: DictConfig, judgements: Judgements | None = None) -
     for group, schema in core_schemas().items():
         node = cfg.get(group)
         if isinstance(node, DictConfig):
-            judgements.once(f"schema:{group}", node,
-                            lambda g=group, s=schema, n=node: _check_schema(g, s, n))
+            judgements.once(f"schema:{group}", node, partial(_check_schema, group, schema, node))
 
 
 def _check_schema(group: str, schema: Any, node: DictConfig) -> None:
@@ -153,9 +160,9 @@ def check_config(cfg: DictConfig, judgements: Judgements | None = None) -> None:
     scan_callables(plain)
     check_finite(plain)
     known = {f.name for f in fields(root_schema())} | {"stage"}
-    for key in cfg.keys():
+    for key in map(str, cfg.keys()):
         if key not in known:
-            raise ConfigError(f"unknown config key '{key}'; {allowed_keys_hint(str(key))}")
+            raise ConfigError(f"unknown config key '{key}'; {allowed_keys_hint(key)}")
     stage = cfg.get("stage")
     robot = cfg.get("robot")
     if stage not in ROBOTLESS_STAGES and not isinstance(robot, DictConfig):
@@ -193,12 +200,12 @@ def check_config(cfg: DictConfig, judgements: Judgements | None = None) -> None:
                 f"config group '{group}' must be {{name: <registered {kind}>, ...}}; "
                 f"registered: {', '.join(registry.names(kind)) or 'none'}"
             )
-        params = OmegaConf.to_container(node, resolve=True)
-        judgements.once(f"params:{group}", params,
-                        lambda g=group, k=kind, p=params: _check_params(g, k, dict(p)))
+        params = plain_dict(node, resolve=True)
+        judgements.once(f"params:{group}", params, partial(_check_params, group, kind, params))
 
 
-def _check_params(group: str, kind: str, params: dict[str, Any]) -> None:
+def _check_params(group: str, kind: str, settings: dict[str, Any]) -> None:
+    params = dict(settings)
     name = params.pop("name")
     registry.check_params(kind, name, params, where=f"'{group}'")
     # Components that can judge their own config (e.g. a rule base) do so before
@@ -220,11 +227,10 @@ def check_components(cfg: DictConfig, groups: set[str],
     for group, kind in component_groups().items():
         node = cfg.get(group)
         if group in groups and isinstance(node, DictConfig):
-            params = OmegaConf.to_container(node, resolve=True)
-            judgements.once(f"component:{group}", params,
-                            lambda g=group, k=kind, p=params: check_component(
-                                g, k, str(p["name"]), {a: v for a, v in p.items()
-                                                       if a != "name"}))
+            params = plain_dict(node, resolve=True)
+            name = str(params.pop("name"))
+            judgements.once(f"component:{group}", (name, params),
+                            partial(check_component, group, kind, name, params))
 
 
 def check_component(group: str, kind: str, name: str, params: dict[str, Any]) -> None:

@@ -129,3 +129,45 @@ def test_startup_figures(tmp_path):
         f"warm detect {warm[0]:.2f} s > 1.4x the floor {floor[0]:.2f} s")
     assert new_store[0] <= 0.35 * floor[0], (
         f"new store {new_store[0]:.3f} s > 0.35x the floor {floor[0]:.2f} s")
+
+
+JUDGE = """
+import sys, time
+from robodiag.guard import judge, parse_argv
+jobs = int(sys.argv[1])
+single = ["+robot=delta_drv90l", "+stage=detect", "tracking=none", "acquire.seed=100"]
+sweep = ["-m", *single[:-1], "acquire.seed=" + ",".join(str(100 + n) for n in range(jobs))]
+judge(parse_argv(single))  # imports, the registry, the plugins' own first checks
+
+def best(argv, repeat):
+    times = []
+    for _ in range(repeat):
+        start = time.process_time()
+        judged = judge(parse_argv(argv))
+        times.append(time.process_time() - start)
+    return min(times), judged
+
+one, _ = best(single, 3)
+many, judged = best(sweep, 2)
+assert len(judged.jobs) == jobs
+print(one, many)
+"""
+
+
+@pytest.mark.benchmark
+def test_sweep_judging_figures(tmp_path):
+    """Judging a 24-job value sweep against judging one run of the same command, in one
+    process (CPU seconds, best of a few): the jobs share their composition and checks."""
+    jobs = 24
+    print(f"\n{load()} (before)")
+    proc = subprocess.run([sys.executable, "-c", JUDGE, str(jobs)], cwd=tmp_path,
+                          env=_env(tmp_path / "cache"), check=True, capture_output=True,
+                          text=True, timeout=600)
+    one, many = (float(x) for x in proc.stdout.split())
+    print(f"{load()} (after)")
+    print(f"judging +robot=delta_drv90l +stage=detect tracking=none: one run {one:.2f} CPU-s, "
+          f"a {jobs}-job acquire.seed sweep {many:.2f} CPU-s ({many / jobs:.3f} s a job, "
+          f"{many / one:.2f}x one run)")
+    # docs/scaleout.md: a job costs a fraction of a run to judge (its own config, copied from
+    # the shared composition, and the checks of the settings it changes)
+    assert many <= 8 * one, f"judging {jobs} jobs took {many / one:.2f}x judging one run"
