@@ -3,6 +3,7 @@ complete, alarms diagnosed and published, verdicts logged (terminal, JSON lines,
 
 from __future__ import annotations
 
+import gc
 import json
 import signal
 import threading
@@ -44,27 +45,58 @@ def verdict_line(v: dict) -> str:
 
 
 class MetricLog:
-    """Per-cycle metrics of a session run (step = cycle), flushed in batches."""
+    """Per-cycle metrics of a session run (step = cycle), written to the store by a thread
+    of their own every `every` seconds, off the path from a cycle to its verdict."""
 
-    def __init__(self, tracker: Any, run_id: str | None) -> None:
-        self.tracker, self.run_id = tracker, run_id
+    def __init__(self, tracker: Any, run_id: str | None, every: float = 2.0) -> None:
+        self.tracker, self.run_id, self.every = tracker, run_id, every
         self.pending: list[Any] = []
+        self.lock = threading.Lock()
+        self.failed: BaseException | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        if run_id is not None and hasattr(tracker, "client"):
+            self._thread = threading.Thread(target=self._writer, daemon=True,
+                                            name="monitor-metrics")
+            self._thread.start()
 
     def add(self, cycle: int, metrics: dict[str, float]) -> None:
-        if self.run_id is None or not hasattr(self.tracker, "client"):
+        if self._thread is None:
             return
+        if self.failed is not None:
+            raise self.failed
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        self.pending += [Metric(k, float(v), now, int(cycle)) for k, v in metrics.items()]
+        items = [Metric(k, float(v), now, int(cycle)) for k, v in metrics.items()]
+        with self.lock:
+            self.pending += items
+
+    def _writer(self) -> None:
+        while not self._stop.wait(self.every):
+            try:
+                self.flush()
+            except BaseException as exc:  # noqa: BLE001 - handed to the session's thread
+                self.failed = exc
+                return
 
     def flush(self) -> None:
-        if not self.pending:
-            return
-        items, self.pending = self.pending, []
+        with self.lock:
+            items, self.pending = self.pending, []
         for start in range(0, len(items), 500):
             self.tracker._call(self.tracker.client.log_batch, self.run_id,
                                metrics=items[start : start + 500])
+
+    def close(self) -> None:
+        """Stop the writer and write what is left (the session's thread)."""
+        if self._thread is None:
+            return
+        self._stop.set()
+        self._thread.join()
+        self._thread = None
+        if self.failed is not None:
+            raise self.failed
+        self.flush()
 
 
 class Stopper:
@@ -124,11 +156,12 @@ class ResidentSession:
             counts["alarms"] += 1
             if self.first_alarm is None:
                 self.first_alarm = cyc.cycle
-            t = time.perf_counter()
+            t, cpu = time.perf_counter(), time.thread_time()
             d = diagnose(v)
             if d:
                 v.update(d)
                 v["diagnosis_ms"] = round(1000 * (time.perf_counter() - t), 3)
+                v["diagnosis_cpu_ms"] = round(1000 * (time.thread_time() - cpu), 3)
             v["published"] = str(getattr(source, "alarm_target", self.live["name"]))
             source.publish({k: v[k] for k in v if k != "row"})
         counts["cycles"] += 1
@@ -150,7 +183,7 @@ class ResidentSession:
         """Receive, assemble and judge until something ends the session; say what did."""
         s = self.settings
         assembler = CycleAssembler(self.spec)
-        started = last_flush = last_data = time.perf_counter()
+        started = last_data = time.perf_counter()
         where = f"live source {self.live['name']}"
         while True:
             if stop.signal:
@@ -175,15 +208,12 @@ class ResidentSession:
                     self._verdict(cyc, judge, diagnose, source, out)
                     if s.cycles is not None and self.counts["cycles"] >= s.cycles:
                         return f"monitor.cycles={s.cycles}"
-            if time.perf_counter() - last_flush >= s.metrics_every:
-                self.metrics.flush()
-                last_flush = time.perf_counter()
 
     def _finish(self, tracker: Any, run_id: str | None, status: str, reason: str,
                 log_path: Path) -> None:
         """Flush the metrics, log the verdict history and end the session run."""
         try:
-            self.metrics.flush()
+            self.metrics.close()
             if run_id is not None:
                 tracker.log_stage(run_id, {"cycles": self.counts["cycles"],
                                            "alarms": self.counts["alarms"]},
@@ -210,7 +240,7 @@ class ResidentSession:
                 f"monitor session · {self.spec.robot}",
                 {"robodiag.kind": "monitor_session", "robot": self.spec.robot,
                  "live": str(self.live["name"])})
-        self.metrics = MetricLog(tracker, run_id)
+        self.metrics = MetricLog(tracker, run_id, s.metrics_every)
         self.counts = {"cycles": 0, "alarms": 0, "set_aside": 0, "events": 0}
         self.first_alarm: int | None = None
         self.last_alarm: dict | None = None
@@ -223,9 +253,12 @@ class ResidentSession:
             with Stopper() as stop, log_path.open("w", buffering=1) as out, \
                     threadpool_limits(limits=s.blas_threads):
                 source.open(self.spec, self.feed)
+                gc.collect()
+                gc.freeze()  # what start-up loaded is never scanned again (no 100 ms pauses)
                 reason = self._loop(source, judge, diagnose, out, stop)
             status = "FINISHED"
         finally:
+            gc.unfreeze()
             source.close()
             self._finish(tracker, run_id, status, reason, log_path)
         return self._outputs(reason, time.process_time() - cpu0, log_path, run_id)

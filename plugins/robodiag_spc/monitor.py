@@ -10,6 +10,7 @@ from robodiag.context import StageContext
 from robodiag.recording import ChannelSpec, Recording
 from robodiag.registry import create, create_from_config, get_stage, stage
 from robodiag_spc.model import from_bundle
+from robodiag_spc.resident import make_resident
 from robodiag_spc.settings import parse_settings
 from robodiag_spc.stages import _component_nodes, robot_name
 from robodiag_spc.streaming import CycleJudge
@@ -28,7 +29,8 @@ def channel_specs(names: list[str], feed: Recording | None) -> tuple[ChannelSpec
 
 
 class CachedModels:
-    """The run's model registry, each model loaded once for the session."""
+    """The run's model registry, each model loaded once for the session and made resident
+    (`make_resident`: its forests predict without per-tree dispatch)."""
 
     def __init__(self, models: Any) -> None:
         self.models = models
@@ -38,7 +40,9 @@ class CachedModels:
                    ) -> tuple[Any, dict[str, Any]]:
         key = (name, alias, version)
         if key not in self.loaded:
-            self.loaded[key] = self.models.load_model(name, alias, version)
+            estimator, info = self.models.load_model(name, alias, version)
+            make_resident(estimator)
+            self.loaded[key] = estimator, info
         return self.loaded[key]
 
 
@@ -61,8 +65,9 @@ def diagnoser(cfg: Any, inputs: dict, ctx: StageContext) -> Any:
 
     def diagnose(verdict: dict) -> dict:
         out = definition.fn(needed, sub, quiet)["summary"]
+        confidence = out.get("diagnosis_confidence")
         return {"diagnosis": out.get("diagnosis"),
-                "confidence": round(float(out.get("diagnosis_confidence", 0.0)), 4)}
+                "confidence": None if confidence is None else round(float(confidence), 4)}
 
     diagnose({})  # loads the model and the features once, before the first cycle
     return diagnose
