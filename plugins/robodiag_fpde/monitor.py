@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from robodiag.context import StageContext
+from robodiag.errors import ConfigError
 from robodiag.recording import Recording
 from robodiag.registry import create, stage
 from robodiag_fpde.engine import run_fpde
@@ -61,6 +62,9 @@ def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     """Judge each interval of each streamed cycle when the cycle completes; react, publish."""
     from omegaconf import OmegaConf
 
+    if cfg.get("monitor") is not None and cfg.monitor.get("units"):
+        raise ConfigError("monitor.units: the fpde monitor watches one robot (its bounds are "
+                          "the robot's model); run one monitor per robot")
     bounds = inputs["fpde_bounds"]
     judge = IntervalJudge(bounds, cfg)
     live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
@@ -91,6 +95,7 @@ def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     session = create("session", "resident", live=live,
                      monitor=OmegaConf.to_container(cfg.monitor, resolve=True)
                      if cfg.get("monitor") else None,
-                     robot=robot, channels=tuple(names), n_samples=n_samples,
+                     robot=str(cfg.robot.get("unit") or robot), channels=tuple(names),
+                     n_samples=n_samples,
                      sample_time=dt, feed=feed if feed is not None else None)
     return session.run(verdict, lambda v: None, ctx)

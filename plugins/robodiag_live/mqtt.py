@@ -75,10 +75,11 @@ class MqttSource:
         import paho.mqtt.client as mqtt
 
         self._spec = spec
-        self.alarm_target = f"mqtt://{self.host}:{self.port}/{self._topics(spec.robot)[1]}"
+        self.alarm_target = f"mqtt://{self.host}:{self.port}/" + (
+            self._topics(spec.robot)[1] if not spec.units else f"{self.topic}/<unit>/alarms")
         self._names = channel_names(self.channels)
         user, password = self._credentials()
-        samples, _ = self._topics(spec.robot)
+        samples = [(self._topics(robot)[0], self.qos) for robot in spec.robots]
         name = self.client_id or f"robodiag-{spec.robot}-{os.getpid()}"
         client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=name,
                              clean_session=False)
@@ -95,7 +96,7 @@ class MqttSource:
                 self._refused = str(reason)
                 return
             if feed is not PUBLISHER:
-                cl.subscribe(samples, qos=self.qos)
+                cl.subscribe(samples)
             self._connected.set()
 
         def on_disconnect(_cl: Any, _u: Any, _f: Any, _r: Any, _p: Any) -> None:

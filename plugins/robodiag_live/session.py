@@ -35,13 +35,14 @@ def rss_mb() -> float:
 
 
 def verdict_line(v: dict) -> str:
-    """One terminal line: cycle, verdict, joint, diagnosis, latency."""
+    """One terminal line: (unit,) cycle, verdict, joint, diagnosis, the alarm's source."""
     joint = f"joint {v['joint']}" if v.get("joint") else "-"
     diag = v.get("diagnosis") or "-"
     if v.get("confidence") is not None:
         diag += f" ({v['confidence']:.2f})"
-    return (f"  cycle {v['cycle']:>5}  {v['verdict'].upper():<6}  {joint:<8}  "
-            f"diagnosis {diag:<24}  {v.get('detail', '')}"[:100].rstrip())
+    unit = f"  {v['unit']:<12}" if v.get("unit") else ""
+    return (f"{unit}  cycle {v['cycle']:>5}  {v['verdict'].upper():<6}  {joint:<8}  "
+            f"diagnosis {diag:<24}  {v.get('detail', '')}"[:112].rstrip())
 
 
 class MetricLog:
@@ -122,17 +123,20 @@ class Stopper:
 
 @component("session", "resident")
 class ResidentSession:
-    """One robot's stream: `live` (the ``live`` node: a live_source), `monitor` settings,
-    the stream `spec` fields, and the twin `feed` (a Recording, or None)."""
+    """A stream of one robot, or of several robots of one type (`units`: their ids, each
+    with its own cycle buffer, counts and alarms; the judge tells them apart by the cycle's
+    ``robot``): `live` (the ``live`` node: a live_source), `monitor` settings, the stream
+    `spec` fields, and the twin `feed` (a Recording, a robot id -> Recording map, or None)."""
 
     def __init__(self, live: Any, monitor: Any = None, robot: str = "",
                  channels: tuple = (), n_samples: int = 0, sample_time: float = 0.0,
-                 feed: Any = None) -> None:
+                 feed: Any = None, units: tuple = ()) -> None:
         if not live or "name" not in live:
             raise ConfigError("live: choose a live source, e.g. live=twin or live=mqtt")
         self.live = dict(live)
         self.settings = monitor_settings(monitor)
-        self.spec = StreamSpec(robot, tuple(channels), int(n_samples), float(sample_time))
+        self.spec = StreamSpec(robot, tuple(channels), int(n_samples), float(sample_time),
+                               tuple(str(u) for u in units))
         self.feed = feed
 
     def _events(self, events: list, out: Any) -> None:
@@ -141,7 +145,9 @@ class ResidentSession:
             self.counts["set_aside"] += "set aside" in ev.detail
             out.write(json.dumps(ev.as_dict()) + "\n")
             if not self.settings.quiet:
-                print(f"  cycle {ev.cycle:>5}  {ev.kind.upper()}: {ev.detail}", flush=True)
+                unit = f"  {ev.robot:<12}" if self.spec.units else ""
+                print(f"{unit}  cycle {ev.cycle:>5}  {ev.kind.upper()}: {ev.detail}",
+                      flush=True)
 
     def _verdict(self, cyc: Any, judge: Judge, diagnose: Diagnose, source: Any,
                  out: Any) -> None:
@@ -152,10 +158,18 @@ class ResidentSession:
         v["latency_ms"] = round(1000 * (time.perf_counter() - cyc.received), 3)
         v["judge_cpu_ms"] = round(1000 * (time.thread_time() - cpu), 3)  # load-independent
         self.latencies.append(v["latency_ms"])
+        unit = self.per_unit.get(cyc.robot) if self.spec.units else None
+        if unit is not None:
+            v["unit"] = cyc.robot
+            unit["cycles_judged"] += 1
         if v["verdict"] == "alarm":
             counts["alarms"] += 1
             if self.first_alarm is None:
                 self.first_alarm = cyc.cycle
+            if unit is not None:
+                unit["alarmed_cycles"] += 1
+                if unit["first_alarm_cycle"] is None:
+                    unit["first_alarm_cycle"] = cyc.cycle
             t, cpu = time.perf_counter(), time.thread_time()
             d = diagnose(v)
             if d:
@@ -165,7 +179,7 @@ class ResidentSession:
             v["published"] = str(getattr(source, "alarm_target", self.live["name"]))
             source.publish({k: v[k] for k in v if k != "row"})
         counts["cycles"] += 1
-        self.recent.append((cyc.cycle, v["verdict"]))
+        self.recent.append((cyc.robot, cyc.cycle, v["verdict"]))
         if v["verdict"] == "alarm":
             self.last_alarm = v
         if counts["cycles"] % 100 == 0 or counts["cycles"] == s.window:
@@ -175,14 +189,17 @@ class ResidentSession:
         out.write(json.dumps({k: v[k] for k in v if k != "metrics"}, default=str) + "\n")
         if not s.quiet:
             print(verdict_line(v), flush=True)
-        self.metrics.add(cyc.cycle, {"alarm": float(v["verdict"] == "alarm"),
-                                     "latency_ms": v["latency_ms"], **v.get("metrics", {})})
+        metrics = {"alarm": float(v["verdict"] == "alarm"), "latency_ms": v["latency_ms"],
+                   **v.get("metrics", {})}
+        if unit is not None:  # one series per unit: <unit>/alarm, ...
+            metrics = {f"{cyc.robot}/{k}": x for k, x in metrics.items()}
+        self.metrics.add(cyc.cycle, metrics)
 
     def _loop(self, source: Any, judge: Judge, diagnose: Diagnose, out: Any,
               stop: Stopper) -> str:
         """Receive, assemble and judge until something ends the session; say what did."""
         s = self.settings
-        assembler = CycleAssembler(self.spec)
+        assemblers = {robot: CycleAssembler(self.spec) for robot in self.spec.robots}
         started = last_data = time.perf_counter()
         where = f"live source {self.live['name']}"
         while True:
@@ -199,7 +216,8 @@ class ResidentSession:
             elif s.idle_timeout is not None and now - last_data > s.idle_timeout:
                 return f"no sample for monitor.idle_timeout={s.idle_timeout:g} s"
             for batch in batches:
-                if batch.robot != self.spec.robot:
+                assembler = assemblers.get(batch.robot)
+                if assembler is None:  # a robot of the topic tree this monitor does not watch
                     continue
                 check_sample_time(batch, self.spec, where)
                 cycles, events = assembler.add(batch)
@@ -244,7 +262,11 @@ class ResidentSession:
         self.counts = {"cycles": 0, "alarms": 0, "set_aside": 0, "events": 0}
         self.first_alarm: int | None = None
         self.last_alarm: dict | None = None
-        self.recent: deque[tuple[int, str]] = deque(maxlen=s.window)  # bounded history
+        self.per_unit = {u: {"cycles_judged": 0, "alarmed_cycles": 0, "first_alarm_cycle": None}
+                         for u in self.spec.units}
+        # bounded history: `window` verdicts per robot
+        self.recent: deque[tuple[str, int, str]] = deque(
+            maxlen=s.window * len(self.spec.robots))
         self.latencies: deque[float] = deque(maxlen=10000)
         self.memory = {"rss_mb_after_window": None, "rss_mb_max": rss_mb()}
         cpu0 = time.process_time()
@@ -281,8 +303,12 @@ class ResidentSession:
             "rss_mb_max": round(max(self.memory["rss_mb_max"], rss_mb()), 1),
             "verdict_log": str(log_path),
             "session_run_id": run_id,
-            "recent_alarmed_cycles": [c for c, v in self.recent if v == "alarm"],
+            "recent_alarmed_cycles": [c for _, c, v in self.recent if v == "alarm"],
         }
+        if self.spec.units:
+            summary["units"] = self.per_unit
+            summary["alarmed_units"] = [u for u, c in self.per_unit.items()
+                                        if c["alarmed_cycles"]]
         if self.last_alarm is not None and self.last_alarm.get("diagnosis"):
             summary["diagnosis"] = self.last_alarm["diagnosis"]
         first = self.first_alarm

@@ -25,6 +25,9 @@ class MonitorSettings:
         quiet: no terminal line per verdict.
         blas_threads: threads of the linear-algebra library while the session runs (1: one
             core per robot, no thread contention in the latency).
+        units: several units of the robot type watched by one monitor on one source (their
+            ids, as their samples carry them), each judged against its own baseline (null:
+            the run's robot alone).
     """
 
     cycles: int | None = None  # null: until the stream ends, SIGINT or SIGTERM
@@ -35,6 +38,7 @@ class MonitorSettings:
     idle_timeout: float | None = 30.0  # seconds without samples that end a stream
     quiet: bool = False  # no terminal line per verdict
     blas_threads: int = 1  # BLAS threads during the session (null: the library's default)
+    units: list[str] | None = None  # unit ids watched side by side (null: the run's robot)
 
 
 def monitor_settings(node: Any) -> MonitorSettings:

@@ -67,14 +67,15 @@ def feed(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     cache=False,
 )
 def publish(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
-    """Send the twin feed over the configured transport (``live=mqtt``), batch by batch."""
+    """Send the twin feed over the configured transport (``live=mqtt``), batch by batch, as
+    the robot's unit id (``robot.unit``) or, without one, its name."""
     from omegaconf import OmegaConf
 
     live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
     if not live or "name" not in live:
         raise ConfigError("live: choose the transport to publish on, e.g. live=mqtt")
     rec = inputs["live_feed"]
-    robot = str(cfg.robot.name)
+    robot = str(cfg.robot.get("unit") or cfg.robot.name)  # the asset id the samples carry
     spec = StreamSpec(robot, rec.channel_names, rec.n_samples, float(rec.sample_time))
     source = create_from_config("live_source", live, "live")
     rate = live.get("rate")

@@ -30,12 +30,20 @@ PUBLISHER = "publisher"
 
 @dataclass(frozen=True)
 class StreamSpec:
-    """What a monitor expects: the channels in order, samples per cycle and the sample time."""
+    """What a monitor expects: the channels in order, samples per cycle and the sample time;
+    `units`: the robot ids of a stream of several robots of this type (one topic tree, each
+    judged against its own baseline), empty for `robot` alone."""
 
     robot: str
     channels: tuple[str, ...]
     n_samples: int
     sample_time: float
+    units: tuple[str, ...] = ()
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        """The robot ids whose samples the stream carries."""
+        return self.units or (self.robot,)
 
 
 @dataclass

@@ -10,6 +10,7 @@ import queue
 import threading
 import time
 from collections import deque
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -19,9 +20,25 @@ from robodiag.registry import component
 from robodiag_live.stream import Batch, StreamSpec
 
 
-def feed_batches(feed: Any, spec: StreamSpec, batch: int, repeat: int = 1):
+def interleaved(feeds: dict[str, Any], spec: StreamSpec, batch: int,
+                repeat: int = 1) -> Iterator[Batch]:
+    """The feeds of several robots (robot id -> Recording) batch by batch in turn, as their
+    controllers would send them side by side."""
+    streams = [feed_batches(rec, spec, batch, repeat, robot) for robot, rec in feeds.items()]
+    while streams:
+        for stream in list(streams):
+            item = next(stream, None)
+            if item is None:
+                streams.remove(stream)
+            else:
+                yield item
+
+
+def feed_batches(feed: Any, spec: StreamSpec, batch: int, repeat: int = 1,
+                 robot: str | None = None) -> Iterator[Batch]:
     """The feed Recording cut into batches of `batch` samples, in the spec's channel order,
-    `repeat` times over (cycle numbers and controller time running on)."""
+    `repeat` times over (cycle numbers and controller time running on), sent as `robot`
+    (default: the spec's)."""
     names = list(spec.channels)
     missing = [c for c in names if not feed.has(c)]
     if missing:
@@ -33,7 +50,7 @@ def feed_batches(feed: Any, spec: StreamSpec, batch: int, repeat: int = 1):
         c = cycle % feed.n_cycles
         for start in range(0, s, batch):
             stop = min(start + batch, s)
-            yield Batch(spec.robot, cycle, start, cycle * period + start * dt, dt, s,
+            yield Batch(robot or spec.robot, cycle, start, cycle * period + start * dt, dt, s,
                         np.ascontiguousarray(data[c, start:stop]))
 
 
@@ -41,7 +58,8 @@ def feed_batches(feed: Any, spec: StreamSpec, batch: int, repeat: int = 1):
 class TwinSource:
     """The twin feed streamed in-process: `batch` samples per message, at `rate` x real time
     (null: as fast as the monitor takes them); `queue_size` messages in flight at most;
-    `repeat`: the feed played this many times over (a long stream fast-forwarded)."""
+    `repeat`: the feed played this many times over (a long stream fast-forwarded). A feed of
+    several robots (robot id -> Recording) is sent interleaved, batch by batch."""
 
     def __init__(self, batch: int = 100, rate: float | None = None, queue_size: int = 64,
                  alarms_kept: int = 1000, repeat: int = 1) -> None:
@@ -65,7 +83,10 @@ class TwinSource:
                             f"{self.batch!r}")
         if not isinstance(self.repeat, int) or self.repeat < 1:
             raise DataError(f"live.repeat: must be a whole number >= 1, got {self.repeat!r}")
-        batches = feed_batches(feed, spec, self.batch, self.repeat)
+        if isinstance(feed, dict):
+            batches = interleaved(feed, spec, self.batch, self.repeat)
+        else:
+            batches = feed_batches(feed, spec, self.batch, self.repeat)
         self._thread = threading.Thread(target=self._publish, args=(batches,), daemon=True,
                                         name="twin-publisher")
         self._thread.start()

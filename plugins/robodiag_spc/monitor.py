@@ -4,9 +4,11 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 from robodiag.context import StageContext
+from robodiag.errors import ConfigError
 from robodiag.recording import ChannelSpec, Recording
 from robodiag.registry import create, create_from_config, get_stage, stage
 from robodiag_spc.model import from_bundle
@@ -14,6 +16,7 @@ from robodiag_spc.resident import make_resident
 from robodiag_spc.settings import parse_settings
 from robodiag_spc.stages import _component_nodes, robot_name
 from robodiag_spc.streaming import CycleJudge
+from robodiag_spc.units import stored_baseline, unit_list
 
 
 def channel_specs(names: list[str], feed: Recording | None) -> tuple[ChannelSpec, ...]:
@@ -78,8 +81,6 @@ def _made_alone(artifact: str, cfg: Any, ctx: StageContext) -> Any:
     the registered-model look-up of the diagnosis: run once, at start-up."""
     from omegaconf import OmegaConf
 
-    from robodiag.errors import ConfigError
-
     for name in cfg.pipeline.stages.values():
         maker = get_stage(str(name))
         if artifact in maker.makes and not maker.needs:
@@ -89,34 +90,11 @@ def _made_alone(artifact: str, cfg: Any, ctx: StageContext) -> Any:
                       f"'{cfg.pipeline.get('name')}' makes from config alone")
 
 
-@stage(
-    "spc.monitor",
-    needs={"spc_baseline": "spc_baseline", "live_feed": "recording",
-           "ml_model": "ml_model", "diagnostic_current": "recording"},
-    makes={},
-    config=("robot", "preprocess", "projection", "chart", "rules", "spc", "monitor", "live",
-            "features", "diagnose", "train", "pipeline"),
-    cache=False,
-    judges=True,
-)
-def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
-    """Judge each cycle of a live stream as it completes; diagnose and publish alarms."""
-    from omegaconf import OmegaConf
-
-    model = from_bundle(inputs["spc_baseline"])
-    nodes = _component_nodes(cfg, "spc.monitor", ("rules",))
-    settings = parse_settings(cfg.get("spc"))
-    rules = create_from_config("rules", nodes["rules"], "rules")
+def cycle_verdict(model: Any, rules: Any, settings: Any, specs: tuple[ChannelSpec, ...],
+                  robot: str) -> Any:
+    """The verdict of one streamed cycle against `model` (one robot's baseline), by
+    `CycleJudge` (``spc.detect``'s code, its chart state carried from cycle to cycle)."""
     judge = CycleJudge(model, rules, settings)
-    feed = inputs.get("live_feed")
-    live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
-    names = list(model.preprocess.input_channels_)
-    specs = channel_specs(names, feed if live and live.get("name") == "twin" else None)
-    robot = robot_name(cfg) or model.robot
-    t0 = time.perf_counter()
-    diagnose = diagnoser(cfg, inputs, ctx)
-    if diagnose is not None:
-        ctx.log(f"diagnosis model loaded in {time.perf_counter() - t0:.2f} s")
 
     def verdict(cycle: Any) -> dict:
         rec = Recording(cycle.values[None], specs, model.sample_time, meta={"robot": robot})
@@ -134,11 +112,91 @@ def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
                                                        "mpca_spe", "mpca_cusum")},
                 "row": row}
 
+    return verdict
+
+
+def unit_verdicts(baselines: dict[str, Any], rules: Any, settings: Any,
+                  specs: tuple[ChannelSpec, ...], robot: str) -> Any:
+    """One verdict function for several units (unit id -> its own baseline bundle): each
+    cycle judged against its unit's baseline, with its unit's chart state."""
+    models = {unit: from_bundle(b) for unit, b in baselines.items()}
+    first = next(iter(models.values()))
+    for unit, model in models.items():
+        if list(model.preprocess.input_channels_) != list(first.preprocess.input_channels_) \
+                or model.n_samples != first.n_samples \
+                or float(model.sample_time) != float(first.sample_time):
+            raise ConfigError(f"monitor.units: unit '{unit}''s baseline reads other channels, "
+                              "cycle length or sampling than the others; one monitor watches "
+                              "units of one type and task")
+    judges = {unit: cycle_verdict(m, rules, settings, specs, robot) for unit, m in models.items()}
+    return lambda cycle: judges[cycle.robot](cycle)
+
+
+@stage(
+    "spc.monitor",
+    needs={"spc_baseline": "spc_baseline", "live_feed": "recording",
+           "ml_model": "ml_model", "diagnostic_current": "recording"},
+    makes={},
+    config=("robot", "preprocess", "projection", "chart", "rules", "spc", "monitor", "live",
+            "features", "diagnose", "train", "pipeline"),
+    cache=False,
+    judges=True,
+)
+def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
+    """Judge each cycle of a live stream as it completes; diagnose and publish alarms.
+    With ``monitor.units``, several units of the robot type on one source, each against its
+    own baseline."""
+    from omegaconf import OmegaConf
+
+    model = from_bundle(inputs["spc_baseline"])
+    nodes = _component_nodes(cfg, "spc.monitor", ("rules",))
+    settings = parse_settings(cfg.get("spc"))
+    rules = create_from_config("rules", nodes["rules"], "rules")
+    feed = inputs.get("live_feed")
+    live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
+    names = list(model.preprocess.input_channels_)
+    specs = channel_specs(names, feed if live and live.get("name") == "twin" else None)
+    robot = robot_name(cfg) or model.robot
+    units = unit_list(cfg.monitor.get("units") if cfg.get("monitor") else None)
+    own = cfg.robot.get("unit") if cfg.get("robot") else None
+    if units and live and live.get("name") == "twin":
+        raise ConfigError("monitor.units: the twin feed is one unit's; watch several units on "
+                          "a plant source (live=mqtt or live=opcua), each publishing as its "
+                          "unit id (+stage=publish robot.unit=<id>)")
+    if units:
+        baselines = {u: inputs["spc_baseline"] if u == own else
+                     stored_baseline(ctx, robot, u, Path(ctx.run_dir) / "unit_baselines")
+                     for u in units}
+        verdict = unit_verdicts(baselines, rules, settings, specs, robot)
+    else:
+        verdict = cycle_verdict(model, rules, settings, specs, robot)
+    t0 = time.perf_counter()
+    diagnose = diagnoser(cfg, inputs, ctx)
+    if diagnose is not None:
+        ctx.log(f"diagnosis model loaded in {time.perf_counter() - t0:.2f} s")
+    if diagnose is not None and units:
+        diagnose = own_unit_only(diagnose, own)
     session = create("session", "resident", live=live,
                      monitor=OmegaConf.to_container(cfg.monitor, resolve=True)
                      if cfg.get("monitor") else None,
-                     robot=robot, channels=tuple(names), n_samples=model.n_samples,
-                     sample_time=float(model.sample_time), feed=feed)
+                     robot=str(own or robot), channels=tuple(names),
+                     n_samples=model.n_samples, sample_time=float(model.sample_time), feed=feed,
+                     units=tuple(units))
     out = session.run(verdict, diagnose or (lambda v: None), ctx)
     out["summary"]["judge"] = settings.judge
     return out
+
+
+def own_unit_only(diagnose: Any, own: Any) -> Any:
+    """The diagnosis for alarms of the unit whose diagnostic operations the run holds
+    (``robot.unit``); another unit's alarm is published undiagnosed, saying why."""
+
+    def run(verdict: dict) -> dict:
+        if own is not None and verdict.get("unit", own) == own:
+            return diagnose(verdict)
+        return {"diagnosis": None, "confidence": None,
+                "diagnosis_text": f"not diagnosed: the run holds the diagnostic operations of "
+                                  f"{'unit ' + str(own) if own else 'no unit'}; diagnose this "
+                                  "one with +stage=diagnose robot.unit=<unit>"}
+
+    return run
