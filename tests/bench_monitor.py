@@ -5,7 +5,8 @@ Run: python -m pytest tests/bench_monitor.py -m benchmark -s
 
 Each figure is asserted against a reference measured in the same run (the batch detect stage
 per cycle, the batch diagnose stage, the memory after the first window of cycles); the
-absolute figures and the targets are printed.
+absolute figures and the targets are printed. The diagnosis model is a small fleet's (12
+units, trained in about a minute by the `fleet_store` fixture), not the default fleet's.
 """
 
 from __future__ import annotations
@@ -74,39 +75,99 @@ def test_verdict_latency_and_robots_per_core(tmp_path):
     assert robots >= 100
 
 
-@pytest.mark.benchmark
-def test_diagnosis_latency_and_memory_of_a_24_hour_stream(tmp_path):
+@pytest.fixture(scope="module")
+def fleet_store(tmp_path_factory):
+    """A store with a small fleet model trained in it (12 units, joints 2 and 5: about a
+    minute, where the default fleet takes many), and the command line that uses it."""
     import robodiag
 
-    store = [f"tracking.path={tmp_path / 'mlflow.db'}", f"tracking.artifacts={tmp_path / 'art'}"]
-    common = ["+robot=delta_drv90l", *store]
-    robodiag.run([*common, "+stage=train", f"hydra.run.dir={tmp_path / 't'}"])  # the model
-    diagnose = robodiag.run([*common, "+stage=diagnose", f"hydra.run.dir={tmp_path / 'd'}"])
-    batch_diagnose_s = diagnose["stages"]["diagnose"]["seconds"]
-    hours = 24
-    repeat = int(np.ceil(hours * 3600 / PERIOD_S / 14))  # the feed: 10 healthy + 4 faulty
-    summary = robodiag.run([*common, "+stage=monitor", f"live.repeat={repeat}",
-                            "monitor.quiet=true", f"hydra.run.dir={tmp_path / 'm'}"])
-    verdicts = _log(tmp_path / "m")
-    diag = [v["diagnosis_ms"] for v in verdicts if v["verdict"] == "alarm"]
-    latency = [v["latency_ms"] for v in verdicts]
-    first, peak = summary["rss_mb_after_window"], summary["rss_mb_max"]
+    tmp = tmp_path_factory.mktemp("fleet")
+    common = ["+robot=delta_drv90l", "fleet=small", "acquire.diagnostic.current=2",
+              f"tracking.path={tmp / 'mlflow.db'}", f"tracking.artifacts={tmp / 'art'}"]
+    robodiag.run([*common, "+stage=train", f"hydra.run.dir={tmp / 'train'}"])
+    return tmp, common
+
+
+@pytest.mark.benchmark
+def test_alarm_to_diagnosis_latency(fleet_store):
+    import os
+
+    import robodiag
+
+    tmp, common = fleet_store
+    diagnose = robodiag.run([*common, "+stage=diagnose", f"hydra.run.dir={tmp / 'd'}"])
+    batch_s = diagnose["stages"]["diagnose"]["seconds"]
+    batch_answer = diagnose["stages"]["diagnose"]["summary"]["diagnosis"]
+    # the feed: 2 healthy cycles, then the 4 cycles of the friction fault, 100 times over
+    load = os.getloadavg()
+    robodiag.run([*common, "+stage=monitor", "monitor.fault_cycle=2", "live.repeat=100",
+                  "monitor.quiet=true", f"hydra.run.dir={tmp / 'm'}"])
+    load = max(load[0], os.getloadavg()[0])
+    alarms = [v for v in _log(tmp / "m") if v["verdict"] == "alarm"]
+    wall = [v["diagnosis_ms"] for v in alarms]
+    cpu = [v["diagnosis_cpu_ms"] for v in alarms]
+    p50, p99 = _percentile(wall, 50), _percentile(wall, 99)
     print()
-    print(f"{len(verdicts)} cycles = {len(verdicts) * PERIOD_S / 3600:.1f} h of DRV90L "
-          f"operation; latency p50 {_percentile(latency, 50):.1f} ms, p99 "
-          f"{_percentile(latency, 99):.1f} ms")
-    print(f"{len(diag)} alarms: alarm -> diagnosis p50 {_percentile(diag, 50):.1f} ms, p99 "
-          f"{_percentile(diag, 99):.1f} ms (target p99 <= 200 ms); batch +stage=diagnose "
-          f"stage {1000 * batch_diagnose_s:.0f} ms")
-    print(f"resident memory after the first 100 cycles {first:.0f} MB, at most {peak:.0f} MB "
-          f"over {hours} h")
+    print(f"{len(alarms)} alarms, load average {load:.1f} on {os.cpu_count()} cores: alarm -> "
+          f"diagnosis p50 {p50:.1f} ms, p99 {p99:.1f} ms (target p99 <= 200 ms); its CPU p50 "
+          f"{_percentile(cpu, 50):.1f} ms, p99 {_percentile(cpu, 99):.1f} ms; batch "
+          f"+stage=diagnose stage {1000 * batch_s:.0f} ms")
+    assert len(alarms) == 400
+    # the same diagnosis as the batch stage, from the model loaded once
+    assert {v["diagnosis"] for v in alarms} == {batch_answer}
+    assert p99 <= 0.2 * 1000 * batch_s, (p99, batch_s)
+    assert p99 <= 200.0, f"p99 {p99:.0f} ms at load average {load:.1f}"
+
+
+@pytest.mark.benchmark
+def test_memory_of_a_24_hour_stream_ended_by_sigterm(fleet_store):
+    """A day of DRV90L cycles fast-forwarded through one monitor process, which SIGTERM
+    ends: its memory stays flat, its session run is FINISHED, its verdict log complete."""
+    import signal
+    import subprocess
+    import sys
+
     from mlflow.tracking import MlflowClient
 
-    run = MlflowClient(summary["tracking_uri"]).get_run(summary["session_run_id"])
-    history = MlflowClient(summary["tracking_uri"]).get_metric_history(run.info.run_id, "alarm")
-    assert run.info.status == "FINISHED"
-    assert len(history) == len(verdicts) and {m.step for m in history} == set(range(len(verdicts)))
+    tmp, common = fleet_store
+    hours = 24
+    needed = int(np.ceil(hours * 3600 / PERIOD_S))  # cycles in 24 h
+    repeat = 2 * int(np.ceil(needed / 14))  # the feed (10 healthy + 4 faulty) outlasts it
+    run_dir = tmp / "day"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robodiag", *common, "+stage=monitor", f"live.repeat={repeat}",
+         "monitor.quiet=true", f"hydra.run.dir={run_dir}"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = run_dir / "verdicts.jsonl"
+    judged = 0
+    while proc.poll() is None and judged < needed:
+        time.sleep(1.0)
+        if log.exists():
+            with log.open() as f:
+                judged = sum(1 for _ in f)
+    assert proc.poll() is None, proc.communicate()[0][-2000:]
+    proc.send_signal(signal.SIGTERM)
+    output, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0, output[-2000:]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    stage = summary["stages"]["monitor"]["summary"]
+    verdicts = _log(run_dir)
+    first, peak = stage["rss_mb_after_window"], stage["rss_mb_max"]
+    print()
+    print(f"{len(verdicts)} cycles = {len(verdicts) * PERIOD_S / 3600:.1f} h of DRV90L "
+          f"operation, {stage['alarmed_cycles']} alarmed and diagnosed; ended by "
+          f"{stage['ended_by']}")
+    print(f"resident memory after the first 100 cycles {first:.0f} MB, at most {peak:.0f} MB "
+          f"over the stream (bound: {first * 1.1 + 20:.0f} MB)")
+    assert stage["ended_by"] == "SIGTERM"
     assert len(verdicts) * PERIOD_S >= hours * 3600
-    assert all(v["diagnosis"] == "friction_j5" for v in verdicts if v["verdict"] == "alarm")
-    assert _percentile(diag, 99) <= 0.2 * 1000 * batch_diagnose_s
+    # the log is complete: every cycle judged, once, in order, as many as the summary says
+    assert [v["cycle"] for v in verdicts] == list(range(len(verdicts)))
+    assert stage["cycles_judged"] == len(verdicts)
+    client = MlflowClient(summary["tracking_uri"])
+    run = client.get_run(stage["session_run_id"])
+    assert run.info.status == "FINISHED"
+    history = client.get_metric_history(run.info.run_id, "alarm")
+    assert sorted(m.step for m in history) == list(range(len(verdicts)))
+    assert sum(m.value for m in history) == stage["alarmed_cycles"]
     assert peak <= first * 1.1 + 20, "memory grows with the stream"

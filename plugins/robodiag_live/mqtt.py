@@ -94,10 +94,12 @@ class MqttSource:
         def on_connect(cl: Any, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
             if reason.is_failure:
                 self._refused = str(reason)
+                answered.set()
                 return
             if feed is not PUBLISHER:
                 cl.subscribe(samples)
             self._connected.set()
+            answered.set()
 
         def on_disconnect(_cl: Any, _u: Any, _f: Any, _r: Any, _p: Any) -> None:
             if self._connected.is_set():
@@ -110,7 +112,10 @@ class MqttSource:
             except queue.Full:
                 self.dropped += 1
 
+        if self.tls:
+            self._check_certificate()
         self._refused = None
+        answered = threading.Event()  # the broker accepted or refused the connection
         client.on_connect, client.on_disconnect = on_connect, on_disconnect
         client.on_message = on_message
         try:
@@ -120,11 +125,37 @@ class MqttSource:
                             ) from None
         client.loop_start()
         self._client = client
-        if not self._connected.wait(self.timeout):
+        answered.wait(self.timeout)
+        if self._refused:
             client.loop_stop()
-            why = f" (refused: {self._refused})" if self._refused else ""
+            raise DataError(f"{self.where} refused the connection (refused: {self._refused}); "
+                            "check live.username and the password live.password_env/"
+                            "live.password_file gives")
+        if not self._connected.is_set():
+            client.loop_stop()
             raise DataError(f"cannot reach {self.where} within live.timeout={self.timeout:g} s"
-                            f"{why}; start the broker or fix live.host/live.port")
+                            "; start the broker or fix live.host/live.port")
+
+    def _check_certificate(self) -> None:
+        """DataError when the broker's TLS certificate does not verify against the CA (a
+        broker that cannot be reached is left to the connection's own timeout)."""
+        import socket
+        import ssl
+
+        context = ssl.create_default_context(cafile=self.ca_certs)
+        try:
+            with socket.create_connection((self.host, int(self.port)), self.timeout) as sock, \
+                    context.wrap_socket(sock, server_hostname=self.host):
+                pass
+        except ssl.SSLCertVerificationError as exc:
+            ca = f"live.ca_certs={self.ca_certs}" if self.ca_certs else "the system's CAs"
+            raise DataError(f"TLS: the certificate of {self.where} does not verify against "
+                            f"{ca} ({exc.verify_message}); give the CA that signed it") from None
+        except ssl.SSLError as exc:
+            raise DataError(f"TLS with {self.where} failed ({exc.reason}); is it a TLS "
+                            "listener (live.port)?") from None
+        except OSError:
+            pass
 
     def receive(self, timeout: float) -> list[Batch]:
         out: list[Batch] = []

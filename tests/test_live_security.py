@@ -1,0 +1,144 @@
+"""Security of the live transports: MQTT over TLS against mosquitto (a CA made here with
+openssl, a user with a password), the password read from the environment and never written
+to the verdict log, the summary or the terminal; a broker whose certificate the CA did not
+sign is refused in one line. OPC UA with the Basic256Sha256 policy (sign and encrypt)."""
+
+from __future__ import annotations
+
+import getpass
+import json
+import shutil
+import socket
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from robodiag_live.stream import PUBLISHER, StreamSpec
+from robodiag_live.twin import feed_batches
+
+from robodiag.context import StageContext
+from robodiag.errors import DataError
+from robodiag.registry import create
+from robodiag.testing import synthetic_recording
+
+MOSQUITTO = shutil.which("mosquitto") or (
+    "/usr/sbin/mosquitto" if Path("/usr/sbin/mosquitto").exists() else None)
+OPENSSL = shutil.which("openssl")
+PASSWD = shutil.which("mosquitto_passwd")
+PASSWORD = "s3cret-Pl4nt-pw"  # what must never appear in anything the monitor writes
+needs_broker = pytest.mark.skipif(
+    not (MOSQUITTO and OPENSSL and PASSWD),
+    reason="needs mosquitto, mosquitto_passwd and openssl (apt-get install -y mosquitto openssl)")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _openssl(*args: str, cwd: Path) -> None:
+    subprocess.run([OPENSSL, *args], cwd=cwd, check=True, capture_output=True)
+
+
+def make_ca(folder: Path, name: str) -> tuple[Path, Path, Path]:
+    """A self-signed CA `name` and a server certificate it signs for 127.0.0.1."""
+    folder.mkdir(parents=True, exist_ok=True)
+    _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out",
+             "ca.crt", "-days", "1", "-subj", f"/CN={name}", cwd=folder)
+    _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "server.key", "-out",
+             "server.csr", "-subj", "/CN=127.0.0.1", cwd=folder)
+    (folder / "san.cnf").write_text("subjectAltName=IP:127.0.0.1\n")
+    _openssl("x509", "-req", "-in", "server.csr", "-CA", "ca.crt", "-CAkey", "ca.key",
+             "-CAcreateserial", "-out", "server.crt", "-days", "1", "-extfile", "san.cnf",
+             cwd=folder)
+    return folder / "ca.crt", folder / "server.crt", folder / "server.key"
+
+
+@pytest.fixture
+def tls_broker(tmp_path):
+    ca, cert, key = make_ca(tmp_path / "pki", "robodiag-test-ca")
+    subprocess.run([PASSWD, "-b", "-c", str(tmp_path / "users"), "plc", PASSWORD], check=True,
+                   capture_output=True)
+    port = free_port()
+    conf = tmp_path / "mosquitto.conf"
+    conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous false\n"
+                    f"password_file {tmp_path / 'users'}\ncafile {ca}\ncertfile {cert}\n"
+                    f"keyfile {key}\npersistence false\n"
+                    # started as root, mosquitto would drop to a user that cannot read the key
+                    f"user {getpass.getuser()}\n")
+    proc = subprocess.Popen([MOSQUITTO, "-c", str(conf)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    for _ in range(100):
+        try:
+            socket.create_connection(("127.0.0.1", port), 0.1).close()
+            break
+        except OSError:
+            time.sleep(0.05)
+    yield port, ca
+    proc.kill()
+    proc.wait()
+
+
+@needs_broker
+def test_mqtt_over_tls_with_a_password_that_is_never_logged(tls_broker, tmp_path,
+                                                             monkeypatch, capsys):
+    port, ca = tls_broker
+    monkeypatch.setenv("ROBODIAG_TEST_MQTT_PASSWORD", PASSWORD)
+    live = {"name": "mqtt", "port": port, "tls": True, "ca_certs": str(ca), "username": "plc",
+            "password_env": "ROBODIAG_TEST_MQTT_PASSWORD", "timeout": 5.0}
+    rec = synthetic_recording(3, seed=5, n_samples=300)
+    spec = StreamSpec("delta_drv90l", rec.channel_names, rec.n_samples, rec.sample_time)
+    params = {k: v for k, v in live.items() if k != "name"}
+    # the monitor's client subscribes once: the broker keeps its session (QoS 1) while it is
+    # away, so what is published next waits for it
+    first = create("live_source", "mqtt", **params)
+    first.open(spec)
+    first.close()
+    publisher = create("live_source", "mqtt", client_id="test-publisher", **params)
+    publisher.open(spec, PUBLISHER)
+    for batch in feed_batches(rec, spec, 100):
+        publisher.send(batch)
+    publisher.close()
+    judged: list[int] = []
+    run_dir = tmp_path / "run"
+    session = create("session", "resident", live=live, monitor={"idle_timeout": 2.0},
+                     robot="delta_drv90l", channels=rec.channel_names,
+                     n_samples=rec.n_samples, sample_time=rec.sample_time)
+    ctx = StageContext(stage="monitor", plugin="test", run_dir=run_dir, quiet=True)
+    result = session.run(
+        lambda c: judged.append(c.cycle) or {"robot": "delta_drv90l", "cycle": c.cycle,
+                                             "verdict": "alarm" if c.cycle == 2 else "normal",
+                                             "joint": 5},
+        lambda v: None, ctx)
+    assert judged == [0, 1, 2]  # every cycle came through the encrypted, authenticated link
+    assert result["summary"]["alarmed_cycles"] == 1
+    written = [p.read_text() for p in run_dir.rglob("*") if p.is_file()]
+    out = capsys.readouterr()
+    for text in [*written, json.dumps(result, default=str), out.out, out.err]:
+        assert PASSWORD not in text
+    assert "ROBODIAG_TEST_MQTT_PASSWORD" not in json.dumps(result["summary"], default=str)
+
+
+@needs_broker
+def test_a_broker_the_ca_did_not_sign_and_a_wrong_password_are_refused(tls_broker, tmp_path,
+                                                                      monkeypatch):
+    port, _ = tls_broker
+    other_ca, _, _ = make_ca(tmp_path / "other", "another-ca")
+    spec = StreamSpec("r", ("a",), 10, 0.01)
+    monkeypatch.setenv("ROBODIAG_TEST_MQTT_PASSWORD", PASSWORD)
+    src = create("live_source", "mqtt", port=port, tls=True, ca_certs=str(other_ca),
+                 username="plc", password_env="ROBODIAG_TEST_MQTT_PASSWORD", timeout=2.0)
+    with pytest.raises(DataError, match=r"MQTT broker 127.0.0.1:\d+.*certificate") as err:
+        src.open(spec)
+    assert PASSWORD not in str(err.value) and "\n" not in str(err.value)
+    monkeypatch.setenv("ROBODIAG_TEST_MQTT_PASSWORD", "wrong")
+    src = create("live_source", "mqtt", port=port, tls=True, ca_certs=str(_ca(tmp_path)),
+                 username="plc", password_env="ROBODIAG_TEST_MQTT_PASSWORD", timeout=2.0)
+    with pytest.raises(DataError, match="refused: Not authorized|refused: Bad user name"):
+        src.open(spec)
+
+
+def _ca(tmp_path: Path) -> Path:
+    return tmp_path / "pki" / "ca.crt"
