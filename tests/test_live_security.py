@@ -142,3 +142,62 @@ def test_a_broker_the_ca_did_not_sign_and_a_wrong_password_are_refused(tls_broke
 
 def _ca(tmp_path: Path) -> Path:
     return tmp_path / "pki" / "ca.crt"
+
+
+def _opcua_certificate(folder: Path, name: str, uri: str, usage: str) -> tuple[Path, Path]:
+    """A self-signed application certificate (asyncua's own generator) and its key."""
+    import asyncio
+
+    from asyncua.crypto.cert_gen import setup_self_signed_certificate
+    from cryptography.x509.oid import ExtendedKeyUsageOID
+
+    folder.mkdir(parents=True, exist_ok=True)
+    key, cert = folder / f"{name}-key.pem", folder / f"{name}-cert.der"
+    oid = getattr(ExtendedKeyUsageOID, usage)
+    asyncio.run(setup_self_signed_certificate(key, cert, uri, "127.0.0.1", [oid],
+                                              {"commonName": name}))
+    return cert, key
+
+
+@pytest.mark.slow  # the server loads OPC UA's standard address space: 5-15 s
+def test_opcua_with_the_basic256sha256_policy_signed_and_encrypted(tmp_path):
+    import numpy as np
+    from robodiag_live.assembler import CycleAssembler
+
+    pki = tmp_path / "pki"
+    server_cert, server_key = _opcua_certificate(pki, "server", "urn:robodiag:test:server",
+                                                 "SERVER_AUTH")
+    client_cert, client_key = _opcua_certificate(pki, "client", "urn:freeopcua:client",
+                                                 "CLIENT_AUTH")
+    rec = synthetic_recording(1, seed=3, n_samples=300)
+    spec = StreamSpec("delta_drv90l", rec.channel_names, rec.n_samples, rec.sample_time)
+    server = create("live_source", "opcua_server", port=free_port(), linger=0.2,
+                    certificate=str(server_cert), private_key=str(server_key))
+    server.open(spec, PUBLISHER)
+    try:
+        # the server offers no unsecured endpoint: a client without the policy is refused
+        with pytest.raises(DataError, match="live.security"):
+            create("live_source", "opcua", endpoint=server.endpoint, timeout=5.0).open(spec)
+        security = f"Basic256Sha256,SignAndEncrypt,{client_cert},{client_key}"
+        client = create("live_source", "opcua", endpoint=server.endpoint, security=security,
+                        timeout=10.0)
+        client.open(spec)
+        try:
+            assert client._client.aio_obj.security_policy.URI.endswith("#Basic256Sha256")
+            time.sleep(0.3)
+            sent = list(feed_batches(rec, spec, 100))
+            for batch in sent:
+                server.send(batch)
+                time.sleep(0.02)
+            asm, done, got = CycleAssembler(spec), [], 0
+            deadline = time.monotonic() + 10
+            while got < len(sent) and time.monotonic() < deadline:
+                for b in client.receive(0.2):
+                    got += 1
+                    done += asm.add(b)[0]
+            assert [c.cycle for c in done] == [0]
+            np.testing.assert_array_equal(done[0].values, rec.data[0])
+        finally:
+            client.close()
+    finally:
+        server.close()

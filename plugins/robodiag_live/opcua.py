@@ -24,6 +24,17 @@ def _quiet() -> None:
         logging.getLogger(name).setLevel(logging.ERROR)
 
 
+def ua_errors() -> type[Exception]:
+    from asyncua import ua
+
+    return ua.UaError
+
+
+def _policy(security: str) -> str:
+    """The policy and mode of an asyncua security string (the file names left out)."""
+    return ",".join(security.split(",")[:2])
+
+
 class _Handler:
     def __init__(self, sink: queue.Queue, owner: Any) -> None:
         self.sink, self.owner = sink, owner
@@ -91,7 +102,13 @@ class OpcUaSource:
             client.set_user(self.username)
             client.set_password(password)
         if self.security:
-            client.set_security_string(self.security)
+            try:
+                client.set_security_string(self.security)
+            except (OSError, ValueError, TypeError, ua_errors()) as exc:
+                raise ConfigError(f"live.security: cannot use '{_policy(self.security)}' with "
+                                  f"its certificate and key ({type(exc).__name__}: "
+                                  f"{str(exc)[:80]}); give 'Policy,Mode,cert.pem,key.pem'"
+                                  ) from None
         try:
             client.connect()
         except (OSError, TimeoutError) as exc:
@@ -99,6 +116,12 @@ class OpcUaSource:
             raise DataError(f"cannot reach {self.where} within live.timeout={self.timeout:g} s "
                             f"({type(exc).__name__}); start the server or fix live.endpoint"
                             ) from None
+        except ua_errors() as exc:
+            client.tloop.stop()
+            asked = _policy(self.security) if self.security else "no security"
+            raise DataError(f"{self.where} refused the connection with {asked} "
+                            f"({str(exc)[:100]}); set live.security to a policy it offers, "
+                            "e.g. 'Basic256Sha256,SignAndEncrypt,cert.pem,key.pem'") from None
         self._client = client
         try:
             self._samples = self._node(self.samples_node, spec.robot)
@@ -139,12 +162,16 @@ class OpcUaSource:
 class OpcUaServer:
     """An embedded OPC UA server on `host`:`port` (loopback by default) holding the
     ``robodiag.<robot>.samples`` and ``.alarms`` nodes; ``send`` writes batches to it.
-    For ``+stage=publish``: it listens only while that stage runs."""
+    For ``+stage=publish``: it listens only while that stage runs. With a `certificate` and
+    its `private_key` (PEM or DER files), it offers only the Basic256Sha256 policy with
+    messages signed and encrypted; without, no security (loopback only)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 4840, batch: int = 100,
-                 rate: float | None = None, repeat: int = 1, linger: float = 1.0) -> None:
+                 rate: float | None = None, repeat: int = 1, linger: float = 1.0,
+                 certificate: str | None = None, private_key: str | None = None) -> None:
         self.host, self.port = host, port
         self.batch, self.rate, self.repeat, self.linger = batch, rate, repeat, linger
+        self.certificate, self.private_key = certificate, private_key
         self._server: Any = None
 
     @property
@@ -159,7 +186,19 @@ class OpcUaServer:
         self._spec = spec
         server = Server()
         server.set_endpoint(self.endpoint)
-        server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
+        if bool(self.certificate) != bool(self.private_key):
+            raise ConfigError("live.certificate and live.private_key: give both (the server's "
+                              "certificate and its key) for Basic256Sha256, or neither")
+        if self.certificate:
+            for what, path in (("certificate", self.certificate),
+                               ("private_key", self.private_key)):
+                if not os.path.isfile(str(path)):
+                    raise ConfigError(f"live.{what}: no file '{path}'")
+            server.load_certificate(str(self.certificate))
+            server.load_private_key(str(self.private_key))
+            server.set_security_policy([ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt])
+        else:
+            server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
         idx = server.register_namespace(NAMESPACE)
         folder = server.nodes.objects.add_folder(idx, "robodiag")
         nodes = {}
