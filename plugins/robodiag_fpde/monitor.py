@@ -3,7 +3,7 @@ interval, by `run_fpde` (``fpde.detect``'s engine) as soon as it completes."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError
@@ -67,7 +67,8 @@ def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
                           "the robot's model); run one monitor per robot")
     bounds = inputs["fpde_bounds"]
     judge = IntervalJudge(bounds, cfg)
-    live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
+    live = cast("dict[str, Any] | None", OmegaConf.to_container(cfg.live, resolve=True)
+                if cfg.get("live") else None)
     feed = inputs.get("live_feed") if live and live.get("name") == "twin" else None
     names = stream_channels(bounds, inputs.get("live_feed"))
     specs = tuple(inputs["live_feed"].channels[inputs["live_feed"].index(n)] for n in names)

@@ -76,7 +76,8 @@ class CycleAssembler:
 
     def _set_aside(self) -> None:
         self.aside = True
-        self.last_done = max(self.last_done, int(self.cycle))
+        if self.cycle is not None:
+            self.last_done = max(self.last_done, self.cycle)
 
     def add(self, batch: Batch) -> tuple[list[Complete], list[Event]]:
         """Take one batch; the cycles it completes and what went wrong."""

@@ -47,6 +47,14 @@ class MqttSource:
         self.where = f"MQTT broker {host}:{port}"
         self.reconnects = 0
         self.dropped = 0
+        self._refused: str | None = None
+
+    @property
+    def spec(self) -> StreamSpec:
+        """The stream it was opened for."""
+        if self._spec is None:
+            raise DataError(f"{self.where}: the source is not open")
+        return self._spec
 
     def _credentials(self) -> tuple[str | None, str | None]:
         password = None
@@ -85,7 +93,8 @@ class MqttSource:
                              clean_session=False)
         client.max_queued_messages_set(self.queue_size)
         client.max_inflight_messages_set(100)
-        client.reconnect_delay_set(min_delay=0.05, max_delay=1.0)
+        # fractions of a second work (paho's stubs say whole seconds)
+        client.reconnect_delay_set(min_delay=0.05, max_delay=1.0)  # type: ignore[arg-type]
         if user:
             client.username_pw_set(user, password)
         if self.tls:
@@ -164,7 +173,7 @@ class MqttSource:
         except queue.Empty:
             return out
         while True:
-            b = decode(payload, self._spec, self._names, self.where)
+            b = decode(payload, self.spec, self._names, self.where)
             b.received = arrived  # when the message arrived in this process
             out.append(b)
             try:
@@ -175,12 +184,12 @@ class MqttSource:
     def publish(self, alarm: dict) -> None:
         import json
 
-        _, alarms = self._topics(str(alarm.get("robot", self._spec.robot)))
+        _, alarms = self._topics(str(alarm.get("robot", self.spec.robot)))
         self._client.publish(alarms, json.dumps(alarm, default=str), qos=self.qos, retain=True)
 
     def send(self, batch: Batch) -> None:
         samples, _ = self._topics(batch.robot)
-        self._last = self._client.publish(samples, encode(batch, self._spec.channels),
+        self._last = self._client.publish(samples, encode(batch, self.spec.channels),
                                           qos=self.qos)
 
     def close(self) -> None:

@@ -74,6 +74,13 @@ class OpcUaSource:
         self.dropped = 0
         self.where = f"OPC UA server {endpoint}"
 
+    @property
+    def spec(self) -> StreamSpec:
+        """The stream it was opened for."""
+        if self._spec is None:
+            raise DataError(f"{self.where}: the source is not open")
+        return self._spec
+
     def _node(self, template: str, robot: str) -> Any:
         from asyncua import ua
 
@@ -139,7 +146,7 @@ class OpcUaSource:
             payload, arrived = self._queue.get(timeout=timeout)
         except queue.Empty:
             return []
-        b = decode(payload, self._spec, self._names, self.where)
+        b = decode(payload, self.spec, self._names, self.where)
         b.received = arrived
         return [b]
 
@@ -147,7 +154,7 @@ class OpcUaSource:
         self._alarms.write_value(json.dumps(alarm, default=str))
 
     def send(self, batch: Batch) -> None:
-        self._samples.write_value(encode(batch, self._spec.channels).decode())
+        self._samples.write_value(encode(batch, self.spec.channels).decode())
 
     def close(self) -> None:
         if self._client is not None:
@@ -203,7 +210,7 @@ class OpcUaServer:
         folder = server.nodes.objects.add_folder(idx, "robodiag")
         nodes = {}
         for what in ("samples", "alarms"):
-            node_id = ua.NodeId(f"robodiag.{spec.robot}.{what}", idx)
+            node_id = ua.NodeId(ua.String(f"robodiag.{spec.robot}.{what}"), idx)
             nodes[what] = folder.add_variable(node_id, f"{spec.robot}.{what}", "",
                                               ua.VariantType.String)
             nodes[what].set_writable()

@@ -138,6 +138,16 @@ class ResidentSession:
         self.spec = StreamSpec(robot, tuple(channels), int(n_samples), float(sample_time),
                                tuple(str(u) for u in units))
         self.feed = feed
+        # the state of a running session (set by `run`)
+        self.counts: dict[str, int] = {}
+        self.per_unit: dict[str, dict[str, Any]] = {}
+        self.first_alarm: int | None = None
+        self.last_alarm: dict | None = None
+        self.recent: deque[tuple[str, int, str]] = deque()  # bounded: `window` per robot
+        self.latencies: deque[float] = deque()
+        self.rss_after_window: float | None = None
+        self.rss_max = 0.0
+        self.metrics = MetricLog(None, None)
 
     def _events(self, events: list, out: Any) -> None:
         for ev in events:
@@ -183,9 +193,9 @@ class ResidentSession:
         if v["verdict"] == "alarm":
             self.last_alarm = v
         if counts["cycles"] % 100 == 0 or counts["cycles"] == s.window:
-            self.memory["rss_mb_max"] = max(self.memory["rss_mb_max"], rss_mb())
+            self.rss_max = max(self.rss_max, rss_mb())
             if counts["cycles"] == s.window:
-                self.memory["rss_mb_after_window"] = rss_mb()
+                self.rss_after_window = rss_mb()
         out.write(json.dumps({k: v[k] for k in v if k != "metrics"}, default=str) + "\n")
         if not s.quiet:
             print(verdict_line(v), flush=True)
@@ -260,15 +270,14 @@ class ResidentSession:
                  "live": str(self.live["name"])})
         self.metrics = MetricLog(tracker, run_id, s.metrics_every)
         self.counts = {"cycles": 0, "alarms": 0, "set_aside": 0, "events": 0}
-        self.first_alarm: int | None = None
-        self.last_alarm: dict | None = None
+        self.first_alarm = None
+        self.last_alarm = None
         self.per_unit = {u: {"cycles_judged": 0, "alarmed_cycles": 0, "first_alarm_cycle": None}
                          for u in self.spec.units}
         # bounded history: `window` verdicts per robot
-        self.recent: deque[tuple[str, int, str]] = deque(
-            maxlen=s.window * len(self.spec.robots))
-        self.latencies: deque[float] = deque(maxlen=10000)
-        self.memory = {"rss_mb_after_window": None, "rss_mb_max": rss_mb()}
+        self.recent = deque(maxlen=s.window * len(self.spec.robots))
+        self.latencies = deque(maxlen=10000)
+        self.rss_after_window, self.rss_max = None, rss_mb()
         cpu0 = time.process_time()
         status, reason = "FAILED", "error"
         try:
@@ -287,7 +296,7 @@ class ResidentSession:
 
     def _outputs(self, reason: str, cpu: float, log_path: Path, run_id: str | None) -> dict:
         counts, lat = self.counts, sorted(self.latencies)
-        summary = {
+        summary: dict[str, Any] = {
             "fault_detected": counts["alarms"] > 0,
             "cycles_judged": counts["cycles"],
             "alarmed_cycles": counts["alarms"],
@@ -299,8 +308,8 @@ class ResidentSession:
             "latency_p99_ms": lat[int(0.99 * (len(lat) - 1))] if lat else None,
             "latency_max_ms": lat[-1] if lat else None,
             "cpu_ms_per_cycle": round(1000 * cpu / max(counts["cycles"], 1), 3),
-            "rss_mb_after_window": self.memory["rss_mb_after_window"],
-            "rss_mb_max": round(max(self.memory["rss_mb_max"], rss_mb()), 1),
+            "rss_mb_after_window": self.rss_after_window,
+            "rss_mb_max": round(max(self.rss_max, rss_mb()), 1),
             "verdict_log": str(log_path),
             "session_run_id": run_id,
             "recent_alarmed_cycles": [c for _, c, v in self.recent if v == "alarm"],

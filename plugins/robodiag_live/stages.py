@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, cast
 
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError
@@ -28,8 +28,8 @@ def healthy_cycles(cfg: Any, count: int, ctx: StageContext) -> Recording | None:
     if name is None:
         raise ConfigError(f"pipeline '{cfg.pipeline.name}' has no acquire stage for the feed")
     acquire = get_stage(str(name))
-    node = {k: OmegaConf.to_container(cfg[k], resolve=True) for k in ACQUIRE_KEYS
-            if cfg.get(k) is not None}
+    node: dict[str, Any] = {k: OmegaConf.to_container(cfg[k], resolve=True)
+                            for k in ACQUIRE_KEYS if cfg.get(k) is not None}
     node["fault"] = {"faults": []}
     node.setdefault("acquire", {})["cycles"] = count
     sub = OmegaConf.create(node)
@@ -71,7 +71,8 @@ def publish(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     the robot's unit id (``robot.unit``) or, without one, its name."""
     from omegaconf import OmegaConf
 
-    live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
+    live = cast("dict[str, Any] | None", OmegaConf.to_container(cfg.live, resolve=True)
+                if cfg.get("live") else None)
     if not live or "name" not in live:
         raise ConfigError("live: choose the transport to publish on, e.g. live=mqtt")
     rec = inputs["live_feed"]

@@ -40,7 +40,7 @@ def reference_bundle(ref: Recording) -> tuple[Recording, dict[str, Any]]:
     if torque and ref.n_cycles <= MAX_STORED_REFERENCES:
         bundle["torque"] = aligned.data[:, :, [ref.index(c.name) for c in torque]]
         bundle["torque_channels"] = [c.name for c in torque]
-        bundle["torque_joints"] = [int(c.joint) for c in torque]
+        bundle["torque_joints"] = [int(c.joint) for c in torque if c.joint]
     return aligned, bundle
 
 

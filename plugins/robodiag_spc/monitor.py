@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from robodiag.context import StageContext
 from robodiag.errors import ConfigError
@@ -153,7 +153,8 @@ def monitor_stage(inputs: dict, cfg: Any, ctx: StageContext) -> dict:
     settings = parse_settings(cfg.get("spc"))
     rules = create_from_config("rules", nodes["rules"], "rules")
     feed = inputs.get("live_feed")
-    live = OmegaConf.to_container(cfg.live, resolve=True) if cfg.get("live") else None
+    live = cast("dict[str, Any] | None", OmegaConf.to_container(cfg.live, resolve=True)
+                if cfg.get("live") else None)
     names = list(model.preprocess.input_channels_)
     specs = channel_specs(names, feed if live and live.get("name") == "twin" else None)
     robot = robot_name(cfg) or model.robot

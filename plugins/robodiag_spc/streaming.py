@@ -101,21 +101,25 @@ class CycleJudge:
         """The detect table's row of the one cycle of `rec` (numbered `cycle`) and its alarms."""
         s, model = self.settings, self.model
         scanned = scan(model, rec, sample_contributions=s.judge != "mpca")
+        t2, spe, batch_t2, batch_spe = (scanned.t2, scanned.spe, scanned.batch_t2,
+                                        scanned.batch_spe)
+        if t2 is None or spe is None or batch_t2 is None or batch_spe is None:
+            raise RuntimeError("scan with charts gives T2, SPE and their batch statistics")
         mon = self._chart(scanned.y)
-        t2_beyond = scanned.t2 > model.t2_spe.t2_limit_
-        spe_beyond = scanned.spe > model.t2_spe.spe_limit_
+        t2_beyond: np.ndarray = np.asarray(t2 > model.t2_spe.t2_limit_)
+        spe_beyond: np.ndarray = np.asarray(spe > model.t2_spe.spe_limit_)
         xbar_alarms = self._xbar_alarms(mon.flags)
         t2_alarms = segment_alarms(
             {"t2": t2_beyond, "spe": spe_beyond},
             {"t2": float(s.t2_threshold), "spe": float(s.spe_threshold)},
             self.segments, 0, model.n_samples, s.scale_thresholds)
-        mpca_alarms, sums = self._batch(float(scanned.batch_t2[0]), float(scanned.batch_spe[0]))
+        mpca_alarms, sums = self._batch(float(batch_t2[0]), float(batch_spe[0]))
         judged = {"xbar_r": xbar_alarms, "t2_spe": t2_alarms, "mpca": mpca_alarms,
                   "any": xbar_alarms + t2_alarms + mpca_alarms}
         alarms = sorted(judged[s.judge], key=lambda a: (a["cycle"], a["sample"]))
         for alarm in alarms:
             alarm["time_s"] = round(alarm["sample"] * rec.sample_time, 4)
-        contributions = scanned.contributions
+        contributions: Any = scanned.contributions  # None for mpca: the batch shares instead
         if s.judge == "mpca":
             contributions = scanned.batch_contributions
         elif s.judge == "any":
@@ -123,7 +127,7 @@ class CycleJudge:
                 t2_beyond.sum() > s.t2_threshold or spe_beyond.sum() > s.spe_threshold)
             if by_batch:
                 contributions = scanned.batch_contributions
-        batch = {"t2": scanned.batch_t2, "spe": scanned.batch_spe, "cusum": np.array([sums])}
+        batch = {"t2": batch_t2, "spe": batch_spe, "cusum": np.array([sums])}
         row = report.table_rows(rec, mon, self.rules, t2_beyond, spe_beyond, alarms,
                                 contributions, self.channels, self.joints, rec.sample_time,
                                 batch)[0]
