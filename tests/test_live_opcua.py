@@ -5,11 +5,11 @@ are one-line errors."""
 from __future__ import annotations
 
 import json
-import socket
 import time
 
 import numpy as np
 import pytest
+from live_support import free_port
 from robodiag_live.assembler import CycleAssembler
 from robodiag_live.stream import PUBLISHER, StreamSpec
 from robodiag_live.twin import feed_batches
@@ -17,12 +17,6 @@ from robodiag_live.twin import feed_batches
 from robodiag.errors import DataError
 from robodiag.registry import create
 from robodiag.testing import synthetic_recording
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.mark.slow  # the server loads the standard address space: 5-15 s

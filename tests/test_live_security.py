@@ -8,12 +8,12 @@ from __future__ import annotations
 import getpass
 import json
 import shutil
-import socket
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
+from live_support import MOSQUITTO, Broker, free_port
 from robodiag_live.stream import PUBLISHER, StreamSpec
 from robodiag_live.twin import feed_batches
 
@@ -22,20 +22,12 @@ from robodiag.errors import DataError
 from robodiag.registry import create
 from robodiag.testing import synthetic_recording
 
-MOSQUITTO = shutil.which("mosquitto") or (
-    "/usr/sbin/mosquitto" if Path("/usr/sbin/mosquitto").exists() else None)
 OPENSSL = shutil.which("openssl")
 PASSWD = shutil.which("mosquitto_passwd")
 PASSWORD = "s3cret-Pl4nt-pw"  # what must never appear in anything the monitor writes
 needs_broker = pytest.mark.skipif(
     not (MOSQUITTO and OPENSSL and PASSWD),
     reason="needs mosquitto, mosquitto_passwd and openssl (apt-get install -y mosquitto openssl)")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _openssl(*args: str, cwd: Path) -> None:
@@ -61,24 +53,14 @@ def tls_broker(tmp_path):
     ca, cert, key = make_ca(tmp_path / "pki", "robodiag-test-ca")
     subprocess.run([PASSWD, "-b", "-c", str(tmp_path / "users"), "plc", PASSWORD], check=True,
                    capture_output=True)
-    port = free_port()
-    conf = tmp_path / "mosquitto.conf"
-    conf.write_text(f"listener {port} 127.0.0.1\nallow_anonymous false\n"
-                    f"password_file {tmp_path / 'users'}\ncafile {ca}\ncertfile {cert}\n"
-                    f"keyfile {key}\npersistence false\n"
-                    # started as root, mosquitto would drop to a user that cannot read the key
-                    f"user {getpass.getuser()}\n")
-    proc = subprocess.Popen([MOSQUITTO, "-c", str(conf)], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    for _ in range(100):
-        try:
-            socket.create_connection(("127.0.0.1", port), 0.1).close()
-            break
-        except OSError:
-            time.sleep(0.05)
-    yield port, ca
-    proc.kill()
-    proc.wait()
+    broker = Broker(tmp_path, free_port(), (
+        f"allow_anonymous false\npassword_file {tmp_path / 'users'}\ncafile {ca}\n"
+        f"certfile {cert}\nkeyfile {key}\n"
+        # started as root, mosquitto would drop to a user that cannot read the key
+        f"user {getpass.getuser()}\n"))
+    broker.start()
+    yield broker.port, ca
+    broker.kill()
 
 
 @needs_broker
