@@ -98,3 +98,39 @@ def test_sigterm_ends_the_session_with_a_complete_log(tmp_path):
     lines = (tmp_path / "verdicts.jsonl").read_text().splitlines()
     assert [json.loads(x)["cycle"] for x in lines] == list(range(len(lines)))
     assert len(lines) < rec.n_cycles  # stopped before the stream's end (0.7 s per cycle)
+
+
+class _LostStore:
+    """A tracking store that stops answering once the session has started."""
+
+    client = type("Client", (), {"log_batch": None})()
+
+    def __init__(self) -> None:
+        self.ended: list[tuple[str, str]] = []
+
+    def start_stage(self, name, tags, params=None):
+        return "session-run"
+
+    def _call(self, fn, *args, **kwargs):
+        raise OSError("the store stopped answering")
+
+    def log_stage(self, *args, **kwargs):
+        self._call(None)
+
+    def end(self, run_id, status):
+        self.ended.append((run_id, status))
+
+
+def test_metrics_that_cannot_be_stored_leave_the_session_run_failed(tmp_path):
+    rec = synthetic_recording(2, seed=1, n_samples=200)
+    store = _LostStore()
+    session = create("session", "resident", live={"name": "twin", "batch": 100},
+                     monitor={"quiet": True, "metrics_every": 0.05}, robot="delta_drv90l",
+                     channels=rec.channel_names, n_samples=rec.n_samples,
+                     sample_time=rec.sample_time, feed=rec)
+    ctx = StageContext(stage="monitor", plugin="test", run_dir=tmp_path, quiet=True,
+                       models=store)
+    with pytest.raises(OSError, match="stopped answering"):
+        session.run(lambda c: {"robot": "r", "cycle": c.cycle, "verdict": "normal",
+                               "joint": None}, lambda v: None, ctx)
+    assert store.ended == [("session-run", "FAILED")]

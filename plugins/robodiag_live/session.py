@@ -239,7 +239,8 @@ class ResidentSession:
 
     def _finish(self, tracker: Any, run_id: str | None, status: str, reason: str,
                 log_path: Path) -> None:
-        """Flush the metrics, log the verdict history and end the session run."""
+        """Flush the metrics, log the verdict history and end the session run (FAILED when
+        that fails)."""
         try:
             self.metrics.close()
             if run_id is not None:
@@ -250,6 +251,9 @@ class ResidentSession:
                 folder.mkdir(exist_ok=True)
                 (folder / "verdicts.jsonl").write_bytes(log_path.read_bytes())
                 tracker.log_stage(run_id, {}, folder)
+        except BaseException:
+            status = "FAILED"  # metrics or the history not stored: never a finished run
+            raise
         finally:
             if run_id is not None:
                 tracker.end(run_id, status)
