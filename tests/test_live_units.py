@@ -108,3 +108,74 @@ def test_unit_lists_are_plain_names_without_repeats():
         unit_list(["../etc"])
     with pytest.raises(ConfigError, match="listed twice"):
         unit_list(["a1", "a1"])
+
+
+@pytest.mark.slow  # three twin baselines, a small fleet model and three feeds: minutes
+def test_three_twin_units_through_one_monitor_over_mqtt(tmp_path):
+    """Twin units twin-01, twin-02 (healthy) and twin-04 (joint-2 friction from cycle 10),
+    each with the baseline its own +stage=baseline stored, published as their unit ids on
+    one broker and watched by one monitor process: twin-04 alone alarms, on its own topic."""
+    import subprocess
+    import sys
+    import time
+
+    import paho.mqtt.client as mqtt
+    from live_support import MOSQUITTO, Broker, free_port
+
+    import robodiag
+
+    if MOSQUITTO is None:
+        pytest.skip("mosquitto is not installed (apt-get install -y mosquitto)")
+    broker = Broker(tmp_path, free_port())
+    broker.start()
+    units = ["twin-01", "twin-02", "twin-04"]
+    common = ["+robot=delta_drv90l", "fleet=small", "acquire.diagnostic.current=2",
+              f"tracking.path={tmp_path / 'mlflow.db'}",
+              f"tracking.artifacts={tmp_path / 'art'}"]
+    alarms: list[tuple[str, dict]] = []
+    listener = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id="test-plc")
+    listener.on_message = lambda _c, _u, msg: alarms.append(
+        (msg.topic, json.loads(msg.payload)))
+    listener.on_connect = lambda c, *_: c.subscribe("robodiag/+/alarms", qos=1)
+    listener.connect("127.0.0.1", broker.port)
+    listener.loop_start()
+    monitor = None
+    try:
+        for unit in units:  # its baseline, and its feed (that +stage=publish reuses)
+            for stage in ("baseline", "feed"):
+                robodiag.run([*common, f"+twin_unit={unit}", f"+stage={stage}",
+                              f"hydra.run.dir={tmp_path / stage / unit}"])
+        run_dir = tmp_path / "monitor"
+        monitor = subprocess.Popen(
+            [sys.executable, "-m", "robodiag", *common, "+twin_unit=twin-01",
+             "+stage=monitor", "live=mqtt", f"live.port={broker.port}",
+             f"monitor.units=[{','.join(units)}]", "monitor.idle_timeout=30",
+             "monitor.quiet=true", f"hydra.run.dir={run_dir}"],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        deadline = time.monotonic() + 600
+        while not (run_dir / "verdicts.jsonl").exists() and monitor.poll() is None:
+            assert time.monotonic() < deadline
+            time.sleep(0.5)
+        time.sleep(3.0)  # the session connects and subscribes
+        for unit in units:  # each unit's controller, as its unit id
+            robodiag.run([*common, f"+twin_unit={unit}", "+stage=publish", "live=mqtt",
+                          f"live.port={broker.port}",
+                          f"hydra.run.dir={tmp_path / 'publish' / unit}"])
+        output, _ = monitor.communicate(timeout=300)
+        assert monitor.returncode == 0, output[-3000:]
+    finally:
+        if monitor is not None and monitor.poll() is None:
+            monitor.kill()
+        listener.loop_stop()
+        broker.kill()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    lines = [json.loads(x) for x in (run_dir / "verdicts.jsonl").read_text().splitlines()]
+    verdicts = [v for v in lines if "verdict" in v]
+    for unit in units:
+        cycles = [v["cycle"] for v in verdicts if v["unit"] == unit]
+        assert cycles == list(range(14)), (unit, cycles)
+    assert summary["alarmed_units"] == ["twin-04"]
+    assert summary["units"]["twin-04"]["first_alarm_cycle"] == 10
+    assert {v["joint"] for v in verdicts if v["verdict"] == "alarm"} == {2}
+    assert alarms and {topic for topic, _ in alarms} == {"robodiag/twin-04/alarms"}
+    assert all(a["unit"] == "twin-04" for _, a in alarms)

@@ -184,7 +184,7 @@ class MqttSource:
     def publish(self, alarm: dict) -> None:
         import json
 
-        _, alarms = self._topics(str(alarm.get("robot", self.spec.robot)))
+        _, alarms = self._topics(str(alarm.get("unit") or self.spec.robot))
         self._client.publish(alarms, json.dumps(alarm, default=str), qos=self.qos, retain=True)
 
     def send(self, batch: Batch) -> None:

@@ -52,10 +52,11 @@ class _Handler:
 @component("live_source", "opcua")
 class OpcUaSource:
     """A controller's OPC UA server at `endpoint`: batches on node `samples_node`, alarms
-    written to `alarms_node` (``{robot}`` is replaced by the robot's name). `security`: an
-    asyncua security string (``Basic256Sha256,SignAndEncrypt,cert.pem,key.pem``; null: none);
-    user `username` with the password from the environment variable `password_env`.
-    `timeout` seconds to connect; `channels`: payload key -> channel name."""
+    written to `alarms_node` (``{robot}``: the robot's name, or with several units each
+    unit's id, one node each). `security`: an asyncua security string
+    (``Basic256Sha256,SignAndEncrypt,cert.pem,key.pem``; null: none); user `username` with
+    the password from the environment variable `password_env`. `timeout` seconds to
+    connect; `channels`: payload key -> channel name."""
 
     def __init__(self, endpoint: str = "opc.tcp://127.0.0.1:4840/robodiag",
                  samples_node: str = "ns=2;s=robodiag.{robot}.samples",
@@ -99,7 +100,9 @@ class OpcUaSource:
         _quiet()
         self._spec = spec
         self._names = channel_names(self.channels)
-        self.alarm_target = f"{self.endpoint} node {self.alarms_node.format(robot=spec.robot)}"
+        self.alarm_target = f"{self.endpoint} node " + (
+            self.alarms_node.format(robot=spec.robot) if not spec.units
+            else self.alarms_node.format(robot="<unit>"))
         client = Client(self.endpoint, timeout=self.timeout)
         if self.username:
             password = os.environ.get(self.password_env or "")
@@ -131,14 +134,15 @@ class OpcUaSource:
                             "e.g. 'Basic256Sha256,SignAndEncrypt,cert.pem,key.pem'") from None
         self._client = client
         try:
-            self._samples = self._node(self.samples_node, spec.robot)
-            self._alarms = self._node(self.alarms_node, spec.robot)
+            self._samples = {r: self._node(self.samples_node, r) for r in spec.robots}
+            self._alarms = {r: self._node(self.alarms_node, r) for r in spec.robots}
         except BaseException:
             self.close()
             raise
         if feed is not PUBLISHER:
             sub = client.create_subscription(0, _Handler(self._queue, self))
-            sub.subscribe_data_change(self._samples, queuesize=1000)
+            for node in self._samples.values():
+                sub.subscribe_data_change(node, queuesize=1000)
             self._sub = sub
 
     def receive(self, timeout: float) -> list[Batch]:
@@ -151,10 +155,11 @@ class OpcUaSource:
         return [b]
 
     def publish(self, alarm: dict) -> None:
-        self._alarms.write_value(json.dumps(alarm, default=str))
+        self._alarms[str(alarm.get("unit") or self.spec.robot)].write_value(
+            json.dumps(alarm, default=str))
 
     def send(self, batch: Batch) -> None:
-        self._samples.write_value(encode(batch, self.spec.channels).decode())
+        self._samples[batch.robot].write_value(encode(batch, self.spec.channels).decode())
 
     def close(self) -> None:
         if self._client is not None:
