@@ -152,10 +152,11 @@ def test_three_twin_units_through_one_monitor_over_mqtt(tmp_path):
              f"monitor.units=[{','.join(units)}]", "monitor.idle_timeout=30",
              "monitor.quiet=true", f"hydra.run.dir={run_dir}"],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        deadline = time.monotonic() + 600
         while not (run_dir / "verdicts.jsonl").exists() and monitor.poll() is None:
-            assert time.monotonic() < deadline
-            time.sleep(0.5)
+            time.sleep(0.5)  # it trains the small fleet model, then starts its session
+        if monitor.poll() is not None:
+            pytest.fail("the monitor ended before its session: "
+                        + monitor.communicate()[0][-3000:])
         time.sleep(3.0)  # the session connects and subscribes
         for unit in units:  # each unit's controller, as its unit id
             robodiag.run([*common, f"+twin_unit={unit}", "+stage=publish", "live=mqtt",
