@@ -85,7 +85,7 @@ def test_mqtt_over_tls_with_a_password_that_is_never_logged(tls_broker, tmp_path
     publisher.close()
     judged: list[int] = []
     run_dir = tmp_path / "run"
-    session = create("session", "resident", live=live, monitor={"idle_timeout": 2.0},
+    session = create("session", "resident", live=live, monitor={"cycles": 3, "idle_timeout": 5.0},
                      robot="delta_drv90l", channels=rec.channel_names,
                      n_samples=rec.n_samples, sample_time=rec.sample_time)
     ctx = StageContext(stage="monitor", plugin="test", run_dir=run_dir, quiet=True)
