@@ -47,6 +47,14 @@ class MqttSource:
         self.where = f"MQTT broker {host}:{port}"
         self.reconnects = 0
         self.dropped = 0
+        self._refused: str | None = None
+
+    @property
+    def spec(self) -> StreamSpec:
+        """The stream it was opened for."""
+        if self._spec is None:
+            raise DataError(f"{self.where}: the source is not open")
+        return self._spec
 
     def _credentials(self) -> tuple[str | None, str | None]:
         password = None
@@ -75,16 +83,18 @@ class MqttSource:
         import paho.mqtt.client as mqtt
 
         self._spec = spec
-        self.alarm_target = f"mqtt://{self.host}:{self.port}/{self._topics(spec.robot)[1]}"
+        self.alarm_target = f"mqtt://{self.host}:{self.port}/" + (
+            self._topics(spec.robot)[1] if not spec.units else f"{self.topic}/<unit>/alarms")
         self._names = channel_names(self.channels)
         user, password = self._credentials()
-        samples, _ = self._topics(spec.robot)
+        samples = [(self._topics(robot)[0], self.qos) for robot in spec.robots]
         name = self.client_id or f"robodiag-{spec.robot}-{os.getpid()}"
         client = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2, client_id=name,
                              clean_session=False)
         client.max_queued_messages_set(self.queue_size)
         client.max_inflight_messages_set(100)
-        client.reconnect_delay_set(min_delay=0.05, max_delay=1.0)
+        # fractions of a second work (paho's stubs say whole seconds)
+        client.reconnect_delay_set(min_delay=0.05, max_delay=1.0)  # type: ignore[arg-type]
         if user:
             client.username_pw_set(user, password)
         if self.tls:
@@ -93,10 +103,12 @@ class MqttSource:
         def on_connect(cl: Any, _u: Any, _f: Any, reason: Any, _p: Any) -> None:
             if reason.is_failure:
                 self._refused = str(reason)
+                answered.set()
                 return
             if feed is not PUBLISHER:
-                cl.subscribe(samples, qos=self.qos)
+                cl.subscribe(samples)
             self._connected.set()
+            answered.set()
 
         def on_disconnect(_cl: Any, _u: Any, _f: Any, _r: Any, _p: Any) -> None:
             if self._connected.is_set():
@@ -109,7 +121,10 @@ class MqttSource:
             except queue.Full:
                 self.dropped += 1
 
+        if self.tls:
+            self._check_certificate()
         self._refused = None
+        answered = threading.Event()  # the broker accepted or refused the connection
         client.on_connect, client.on_disconnect = on_connect, on_disconnect
         client.on_message = on_message
         try:
@@ -119,11 +134,37 @@ class MqttSource:
                             ) from None
         client.loop_start()
         self._client = client
-        if not self._connected.wait(self.timeout):
+        answered.wait(self.timeout)
+        if self._refused:
             client.loop_stop()
-            why = f" (refused: {self._refused})" if self._refused else ""
+            raise DataError(f"{self.where} refused the connection (refused: {self._refused}); "
+                            "check live.username and the password live.password_env/"
+                            "live.password_file gives")
+        if not self._connected.is_set():
+            client.loop_stop()
             raise DataError(f"cannot reach {self.where} within live.timeout={self.timeout:g} s"
-                            f"{why}; start the broker or fix live.host/live.port")
+                            "; start the broker or fix live.host/live.port")
+
+    def _check_certificate(self) -> None:
+        """DataError when the broker's TLS certificate does not verify against the CA (a
+        broker that cannot be reached is left to the connection's own timeout)."""
+        import socket
+        import ssl
+
+        context = ssl.create_default_context(cafile=self.ca_certs)
+        try:
+            with socket.create_connection((self.host, int(self.port)), self.timeout) as sock, \
+                    context.wrap_socket(sock, server_hostname=self.host):
+                pass
+        except ssl.SSLCertVerificationError as exc:
+            ca = f"live.ca_certs={self.ca_certs}" if self.ca_certs else "the system's CAs"
+            raise DataError(f"TLS: the certificate of {self.where} does not verify against "
+                            f"{ca} ({exc.verify_message}); give the CA that signed it") from None
+        except ssl.SSLError as exc:
+            raise DataError(f"TLS with {self.where} failed ({exc.reason}); is it a TLS "
+                            "listener (live.port)?") from None
+        except OSError:
+            pass
 
     def receive(self, timeout: float) -> list[Batch]:
         out: list[Batch] = []
@@ -132,7 +173,7 @@ class MqttSource:
         except queue.Empty:
             return out
         while True:
-            b = decode(payload, self._spec, self._names, self.where)
+            b = decode(payload, self.spec, self._names, self.where)
             b.received = arrived  # when the message arrived in this process
             out.append(b)
             try:
@@ -143,12 +184,12 @@ class MqttSource:
     def publish(self, alarm: dict) -> None:
         import json
 
-        _, alarms = self._topics(str(alarm.get("robot", self._spec.robot)))
+        _, alarms = self._topics(str(alarm.get("unit") or self.spec.robot))
         self._client.publish(alarms, json.dumps(alarm, default=str), qos=self.qos, retain=True)
 
     def send(self, batch: Batch) -> None:
         samples, _ = self._topics(batch.robot)
-        self._last = self._client.publish(samples, encode(batch, self._spec.channels),
+        self._last = self._client.publish(samples, encode(batch, self.spec.channels),
                                           qos=self.qos)
 
     def close(self) -> None:

@@ -24,6 +24,17 @@ def _quiet() -> None:
         logging.getLogger(name).setLevel(logging.ERROR)
 
 
+def ua_errors() -> type[Exception]:
+    from asyncua import ua
+
+    return ua.UaError
+
+
+def _policy(security: str) -> str:
+    """The policy and mode of an asyncua security string (the file names left out)."""
+    return ",".join(security.split(",")[:2])
+
+
 class _Handler:
     def __init__(self, sink: queue.Queue, owner: Any) -> None:
         self.sink, self.owner = sink, owner
@@ -41,10 +52,11 @@ class _Handler:
 @component("live_source", "opcua")
 class OpcUaSource:
     """A controller's OPC UA server at `endpoint`: batches on node `samples_node`, alarms
-    written to `alarms_node` (``{robot}`` is replaced by the robot's name). `security`: an
-    asyncua security string (``Basic256Sha256,SignAndEncrypt,cert.pem,key.pem``; null: none);
-    user `username` with the password from the environment variable `password_env`.
-    `timeout` seconds to connect; `channels`: payload key -> channel name."""
+    written to `alarms_node` (``{robot}``: the robot's name, or with several units each
+    unit's id, one node each). `security`: an asyncua security string
+    (``Basic256Sha256,SignAndEncrypt,cert.pem,key.pem``; null: none); user `username` with
+    the password from the environment variable `password_env`. `timeout` seconds to
+    connect; `channels`: payload key -> channel name."""
 
     def __init__(self, endpoint: str = "opc.tcp://127.0.0.1:4840/robodiag",
                  samples_node: str = "ns=2;s=robodiag.{robot}.samples",
@@ -62,6 +74,13 @@ class OpcUaSource:
         self._spec: StreamSpec | None = None
         self.dropped = 0
         self.where = f"OPC UA server {endpoint}"
+
+    @property
+    def spec(self) -> StreamSpec:
+        """The stream it was opened for."""
+        if self._spec is None:
+            raise DataError(f"{self.where}: the source is not open")
+        return self._spec
 
     def _node(self, template: str, robot: str) -> Any:
         from asyncua import ua
@@ -81,7 +100,9 @@ class OpcUaSource:
         _quiet()
         self._spec = spec
         self._names = channel_names(self.channels)
-        self.alarm_target = f"{self.endpoint} node {self.alarms_node.format(robot=spec.robot)}"
+        self.alarm_target = f"{self.endpoint} node " + (
+            self.alarms_node.format(robot=spec.robot) if not spec.units
+            else self.alarms_node.format(robot="<unit>"))
         client = Client(self.endpoint, timeout=self.timeout)
         if self.username:
             password = os.environ.get(self.password_env or "")
@@ -91,7 +112,13 @@ class OpcUaSource:
             client.set_user(self.username)
             client.set_password(password)
         if self.security:
-            client.set_security_string(self.security)
+            try:
+                client.set_security_string(self.security)
+            except (OSError, ValueError, TypeError, ua_errors()) as exc:
+                raise ConfigError(f"live.security: cannot use '{_policy(self.security)}' with "
+                                  f"its certificate and key ({type(exc).__name__}: "
+                                  f"{str(exc)[:80]}); give 'Policy,Mode,cert.pem,key.pem'"
+                                  ) from None
         try:
             client.connect()
         except (OSError, TimeoutError) as exc:
@@ -99,16 +126,23 @@ class OpcUaSource:
             raise DataError(f"cannot reach {self.where} within live.timeout={self.timeout:g} s "
                             f"({type(exc).__name__}); start the server or fix live.endpoint"
                             ) from None
+        except ua_errors() as exc:
+            client.tloop.stop()
+            asked = _policy(self.security) if self.security else "no security"
+            raise DataError(f"{self.where} refused the connection with {asked} "
+                            f"({str(exc)[:100]}); set live.security to a policy it offers, "
+                            "e.g. 'Basic256Sha256,SignAndEncrypt,cert.pem,key.pem'") from None
         self._client = client
         try:
-            self._samples = self._node(self.samples_node, spec.robot)
-            self._alarms = self._node(self.alarms_node, spec.robot)
+            self._samples = {r: self._node(self.samples_node, r) for r in spec.robots}
+            self._alarms = {r: self._node(self.alarms_node, r) for r in spec.robots}
         except BaseException:
             self.close()
             raise
         if feed is not PUBLISHER:
             sub = client.create_subscription(0, _Handler(self._queue, self))
-            sub.subscribe_data_change(self._samples, queuesize=1000)
+            for node in self._samples.values():
+                sub.subscribe_data_change(node, queuesize=1000)
             self._sub = sub
 
     def receive(self, timeout: float) -> list[Batch]:
@@ -116,15 +150,16 @@ class OpcUaSource:
             payload, arrived = self._queue.get(timeout=timeout)
         except queue.Empty:
             return []
-        b = decode(payload, self._spec, self._names, self.where)
+        b = decode(payload, self.spec, self._names, self.where)
         b.received = arrived
         return [b]
 
     def publish(self, alarm: dict) -> None:
-        self._alarms.write_value(json.dumps(alarm, default=str))
+        self._alarms[str(alarm.get("unit") or self.spec.robot)].write_value(
+            json.dumps(alarm, default=str))
 
     def send(self, batch: Batch) -> None:
-        self._samples.write_value(encode(batch, self._spec.channels).decode())
+        self._samples[batch.robot].write_value(encode(batch, self.spec.channels).decode())
 
     def close(self) -> None:
         if self._client is not None:
@@ -139,12 +174,16 @@ class OpcUaSource:
 class OpcUaServer:
     """An embedded OPC UA server on `host`:`port` (loopback by default) holding the
     ``robodiag.<robot>.samples`` and ``.alarms`` nodes; ``send`` writes batches to it.
-    For ``+stage=publish``: it listens only while that stage runs."""
+    For ``+stage=publish``: it listens only while that stage runs. With a `certificate` and
+    its `private_key` (PEM or DER files), it offers only the Basic256Sha256 policy with
+    messages signed and encrypted; without, no security (loopback only)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 4840, batch: int = 100,
-                 rate: float | None = None, repeat: int = 1, linger: float = 1.0) -> None:
+                 rate: float | None = None, repeat: int = 1, linger: float = 1.0,
+                 certificate: str | None = None, private_key: str | None = None) -> None:
         self.host, self.port = host, port
         self.batch, self.rate, self.repeat, self.linger = batch, rate, repeat, linger
+        self.certificate, self.private_key = certificate, private_key
         self._server: Any = None
 
     @property
@@ -159,12 +198,24 @@ class OpcUaServer:
         self._spec = spec
         server = Server()
         server.set_endpoint(self.endpoint)
-        server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
+        if bool(self.certificate) != bool(self.private_key):
+            raise ConfigError("live.certificate and live.private_key: give both (the server's "
+                              "certificate and its key) for Basic256Sha256, or neither")
+        if self.certificate:
+            for what, path in (("certificate", self.certificate),
+                               ("private_key", self.private_key)):
+                if not os.path.isfile(str(path)):
+                    raise ConfigError(f"live.{what}: no file '{path}'")
+            server.load_certificate(str(self.certificate))
+            server.load_private_key(str(self.private_key))
+            server.set_security_policy([ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt])
+        else:
+            server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
         idx = server.register_namespace(NAMESPACE)
         folder = server.nodes.objects.add_folder(idx, "robodiag")
         nodes = {}
         for what in ("samples", "alarms"):
-            node_id = ua.NodeId(f"robodiag.{spec.robot}.{what}", idx)
+            node_id = ua.NodeId(ua.String(f"robodiag.{spec.robot}.{what}"), idx)
             nodes[what] = folder.add_variable(node_id, f"{spec.robot}.{what}", "",
                                               ua.VariantType.String)
             nodes[what].set_writable()
