@@ -610,10 +610,15 @@ def test_a_forged_registry_version_is_refused_by_diagnose(tmp_path):
              "artifacts": str(tmp_path / "mlartifacts")}
     uri, exp = prepare_store(store)
     client = MlflowClient(tracking_uri=uri)
+    from robodiag.models import _refused, skops_io
+
     run_id = client.create_run(exp).info.run_id  # a run that trained nothing
+    untrusted, refused = _refused(skops_io().dumps(SVC()))
+    assert not refused  # only trusted types: the type allow-list alone would load it
     mlflow.set_tracking_uri(uri)
     info = mlflow.sklearn.log_model(SVC(), name="model", run_id=run_id,
-                                    serialization_format="skops", pip_requirements=[])
+                                    serialization_format="skops",
+                                    skops_trusted_types=untrusted or None, pip_requirements=[])
     name = "robodiag-delta_drv90l"
     client.create_registered_model(name)
     version = client.create_model_version(name, info.model_uri, run_id=run_id)
