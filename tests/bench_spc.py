@@ -31,13 +31,14 @@ LOOP_CYCLES = 3
 REPEATS = 5
 
 
-def best_time(fn, repeats: int = REPEATS) -> float:
+def best_time(fn, repeats: int = REPEATS, clock=time.perf_counter) -> float:
+    """Best of `repeats` timings of `fn` by `clock`, after one untimed warm-up call."""
     fn()
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best
 
 
@@ -97,13 +98,7 @@ def test_spc_throughput_vs_loop() -> None:
 
 def best_cpu(fn, repeats: int = REPEATS) -> float:
     """Best of `repeats` CPU seconds of this thread (time others' processes take is left out)."""
-    fn()
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.thread_time()
-        fn()
-        best = min(best, time.thread_time() - start)
-    return best
+    return best_time(fn, repeats, clock=time.thread_time)
 
 
 #: Most times one read of the 19 channels from memory that each path may take: the core path
