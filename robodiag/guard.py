@@ -122,12 +122,13 @@ def _judge_task(task: Any, judgements: Judgements) -> None:
         resolved = plain_dict(task, resolve=True)
         plan_key = digest((resolved.get("pipeline"), resolved["stage"]))
         order = judgements.plans.get(plan_key)
+        planned_now = order is None
         if order is None:  # the Runner plans and runs every planned stage's own check
             order = judgements.plans[plan_key] = Runner(task, Path(".")).order
-            for ps in order:
-                judgements.passed(f"stage:{ps.name}", _reads(resolved, ps))
         for ps in order:
-            if ps.definition.check is not None:
+            if planned_now:
+                judgements.passed(f"stage:{ps.name}", _reads(resolved, ps))
+            elif ps.definition.check is not None:
                 reads = _reads(resolved, ps)
                 judgements.once(f"stage:{ps.name}", reads,
                                 partial(_check_stage, ps.definition.check, reads))
