@@ -102,24 +102,45 @@ def test_stale_running_runs_are_reaped(tmp_path, store_dir, tracking_args, run_d
     c.set_terminated(young.info.run_id)
 
 
-def test_killed_store_creation_leaves_no_broken_store(tmp_path):
+#: A child that creates a store and is killed (SIGKILL, no clean-up runs) inside the creation:
+#: half-way through the copy of the migrated template, or with the copy whole but not renamed.
+KILLED_CREATION = """
+import os, shutil, signal
+import robodiag.store_template as st
+from robodiag.tracking import prepare_store
+
+def die(*args, **kwargs):
+    os.kill(os.getpid(), signal.SIGKILL)
+
+def half_copy(src, dst, *args, **kwargs):
+    data = open(src, "rb").read()
+    with open(dst, "wb") as out:
+        out.write(data[: len(data) // 2])
+        out.flush()
+    die()
+
+if {point!r} == "copy":
+    st.shutil.copyfile = half_copy
+else:
+    st.os.replace = die
+prepare_store({{"backend": "sqlite", "path": {db!r}}})
+"""
+
+
+@pytest.mark.parametrize("point", ["copy", "rename"])
+def test_killed_store_creation_leaves_no_broken_store(tmp_path, point):
     db = tmp_path / "store" / "mlflow.db"
-    script = ("from robodiag.tracking import prepare_store; "
-              f"prepare_store({{'backend': 'sqlite', 'path': {str(db)!r}}})")
-    proc = subprocess.Popen([sys.executable, "-c", script])
-    deadline = time.monotonic() + 60
-    while not list(db.parent.glob("mlflow.db.creating-*")) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    proc.kill()  # inside the creation (the copy of the migrated template)
-    proc.wait()
+    proc = subprocess.run([sys.executable, "-c", KILLED_CREATION.format(point=point,
+                                                                         db=str(db))])
+    assert proc.returncode == -signal.SIGKILL  # killed inside the creation, as planned
+    assert list(db.parent.glob("mlflow.db.creating-*"))  # the killed creation's leftover
+    assert not db.exists()  # a store appears only once it is complete
+
     from robodiag.store_template import schema_revision, template_revision
     from robodiag.tracking import prepare_store
 
-    # a store appears only once it is complete
-    assert not db.exists() or schema_revision(db) == template_revision()
-
     uri, exp_id = prepare_store({"backend": "sqlite", "path": str(db)})
-    assert db.exists() and exp_id
+    assert db.exists() and exp_id and schema_revision(db) == template_revision()
     assert not list(db.parent.glob("mlflow.db.creating-*"))
 
 
