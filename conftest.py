@@ -11,6 +11,10 @@ their modification times, sizes and digests before and after, and a difference f
 
 The default suite runs on every core (pytest-xdist, ``-n auto`` in pyproject.toml); the
 benchmarks measure speed, so a run that selects them (``-m benchmark``) stays in one process.
+Where Python is told not to write bytecode (``PYTHONDONTWRITEBYTECODE``), the run's processes
+(workers and every command a test starts) share one bytecode cache in a temporary folder
+(``PYTHONPYCACHEPREFIX``), removed at the end: nothing is written next to the sources, and no
+module is compiled again by each of the hundreds of commands the suite runs.
 """
 
 from __future__ import annotations
@@ -65,12 +69,27 @@ def pytest_configure(config: pytest.Config) -> None:
 
     where = Path(tempfile.mkdtemp(prefix="robodiag-template-"))
     config.stash[_TEMP] = where
+    config.stash[_OLD_BYTECODE] = _share_bytecode(where / "pycache")
     paths = plugin_on_path(PLUGIN_TEMPLATE, where)
     sys.path[:0] = paths
     _added[:] = paths
     old = os.environ.get("PYTHONPATH")
     config.stash[_OLD_PYTHONPATH] = old
     os.environ["PYTHONPATH"] = os.pathsep.join([*paths, *([old] if old else [])])
+
+
+_BYTECODE_VARS = ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")
+
+
+def _share_bytecode(folder: Path) -> dict[str, str | None]:
+    """One bytecode cache in `folder` for this run, where writing bytecode is turned off; the
+    variables as they were (to restore), or nothing to restore."""
+    if not os.environ.get("PYTHONDONTWRITEBYTECODE") or os.environ.get("PYTHONPYCACHEPREFIX"):
+        return {}
+    old = {name: os.environ.get(name) for name in _BYTECODE_VARS}
+    os.environ.pop("PYTHONDONTWRITEBYTECODE")
+    os.environ["PYTHONPYCACHEPREFIX"] = str(folder)
+    return old
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -107,6 +126,11 @@ def pytest_unconfigure(config: pytest.Config) -> None:
         os.environ.pop("PYTHONPATH", None)
     else:
         os.environ["PYTHONPATH"] = old
+    for name, value in config.stash.get(_OLD_BYTECODE, {}).items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
     temp = config.stash.get(_TEMP, None)
     if temp is not None:
         shutil.rmtree(temp, ignore_errors=True)
@@ -115,3 +139,4 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 _TEMP = pytest.StashKey[Path]()
 _OLD_PYTHONPATH = pytest.StashKey["str | None"]()
 _ENTRIES = pytest.StashKey[dict]()
+_OLD_BYTECODE = pytest.StashKey[dict]()
