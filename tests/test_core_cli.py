@@ -12,12 +12,6 @@ import pytest
 CONF = str(Path(__file__).resolve().parent / "conf")
 
 
-def cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.run([sys.executable, "-m", "robodiag", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=120)
-
-
 def assert_one_line(proc: subprocess.CompletedProcess, *fragments: str) -> None:
     err = proc.stderr.strip()
     assert proc.returncode == 2, (proc.returncode, err)
@@ -27,8 +21,8 @@ def assert_one_line(proc: subprocess.CompletedProcess, *fragments: str) -> None:
         assert fragment in err, err
 
 
-def test_no_robot_names_the_choices(tmp_path):
-    assert_one_line(cli(cwd=tmp_path), "+robot=", "beagle2", "delta_drv90l")
+def test_no_robot_names_the_choices(robodiag_cli):
+    assert_one_line(robodiag_cli(), "+robot=", "beagle2", "delta_drv90l")
 
 
 @pytest.mark.parametrize(
@@ -71,28 +65,27 @@ def test_bad_input_is_one_line_exit_2(args, fragments, robodiag_cli):
     assert_one_line(robodiag_cli("--config-dir", CONF, *tracking, *args), *fragments)
 
 
-def test_target_in_a_config_file_is_refused(tmp_path):
+def test_target_in_a_config_file_is_refused(tmp_path, robodiag_cli):
     robot = tmp_path / "conf" / "robot"
     robot.mkdir(parents=True)
     (robot / "evil.yaml").write_text(
         "# @package _global_\nrobot:\n  name: evil\n  arm:\n    _target_: os.system\n")
-    proc = cli("--config-dir", str(tmp_path / "conf"), "+robot=evil", "+stage=detect",
-               "tracking=none", cwd=tmp_path)
+    proc = robodiag_cli("--config-dir", str(tmp_path / "conf"), "+robot=evil", "+stage=detect",
+                        "tracking=none")
     assert_one_line(proc, "robot.arm._target_", "refused")
 
 
-def test_a_user_robot_dir_works(tmp_path):
+def test_a_user_robot_dir_works(tmp_path, robodiag_cli):
     robot = tmp_path / "conf" / "robot"
     robot.mkdir(parents=True)
     (robot / "mine.yaml").write_text("# @package _global_\ndefaults:\n"
                                      "  - /robot/beagle2@_here_\n")
-    proc = cli("--config-dir", str(tmp_path / "conf"), "+robot=mine", "+stage=plugins",
-               cwd=tmp_path)
+    proc = robodiag_cli("--config-dir", str(tmp_path / "conf"), "+robot=mine", "+stage=plugins")
     assert proc.returncode == 0, proc.stderr
 
 
-def test_plugin_listing_shows_kinds_and_names(tmp_path):
-    proc = cli("+stage=plugins", cwd=tmp_path)
+def test_plugin_listing_shows_kinds_and_names(robodiag_cli):
+    proc = robodiag_cli("+stage=plugins")
     assert proc.returncode == 0, proc.stderr
     sections = {}
     for line in proc.stdout.splitlines():
@@ -192,9 +185,9 @@ def test_a_sweep_value_without_m_is_refused_even_with_one_value(sweep, tmp_path,
     assert not (tmp_path / "run").exists()
 
 
-def test_hydra_verbose_prints_hydras_debug_information(tmp_path):
-    done = cli("+robot=beagle2", "+stage=plugins", "tracking=none", "quiet=true",
-               "hydra.verbose=true", f"hydra.run.dir={tmp_path}/run", cwd=tmp_path)
+def test_hydra_verbose_prints_hydras_debug_information(tmp_path, robodiag_cli):
+    done = robodiag_cli("+robot=beagle2", "+stage=plugins", "tracking=none", "quiet=true",
+                        "hydra.verbose=true", f"hydra.run.dir={tmp_path}/run")
     assert done.returncode == 0, done.stderr
     assert "Config search path" in done.stdout + done.stderr
 

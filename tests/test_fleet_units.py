@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import csv
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -146,12 +144,10 @@ def test_unit_names_with_path_characters_are_refused(conf, store, tmp_path, unit
     assert not (tmp_path / "bad").exists()  # refused before any stage ran
 
 
-def test_bad_unit_on_the_command_line_is_one_line_exit_2(conf, tmp_path):
-    done = subprocess.run(
-        [sys.executable, "-m", "robodiag", "--config-dir", str(conf), "+robot=toyfleet",
-         "+stage=detect", "robot.unit=../../etc", "tracking=none",
-         f"hydra.run.dir={tmp_path / 'bad'}"],
-        capture_output=True, text=True, timeout=300)
+def test_bad_unit_on_the_command_line_is_one_line_exit_2(conf, tmp_path, robodiag_cli):
+    done = robodiag_cli("--config-dir", str(conf), "+robot=toyfleet", "+stage=detect",
+                        "robot.unit=../../etc", "tracking=none",
+                        f"hydra.run.dir={tmp_path / 'bad'}")
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "robot.unit='../../etc' is not a plain unit name" in lines[0]

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,10 +46,8 @@ def test_every_settings_group_and_key_is_printed() -> None:
     assert all(len(line) <= WIDTH for line in text.splitlines())
 
 
-def test_help_prints_the_settings_with_their_defaults() -> None:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "plugins")])}
-    proc = subprocess.run([sys.executable, "-m", "robodiag", "--help"], capture_output=True,
-                          text=True, env=env, cwd=ROOT, timeout=300)
+def test_help_prints_the_settings_with_their_defaults(robodiag_cli) -> None:
+    proc = robodiag_cli("--help")
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "spc.center_ewma" in out and "float | null = null" in out
