@@ -152,6 +152,31 @@ def test_transform_equals_the_channels_written_out(reference, velocity) -> None:
         pre.transform(replace(rec, data=data))
 
 
+@pytest.mark.parametrize(("joints", "velocity"), [(None, "from_angles"), (None, "channels"),
+                                                ([1, 3, 4], "from_angles"), ([], "from_angles")])
+def test_mixing_product_in_blocks_is_the_full_product(reference, joints, velocity) -> None:
+    """The product per block of the mixing matrix leaves out exact zeros only: same bits."""
+    from robodiag_spc.preprocess import _product, product_blocks
+
+    pre = SpcChannels(joints=joints, velocity=velocity).fit(reference)
+    w = pre._mixing(reference, pre.joints_, pre.tau_ref_, pre.scale_, pre.shift_).w
+    blocks = product_blocks(w)
+    covered = np.zeros(w.shape, dtype=bool)
+    for rows, cols in blocks:
+        covered[rows, cols] = True
+    assert (covered | (w == 0)).all()  # every non-zero is inside a block
+    assert sum(c.stop - c.start for _, c in blocks) == w.shape[1]  # columns split, in order
+    if joints is None:  # q/qd, tau/acc: fewer multiply-adds than the full product
+        assert sum((r.stop - r.start) * (c.stop - c.start) for r, c in blocks) < w.size / 2
+    x = reference.data.reshape(-1, reference.data.shape[-1])
+    got = np.empty((x.shape[0], w.shape[1]))
+    _product(x, w, blocks, got)
+    np.testing.assert_array_equal(got, x @ w)
+    assert product_blocks(np.zeros((4, 3))) == ((slice(4, 4), slice(0, 3)),)
+    _product(x[:, :4], np.zeros((4, 3)), product_blocks(np.zeros((4, 3))), got[:, :3])
+    assert not got[:, :3].any()
+
+
 def test_xbar_sigma_from_the_spread_of_reference_cycles() -> None:
     from robodiag_spc.vibration import centred_mean  # the groups' variance is smoothed by it
 

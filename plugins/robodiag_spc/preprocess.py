@@ -17,20 +17,78 @@ VELOCITY_SOURCES = ("from_angles", "channels")
 CHUNK_CYCLES = 8
 
 
-def _difference(part: np.ndarray, cols: slice, buffer: np.ndarray) -> None:
-    """Replace columns `cols` of one cycle (samples, channels) by their difference over t±1.
+def _difference(out: np.ndarray, cols: slice, buffer: np.ndarray | None = None) -> None:
+    """Replace columns `cols` of cycles `out` (cycles, samples, channels) by their difference
+    over t±1, all cycles at once.
 
-    Interior: H(t+1) − H(t−1), computed on the flat cycle (contiguous) into `buffer`; ends:
-    2·(H(1) − H(0)) and 2·(H(−1) − H(−2)).
+    Interior: H(t+1) − H(t−1), computed on the flat cycles (contiguous) into `buffer` (at least
+    out.size values; a new one when None), the rows that straddle two cycles then overwritten
+    by the ends: 2·(H(1) − H(0)) and 2·(H(−1) − H(−2)).
     """
-    n, width = part.shape
-    first = 2.0 * (part[1, cols] - part[0, cols])
-    last = 2.0 * (part[n - 1, cols] - part[n - 2, cols])
-    flat = part.reshape(-1)
-    inner = np.subtract(flat[2 * width :], flat[: -2 * width], out=buffer)
-    part[1 : n - 1, cols] = inner.reshape(n - 2, width)[:, cols]
-    part[0, cols] = first
-    part[n - 1, cols] = last
+    if not out.flags.c_contiguous:
+        work = np.ascontiguousarray(out)
+        _difference(work, cols, buffer)
+        out[...] = work
+        return
+    width = out.shape[-1]
+    first = 2.0 * (out[:, 1, cols] - out[:, 0, cols])
+    last = 2.0 * (out[:, -1, cols] - out[:, -2, cols])
+    flat = out.reshape(-1)
+    size = flat.size - 2 * width
+    inner = np.subtract(flat[2 * width :], flat[: size],
+                        out=np.empty(size) if buffer is None else buffer[:size])
+    out.reshape(-1, width)[1:-1, cols] = inner.reshape(-1, width)[:, cols]
+    out[:, 0, cols] = first
+    out[:, -1, cols] = last
+
+
+#: Cost of one more product in `product_blocks`, in multiply-adds per sample.
+BLOCK_OVERHEAD = 32
+
+
+def product_blocks(w: np.ndarray) -> tuple[tuple[slice, slice], ...]:
+    """(raw rows, output columns) blocks that hold every non-zero of `w`, cheapest first found.
+
+    ``x @ w`` is then the products ``x[:, rows] @ w[rows, cols]`` of the blocks, each written
+    into its columns: the terms left out are exact zeros, so the result is the same, for fewer
+    multiply-adds (the q, tau and accelerometer channels read disjoint raw channels). The
+    columns are split into consecutive runs, each costing its rows x columns plus
+    `BLOCK_OVERHEAD`, at the least total cost. A run with no non-zero gets empty rows.
+    """
+    n_rows, n_cols = w.shape
+    nonzero = w != 0
+    lo = np.where(nonzero.any(axis=0), nonzero.argmax(axis=0), n_rows)
+    hi = np.where(nonzero.any(axis=0), n_rows - nonzero[::-1].argmax(axis=0), 0)
+    best = [0] + [0] * n_cols
+    cut = [0] * (n_cols + 1)
+    for stop in range(1, n_cols + 1):
+        costs = []
+        for start in range(stop):
+            span = max(int(hi[start:stop].max()) - int(lo[start:stop].min()), 0)
+            costs.append(best[start] + span * (stop - start) + BLOCK_OVERHEAD)
+        cut[stop] = int(np.argmin(costs))
+        best[stop] = costs[cut[stop]]
+    blocks = []
+    stop = n_cols
+    while stop > 0:
+        start = cut[stop]
+        first, end = int(lo[start:stop].min()), int(hi[start:stop].max())
+        blocks.append((slice(first, max(end, first)), slice(start, stop)))
+        stop = start
+    return tuple(reversed(blocks))
+
+
+def _product(x: np.ndarray, w: np.ndarray, blocks: tuple[tuple[slice, slice], ...],
+             out: np.ndarray) -> None:
+    """``out = x @ w`` (2-D) as the products of `blocks` (see `product_blocks`)."""
+    if len(blocks) == 1 and blocks[0][0] == slice(0, w.shape[0]):
+        np.matmul(x, w, out=out)
+        return
+    for rows, cols in blocks:
+        if rows.stop > rows.start:
+            np.matmul(x[:, rows], w[rows, cols], out=out[:, cols])
+        else:
+            out[:, cols] = 0.0
 
 
 def _mix_cycle(rec: Recording, cyc: int, w: np.ndarray, used: np.ndarray,
@@ -53,9 +111,10 @@ def _mix_cycle(rec: Recording, cyc: int, w: np.ndarray, used: np.ndarray,
 
 
 def _mix_cycles(rec: Recording, picked: range, w: np.ndarray, used: np.ndarray,
-                out: np.ndarray) -> None:
-    """``out = cycles @ w`` for the cycles `picked`, in one product (one BLAS call, not one per
-    cycle); on a non-finite result, cycle by cycle for the error (`_mix_cycle`)."""
+                out: np.ndarray, blocks: tuple[tuple[slice, slice], ...] | None = None) -> None:
+    """``out = cycles @ w`` for the cycles `picked`, in one product per block of `w` (BLAS
+    calls, not one per cycle; `blocks` from `product_blocks`, one block by default); on a
+    non-finite result, cycle by cycle for the error (`_mix_cycle`)."""
     if len(picked) == 0:
         return
     if not out.flags.c_contiguous:
@@ -68,7 +127,9 @@ def _mix_cycles(rec: Recording, picked: range, w: np.ndarray, used: np.ndarray,
         raw = np.asarray(rec.data[list(picked)], dtype=np.float64)
     flat = out.reshape(-1, out.shape[-1])  # out is contiguous: a view, written in place
     with np.errstate(invalid="ignore", over="ignore"):
-        np.matmul(raw.reshape(-1, raw.shape[-1]), w, out=flat)
+        _product(raw.reshape(-1, raw.shape[-1]), w,
+                 ((slice(0, w.shape[0]), slice(0, w.shape[1])),) if blocks is None else blocks,
+                 flat)
         finite = np.isfinite(flat.sum())
     if not finite:
         for part, cyc in zip(out, picked, strict=True):
@@ -78,12 +139,13 @@ def _mix_cycles(rec: Recording, picked: range, w: np.ndarray, used: np.ndarray,
 @dataclass(frozen=True)
 class _Mixing:
     """The affine map of `SpcChannels._errors`: raw @ w + offset, then the velocity differences
-    of columns `qd` (when `grad`); `used` the raw channels it reads, `shift`/`scale` those of
-    the channels."""
+    of columns `qd` (when `grad`); `used` the raw channels it reads, `blocks` the products of
+    w (`product_blocks`), `shift`/`scale` those of the channels."""
 
     w: np.ndarray
     offset: np.ndarray
     used: np.ndarray
+    blocks: tuple[tuple[slice, slice], ...]
     grad: bool
     qd: slice
     scale: np.ndarray
@@ -313,12 +375,10 @@ class SpcChannels:
             raise ValueError(f"out {out.shape} cannot hold {len(picked)} cycles of "
                              f"({rec.n_samples}, {n_ch})")
         out = out[: len(picked)]
-        _mix_cycles(rec, picked, mix.w, mix.used, out)
+        _mix_cycles(rec, picked, mix.w, mix.used, out, mix.blocks)
         out += mix.offset
         if mix.grad:
-            diff = np.empty(max(rec.n_samples - 2, 0) * n_ch)
-            for part in out:
-                _difference(part, mix.qd, diff)
+            _difference(out, mix.qd)
         if self.vibration_channels_:
             first = 3 * len(joints) + len(self.acc_channels_)
             vib = self.vibration_of(rec, cycles)
@@ -334,7 +394,8 @@ class SpcChannels:
         w, offset = self._affine(rec, joints, tau_ref, scale, shift)
         n_ch = w.shape[1]
         return _Mixing(
-            w=w, offset=offset, used=np.flatnonzero(np.abs(w).sum(axis=1) > 0), grad=grad, qd=qd,
+            w=w, offset=offset, used=np.flatnonzero(np.abs(w).sum(axis=1) > 0),
+            blocks=product_blocks(w), grad=grad, qd=qd,
             scale=np.ones(n_ch) if scale is None else np.asarray(scale, dtype=np.float64),
             shift=np.zeros(n_ch) if shift is None else np.asarray(shift, dtype=np.float64))
 
