@@ -88,17 +88,16 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
         else:
             out.y[cycles] = model.projection.transform(z)
             t2, spe = t2_chart.statistics(z, None if to_t2 is None else out.y[cycles] + to_t2)
-        assert out.t2 is not None and out.spe is not None and out.batch_t2 is not None
-        assert out.batch_spe is not None and out.batch_contributions is not None
+        assert out.t2 is not None and out.spe is not None
         out.t2[cycles], out.spe[cycles] = t2, spe
         if out.contributions is not None:
             out.contributions[cycles] = t2_chart.contributions(
                 z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_)
-        rows = mpca.rows(z)  # the cycles' block means, once for statistics and contributions
-        b_t2, b_spe = mpca.statistics_of(rows)
-        out.batch_t2[cycles], out.batch_spe[cycles] = b_t2, b_spe
-        out.batch_contributions[cycles] = mpca.contributions_of(
-            rows, b_t2 > mpca.t2_limit_, b_spe > mpca.spe_limit_)
+        assert out.batch_t2 is not None and out.batch_spe is not None
+        assert out.batch_contributions is not None
+        # the cycles' block means, projected once for the statistics and contributions
+        (out.batch_t2[cycles], out.batch_spe[cycles],
+         out.batch_contributions[cycles]) = mpca.judged_of(mpca.rows(z))
     return out
 
 
@@ -119,7 +118,8 @@ def _t2_spe_of(chart: T2SpeChart, dev: np.ndarray, scores: np.ndarray
     t2 = (squares / chart.score_var_).sum(axis=-1)
     if p.shape[0] >= p.shape[1]:  # no residual space: SPE is 0, not rounding noise
         return t2, np.zeros(t2.shape)
-    spe = np.einsum("csj,csj->cs", dev, dev)
+    flat = dev.reshape(-1, dev.shape[-1])  # the same sums as over (cycles, samples), faster
+    spe = np.einsum("ij,ij->i", flat, flat).reshape(dev.shape[:-1])
     spe -= squares.sum(axis=-1)
     np.maximum(spe, 0.0, out=spe)
     return t2, spe

@@ -197,8 +197,21 @@ class MpcaChart:
 
     def statistics_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T², SPE) of batch `rows` (see `rows`), each (cycles,)."""
-        scores, resid, lam = self._parts(rows)
+        return self._statistics(self._parts(rows))
+
+    @staticmethod
+    def _statistics(parts: tuple[np.ndarray, np.ndarray, np.ndarray]
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        scores, resid, lam = parts
         return (scores**2 / lam).sum(axis=1), (resid**2).sum(axis=1)
+
+    def judged_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(T², SPE, contributions) of batch `rows`, each cycle's contributions chosen by its
+        own alarms on the limits (`contributions_of`); the rows projected once for all three."""
+        parts = self._parts(rows)
+        t2, spe = self._statistics(parts)
+        return t2, spe, self._contributions(rows, parts, t2 > self.t2_limit_,
+                                            spe > self.spe_limit_)
 
     def contributions(self, x: np.ndarray, t2_alarm: np.ndarray,
                       spe_alarm: np.ndarray) -> np.ndarray:
@@ -213,7 +226,11 @@ class MpcaChart:
     def contributions_of(self, rows: np.ndarray, t2_alarm: np.ndarray,
                          spe_alarm: np.ndarray) -> np.ndarray:
         """`contributions` of batch `rows` (see `rows`)."""
-        scores, resid, lam = self._parts(rows)
+        return self._contributions(rows, self._parts(rows), t2_alarm, spe_alarm)
+
+    def _contributions(self, rows: np.ndarray, parts: tuple[np.ndarray, np.ndarray, np.ndarray],
+                       t2_alarm: np.ndarray, spe_alarm: np.ndarray) -> np.ndarray:
+        scores, resid, lam = parts
         n_cyc = rows.shape[0]
         c_spe = (resid**2).reshape(n_cyc, -1, self.n_channels_).sum(axis=1)
         c_t2 = np.clip((((scores / lam) @ self.loadings_[: self.n_components_]) * rows)
