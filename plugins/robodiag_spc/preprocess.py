@@ -57,22 +57,23 @@ def product_blocks(w: np.ndarray) -> tuple[tuple[slice, slice], ...]:
     """
     n_rows, n_cols = w.shape
     nonzero = w != 0
-    lo = np.where(nonzero.any(axis=0), nonzero.argmax(axis=0), n_rows)
-    hi = np.where(nonzero.any(axis=0), n_rows - nonzero[::-1].argmax(axis=0), 0)
-    best = [0] + [0] * n_cols
-    cut = [0] * (n_cols + 1)
-    for stop in range(1, n_cols + 1):
-        costs = []
-        for start in range(stop):
-            span = max(int(hi[start:stop].max()) - int(lo[start:stop].min()), 0)
-            costs.append(best[start] + span * (stop - start) + BLOCK_OVERHEAD)
-        cut[stop] = int(np.argmin(costs))
-        best[stop] = costs[cut[stop]]
+    some = nonzero.any(axis=0)
+    lo = np.where(some, nonzero.argmax(axis=0), n_rows).tolist()  # first row read, per column
+    hi = np.where(some, n_rows - nonzero[::-1].argmax(axis=0), 0).tolist()  # past the last
+    best, cut = [0] * (n_cols + 1), [0] * (n_cols + 1)
+    for stop in range(1, n_cols + 1):  # a few dozen columns: plain integers
+        first, end = n_rows, 0
+        best[stop] = -1
+        for start in range(stop - 1, -1, -1):
+            first, end = min(first, lo[start]), max(end, hi[start])
+            cost = best[start] + max(end - first, 0) * (stop - start) + BLOCK_OVERHEAD
+            if best[stop] < 0 or cost < best[stop]:
+                best[stop], cut[stop] = cost, start
     blocks = []
     stop = n_cols
     while stop > 0:
         start = cut[stop]
-        first, end = int(lo[start:stop].min()), int(hi[start:stop].max())
+        first, end = min(lo[start:stop]), max(hi[start:stop])
         blocks.append((slice(first, max(end, first)), slice(start, stop)))
         stop = start
     return tuple(reversed(blocks))
@@ -236,7 +237,8 @@ class SpcChannels:
         return names + acc_names
 
     def _check_inputs(self, rec: Recording, names: list[str]) -> None:
-        missing = [n for n in names if not rec.has(n)]
+        have = set(rec.channel_names)
+        missing = [n for n in names if n not in have]
         if missing:
             raise DataError(
                 f"{rec.meta.get('source', 'recording')} lacks channel(s) {', '.join(missing)} "
