@@ -33,20 +33,11 @@ def check_share(key: str, value: object, lo: float, hi: float, closed_hi: bool) 
 def block_means(x: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """Means of `x` (cycles, samples, channels) over sample blocks [edges[b], edges[b+1]).
 
-    Blocks of L or L + 1 samples (evenly spaced edges) are summed as one gathered
-    (cycles, blocks, L, channels) array plus the last sample of the longer ones: the same
-    additions in the same order as ``np.add.reduceat``, several times faster along axis 1.
+    One ``np.add.reduceat`` along the samples (on a chunk of a few cycles in cache it is as
+    fast as summing a gathered (cycles, blocks, L, channels) copy).
     """
     x = np.asarray(x, dtype=np.float64)
-    lengths = np.diff(edges)
-    shortest = int(lengths.min(initial=0))
-    if x.ndim != 3 or shortest < 1 or int(lengths.max()) > shortest + 1:
-        return np.add.reduceat(x, edges[:-1], axis=1) / lengths[None, :, None]
-    first = (edges[:-1, None] + np.arange(shortest)).reshape(-1)
-    sums = x[:, first].reshape(x.shape[0], lengths.size, shortest, x.shape[2]).sum(axis=2)
-    longer = np.flatnonzero(lengths > shortest)
-    sums[:, longer] += x[:, edges[longer] + shortest]
-    return sums / lengths[None, :, None]
+    return np.add.reduceat(x, edges[:-1], axis=1) / np.diff(edges)[None, :, None]
 
 
 def f_limit(n_components: int, n_reference: int, alpha: float) -> float:
