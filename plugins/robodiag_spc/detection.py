@@ -16,6 +16,10 @@ from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
 from robodiag_spc.settings import SpcSettings
 
+#: Cycles per chunk of `scan` (4 x 2411 samples x 19 channels: 1.5 MB, so that a chunk and its
+#: deviations from the mean trajectory stay in a 2 MB L2 cache).
+SCAN_CHUNK = 4
+
 
 @dataclass
 class Monitored:
@@ -52,8 +56,10 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     computed straight from the raw samples (`SpcChannels.scores`), equal to the scores of the
     channels up to rounding.
 
-    The normalised channels are built a few cycles at a time (`SpcChannels.chunks`) and every
-    statistic is taken while they are in cache, so no full-size copy of them is ever made. When
+    The normalised channels are built a few cycles at a time (`SpcChannels.chunks`,
+    `SCAN_CHUNK` cycles) and every per-sample statistic and the MPCA block means are taken while
+    they are in cache, so no full-size copy of them is ever made; the block means of all cycles
+    are then projected once for the batch statistics and contributions. When
     the PCA and T²/SPE charts share orthonormal components, the deviations from the mean
     trajectory give the scores, T² and SPE in one pass (equal to the charts' own up to rounding).
     Limits must be set first (`T2SpeChart.set_alpha`, `MpcaChart.set_limits`): the
@@ -66,15 +72,14 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
     out = Scanned(y=np.empty((n, s, k)))
     if charts:
         out.t2, out.spe = np.empty((n, s)), np.empty((n, s))
-        out.batch_contributions = np.empty((n, n_ch))
         if sample_contributions:
             out.contributions = np.empty((n, n_ch))
-        out.batch_t2, out.batch_spe = np.empty(n), np.empty(n)
     t2_chart, mpca = model.t2_spe, model.mpca
     to_t2 = _t2_offset(model) if charts else None
     direct = charts and to_t2 is not None and _orthonormal(t2_chart.components_)
     dev: np.ndarray = np.empty(0)
-    for cycles, z in model.preprocess.chunks(rec):
+    rows: np.ndarray | None = None  # (cycles, blocks x channels) MPCA batch rows
+    for cycles, z in model.preprocess.chunks(rec, SCAN_CHUNK):
         if not charts:
             out.y[cycles] = model.projection.transform(z)
             continue
@@ -93,11 +98,15 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
         if out.contributions is not None:
             out.contributions[cycles] = t2_chart.contributions(
                 z, t2 > t2_chart.t2_limit_, spe > t2_chart.spe_limit_)
-        assert out.batch_t2 is not None and out.batch_spe is not None
-        assert out.batch_contributions is not None
-        # the cycles' block means, projected once for the statistics and contributions
-        (out.batch_t2[cycles], out.batch_spe[cycles],
-         out.batch_contributions[cycles]) = mpca.judged_of(mpca.rows(z))
+        part = mpca.rows(z)  # the cycles' block means: all the batch chart reads
+        if rows is None:
+            rows = np.empty((n, part.shape[1]))
+        rows[cycles] = part
+    if charts and rows is not None:  # every cycle's batch statistics and contributions at once
+        out.batch_t2, out.batch_spe, out.batch_contributions = mpca.judged_of(rows)
+    elif charts:  # no cycle
+        out.batch_t2, out.batch_spe = np.empty(0), np.empty(0)
+        out.batch_contributions = np.empty((0, n_ch))
     return out
 
 
