@@ -104,8 +104,9 @@ def best_cpu(fn, repeats: int = REPEATS) -> float:
 #: Most times one read of the 19 channels from memory that each path may take: the core path
 #: (scores, Xbar-R, 8 rules, counts) and the default judge's stage path (+ per-sample T²/SPE,
 #: MPCA and its contributions). One read runs at about 225 M samples/s on the shared 2-core
-#: machine of docs/benchmarks.md: there these bounds are 10 and 5 M samples/s.
-CORE_READS, STAGE_READS = 22, 45
+#: machine of docs/benchmarks.md: there these bounds are 10 and 5.6 M samples/s; the paths
+#: take about 10-13 and 28-34 reads there with another job running.
+CORE_READS, STAGE_READS = 22, 40
 
 
 @pytest.mark.benchmark
