@@ -17,26 +17,23 @@ VELOCITY_SOURCES = ("from_angles", "channels")
 CHUNK_CYCLES = 8
 
 
-def _difference(out: np.ndarray, cols: slice, buffer: np.ndarray | None = None) -> None:
+def _difference(out: np.ndarray, cols: slice) -> None:
     """Replace columns `cols` of cycles `out` (cycles, samples, channels) by their difference
     over t±1, all cycles at once.
 
-    Interior: H(t+1) − H(t−1), computed on the flat cycles (contiguous) into `buffer` (at least
-    out.size values; a new one when None), the rows that straddle two cycles then overwritten
-    by the ends: 2·(H(1) − H(0)) and 2·(H(−1) − H(−2)).
+    Interior: H(t+1) − H(t−1), one subtraction over the flat cycles (contiguous), the rows that
+    straddle two cycles then overwritten by the ends: 2·(H(1) − H(0)) and 2·(H(−1) − H(−2)).
     """
     if not out.flags.c_contiguous:
         work = np.ascontiguousarray(out)
-        _difference(work, cols, buffer)
+        _difference(work, cols)
         out[...] = work
         return
     width = out.shape[-1]
     first = 2.0 * (out[:, 1, cols] - out[:, 0, cols])
     last = 2.0 * (out[:, -1, cols] - out[:, -2, cols])
     flat = out.reshape(-1)
-    size = flat.size - 2 * width
-    inner = np.subtract(flat[2 * width :], flat[: size],
-                        out=np.empty(size) if buffer is None else buffer[:size])
+    inner = flat[2 * width :] - flat[: flat.size - 2 * width]
     out.reshape(-1, width)[1:-1, cols] = inner.reshape(-1, width)[:, cols]
     out[:, 0, cols] = first
     out[:, -1, cols] = last
@@ -47,7 +44,7 @@ BLOCK_OVERHEAD = 32
 
 
 def product_blocks(w: np.ndarray) -> tuple[tuple[slice, slice], ...]:
-    """(raw rows, output columns) blocks that hold every non-zero of `w`, cheapest first found.
+    """(raw rows, output columns) blocks that hold every non-zero of `w`, at the least cost.
 
     ``x @ w`` is then the products ``x[:, rows] @ w[rows, cols]`` of the blocks, each written
     into its columns: the terms left out are exact zeros, so the result is the same, for fewer
@@ -82,9 +79,6 @@ def product_blocks(w: np.ndarray) -> tuple[tuple[slice, slice], ...]:
 def _product(x: np.ndarray, w: np.ndarray, blocks: tuple[tuple[slice, slice], ...],
              out: np.ndarray) -> None:
     """``out = x @ w`` (2-D) as the products of `blocks` (see `product_blocks`)."""
-    if len(blocks) == 1 and blocks[0][0] == slice(0, w.shape[0]):
-        np.matmul(x, w, out=out)
-        return
     for rows, cols in blocks:
         if rows.stop > rows.start:
             np.matmul(x[:, rows], w[rows, cols], out=out[:, cols])
