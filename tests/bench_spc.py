@@ -104,9 +104,9 @@ def best_cpu(fn, repeats: int = REPEATS) -> float:
 #: Most times one read of the 19 channels from memory that each path may take: the core path
 #: (scores, Xbar-R, 8 rules, counts) and the default judge's stage path (+ per-sample T²/SPE,
 #: MPCA and its contributions). One read runs at about 225 M samples/s on the shared 2-core
-#: machine of docs/benchmarks.md: there these bounds are 10 and 5.6 M samples/s; the paths
-#: take about 10-13 and 28-34 reads there with another job running.
-CORE_READS, STAGE_READS = 22, 40
+#: machine of docs/benchmarks.md: there these bounds are 10 and 5.4 M samples/s; the paths
+#: took 8-15 and 25-37 reads there with another job running or the host itself busy.
+CORE_READS, STAGE_READS = 22, 42
 
 
 @pytest.mark.benchmark
