@@ -196,17 +196,16 @@ def test_xbar_sigma_from_the_spread_of_reference_cycles() -> None:
 
 @pytest.mark.parametrize("vibration", [None, {"band_hz": [9.0, 13.0], "window": 25}])
 def test_scan_in_chunks_equals_the_whole_recording_at_once(vibration) -> None:
-    """scan() builds the channels CHUNK_CYCLES cycles at a time; 19 cycles = 8 + 8 + 3."""
-    from robodiag_spc.detection import scan
+    """scan() builds the channels SCAN_CHUNK cycles at a time; 19 cycles = 4 x 4 + 3."""
+    from robodiag_spc.detection import SCAN_CHUNK, scan
     from robodiag_spc.model import fit_model
-    from robodiag_spc.preprocess import CHUNK_CYCLES
 
     configs = {"preprocess": {"name": "spc_channels", "vibration": vibration},
                "projection": {"name": "pca", "n_components": 2},
                "chart": {"name": "xbar_r", "n": 5}}
     model = fit_model(make_recording(10, seed=11, n_samples=600), configs, "delta_drv90l")
     rec = make_recording(19, "friction", severity=0.3, seed=13, n_samples=600)
-    assert CHUNK_CYCLES < rec.n_cycles and rec.n_cycles % CHUNK_CYCLES
+    assert SCAN_CHUNK < rec.n_cycles and rec.n_cycles % SCAN_CHUNK
     got = scan(model, rec)
     z = model.preprocess.transform(rec)
     np.testing.assert_allclose(got.y, model.projection.transform(z), rtol=1e-12, atol=1e-12)
@@ -267,9 +266,8 @@ def test_shortest_cycles_match_np_gradient(n_samples) -> None:
 def test_scan_of_few_cycles_and_a_bad_value_in_a_later_chunk() -> None:
     from dataclasses import replace
 
-    from robodiag_spc.detection import scan
+    from robodiag_spc.detection import SCAN_CHUNK, scan
     from robodiag_spc.model import fit_model
-    from robodiag_spc.preprocess import CHUNK_CYCLES
 
     configs = {"preprocess": {"name": "spc_channels"}, "projection": {"name": "pca"},
                "chart": {"name": "xbar_r", "n": 5}}
@@ -280,11 +278,14 @@ def test_scan_of_few_cycles_and_a_bad_value_in_a_later_chunk() -> None:
         np.testing.assert_allclose(got.y, model.projection.transform(
             model.preprocess.transform(rec)), rtol=1e-12, atol=1e-12)
         assert got.batch_spe.shape == (n,)
-    rec = make_recording(CHUNK_CYCLES + 2, seed=40, n_samples=600)
+    none = scan(model, replace(rec, data=rec.data[:0]))  # no cycle: empty series, no error
+    assert none.batch_t2.shape == (0,) and none.batch_contributions.shape == (0, 19)
+    assert none.t2.shape == (0, 600)
+    rec = make_recording(SCAN_CHUNK + 2, seed=40, n_samples=600)
     data = rec.data.copy()
-    data[CHUNK_CYCLES + 1, 17, rec.index("q_fb_4")] = np.nan
+    data[SCAN_CHUNK + 1, 17, rec.index("q_fb_4")] = np.nan
     with pytest.raises(DataError, match=f"channel 'q_fb_4' has 1 NaN/inf values \\(first at "
-                       f"cycle {CHUNK_CYCLES + 1}, sample 17\\)"):
+                       f"cycle {SCAN_CHUNK + 1}, sample 17\\)"):
         scan(model, replace(rec, data=data))
 
 
