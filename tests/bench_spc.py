@@ -105,8 +105,10 @@ def best_cpu(fn, repeats: int = REPEATS) -> float:
 #: (scores, Xbar-R, 8 rules, counts) and the default judge's stage path (+ per-sample T²/SPE,
 #: MPCA and its contributions). One read runs at about 225 M samples/s on the shared 2-core
 #: machine of docs/benchmarks.md: there these bounds are 10 and 5.4 M samples/s; the paths
-#: took 8-15 and 25-37 reads there with another job running or the host itself busy.
+#: took 11-15 and 28-34 reads there with another job running and the host itself busy.
 CORE_READS, STAGE_READS = 22, 42
+#: Timings of each path, the best kept: other jobs on the machine slow some of them.
+CPU_REPEATS = 11
 
 
 @pytest.mark.benchmark
@@ -139,9 +141,9 @@ def test_spc_stage_and_core_path_vs_memory_read() -> None:
     with threadpool_limits(1):
         channels = model.preprocess.transform(rec)  # the same 19 float64 channels
         assert channels.shape == (CYCLES, rec.n_samples, 19)
-        t_read = best_cpu(channels.sum)
-        t_core = best_cpu(core)
-        t_stage = best_cpu(stage)
+        t_read = best_cpu(channels.sum, CPU_REPEATS)
+        t_core = best_cpu(core, CPU_REPEATS)
+        t_stage = best_cpu(stage, CPU_REPEATS)
         wall_stage = best_time(stage)
     load = os.getloadavg()
     read_rate = samples / t_read
