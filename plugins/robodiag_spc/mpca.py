@@ -33,20 +33,11 @@ def check_share(key: str, value: object, lo: float, hi: float, closed_hi: bool) 
 def block_means(x: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """Means of `x` (cycles, samples, channels) over sample blocks [edges[b], edges[b+1]).
 
-    Blocks of L or L + 1 samples (evenly spaced edges) are summed as one gathered
-    (cycles, blocks, L, channels) array plus the last sample of the longer ones: the same
-    additions in the same order as ``np.add.reduceat``, several times faster along axis 1.
+    One ``np.add.reduceat`` along the samples (on a chunk of a few cycles in cache it is as
+    fast as summing a gathered (cycles, blocks, L, channels) copy).
     """
     x = np.asarray(x, dtype=np.float64)
-    lengths = np.diff(edges)
-    shortest = int(lengths.min(initial=0))
-    if x.ndim != 3 or shortest < 1 or int(lengths.max()) > shortest + 1:
-        return np.add.reduceat(x, edges[:-1], axis=1) / lengths[None, :, None]
-    first = (edges[:-1, None] + np.arange(shortest)).reshape(-1)
-    sums = x[:, first].reshape(x.shape[0], lengths.size, shortest, x.shape[2]).sum(axis=2)
-    longer = np.flatnonzero(lengths > shortest)
-    sums[:, longer] += x[:, edges[longer] + shortest]
-    return sums / lengths[None, :, None]
+    return np.add.reduceat(x, edges[:-1], axis=1) / np.diff(edges)[None, :, None]
 
 
 def f_limit(n_components: int, n_reference: int, alpha: float) -> float:
@@ -197,8 +188,21 @@ class MpcaChart:
 
     def statistics_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T², SPE) of batch `rows` (see `rows`), each (cycles,)."""
-        scores, resid, lam = self._parts(rows)
+        return self._statistics(self._parts(rows))
+
+    @staticmethod
+    def _statistics(parts: tuple[np.ndarray, np.ndarray, np.ndarray]
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        scores, resid, lam = parts
         return (scores**2 / lam).sum(axis=1), (resid**2).sum(axis=1)
+
+    def judged_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(T², SPE, contributions) of batch `rows`, each cycle's contributions chosen by its
+        own alarms on the limits (`contributions_of`); the rows projected once for all three."""
+        parts = self._parts(rows)
+        t2, spe = self._statistics(parts)
+        return t2, spe, self._contributions(rows, parts, t2 > self.t2_limit_,
+                                            spe > self.spe_limit_)
 
     def contributions(self, x: np.ndarray, t2_alarm: np.ndarray,
                       spe_alarm: np.ndarray) -> np.ndarray:
@@ -213,7 +217,11 @@ class MpcaChart:
     def contributions_of(self, rows: np.ndarray, t2_alarm: np.ndarray,
                          spe_alarm: np.ndarray) -> np.ndarray:
         """`contributions` of batch `rows` (see `rows`)."""
-        scores, resid, lam = self._parts(rows)
+        return self._contributions(rows, self._parts(rows), t2_alarm, spe_alarm)
+
+    def _contributions(self, rows: np.ndarray, parts: tuple[np.ndarray, np.ndarray, np.ndarray],
+                       t2_alarm: np.ndarray, spe_alarm: np.ndarray) -> np.ndarray:
+        scores, resid, lam = parts
         n_cyc = rows.shape[0]
         c_spe = (resid**2).reshape(n_cyc, -1, self.n_channels_).sum(axis=1)
         c_t2 = np.clip((((scores / lam) @ self.loadings_[: self.n_components_]) * rows)
