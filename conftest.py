@@ -14,7 +14,10 @@ benchmarks measure speed, so a run that selects them (``-m benchmark``) stays in
 Where Python is told not to write bytecode (``PYTHONDONTWRITEBYTECODE``), the run's processes
 (workers and every command a test starts) share one bytecode cache in a temporary folder
 (``PYTHONPYCACHEPREFIX``), removed at the end: nothing is written next to the sources, and no
-module is compiled again by each of the hundreds of commands the suite runs.
+module is compiled again by each of the hundreds of commands the suite runs. A run on several
+workers gives each of them (and the commands they start) one BLAS thread: a worker per core
+already keeps every core busy, and BLAS threads that wait for a busy core cost far more than
+they gain (a batch of small SVDs took ten times as long).
 """
 
 from __future__ import annotations
@@ -69,7 +72,9 @@ def pytest_configure(config: pytest.Config) -> None:
 
     where = Path(tempfile.mkdtemp(prefix="robodiag-template-"))
     config.stash[_TEMP] = where
-    config.stash[_OLD_BYTECODE] = _share_bytecode(where / "pycache")
+    config.stash[_OLD_ENVIRONMENT] = _share_bytecode(where / "pycache")
+    if not hasattr(config, "workerinput") and (config.getoption("numprocesses", 0) or 0) > 1:
+        config.stash[_OLD_ENVIRONMENT].update(_one_blas_thread())
     paths = plugin_on_path(PLUGIN_TEMPLATE, where)
     sys.path[:0] = paths
     _added[:] = paths
@@ -89,6 +94,19 @@ def _share_bytecode(folder: Path) -> dict[str, str | None]:
     old = {name: os.environ.get(name) for name in _BYTECODE_VARS}
     os.environ.pop("PYTHONDONTWRITEBYTECODE")
     os.environ["PYTHONPYCACHEPREFIX"] = str(folder)
+    return old
+
+
+_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _one_blas_thread() -> dict[str, str | None]:
+    """One BLAS thread for the processes started from now on, where the caller chose no
+    number; the variables as they were."""
+    if any(os.environ.get(name) for name in _THREAD_VARS):
+        return {}
+    old = {name: os.environ.get(name) for name in _THREAD_VARS}
+    os.environ.update({name: "1" for name in _THREAD_VARS})
     return old
 
 
@@ -126,7 +144,7 @@ def pytest_unconfigure(config: pytest.Config) -> None:
         os.environ.pop("PYTHONPATH", None)
     else:
         os.environ["PYTHONPATH"] = old
-    for name, value in config.stash.get(_OLD_BYTECODE, {}).items():
+    for name, value in config.stash.get(_OLD_ENVIRONMENT, {}).items():
         if value is None:
             os.environ.pop(name, None)
         else:
@@ -139,4 +157,4 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 _TEMP = pytest.StashKey[Path]()
 _OLD_PYTHONPATH = pytest.StashKey["str | None"]()
 _ENTRIES = pytest.StashKey[dict]()
-_OLD_BYTECODE = pytest.StashKey[dict]()
+_OLD_ENVIRONMENT = pytest.StashKey[dict]()
