@@ -13,7 +13,7 @@ from typing import NoReturn
 from robodiag.exits import full_errors, reader_gone, report
 
 __all__ = ["drop_working_dir", "entry", "full_errors", "leave", "main", "reader_gone",
-           "report"]
+           "report", "without_gl"]
 
 
 def _terminate(signum: int, frame: object) -> None:
@@ -52,10 +52,20 @@ def drop_working_dir() -> None:
     os.environ["PYTHONSAFEPATH"] = "1"
 
 
+def without_gl() -> None:
+    """Keep MuJoCo's OpenGL back-end unloaded in this process and the ones it starts, unless
+    the user chose one (``MUJOCO_GL``): robodiag renders nothing, and importing it loads GLFW,
+    whose loader looks for a library in the working directory too and starts a Python
+    process to load each one it finds."""
+    if not os.environ.get("MUJOCO_GL", "").strip():
+        os.environ["MUJOCO_GL"] = "disable"
+
+
 def entry() -> NoReturn:
-    """Console entry (``robodiag``, ``python -m robodiag``): :func:`drop_working_dir`, then
-    :func:`main`, then :func:`leave`."""
+    """Console entry (``robodiag``, ``python -m robodiag``): :func:`drop_working_dir` and
+    :func:`without_gl`, then :func:`main`, then :func:`leave`."""
     drop_working_dir()
+    without_gl()
     leave(main())
 
 
