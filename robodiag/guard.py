@@ -144,14 +144,10 @@ def _check_stage(check: Callable[[Any], Any], reads: dict[str, Any]) -> None:
 
 def _reads(resolved: dict[str, Any], planned: Any) -> dict[str, Any]:
     """The resolved settings a planned stage's check reads, whole groups or dotted sub-keys
-    (as robodiag.runner gives them, :func:`robodiag.stage_keys.select_keys`)."""
-    from omegaconf import OmegaConf
+    (as robodiag.runner gives them, :func:`robodiag.stage_keys.select_plain`)."""
+    from robodiag.stage_keys import select_plain
 
-    from robodiag.stage_keys import select_keys
-    from robodiag.validate import plain_dict
-
-    return plain_dict(select_keys(OmegaConf.create(resolved), planned.definition.config),
-                      resolve=True)
+    return select_plain(resolved, planned.definition.config)
 
 
 def _reference(launcher: str, multirun: bool, mode: str | None = None) -> dict[str, Any]:

@@ -48,6 +48,22 @@ def select_keys(resolved: DictConfig, keys: Iterable[str]) -> DictConfig:
     return _masked(resolved, keys)
 
 
+def select_plain(resolved: dict[str, Any], keys: Iterable[str]) -> dict[str, Any]:
+    """:func:`select_keys` of a resolved config given as plain dicts: the same parts, in the
+    same order, without building a config node of the whole (the values are not copied)."""
+    paths = _paths(keys)
+    out: dict[str, Any] = {}
+    for name, value in resolved.items():
+        rests = paths.get(name)
+        if rests is None:
+            continue
+        if "" in rests:
+            out[name] = value
+        elif isinstance(value, dict):  # no sub-key of a value
+            out[name] = select_plain(value, rests)
+    return out
+
+
 def _unwrapped(hint: Any) -> Any:
     """`hint` without ``None`` in a union (``TaskSchema | None`` -> ``TaskSchema``)."""
     if get_origin(hint) in (Union, UnionType):

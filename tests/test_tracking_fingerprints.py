@@ -13,7 +13,7 @@ import robodiag
 from robodiag.errors import PipelineError
 from robodiag.fingerprint import fingerprint
 from robodiag.registry import StageDef, stage
-from robodiag.stage_keys import check_declared, select_keys
+from robodiag.stage_keys import check_declared, select_keys, select_plain
 
 CONF = str(Path(__file__).resolve().parent / "conf")
 seen: list[dict] = []
@@ -67,6 +67,22 @@ def test_whole_groups_select_as_before_and_absent_sub_keys_are_left_out():
                                                                                  "robot"])
     assert OmegaConf.to_container(select_keys(cfg, ["acquire", "acquire.seed"])) == {
         "acquire": OmegaConf.to_container(cfg.acquire)}  # the whole group wins
+
+
+def test_plain_selection_picks_what_select_keys_picks_in_its_order():
+    plain = {"robot": {"name": "r", "unit": "u"}, "ext": [1, 2], "acquire": {
+        "cycles": 4, "seed": 1, "evaluation": {"task": None, "original": 3, "current": 2}}}
+    cfg = OmegaConf.create(plain)
+    for keys in (["robot", "acquire.seed", "acquire.evaluation.task", "acquire.seed.deeper",
+                  "acquire.absent", "absent.key"], ["acquire", "acquire.seed"],
+                 ["acquire.evaluation.current", "acquire.evaluation.original", "robot.unit"],
+                 ["ext", "ext.sub"], ["ext.sub"], []):
+        picked = select_plain(plain, keys)
+        expected = OmegaConf.to_container(select_keys(cfg, keys))
+        assert picked == expected
+        assert list(picked) == list(expected)  # the config's order, not the keys'
+        assert all(list(picked[k]) == list(expected[k]) for k in picked
+                   if isinstance(picked[k], dict))
 
 
 def test_a_sub_key_that_is_no_setting_of_its_group_names_the_plugin():
