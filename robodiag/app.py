@@ -48,15 +48,20 @@ def _execute(cfg: DictConfig, hydra_cfg: Any, multirun: bool, job: str | None
 
     from robodiag.errors import ConfigError, RobodiagError
     from robodiag.runner import Runner
-    from robodiag.validate import check_config
+    from robodiag.stage_keys import key_groups
+    from robodiag.validate import check_components, check_config
 
     try:
         try:
             if not _judged:  # e.g. a sweep job in a worker process of its own
                 check_config(cfg)
+            # a judged config's planned stages passed their own checks in the gate's preflight
             runner = Runner(cfg, Path(hydra_cfg.runtime.output_dir), multirun=multirun,
                             job=job, choices=dict(hydra_cfg.runtime.choices),
-                            overrides=list(hydra_cfg.overrides.task))
+                            overrides=list(hydra_cfg.overrides.task), checked=_judged)
+            if not _judged:
+                check_components(cfg, key_groups(k for ps in runner.order
+                                                 for k in ps.definition.config))
         except OmegaConfBaseException as exc:  # e.g. a broken interpolation in the config
             raise ConfigError(" ".join(str(exc).split())) from None
         return runner.execute()

@@ -27,7 +27,7 @@ from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
 from robodiag.plain import as_dict
-from robodiag.stage_keys import check_declared, key_groups, select_keys
+from robodiag.stage_keys import check_declared, key_groups, select_keys, select_plain
 from robodiag.tracking import (
     COMPUTED_TAG,
     DIGEST_TAG,
@@ -156,7 +156,9 @@ class Runner:
 
     def __init__(self, cfg: DictConfig, run_dir: Path, multirun: bool = False,
                  job: str | None = None, choices: dict[str, Any] | None = None,
-                 overrides: list[str] | None = None) -> None:
+                 overrides: list[str] | None = None, checked: bool = False) -> None:
+        """`checked`: the planned stages' own checks passed on this very config (the gate's
+        preflight, robodiag.guard); they are not run again."""
         self.cfg = cfg
         self.choices = {g: str(o) for g, o in (choices or {}).items()
                         if o is not None and not g.startswith("hydra/")}
@@ -165,7 +167,8 @@ class Runner:
         # every line a sweep job prints says which job it is
         self.tag = f"robodiag[job {job}]: " if multirun and job is not None else "robodiag: "
         self.computed: list[str] = []  # stages whose results this run wrote to its run dir
-        self.resolved: DictConfig = OmegaConf.create(as_dict(cfg))
+        self._plain = as_dict(cfg)  # resolved; `resolved` is its config node, made when read
+        self._resolved: DictConfig | None = None
         self.run_dir = run_dir
         self.quiet = bool(cfg.get("quiet", False))
         pipeline = cfg.pipeline
@@ -176,8 +179,10 @@ class Runner:
         check_declared(self.stages.values())  # a plugin's sub-keys name real settings
         self._check_follow_ups(pipeline.get("follow_ups") or {})
         for ps in self.order:  # settings a stage can judge alone are judged before any runs
-            if ps.definition.check is not None:
-                ps.definition.check(_stage_config(self.resolved, ps.definition.config))
+            if ps.definition.check is not None and not checked:
+                # the keys it reads, as _stage_config gives them, without a node of the whole
+                ps.definition.check(OmegaConf.create(select_plain(self._plain,
+                                                                  ps.definition.config)))
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
         unit = robot.get("unit") if isinstance(robot, DictConfig) else None
@@ -186,6 +191,13 @@ class Runner:
         self.verdicts: dict[str, str] = {}
         #: the run that computed (or reused) each artifact made so far
         self.producers: dict[str, str] = {}
+
+    @property
+    def resolved(self) -> DictConfig:
+        """The run's config with every value resolved (follow-ups update it)."""
+        if self._resolved is None:
+            self._resolved = OmegaConf.create(self._plain)
+        return self._resolved
 
     def execute(self) -> dict[str, Any]:
         """Run the planned stages; return the summary (also written to summary.json)."""

@@ -208,11 +208,6 @@ def _check_params(group: str, kind: str, settings: dict[str, Any]) -> None:
     params = dict(settings)
     name = params.pop("name")
     registry.check_params(kind, name, params, where=f"'{group}'")
-    # Components that can judge their own config (e.g. a rule base) do so before
-    # anything runs, not after the first stages have spent their time.
-    component = registry.get(kind, name).obj
-    if hasattr(component, "validate_config"):
-        component(**params).validate_config()
 
 
 def check_components(cfg: DictConfig, groups: set[str],
@@ -234,7 +229,9 @@ def check_components(cfg: DictConfig, groups: set[str],
 
 
 def check_component(group: str, kind: str, name: str, params: dict[str, Any]) -> None:
-    """Build one configured component and run its kind's check; a ValueError as one line."""
+    """Build one configured component and run its kind's check; a ValueError as one line.
+    A component that can judge its own config (e.g. a rule base: ``validate_config``) does
+    so here, before anything runs, not after the first stages have spent their time."""
     check = registry.kinds()[kind].check
     try:
         component = registry.get(kind, name).obj(**params)
@@ -246,6 +243,8 @@ def check_component(group: str, kind: str, name: str, params: dict[str, Any]) ->
         raise ConfigError(f"bad parameter in '{group}' ({kind} '{name}'): "
                           f"{sanitise(str(exc), 240)}; set {group}.<parameter>=<allowed value>"
                           ) from None
+    if hasattr(component, "validate_config"):
+        component.validate_config()
 
 
 def check_estimator(estimator: Any) -> None:
