@@ -487,6 +487,23 @@ def test_the_working_directory_leaves_sys_path(tmp_path, monkeypatch):
     assert os.environ["PYTHONSAFEPATH"] == "1"
 
 
+def test_mujoco_loads_no_gl_library_unless_the_user_chooses_one(tmp_path, monkeypatch):
+    from robodiag.cli import without_gl
+
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    without_gl()
+    assert os.environ["MUJOCO_GL"] == "disable"
+    # GLFW's loader globs the working directory for a libglfw and loads each candidate
+    done = subprocess.run([sys.executable, "-c", "import sys, mujoco; "
+                           "print(sorted(m for m in sys.modules if 'glfw' in m))"],
+                          cwd=tmp_path, env=dict(os.environ), capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert done.stdout.strip() == "[]"
+    monkeypatch.setenv("MUJOCO_GL", "egl")  # the user's choice is kept
+    without_gl()
+    assert os.environ["MUJOCO_GL"] == "egl"
+
+
 # --------------------------------------------------------------------------- file contents
 SECRET = ("root:x:0:0:root:/root:/bin/bash\n"
           "daemon:x:1:1:daemon:/usr/sbin:/usr/sbin/nologin\n"
