@@ -273,3 +273,12 @@ def test_planar_links_shorthand_equals_the_joint_form() -> None:
     q, qd, qdd = random_states(3, count=50, seed=6)
     np.testing.assert_allclose(a.rnea(q, qd, qdd), b.rnea(q, qd, qdd), atol=1e-12)
     np.testing.assert_allclose(a.ee_position(q), b.ee_position(q), atol=1e-12)
+
+
+def test_mjcf_attribute_values_are_escaped_as_xml_does() -> None:
+    from xml.sax.saxutils import escape
+
+    from robodiag.robot.builders import _attr
+
+    for text in ('j1', 'a&b<c>d"e\'f', "&amp;", "x'\"<&>", 0.5):
+        assert _attr(text) == escape(str(text), {'"': "&quot;", "'": "&apos;"})

@@ -70,11 +70,17 @@ class MjcfParts:
     sections: list[str] = field(default_factory=list)
 
 
+#: XML's special characters and their entities, ``&`` first (``xml.sax.saxutils.escape`` with
+#: the quotes added, without importing it: it imports ``urllib.request`` and HTTP with it).
+_ENTITIES = (("&", "&amp;"), (">", "&gt;"), ("<", "&lt;"), ('"', "&quot;"), ("'", "&apos;"))
+
+
 def _attr(text: Any) -> str:
     """`text` escaped for a double-quoted XML attribute value (names come from config)."""
-    from xml.sax.saxutils import escape
-
-    return escape(str(text), {'"': "&quot;", "'": "&apos;"})
+    value = str(text)
+    for char, entity in _ENTITIES:
+        value = value.replace(char, entity)
+    return value
 
 
 def _f(values: Any) -> str:
