@@ -47,6 +47,18 @@ def test_the_seed_is_the_robot_unit() -> None:
     assert all(np.all(u.backlash == 0) for u in units)
 
 
+def test_the_feedforward_is_the_models_at_every_physics_step_bit_for_bit() -> None:
+    from robodiag.robot.control import feedforward
+
+    for twin in (delta_twin(), build_twin(load("robot", "beagle2"),
+                                          load("task", "beagle2_deploy"))):
+        fine = twin.fine
+        still = (np.diff(np.concatenate([fine.q, fine.qd, fine.qdd], axis=1), axis=0) == 0)
+        assert still.all(axis=1).any()  # dwells: rows computed once per run of equal steps
+        np.testing.assert_array_equal(
+            twin.tau_ff, feedforward(twin.robot, fine.q, fine.qd, fine.qdd, "inverse_dynamics"))
+
+
 def test_without_spread_and_drift_cycles_differ_only_by_sensor_noise() -> None:
     twin = delta_twin(FIXED)
     unit = twin.unit

@@ -105,9 +105,7 @@ class Twin:
         self.timestep = self.sample_time / self.ratio
         self.fine = plan(robot, task_cfg, self.timestep)
         self.traj = plan(robot, task_cfg)
-        self.tau_ff = feedforward(
-            robot, self.fine.q, self.fine.qd, self.fine.qdd, gains.feedforward
-        )
+        self.tau_ff = _feedforward(robot, self.fine, gains.feedforward)
         self.steps = len(self.fine.t)
         self.ripple = self._ripple()
         self.cycle_minutes = self.samples * self.sample_time / 60.0
@@ -343,6 +341,18 @@ class Twin:
             ee_acc=ee_acc,
             tau_ff=np.broadcast_to(ff, (len(rngs),) + ff.shape).copy(),
         )
+
+
+def _feedforward(robot: Any, fine: Trajectory, kind: str) -> np.ndarray:
+    """The feedforward torque at every physics step of `fine`, computed once per run of equal
+    consecutive steps (a dwell repeats its row for thousands of steps): each row's torque is
+    the one ``feedforward`` gives it on the whole trajectory, bit for bit."""
+    rows = np.concatenate([fine.q, fine.qd, fine.qdd], axis=1)
+    starts = np.ones(len(rows), dtype=bool)
+    starts[1:] = (rows[1:] != rows[:-1]).any(axis=1)
+    first = np.flatnonzero(starts)
+    torque = feedforward(robot, fine.q[first], fine.qd[first], fine.qdd[first], kind)
+    return torque[np.cumsum(starts) - 1]
 
 
 def _interpolate(rows: np.ndarray, at: np.ndarray, out: np.ndarray) -> np.ndarray:
