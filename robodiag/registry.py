@@ -29,7 +29,7 @@ from robodiag.registry_types import (
     StageDef,
     StageProtocol,
 )
-from robodiag.searchpath import ENTRY_POINT_GROUP, plugin_packages
+from robodiag.searchpath import ENTRY_POINT_GROUP, plugin_entry_points, plugin_packages
 
 __all__ = ["ENTRY_POINT_GROUP", "ContractError", "check_component", "component", "config_group",
            "create", "create_from_config", "get", "kind", "names", "robot_section", "stage"]
@@ -269,10 +269,8 @@ def load_plugins() -> None:
     global _loaded, _done
     if _loaded:
         return
-    from importlib.metadata import entry_points
-
     _loaded = True  # set first: a plugin module that asks the registry does not recurse
-    eps = sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: (e.name != CORE, e.name))
+    eps = sorted(plugin_entry_points(), key=lambda e: (e.name != CORE, e.name))
     for ep in eps:
         _dists[ep.name] = ep.dist.name if ep.dist is not None else ep.name
     for ep in eps:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib.util
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 #: The entry-point group that names the plugin modules (one per plugin package).
 ENTRY_POINT_GROUP = "robodiag.plugins"
@@ -24,12 +25,17 @@ CONF_DIR = "conf"
 
 
 @lru_cache(maxsize=1)
-def plugin_packages() -> dict[str, str]:
-    """Entry-point name -> top-level package of its module, for every installed plugin."""
+def plugin_entry_points() -> tuple[Any, ...]:
+    """The entry points of the installed plugins (one scan of the installed distributions)."""
     from importlib.metadata import entry_points
 
-    return {ep.name: ep.value.split(":")[0].split(".")[0]
-            for ep in entry_points(group=ENTRY_POINT_GROUP)}
+    return tuple(entry_points(group=ENTRY_POINT_GROUP))
+
+
+@lru_cache(maxsize=1)
+def plugin_packages() -> dict[str, str]:
+    """Entry-point name -> top-level package of its module, for every installed plugin."""
+    return {ep.name: ep.value.split(":")[0].split(".")[0] for ep in plugin_entry_points()}
 
 
 def package_dir(package: str) -> Path | None:
