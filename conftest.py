@@ -72,42 +72,44 @@ def pytest_configure(config: pytest.Config) -> None:
 
     where = Path(tempfile.mkdtemp(prefix="robodiag-template-"))
     config.stash[_TEMP] = where
-    config.stash[_OLD_ENVIRONMENT] = _share_bytecode(where / "pycache")
-    if not hasattr(config, "workerinput") and (config.getoption("numprocesses", 0) or 0) > 1:
-        config.stash[_OLD_ENVIRONMENT].update(_one_blas_thread())
     paths = plugin_on_path(PLUGIN_TEMPLATE, where)
     sys.path[:0] = paths
     _added[:] = paths
     old = os.environ.get("PYTHONPATH")
-    config.stash[_OLD_PYTHONPATH] = old
-    os.environ["PYTHONPATH"] = os.pathsep.join([*paths, *([old] if old else [])])
+    wanted = {"PYTHONPATH": os.pathsep.join([*paths, *([old] if old else [])]),
+              **_shared_bytecode(where / "pycache")}
+    if not hasattr(config, "workerinput") and (config.getoption("numprocesses", 0) or 0) > 1:
+        wanted.update(_one_blas_thread())
+    config.stash[_OLD_ENVIRONMENT] = _set_environment(wanted)
 
 
-_BYTECODE_VARS = ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")
+def _set_environment(values: dict[str, str | None]) -> dict[str, str | None]:
+    """Set (None: remove) these variables for the processes started from now on; the values
+    they had, to set back."""
+    old = {name: os.environ.get(name) for name in values}
+    for name, value in values.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
+    return old
 
 
-def _share_bytecode(folder: Path) -> dict[str, str | None]:
-    """One bytecode cache in `folder` for this run, where writing bytecode is turned off; the
-    variables as they were (to restore), or nothing to restore."""
+def _shared_bytecode(folder: Path) -> dict[str, str | None]:
+    """One bytecode cache in `folder` for the run, where writing bytecode is turned off."""
     if not os.environ.get("PYTHONDONTWRITEBYTECODE") or os.environ.get("PYTHONPYCACHEPREFIX"):
         return {}
-    old = {name: os.environ.get(name) for name in _BYTECODE_VARS}
-    os.environ.pop("PYTHONDONTWRITEBYTECODE")
-    os.environ["PYTHONPYCACHEPREFIX"] = str(folder)
-    return old
+    return {"PYTHONDONTWRITEBYTECODE": None, "PYTHONPYCACHEPREFIX": str(folder)}
 
 
 _THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _one_blas_thread() -> dict[str, str | None]:
-    """One BLAS thread for the processes started from now on, where the caller chose no
-    number; the variables as they were."""
+    """One BLAS thread, where the caller chose no number."""
     if any(os.environ.get(name) for name in _THREAD_VARS):
         return {}
-    old = {name: os.environ.get(name) for name in _THREAD_VARS}
-    os.environ.update({name: "1" for name in _THREAD_VARS})
-    return old
+    return dict.fromkeys(_THREAD_VARS, "1")
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -139,22 +141,12 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     for path in _added:
         if path in sys.path:
             sys.path.remove(path)
-    old = config.stash.get(_OLD_PYTHONPATH, None)
-    if old is None:
-        os.environ.pop("PYTHONPATH", None)
-    else:
-        os.environ["PYTHONPATH"] = old
-    for name, value in config.stash.get(_OLD_ENVIRONMENT, {}).items():
-        if value is None:
-            os.environ.pop(name, None)
-        else:
-            os.environ[name] = value
+    _set_environment(config.stash.get(_OLD_ENVIRONMENT, {}))
     temp = config.stash.get(_TEMP, None)
     if temp is not None:
         shutil.rmtree(temp, ignore_errors=True)
 
 
 _TEMP = pytest.StashKey[Path]()
-_OLD_PYTHONPATH = pytest.StashKey["str | None"]()
 _ENTRIES = pytest.StashKey[dict]()
 _OLD_ENVIRONMENT = pytest.StashKey[dict]()
