@@ -49,6 +49,7 @@ def register_configs() -> None:
         version.setbase(VERSION_BASE)
         schema.register_configs()
         _store_hydra_only()
+        _share_config_store()
         _registered = True
 
 
@@ -89,33 +90,24 @@ def hydra_session(config_dir: str | None) -> Iterator[Any]:
                             anchor=SearchPathQuery(provider="schema"))
     GlobalHydra.instance().clear()
     try:
-        with shared_config_store():
-            yield Hydra.create_main_hydra2(task_name=detect_task_name(TASK_FILE, None),
-                                           config_search_path=search_path)
+        yield Hydra.create_main_hydra2(task_name=detect_task_name(TASK_FILE, None),
+                                       config_search_path=search_path)
     finally:
         GlobalHydra.instance().clear()
 
 
-@contextlib.contextmanager
-def shared_config_store() -> Iterator[None]:
-    """While the block runs, a copy of Hydra's ConfigStore is the store itself.
+def _share_config_store() -> None:
+    """From now on in this process, a copy of Hydra's ConfigStore is the store itself.
 
     Every composition copies the config repository it reads from (``CachingConfigRepository``),
     and with it the structured-config source's ConfigStore: every schema and option stored,
     one process-wide singleton, which the composition only reads (each config it loads is
     a copy, ``ConfigStore.load``). Sharing it composes the same configs without that copy.
+    Set once, for every thread and every later composition alike (nothing to restore).
     """
     from hydra.core.config_store import ConfigStore
 
-    saved = ConfigStore.__dict__.get("__deepcopy__")
     ConfigStore.__deepcopy__ = _same_store  # type: ignore[attr-defined]
-    try:
-        yield
-    finally:
-        if saved is None:
-            del ConfigStore.__deepcopy__  # type: ignore[attr-defined]
-        else:
-            ConfigStore.__deepcopy__ = saved  # type: ignore[attr-defined]
 
 
 def _same_store(store: Any, memo: dict[int, Any]) -> Any:
