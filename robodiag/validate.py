@@ -237,14 +237,14 @@ def check_component(group: str, kind: str, name: str, params: dict[str, Any]) ->
         component = registry.get(kind, name).obj(**params)
         if check is not None:
             check(component)
+        if hasattr(component, "validate_config"):
+            component.validate_config()
     except ConfigError:
         raise
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"bad parameter in '{group}' ({kind} '{name}'): "
                           f"{sanitise(str(exc), 240)}; set {group}.<parameter>=<allowed value>"
                           ) from None
-    if hasattr(component, "validate_config"):
-        component.validate_config()
 
 
 def check_estimator(estimator: Any) -> None:
