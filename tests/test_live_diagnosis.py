@@ -39,6 +39,20 @@ def test_a_resident_calibrated_forest_gives_the_same_probabilities():
     np.testing.assert_array_equal(model.predict_proba(one), reference.predict_proba(one))
 
 
+def test_a_resident_bare_forest_with_mixed_leaves_gives_the_same_probabilities():
+    """Leaves that hold several classes in weighted shares (not k/20 of a pure tree), compared
+    uncalibrated: the sum over trees and its order are what is checked."""
+    X, y = _data(300, 3)
+    forest = RandomForestClassifier(n_estimators=200, min_samples_leaf=7, max_depth=4,
+                                    class_weight="balanced", random_state=1, n_jobs=1).fit(X, y)
+    reference = copy.deepcopy(forest)
+    assert make_resident(forest) == 1 and "predict_proba" in vars(forest)
+    new, _ = _data(80, 4)
+    got, want = forest.predict_proba(new), reference.predict_proba(new)
+    assert ((want > 0) & (want < 1)).mean() > 0.5  # the leaves are mixed
+    np.testing.assert_array_equal(got, want)
+
+
 def test_models_without_a_forest_are_left_unchanged():
     X, y = _data(80, 2)
     model = LogisticRegression(max_iter=200).fit(X, y)
