@@ -9,14 +9,10 @@ import subprocess
 import time
 from pathlib import Path
 
+from mlflow_server_support import free_port  # noqa: F401  (the tests import it from here)
+
 MOSQUITTO = shutil.which("mosquitto") or (
     "/usr/sbin/mosquitto" if Path("/usr/sbin/mosquitto").exists() else None)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Broker:

@@ -230,16 +230,16 @@ def run_cli(args: list[str], tmp_path: Path) -> subprocess.CompletedProcess:
     )
 
 
-def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, robodiag_cli) -> None:
+def test_cli_bad_input_is_one_line_and_exit_2(tmp_path: Path, robodiag_cli, tracking_args,
+                                              run_dir_args) -> None:
     # (negative severity and a step that does not divide the sample time: in-process tests)
     cases = [
         (["fault.faults.0.joint=7"], "joint 7 does not exist"),
         (["+robot.file=/no/such/robot.urdf"], "robot.file '/no/such/robot.urdf' does not exist"),
     ]
-    common = [f"hydra.run.dir={tmp_path / 'run'}", f"tracking.path={tmp_path / 'mlflow.db'}",
-              f"tracking.artifacts={tmp_path / 'mlartifacts'}", "quiet=true"]
     for extra, message in cases:
-        proc = robodiag_cli("+robot=delta_drv90l", "+stage=acquire", *extra, *common)
+        proc = robodiag_cli("+robot=delta_drv90l", "+stage=acquire", *extra, *tracking_args,
+                            *run_dir_args)
         errors = [line for line in proc.stderr.splitlines() if "error" in line.lower()]
         assert proc.returncode == 2, proc.stderr
         assert len(errors) == 1 and message in errors[0], proc.stderr
