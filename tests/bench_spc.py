@@ -210,3 +210,41 @@ def test_spc_mpca_batch_chart_throughput() -> None:
           f"{contrib:.3f} s")
     # the batch statistics are a few passes over the cycles (block means, one projection)
     assert stats <= 50 * read, f"T²/SPE {stats / read:.0f}x one read of the cycles"
+
+
+#: (baseline seed, fault, severity, seed) of recordings no other benchmark or test tunes on.
+HELD_OUT = [(11, "belt", 0.3, 13), (17, "friction", 0.8, 19), (23, "none", 0.0, 29)]
+
+
+@pytest.mark.benchmark
+@pytest.mark.parametrize(("fit_seed", "fault", "severity", "seed"), HELD_OUT)
+def test_spc_paths_on_held_out_recordings(fit_seed, fault, severity, seed) -> None:
+    """The core and default-judge stage paths on baselines and recordings of other seeds,
+    faults and sizes, against one memory read in the same run; the core path's bound asserted
+    (the stage path measured 33-44x the read on these: printed only)."""
+    from robodiag_spc.settings import SpcSettings
+    from threadpoolctl import threadpool_limits
+
+    configs = {"preprocess": {"name": "spc_channels"}, "projection": {"name": "pca"},
+               "chart": {"name": "xbar_r", "n": 5}}
+    model = fit_model(make_recording(30, seed=fit_seed), configs, "delta_drv90l")
+    settings = SpcSettings()
+    model.t2_spe.set_alpha(settings.alpha)
+    model.mpca.set_limits(settings.mpca_explained_variance, settings.mpca_alpha_t2,
+                          settings.mpca_alpha_spe)
+    rec = (make_recording(CYCLES, fault, severity=severity, seed=seed) if fault != "none"
+           else make_recording(CYCLES, seed=seed))
+    rules = NelsonRules()
+    samples = rec.n_cycles * rec.n_samples
+    with threadpool_limits(1):
+        channels = model.preprocess.transform(rec)
+        t_read = best_cpu(channels.sum, CPU_REPEATS)
+        t_core = best_cpu(lambda: rules.counts(
+            monitor(model, scan(model, rec, charts=False).y, rules).flags), CPU_REPEATS)
+        t_stage = best_cpu(lambda: monitor(
+            model, scan(model, rec, sample_contributions=False).y, rules), CPU_REPEATS)
+    print(f"\nheld out: baseline seed {fit_seed}, {fault} {severity} seed {seed}: read "
+          f"{samples / t_read / 1e6:.0f} M samples/s; core {samples / t_core / 1e6:.2f} M "
+          f"({t_core / t_read:.1f}x); stage {samples / t_stage / 1e6:.2f} M "
+          f"({t_stage / t_read:.1f}x)")
+    assert t_core <= CORE_READS * t_read, f"core path {t_core / t_read:.1f}x one read"
