@@ -102,13 +102,19 @@ def cli_env(tmp_path_factory) -> dict[str, str]:
     return env
 
 
+#: Rounds of the acquire benchmark: each runs the raw rollouts, then the command; the least
+#: CPU time of each side is compared, so that a slower minute of the machine counts once.
+ACQUIRE_ROUNDS = 3
+
+
 @pytest.mark.benchmark
 def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
     """``+robot=delta_drv90l +stage=acquire`` through the CLI on a new store, against the raw
     ``mujoco.rollout`` calls of the same cycles (same models, controls and steps) in this
     process, in the same run. CPU time (user + system) of the command against that of the
-    rollouts, so that the machine's other processes count less; wall times printed too.
-    The simulation side alone (the stage's function in process) is printed between them."""
+    rollouts, so that the machine's other processes count less; the least of
+    :data:`ACQUIRE_ROUNDS` interleaved rounds on each side; wall times printed too. The
+    simulation side alone (the stage's function in process) is printed between them."""
     import resource
     import subprocess
     import sys
@@ -127,32 +133,40 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
     plan = [([], int(acq["reference_cycles"]), STREAMS["reference"], start_of(acq)),
             (faults, int(acq["cycles"]), STREAMS["recordings"], recordings_start(acq, twin))]
 
-    raw_cpu, raw_wall = rollout_seconds(twin, plan, seed)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     for f, count, stream, start in plan:
         simulate_recording(twin, cfg.sensors, f, count, seed, stream, start_min=start)
     stage_cpu, stage_wall = time.process_time() - cpu0, time.perf_counter() - wall0
 
-    args = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
-            f"tracking.path={tmp_path / 'mlflow.db'}", f"tracking.artifacts={tmp_path / 'art'}",
-            f"hydra.run.dir={tmp_path / 'run'}"]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    start = time.perf_counter()
-    subprocess.run(args, cwd=tmp_path, env=cli_env, check=True, capture_output=True,
-                   timeout=900)
-    cli_wall = time.perf_counter() - start
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cli_cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    raw: list[tuple[float, float]] = []
+    cli: list[tuple[float, float]] = []
+    for n in range(ACQUIRE_ROUNDS):
+        raw.append(rollout_seconds(twin, plan, seed))
+        store = tmp_path / f"store{n}"
+        args = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
+                f"tracking.path={store / 'mlflow.db'}", f"tracking.artifacts={store / 'art'}",
+                f"hydra.run.dir={tmp_path / f'run{n}'}"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        start = time.perf_counter()
+        subprocess.run(args, cwd=tmp_path, env=cli_env, check=True, capture_output=True,
+                       timeout=900)
+        wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cli.append(((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
+                    wall))
+    raw_cpu, raw_wall = min(raw)
+    cli_cpu, cli_wall = min(cli)
     cycles = sum(count for _, count, _, _ in plan)
     load = os.getloadavg()
     print(f"\n[bench] delta_drv90l acquire, {cycles} cycles, load average {load[0]:.1f} "
-          f"{load[1]:.1f}")
+          f"{load[1]:.1f}; least of {ACQUIRE_ROUNDS} rounds")
     print(f"[bench]   raw mujoco.rollout of the same cycles: {raw_cpu:.2f} s CPU "
-          f"({raw_wall:.2f} s wall)")
+          f"({raw_wall:.2f} s wall; rounds {', '.join(f'{c:.2f}' for c, _ in raw)})")
     print(f"[bench]   the stage's simulation in process: {stage_cpu:.2f} s CPU "
           f"({stage_wall:.2f} s wall), {stage_cpu / raw_cpu:.2f}x the rollouts")
-    print(f"[bench]   the command on a new store: {cli_cpu:.2f} s CPU ({cli_wall:.2f} s wall), "
-          f"{cli_cpu / raw_cpu:.2f}x the rollouts (asserted <= {ACQUIRE_ROLLOUTS}x)")
+    print(f"[bench]   the command on a new store: {cli_cpu:.2f} s CPU ({cli_wall:.2f} s wall; "
+          f"rounds {', '.join(f'{c:.2f}' for c, _ in cli)}), {cli_cpu / raw_cpu:.2f}x the "
+          f"rollouts (asserted <= {ACQUIRE_ROLLOUTS}x)")
     # the simulation's own work around the physics (controls, models, sensors, recording)
     assert stage_cpu <= SIMULATION_ROLLOUTS * raw_cpu, (
         f"the simulation {stage_cpu:.1f} s CPU > {SIMULATION_ROLLOUTS}x the rollouts")
