@@ -156,6 +156,12 @@ class T2SpeChart:
         resid = dev - scores @ self.components_
         return t2, np.einsum("...j,...j->...", resid, resid)
 
+    @property
+    def orthonormal(self) -> bool:
+        """Whether the components are orthonormal (then the residual is never formed)."""
+        p = self.components_
+        return bool(np.allclose(p @ p.T, np.eye(p.shape[0]), rtol=0.0, atol=1e-10))
+
     def statistics(self, x: np.ndarray,
                    scores: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(T², SPE) per sample of `x` (cycles, samples, channels), each (cycles, samples).
@@ -166,24 +172,39 @@ class T2SpeChart:
         if not hasattr(self, "mean_trajectory_"):
             raise DataError("chart 't2_spe' is not fitted; run the spc baseline first")
         x = np.asarray(x, dtype=np.float64)
+        if not self.orthonormal:
+            return self._statistics_of_any(x)  # form the residual itself
         t2 = np.empty(x.shape[:2])
         spe = np.empty(x.shape[:2])
-        p = self.components_
-        no_residual = p.shape[0] >= p.shape[1]
-        if not np.allclose(p @ p.T, np.eye(p.shape[0]), rtol=0.0, atol=1e-10):
-            return self._statistics_of_any(x)  # not orthonormal: form the residual itself
         dev = np.empty(x.shape[1:])
+        own = np.empty((x.shape[1], self.components_.shape[0])) if scores is None else None
         for cyc in range(x.shape[0]):  # one cycle at a time: its deviations stay in cache
             np.subtract(x[cyc], self.mean_trajectory_, out=dev)
-            t = dev @ p.T if scores is None else scores[cyc]
-            squares = t * t
-            t2[cyc] = (squares / self.score_var_).sum(axis=-1)
-            if no_residual:  # SPE is 0, not rounding noise against a 0 limit
-                spe[cyc] = 0.0
-                continue
-            # the components are orthonormal: |e|² = |d|² − |t|², without forming e
-            np.einsum("ij,ij->i", dev, dev, out=spe[cyc])
-            spe[cyc] -= squares.sum(axis=-1)
+            if own is None:
+                assert scores is not None
+                t2[cyc], spe[cyc] = self.deviation_statistics(dev, scores[cyc], known=True)
+            else:
+                t2[cyc], spe[cyc] = self.deviation_statistics(dev, own)
+        return t2, spe
+
+    def deviation_statistics(self, dev: np.ndarray, scores: np.ndarray, known: bool = False
+                             ) -> tuple[np.ndarray, np.ndarray]:
+        """(T², SPE) per sample of the deviations `dev` (..., samples, channels) from the mean
+        trajectory; components orthonormal (:attr:`orthonormal`).
+
+        Their scores are written into `scores` (..., samples, components), or read from it when
+        `known`. With orthonormal components |e|² = |d|² − |t|², without forming e.
+        """
+        p = self.components_
+        if not known:
+            np.matmul(dev, p.T, out=scores)
+        squares = scores * scores
+        t2 = (squares / self.score_var_).sum(axis=-1)
+        if p.shape[0] >= p.shape[1]:  # no residual space: SPE is 0, not rounding noise
+            return t2, np.zeros(t2.shape)  # against a 0 limit
+        flat = dev.reshape(-1, dev.shape[-1])  # the same sums as over the leading axes, faster
+        spe = np.einsum("ij,ij->i", flat, flat).reshape(dev.shape[:-1])
+        spe -= squares.sum(axis=-1)
         np.maximum(spe, 0.0, out=spe)
         return t2, spe
 

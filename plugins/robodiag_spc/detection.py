@@ -10,7 +10,6 @@ import numpy as np
 
 from robodiag.errors import ConfigError
 from robodiag.recording import Recording
-from robodiag_spc.charts import T2SpeChart
 from robodiag_spc.model import SpcModel
 from robodiag_spc.preprocess import SpcChannels
 from robodiag_spc.projection import PcaProjection
@@ -76,7 +75,7 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
             out.contributions = np.empty((n, n_ch))
     t2_chart, mpca = model.t2_spe, model.mpca
     to_t2 = _t2_offset(model) if charts else None
-    direct = charts and to_t2 is not None and _orthonormal(t2_chart.components_)
+    direct = charts and to_t2 is not None and t2_chart.orthonormal
     dev: np.ndarray = np.empty(0)
     rows: np.ndarray | None = None  # (cycles, blocks x channels) MPCA batch rows
     for cycles, z in model.preprocess.chunks(rec, SCAN_CHUNK):
@@ -87,8 +86,8 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
             assert to_t2 is not None
             if dev.shape != z.shape:
                 dev = np.empty(z.shape)
-            t2, spe = _t2_spe_of(t2_chart, np.subtract(z, t2_chart.mean_trajectory_, out=dev),
-                                 out.y[cycles])
+            t2, spe = t2_chart.deviation_statistics(
+                np.subtract(z, t2_chart.mean_trajectory_, out=dev), out.y[cycles])
             out.y[cycles] -= to_t2
         else:
             out.y[cycles] = model.projection.transform(z)
@@ -108,30 +107,6 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
         out.batch_t2, out.batch_spe = np.empty(0), np.empty(0)
         out.batch_contributions = np.empty((0, n_ch))
     return out
-
-
-def _orthonormal(p: np.ndarray) -> bool:
-    return bool(np.allclose(p @ p.T, np.eye(p.shape[0]), rtol=0.0, atol=1e-10))
-
-
-def _t2_spe_of(chart: T2SpeChart, dev: np.ndarray, scores: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """(T², SPE) per sample from the deviations `dev` (cycles, samples, channels) from the mean
-    trajectory, the T²/SPE scores written into `scores` (cycles, samples, components).
-
-    The chart's components are orthonormal: |e|² = |d|² − |t|², without forming e.
-    """
-    p = chart.components_
-    np.matmul(dev, p.T, out=scores)
-    squares = scores * scores
-    t2 = (squares / chart.score_var_).sum(axis=-1)
-    if p.shape[0] >= p.shape[1]:  # no residual space: SPE is 0, not rounding noise
-        return t2, np.zeros(t2.shape)
-    flat = dev.reshape(-1, dev.shape[-1])  # the same sums as over (cycles, samples), faster
-    spe = np.einsum("ij,ij->i", flat, flat).reshape(dev.shape[:-1])
-    spe -= squares.sum(axis=-1)
-    np.maximum(spe, 0.0, out=spe)
-    return t2, spe
 
 
 def _t2_offset(model: SpcModel) -> np.ndarray | None:
