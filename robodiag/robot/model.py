@@ -107,16 +107,15 @@ class RobotModel:
         return self.rnea(q, zeros, zeros)
 
     def mass_matrix(self, q: np.ndarray, armature: bool = True) -> np.ndarray:
-        """Joint-space inertia (..., n, n) from n RNEA calls without gravity or velocity."""
+        """Joint-space inertia (..., n, n): column k is the RNEA torque of a unit acceleration
+        of joint k without gravity or velocity, all n columns in one vectorised RNEA pass."""
         q = np.asarray(q, dtype=float)
         n = self.n_joints
-        eye = np.broadcast_to(np.eye(n), q.shape[:-1] + (n, n))
-        zeros = np.zeros_like(q)
-        cols = [
-            kinematics.rnea(self.chain, q, zeros, eye[..., k], np.zeros(3), armature)
-            for k in range(n)
-        ]
-        return np.stack(cols, axis=-1)
+        rows = np.ascontiguousarray(np.broadcast_to(q, (n,) + q.shape))
+        unit = np.ascontiguousarray(
+            np.moveaxis(np.broadcast_to(np.eye(n), q.shape[:-1] + (n, n)), -1, 0))
+        cols = kinematics.rnea(self.chain, rows, np.zeros_like(rows), unit, np.zeros(3), armature)
+        return np.moveaxis(cols, 0, -1)
 
     def pinocchio(self, armature: bool = True) -> tuple[Any, Any]:
         """Rigid-body Pinocchio (model, data), gravity set, frame ``tool`` at the tool point."""
