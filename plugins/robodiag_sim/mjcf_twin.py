@@ -121,6 +121,25 @@ def twin_parts(chain: ChainSpec, opt: TwinOptions) -> MjcfParts:
     return parts
 
 
+def set_friction(model: Any, chain: ChainSpec, opt: TwinOptions) -> None:
+    """Write the friction of `opt` into `model`, a compiled `twin_mjcf` of `chain` with
+    regularised Coulomb friction (``coulomb_slope``) that differs from `opt` at most in
+    ``friction_scale`` and ``friction_add``: the joints' damping and the friction actuators'
+    force ranges, the same numbers the MJCF text would give (nothing else in the compiled
+    model depends on them)."""
+    import mujoco
+
+    if not opt.coulomb_slope:
+        raise ValueError("set_friction needs a model with regularised Coulomb friction")
+    joint, actuator = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
+    for i, (coulomb, viscous) in enumerate(_friction(chain, opt)):
+        dof = model.jnt_dofadr[mujoco.mj_name2id(model, joint, f"j{i + 1}")]
+        model.dof_damping[dof] = viscous
+        coulomb = max(coulomb, 1e-12)
+        model.actuator_forcerange[mujoco.mj_name2id(model, actuator, f"friction{i + 1}")] = (
+            -coulomb, coulomb)
+
+
 def twin_mjcf(robot: Any, opt: TwinOptions) -> str:
     """MJCF text of the twin of `robot` (a RobotModel)."""
     if len(opt.kp) != robot.n_joints or len(opt.kd) != robot.n_joints:

@@ -35,10 +35,21 @@ import numpy as np
 from robodiag.errors import ConfigError
 from robodiag.robot.control import Gains, feedforward
 from robodiag.robot.motion import Trajectory, plan, task_samples
+from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, TwinParams
-from robodiag_sim.mjcf_twin import TwinOptions, belt_torque, sensor_slices, span_joints, twin_mjcf
+from robodiag_sim.mjcf_twin import (
+    TwinOptions,
+    belt_torque,
+    sensor_slices,
+    set_friction,
+    span_joints,
+    twin_mjcf,
+)
 from robodiag_sim.stability import check_masses, check_stable
 from robodiag_sim.variation import Variation, draw_unit
+
+#: compiled twin models a Twin keeps (one per set of segment parameters and gains)
+MODEL_CACHE = 8
 
 
 @dataclass
@@ -91,6 +102,7 @@ class Twin:
                 "robot.twin.torque_noise must be >= 0 N·m (one value or one per joint)"
             )
         self.torque_noise = noise.copy()
+        task_cfg = plain(task_cfg)  # converted once for the three readers below
         self.samples, self.sample_time = task_samples(task_cfg)
         if not timestep > 0:
             raise ConfigError(f"robot.twin.timestep must be > 0 s, got {timestep}")
@@ -136,21 +148,34 @@ class Twin:
         """
         n = self.robot.n_joints
         t = self.fine.t
-        q_ref = self.fine.q.copy()
-        dist = np.zeros((self.steps, n))
+        ctrl = self._control_columns().copy()
+        q_ref = self.fine.q
+        dist = ctrl[:, n : 2 * n]
         for f in faults:
             off = f.setpoint(t, n)
             if off is not None:
-                q_ref += off
+                q_ref = q_ref + off
             d = f.disturbance(t, n)
             if d is not None:
                 dist += d
         torque = self.tau_ff
         if rng is not None and np.any(self.torque_noise > 0):
             torque = torque + self.torque_noise * rng.standard_normal((self.steps, n))
-        servo = q_ref + (gains.kd * self.fine.qd + torque) / gains.kp
-        spans = np.zeros((self.steps, len(span_joints(self.robot.chain))))
-        return np.concatenate([servo, dist, np.zeros_like(dist), self.ripple, spans], axis=1)
+        rate = self._kd_qd if gains is self.gains else gains.kd * self.fine.qd
+        np.add(q_ref, (rate + torque) / gains.kp, out=ctrl[:, :n])
+        return ctrl
+
+    def _control_columns(self) -> np.ndarray:
+        """The control columns that are the same every cycle: zero servo, disturbance,
+        friction and span columns and the ripple; kept with the velocity term of the servo
+        setpoint of the twin's own gains."""
+        if getattr(self, "_controls0", None) is None:
+            n = self.robot.n_joints
+            spans = len(span_joints(self.robot.chain))
+            self._controls0 = np.zeros((self.steps, 4 * n + spans))
+            self._controls0[:, 3 * n : 4 * n] = self.ripple
+            self._kd_qd = self.gains.kd * self.fine.qd
+        return self._controls0
 
     def _ripple(self) -> np.ndarray:
         """Cogging + commutation ripple torque (steps, n), N·m, from the planned motor angle."""
@@ -193,7 +218,13 @@ class Twin:
 
     def model(self, gains: Gains, fric: np.ndarray, params: TwinParams,
               payload: float = 0.0) -> Any:
-        """MuJoCo model of one segment: friction factors `fric`, `payload` kg more than nominal."""
+        """MuJoCo model of one segment: friction factors `fric`, `payload` kg more than nominal.
+
+        Models that differ only in friction (the cycles of a run, as the friction drifts) are
+        compiled once: each call gets a copy of that compiled model with its own friction
+        written in (`set_friction`), a model equal to the one its MJCF text compiles to."""
+        import copy
+
         import mujoco
 
         variant = self.variant
@@ -212,7 +243,17 @@ class Twin:
             friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
             coulomb_slope=self.coulomb_slope,
         )
-        return mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
+        key = (tuple(opts.kp), tuple(opts.kd), tuple(opts.backlash), tuple(opts.belt_tension),
+               robot.chain.payload, np.asarray(params.length_scale).tobytes())
+        cache: dict[tuple, Any] = self.__dict__.setdefault("_models", {})
+        if key not in cache:
+            if len(cache) >= MODEL_CACHE:
+                del cache[next(iter(cache))]
+            cache[key] = mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
+            return copy.copy(cache[key])
+        model = copy.copy(cache[key])
+        set_friction(model, robot.chain, opts)
+        return model
 
     def initial_state(self, m: Any, d: Any, params: TwinParams) -> np.ndarray:
         """Full physics state at rest on the trajectory start, belts pre-loaded by gravity."""

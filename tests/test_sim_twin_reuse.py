@@ -1,0 +1,76 @@
+"""What the twin computes once and reuses equals what it would compute afresh, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from robodiag_sim.acquire import build_twin
+from robodiag_sim.faults import TwinParams
+from robodiag_sim.mjcf_twin import TwinOptions, twin_mjcf
+
+from robodiag.robot import kinematics
+from robodiag.testing import config_file
+
+
+def load(group: str, name: str):
+    node = OmegaConf.load(config_file(group, name))
+    return node.robot if group == "robot" else node
+
+
+@pytest.fixture(scope="module")
+def beagle():
+    return build_twin(load("robot", "beagle2"), load("task", "beagle2_deploy"))
+
+
+def model_arrays(model) -> dict[str, bytes]:
+    return {k: v.tobytes() for k in dir(model) if not k.startswith("_")
+            and isinstance(v := getattr(model, k), np.ndarray)}
+
+
+def test_mass_matrix_is_the_per_column_rnea_bit_for_bit(beagle) -> None:
+    robot = beagle.robot
+    n = robot.n_joints
+    q = np.random.default_rng(0).standard_normal((2, 5, n))
+    for armature in (True, False):
+        cols = [kinematics.rnea(robot.chain, q, np.zeros_like(q),
+                                np.broadcast_to(np.eye(n)[k], q.shape), np.zeros(3), armature)
+                for k in range(n)]
+        assert robot.mass_matrix(q, armature).tobytes() == np.stack(cols, -1).tobytes()
+
+
+def test_a_reused_model_with_new_friction_is_the_compiled_one(beagle) -> None:
+    """Cycles that differ in friction only get one compiled model with their friction written
+    in; every array of it equals the model its own MJCF text compiles to."""
+    import mujoco
+
+    n = beagle.robot.n_joints
+    worn = TwinParams(n)
+    worn.friction_scale[1] = (3.0, 2.0)
+    worn.friction_add[2] = (0.4, 0.02)
+    bent = TwinParams(n)
+    bent.length_scale[1] = 1.01
+    for minutes, params in ((0.0, TwinParams(n)), (90.0, TwinParams(n)), (5.0, worn),
+                            (400.0, worn), (30.0, bent), (31.0, bent)):
+        fric = beagle.friction_factors(minutes)
+        tension, band = beagle.belt_state(params)
+        opts = TwinOptions(
+            timestep=beagle.timestep, kp=list(beagle.gains.kp), kd=list(beagle.gains.kd),
+            backlash=list(band), belt_tension=list(tension),
+            friction_scale=[tuple(fric[i] * params.friction_scale[i]) for i in range(n)],
+            friction_add=[tuple(params.friction_add[i]) for i in range(n)],
+            coulomb_slope=beagle.coulomb_slope)
+        robot = beagle.variant.with_parameters(length_scale=params.length_scale)
+        compiled = mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
+        assert model_arrays(beagle.model(beagle.gains, fric, params)) == model_arrays(compiled)
+    # friction faults and drift reuse one compiled model, a longer link needs its own
+    assert len(beagle._models) == 2
+
+
+def test_controls_of_other_gains_are_their_own(beagle) -> None:
+    """The servo column's kept velocity term belongs to the twin's gains only."""
+    gains = type(beagle.gains)(beagle.gains.kp * 4.0, beagle.gains.kd * 2.0)
+    n = beagle.robot.n_joints
+    expected = beagle.fine.q + (gains.kd * beagle.fine.qd + beagle.tau_ff) / gains.kp
+    assert beagle.controls([], beagle.gains)[:, :n].tobytes() != expected.tobytes()
+    assert beagle.controls([], gains)[:, :n].tobytes() == expected.tobytes()
