@@ -17,16 +17,61 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     bit for bit) without its per-call axis handling, which dominates on short arrays."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
+
+
+def _times(stack: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``stack @ matrix`` for a stack (..., 3, 3) and one constant (3, 3) matrix as one matrix
+    product of all the stack's rows (numpy's stacked product multiplies matrix by matrix): the
+    same products, summed in the same order, bit for bit."""
+    stack = np.ascontiguousarray(stack)
+    return (stack.reshape(-1, 3) @ matrix).reshape(stack.shape)
+
+
+def _rotate(rot: np.ndarray, v: np.ndarray, finite: bool) -> np.ndarray:
+    """``np.einsum("...ij,j->...i", rot, v)`` for a constant vector `v`, bit for bit.
+
+    einsum sums the products from 0.0; a zero coefficient adds a signed zero, which changes no
+    sum of finite terms, so with `finite` (every entry of `rot` finite) the terms of zero
+    coefficients (axes, offsets and centres of mass along a coordinate axis) are skipped. With
+    three terms einsum's own order of summation is kept by calling it.
+    """
+    used = np.flatnonzero(v)
+    if not finite or len(used) == 3:
+        return np.einsum("...ij,j->...i", rot, v)
+    out = np.zeros(rot.shape[:-1])
+    for j in used:
+        out += rot[..., j] * v[j]
+    return out
 
 
 def axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotations about a unit `axis` by `angle` (...,): shape (..., 3, 3) (Rodrigues)."""
+    """Rotations about a unit `axis` by `angle` (...,): shape (..., 3, 3) (Rodrigues).
+
+    ``I + sin(angle) K + (1 - cos(angle)) K²``, entry by entry.
+    """
     x, y, z = axis
     k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s = np.sin(angle)[..., None, None]
-    c = np.cos(angle)[..., None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    kk = k @ k
+    angle = np.asarray(angle)
+    s = np.sin(angle)
+    c = np.cos(angle)
+    # finite angles: where K and K² are zero the entry is I's (a signed zero added to 0 or 1
+    # changes neither); otherwise every entry is computed
+    used = (k != 0) | (kk != 0) | (not np.isfinite(angle).all())
+    out = np.zeros(angle.shape + (3, 3))
+    versine = 1.0 - c
+    for a in range(3):
+        for b in range(3):
+            if used[a, b]:
+                np.add(float(a == b) + s * k[a, b], versine * kk[a, b], out=out[..., a, b])
+            elif a == b:
+                out[..., a, b] = 1.0
+    return out
 
 
 def joint_frames(
@@ -44,17 +89,21 @@ def joint_frames(
         offsets = [
             o * (lengths[i] / norms[i]) if norms[i] > 0 else o for i, o in enumerate(offsets)
         ]
+    finite = bool(np.isfinite(q).all())  # then every rotation entry is finite (bounded)
     rot = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3))
     pos = np.broadcast_to(chain.joints[0].offset, q.shape[:-1] + (3,))
     rots, poss = [], []
     for i, joint in enumerate(chain.joints):
         if i > 0:
-            pos = pos + np.einsum("...ij,j->...i", rot, offsets[i - 1])
+            pos = pos + _rotate(rot, offsets[i - 1], finite)
         fixed = rpy_matrix(joint.rpy)
-        rot = np.einsum("...ij,jk->...ik", rot, fixed) @ axis_rotation(joint.axis, q[..., i])
+        # einsum's product with the identity adds signed zeros only: rot + 0.0, bit for bit
+        turned = (rot + 0.0 if finite and np.array_equal(fixed, np.eye(3))
+                  else np.einsum("...ij,jk->...ik", rot, fixed))
+        rot = turned @ axis_rotation(joint.axis, q[..., i])
         rots.append(rot)
         poss.append(pos)
-    tool = pos + np.einsum("...ij,j->...i", rot, offsets[-1])
+    tool = pos + _rotate(rot, offsets[-1], finite)
     return rots, poss, tool
 
 
@@ -91,6 +140,7 @@ def rnea(
     q, qd, qdd = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
     g = chain.gravity if gravity is None else np.asarray(gravity, dtype=float)
     rots, poss, tool = joint_frames(chain, q)
+    finite = bool(np.isfinite(q).all())
     shape = q.shape[:-1] + (3,)
     w = np.zeros(shape)
     dw = np.zeros(shape)
@@ -100,12 +150,13 @@ def rnea(
     for i, joint in enumerate(chain.joints):
         r = poss[i] - prev
         acc = acc + _cross(dw, r) + _cross(w, _cross(w, r))
-        z = np.einsum("...ij,j->...i", rots[i], joint.axis)
+        z = _rotate(rots[i], joint.axis, finite)
         dw = dw + z * qdd[..., i : i + 1] + _cross(w, z) * qd[..., i : i + 1]
         w = w + z * qd[..., i : i + 1]
-        c = np.einsum("...ij,j->...i", rots[i], joint.com)
+        c = _rotate(rots[i], joint.com, finite)
         a_c = acc + _cross(dw, c) + _cross(w, _cross(w, c))
-        inertia = rots[i] @ joint.inertia @ np.swapaxes(rots[i], -1, -2)
+        inertia = _times(rots[i], joint.inertia) @ np.ascontiguousarray(
+            np.swapaxes(rots[i], -1, -2))
         force = joint.mass * a_c
         moment = np.einsum("...ij,...j->...i", inertia, dw) + _cross(
             w, np.einsum("...ij,...j->...i", inertia, w)
