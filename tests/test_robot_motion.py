@@ -104,3 +104,41 @@ def test_gains_from_bandwidth() -> None:
     np.testing.assert_allclose(gains.kd, 2 * w * m)
     with pytest.raises(ConfigError, match="feedforward"):
         controller_gains(robot, {"feedforward": "magic"})
+
+
+def blend_path_by_masks(points: np.ndarray, sched, t: np.ndarray):
+    """The straightforward blend: every move evaluated on every sample, later moves win."""
+    from robodiag.robot.motion import min_jerk
+
+    x = np.broadcast_to(points[0], (len(t), points.shape[1])).copy()
+    v, a = np.zeros_like(x), np.zeros_like(x)
+    for k, (start, length) in enumerate(sched):
+        delta = points[k + 1] - points[k]
+        s, ds, dds = min_jerk((t - start) / length)
+        after = t >= start
+        x[after] = points[k] + s[after, None] * delta
+        inside = after & (t <= start + length)
+        v[inside] = ds[inside, None] * delta / length
+        a[inside] = dds[inside, None] * delta / length**2
+    return x, v, a
+
+
+def test_blend_path_equals_every_move_on_every_sample_bit_for_bit() -> None:
+    """Each move is evaluated on the samples it sets only; the path is the same, also with
+    overlapping moves (a negative dwell) and moves that end on a sample."""
+    from robodiag.robot.motion import _blend_path
+
+    rng = np.random.default_rng(0)
+    for trial in range(60):
+        moves = int(rng.integers(1, 5))
+        points = rng.standard_normal((moves + 1, 3))
+        dt = (0.0005, 0.006)[trial % 2]
+        t = np.arange(int(rng.integers(2, 800))) * dt
+        start, sched = float(rng.uniform(-0.1, 0.3)), []
+        for _ in range(moves):
+            length = round(float(rng.uniform(0.01, 0.8)) / dt) * dt + dt
+            sched.append((start, length))
+            start += length + float(rng.choice([0.0, 2 * dt, -0.5 * length]))
+        for got, want in zip(_blend_path(points, sched, t), blend_path_by_masks(points, sched, t),
+                             strict=True):
+            assert got.tobytes() == want.tobytes()

@@ -156,19 +156,43 @@ def _schedule(task: Mapping[str, Any], count: int, duration: float) -> list[tupl
 
 
 def _blend_path(points: np.ndarray, sched: list[tuple[float, float]], t: np.ndarray):
-    """Piecewise min-jerk path through `points` (k+1, d) on schedule; value, rate, acceleration."""
+    """Piecewise min-jerk path through `points` (k+1, d) on schedule; value, rate, acceleration.
+
+    Move k sets the value from its start on and the rate and acceleration during it, a later
+    move overriding an earlier one; each move's blend is evaluated on the samples it has the
+    last word on only.
+    """
     x = np.broadcast_to(points[0], (len(t), points.shape[1])).copy()
-    v = np.zeros_like(x)
-    a = np.zeros_like(x)
+    v = np.zeros(x.shape)
+    a = np.zeros(x.shape)
+    value_of = np.full(len(t), -1)  # the move that sets each sample's value (-1: none)
+    rate_of = np.full(len(t), -1)  # the move that sets its rate and acceleration
     for k, (start, length) in enumerate(sched):
-        delta = points[k + 1] - points[k]
-        s, ds, dds = min_jerk((t - start) / length)
         after = t >= start
-        x[after] = points[k] + s[after, None] * delta
-        inside = after & (t <= start + length)
-        v[inside] = ds[inside, None] * delta / length
-        a[inside] = dds[inside, None] * delta / length**2
+        value_of[after] = k
+        rate_of[after & (t <= start + length)] = k
+    for k, (start, length) in enumerate(sched):
+        rows = np.flatnonzero((value_of == k) | (rate_of == k))
+        if not len(rows):
+            continue
+        delta = points[k + 1] - points[k]
+        s, ds, dds = min_jerk((t[rows] - start) / length)
+        sets = _where(rows, value_of[rows] == k)
+        x[sets[0]] = points[k] + s[sets[1], None] * delta
+        inside = _where(rows, rate_of[rows] == k)
+        v[inside[0]] = ds[inside[1], None] * delta / length
+        a[inside[0]] = dds[inside[1], None] * delta / length**2
     return x, v, a
+
+
+def _where(rows: np.ndarray, mask: np.ndarray) -> tuple[Any, Any]:
+    """(rows, positions in `rows`) selected by `mask`, as slices when they are one run."""
+    picked = np.flatnonzero(mask)
+    if len(picked) and picked[-1] - picked[0] + 1 == len(picked):
+        first, last = rows[picked[0]], rows[picked[-1]]
+        if last - first == picked[-1] - picked[0]:
+            return slice(first, last + 1), slice(picked[0], picked[-1] + 1)
+    return rows[picked], picked
 
 
 def _joint_waypoints(robot: Any, task: Mapping[str, Any], t: np.ndarray, duration: float):
