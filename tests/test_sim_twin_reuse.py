@@ -74,3 +74,9 @@ def test_controls_of_other_gains_are_their_own(beagle) -> None:
     expected = beagle.fine.q + (gains.kd * beagle.fine.qd + beagle.tau_ff) / gains.kp
     assert beagle.controls([], beagle.gains)[:, :n].tobytes() != expected.tobytes()
     assert beagle.controls([], gains)[:, :n].tobytes() == expected.tobytes()
+
+
+def test_start_controls_are_the_first_row_of_the_controls(beagle) -> None:
+    other = type(beagle.gains)(beagle.gains.kp * 0.25, beagle.gains.kd * 0.5)
+    for gains in (beagle.gains, other):
+        assert beagle.start_controls(gains).tobytes() == beagle.controls([], gains)[0].tobytes()

@@ -37,7 +37,7 @@ def spectral_radius(twin: Any, gains: Gains) -> float:
     d = mujoco.MjData(m)
     state = twin.initial_state(m, d, params)
     mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    d.ctrl[:] = twin.controls([], gains)[0]
+    d.ctrl[:] = twin.start_controls(gains)
     size = 2 * m.nv + m.na
     a = np.zeros((size, size))
     mujoco.mjd_transitionFD(m, d, 1e-6, True, a, None, None, None)

@@ -146,11 +146,27 @@ class Twin:
         (current-loop noise): it is part of the motor torque the servo applies. The ripple is
         periodic in the planned motor angle (``robot.twin.torque_ripple``).
         """
+        return self._fill_controls(self._control_columns().copy(), faults, gains, rng)
+
+    def start_controls(self, gains: Gains) -> np.ndarray:
+        """``controls([], gains)[0]``: the controls of a healthy cycle's first physics step
+        without noise (the operating point the stability check linearises at)."""
+        n = self.robot.n_joints
+        row = self._control_columns()[0].copy()
+        rate = self._kd_qd[0] if gains is self.gains else gains.kd * self.fine.qd[0]
+        row[:n] = self.fine.q[0] + (rate + self.tau_ff[0]) / gains.kp
+        return row
+
+    def _fill_controls(self, ctrl: np.ndarray, faults: list[Fault], gains: Gains,
+                       rng: np.random.Generator | None, dirty: bool = False) -> np.ndarray:
+        """`controls` written into `ctrl`, a copy of `_control_columns`; `dirty`: its
+        disturbance columns may hold another cycle's (they are zeroed first)."""
         n = self.robot.n_joints
         t = self.fine.t
-        ctrl = self._control_columns().copy()
         q_ref = self.fine.q
         dist = ctrl[:, n : 2 * n]
+        if dirty:
+            dist[...] = 0.0
         for f in faults:
             off = f.setpoint(t, n)
             if off is not None:
@@ -255,6 +271,17 @@ class Twin:
         set_friction(model, robot.chain, opts)
         return model
 
+    def _physics_data(self, m: Any) -> Any:
+        """The MjData the twin's cycles run on, made once for models of `m`'s sizes."""
+        import mujoco
+
+        sizes = (m.nq, m.nv, m.na, m.nu, m.nbody, m.njnt, m.ntendon, m.nsensordata, m.nbuffer,
+                 m.narena)
+        kept = self.__dict__.get("_data")
+        if kept is None or kept[0] != sizes:
+            kept = self._data = (sizes, mujoco.MjData(m))
+        return kept[1]
+
     def initial_state(self, m: Any, d: Any, params: TwinParams) -> np.ndarray:
         """Full physics state at rest on the trajectory start, belts pre-loaded by gravity."""
         import mujoco
@@ -307,14 +334,19 @@ class Twin:
         payload = 0.0
         if per_cycle.payload > 0 and self.variant.chain.payload > 0:
             payload = per_cycle.payload * float(rng.standard_normal())
-        ctrl = self.controls(faults, gains, rng)
+        # one cycle at a time: the control buffer and the physics data are the twin's own,
+        # rewritten every cycle (initial_state resets the data)
+        kept = self.__dict__.get("_cycle_controls")
+        if kept is None:
+            kept = self._cycle_controls = self._control_columns().copy()
+        ctrl = self._fill_controls(kept, faults, gains, rng, dirty=True)
         pieces = []
         state = None
         data = None
         for a, b, params in self.segments(faults):
             m = self.model(gains, fric, params, payload)
             if data is None:
-                data = mujoco.MjData(m)
+                data = self._physics_data(m)
                 state = self.initial_state(m, data, params)
             assert state is not None  # set with `data` on the first segment
             states, sens = rollout.rollout(m, data, state[None], ctrl[None, a:b])
