@@ -17,15 +17,17 @@ geometric and inertial number lives here, in link (output) units:
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from robodiag.errors import ConfigError
+
+if TYPE_CHECKING:  # the XML parser is imported by the URDF reader that uses it
+    import xml.etree.ElementTree as ET
 
 
 @dataclass(frozen=True)
@@ -399,6 +401,8 @@ def _urdf_chain(cfg: Mapping[str, Any]) -> tuple[list[dict[str, Any]], np.ndarra
         raise ConfigError(
             f"robot.file '{path}': give a URDF (.urdf) or MJCF (.xml) file, not '{path.suffix}'"
         )
+    import xml.etree.ElementTree as ET
+
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
