@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
-from robodiag_sim.acquire import build_twin
-from robodiag_sim.faults import TwinParams
+from robodiag_sim.acquire import build_twin, simulate_recording
+from robodiag_sim.faults import EncoderBias, Fault, TwinParams
 from robodiag_sim.mjcf_twin import TwinOptions, twin_mjcf
 
 from robodiag.robot import kinematics
@@ -80,3 +80,28 @@ def test_start_controls_are_the_first_row_of_the_controls(beagle) -> None:
     other = type(beagle.gains)(beagle.gains.kp * 0.25, beagle.gains.kd * 0.5)
     for gains in (beagle.gains, other):
         assert beagle.start_controls(gains).tobytes() == beagle.controls([], gains)[0].tobytes()
+
+
+class Relabel(Fault):
+    """A sensor fault that replaces its channel rather than writing into it."""
+
+    where = "sensor"
+
+    def component(self) -> str:
+        return "S:q_fb_1"
+
+    def corrupt(self, channels, t, rngs) -> None:
+        channels["q_fb_1"] = channels["q_fb_1"] + 1.0
+
+
+def test_recorded_channels_are_what_the_faults_leave(beagle) -> None:
+    """The recording holds every channel as measured and then corrupted, whether a fault
+    writes into the measured channel or replaces it."""
+    sensors = load("sensors", "beagle2")
+    healthy = simulate_recording(beagle, sensors, [], 1, 4, 1)
+    bias = EncoderBias(joint=2, severity=0.01)
+    faulty = simulate_recording(beagle, sensors, [Relabel(), bias], 1, 4, 1)
+    names = list(healthy.channel_names)
+    for k, name in enumerate(names):
+        shift = {"q_fb_1": 1.0, "q_fb_2": np.radians(0.01)}.get(name, 0.0)
+        np.testing.assert_allclose(faulty.data[..., k], healthy.data[..., k] + shift, atol=1e-12)

@@ -161,11 +161,16 @@ def simulate_recording(
     rngs, labels = cycle_rngs(seed, stream, count)
     progress = (lambda items: ctx.progress(items, count, description)) if ctx else None
     signals = twin.run(faults, rngs, progress, start_min=start_min)
-    values = measure(signals, plan_, rngs)
+    data = np.empty((count, len(signals.t), len(plan_)))
+    values = measure(signals, plan_, rngs, out=data)
+    columns = dict(values)
     t = signals.t
     for f in faults:
         f.corrupt(values, t, rngs)
-    data = np.stack([values[c["spec"].name] for c in plan_], axis=-1)
+    for k, c in enumerate(plan_):  # a fault that replaced a channel instead of writing into it
+        name = c["spec"].name
+        if values[name] is not columns[name]:
+            data[:, :, k] = values[name]
     comps = sorted({f.component() for f in faults})
     truth = np.zeros((count, len(t), len(comps)), dtype=bool)
     for f in faults:

@@ -166,29 +166,41 @@ def _common(group: Mapping[str, Any], where: str, sample_time: float) -> dict[st
 
 
 def measure(
-    signals: Any, plan_: list[dict[str, Any]], rngs: list[np.random.Generator]
+    signals: Any, plan_: list[dict[str, Any]], rngs: list[np.random.Generator],
+    out: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """Recorded values per channel name, (cycles, samples), with noise, quantisation and hold."""
+    """Recorded values per channel name, (cycles, samples), with noise, quantisation and hold.
+
+    `out` (cycles, samples, channels of `plan_`): the array to write the channels into; the
+    values returned are then its columns.
+    """
     traj = signals.traj
     cycles = signals.q_link.shape[0]
+    samples = len(traj.t)
     sources = {
         "cmd_q": np.broadcast_to(traj.q, (cycles,) + traj.q.shape),
         "cmd_qd": np.broadcast_to(traj.qd, (cycles,) + traj.qd.shape),
     }
-    out: dict[str, np.ndarray] = {}
-    noise = [rng.standard_normal((len(plan_), len(traj.t))) for rng in rngs]
-    stacked = np.stack(noise, axis=0)  # (cycles, channels, samples)
+    if out is None:
+        out = np.empty((cycles, samples, len(plan_)))
+    noise = np.empty((len(rngs), len(plan_), samples))  # each cycle's draws, by channel
+    for k, rng in enumerate(rngs):
+        rng.standard_normal((len(plan_), samples), out=noise[k])
+    channels: dict[str, np.ndarray] = {}
     for k, ch in enumerate(plan_):
         base = sources.get(ch["signal"])
         if base is None:
             base = getattr(signals, ch["signal"])
-        values = np.array(base[:, :, ch["col"]], dtype=float) * ch.get("scale", 1.0)
+        scale = ch.get("scale", 1.0)
+        values = base[:, :, ch["col"]]
+        values = values * scale if scale != 1.0 else values  # x * 1.0 is x
         if ch["noise"] > 0:
-            values = values + ch["noise"] * stacked[:, k]
+            values = values + ch["noise"] * noise[:, k]
         if ch["resolution"] > 0:
             values = np.round(values / ch["resolution"]) * ch["resolution"]
         if ch["hold"] > 1:
             idx = (np.arange(values.shape[1]) // ch["hold"]) * ch["hold"]
             values = values[:, idx]
-        out[ch["spec"].name] = values
-    return out
+        out[:, :, k] = values
+        channels[ch["spec"].name] = out[:, :, k]
+    return channels
