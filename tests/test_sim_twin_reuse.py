@@ -105,3 +105,15 @@ def test_recorded_channels_are_what_the_faults_leave(beagle) -> None:
     for k, name in enumerate(names):
         shift = {"q_fb_1": 1.0, "q_fb_2": np.radians(0.01)}.get(name, 0.0)
         np.testing.assert_allclose(faulty.data[..., k], healthy.data[..., k] + shift, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["inverse_dynamics", "gravity"])
+def test_feedforward_by_blocks_of_distinct_rows_is_the_whole_motions(beagle, kind) -> None:
+    from robodiag_sim.twin import FEEDFORWARD_BLOCK, _feedforward
+
+    from robodiag.robot.control import feedforward
+
+    fine = beagle.fine
+    assert len(fine.t) > 2 * FEEDFORWARD_BLOCK  # several blocks, dwells among them
+    whole = feedforward(beagle.robot, fine.q, fine.qd, fine.qdd, kind)
+    assert _feedforward(beagle.robot, fine, kind).tobytes() == whole.tobytes()

@@ -50,6 +50,8 @@ from robodiag_sim.variation import Variation, draw_unit
 
 #: compiled twin models a Twin keeps (one per set of segment parameters and gains)
 MODEL_CACHE = 8
+#: rows of the planned motion per block of the feedforward's inverse dynamics
+FEEDFORWARD_BLOCK = 2048
 
 
 @dataclass
@@ -424,7 +426,11 @@ def _feedforward(robot: Any, fine: Trajectory, kind: str) -> np.ndarray:
     starts = np.ones(len(rows), dtype=bool)
     starts[1:] = (rows[1:] != rows[:-1]).any(axis=1)
     first = np.flatnonzero(starts)
-    torque = feedforward(robot, fine.q[first], fine.qd[first], fine.qdd[first], kind)
+    # in blocks of rows: the dynamics' temporaries stay small, in cache and reused, instead of
+    # fresh memory for every one (row by row the same torques)
+    torque = np.concatenate([
+        feedforward(robot, fine.q[block], fine.qd[block], fine.qdd[block], kind)
+        for block in np.array_split(first, max(1, -(-len(first) // FEEDFORWARD_BLOCK)))])
     return torque[np.cumsum(starts) - 1]
 
 
