@@ -74,6 +74,9 @@ class CycleSignals:
 class Twin:
     """A robot + task + controller ready to simulate cycles.
 
+    A twin simulates one cycle at a time: it keeps the compiled models, the control buffer
+    and the physics data its cycles reuse (one twin per thread or process).
+
     Args:
         robot: RobotModel; task_cfg: the task node; gains: controller gains;
         timestep: physics step (s), must divide the task's sample time;
