@@ -35,10 +35,23 @@ import numpy as np
 from robodiag.errors import ConfigError
 from robodiag.robot.control import Gains, feedforward
 from robodiag.robot.motion import Trajectory, plan, task_samples
+from robodiag_sim.config import plain
 from robodiag_sim.faults import Fault, TwinParams
-from robodiag_sim.mjcf_twin import TwinOptions, belt_torque, sensor_slices, span_joints, twin_mjcf
+from robodiag_sim.mjcf_twin import (
+    TwinOptions,
+    belt_torque,
+    sensor_slices,
+    set_friction,
+    span_joints,
+    twin_mjcf,
+)
 from robodiag_sim.stability import check_masses, check_stable
 from robodiag_sim.variation import Variation, draw_unit
+
+#: compiled twin models a Twin keeps (one per set of segment parameters and gains)
+MODEL_CACHE = 8
+#: rows of the planned motion per block of the feedforward's inverse dynamics
+FEEDFORWARD_BLOCK = 2048
 
 
 @dataclass
@@ -60,6 +73,9 @@ class CycleSignals:
 
 class Twin:
     """A robot + task + controller ready to simulate cycles.
+
+    A twin simulates one cycle at a time: it keeps the compiled models, the control buffer
+    and the physics data its cycles reuse (one twin per thread or process).
 
     Args:
         robot: RobotModel; task_cfg: the task node; gains: controller gains;
@@ -91,6 +107,7 @@ class Twin:
                 "robot.twin.torque_noise must be >= 0 N·m (one value or one per joint)"
             )
         self.torque_noise = noise.copy()
+        task_cfg = plain(task_cfg)  # converted once for the three readers below
         self.samples, self.sample_time = task_samples(task_cfg)
         if not timestep > 0:
             raise ConfigError(f"robot.twin.timestep must be > 0 s, got {timestep}")
@@ -134,23 +151,52 @@ class Twin:
         (current-loop noise): it is part of the motor torque the servo applies. The ripple is
         periodic in the planned motor angle (``robot.twin.torque_ripple``).
         """
+        return self._fill_controls(self._control_columns().copy(), faults, gains, rng)
+
+    def start_controls(self, gains: Gains) -> np.ndarray:
+        """``controls([], gains)[0]``: the controls of a healthy cycle's first physics step
+        without noise (the operating point the stability check linearises at)."""
+        n = self.robot.n_joints
+        row = self._control_columns()[0].copy()
+        rate = self._kd_qd[0] if gains is self.gains else gains.kd * self.fine.qd[0]
+        row[:n] = self.fine.q[0] + (rate + self.tau_ff[0]) / gains.kp
+        return row
+
+    def _fill_controls(self, ctrl: np.ndarray, faults: list[Fault], gains: Gains,
+                       rng: np.random.Generator | None, dirty: bool = False) -> np.ndarray:
+        """`controls` written into `ctrl`, a copy of `_control_columns`; `dirty`: its
+        disturbance columns may hold another cycle's (they are zeroed first)."""
         n = self.robot.n_joints
         t = self.fine.t
-        q_ref = self.fine.q.copy()
-        dist = np.zeros((self.steps, n))
+        q_ref = self.fine.q
+        dist = ctrl[:, n : 2 * n]
+        if dirty:
+            dist[...] = 0.0
         for f in faults:
             off = f.setpoint(t, n)
             if off is not None:
-                q_ref += off
+                q_ref = q_ref + off
             d = f.disturbance(t, n)
             if d is not None:
                 dist += d
         torque = self.tau_ff
         if rng is not None and np.any(self.torque_noise > 0):
             torque = torque + self.torque_noise * rng.standard_normal((self.steps, n))
-        servo = q_ref + (gains.kd * self.fine.qd + torque) / gains.kp
-        spans = np.zeros((self.steps, len(span_joints(self.robot.chain))))
-        return np.concatenate([servo, dist, np.zeros_like(dist), self.ripple, spans], axis=1)
+        rate = self._kd_qd if gains is self.gains else gains.kd * self.fine.qd
+        np.add(q_ref, (rate + torque) / gains.kp, out=ctrl[:, :n])
+        return ctrl
+
+    def _control_columns(self) -> np.ndarray:
+        """The control columns that are the same every cycle: zero servo, disturbance,
+        friction and span columns and the ripple; kept with the velocity term of the servo
+        setpoint of the twin's own gains."""
+        if getattr(self, "_controls0", None) is None:
+            n = self.robot.n_joints
+            spans = len(span_joints(self.robot.chain))
+            self._controls0 = np.zeros((self.steps, 4 * n + spans))
+            self._controls0[:, 3 * n : 4 * n] = self.ripple
+            self._kd_qd = self.gains.kd * self.fine.qd
+        return self._controls0
 
     def _ripple(self) -> np.ndarray:
         """Cogging + commutation ripple torque (steps, n), N·m, from the planned motor angle."""
@@ -193,7 +239,13 @@ class Twin:
 
     def model(self, gains: Gains, fric: np.ndarray, params: TwinParams,
               payload: float = 0.0) -> Any:
-        """MuJoCo model of one segment: friction factors `fric`, `payload` kg more than nominal."""
+        """MuJoCo model of one segment: friction factors `fric`, `payload` kg more than nominal.
+
+        Models that differ only in friction (the cycles of a run, as the friction drifts) are
+        compiled once: each call gets a copy of that compiled model with its own friction
+        written in (`set_friction`), a model equal to the one its MJCF text compiles to."""
+        import copy
+
         import mujoco
 
         variant = self.variant
@@ -212,7 +264,28 @@ class Twin:
             friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
             coulomb_slope=self.coulomb_slope,
         )
-        return mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
+        key = (tuple(opts.kp), tuple(opts.kd), tuple(opts.backlash), tuple(opts.belt_tension),
+               robot.chain.payload, np.asarray(params.length_scale).tobytes())
+        cache: dict[tuple, Any] = self.__dict__.setdefault("_models", {})
+        if key not in cache:
+            if len(cache) >= MODEL_CACHE:
+                del cache[next(iter(cache))]
+            cache[key] = mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
+            return copy.copy(cache[key])
+        model = copy.copy(cache[key])
+        set_friction(model, robot.chain, opts)
+        return model
+
+    def _physics_data(self, m: Any) -> Any:
+        """The MjData the twin's cycles run on, made once for models of `m`'s sizes."""
+        import mujoco
+
+        sizes = (m.nq, m.nv, m.na, m.nu, m.nbody, m.njnt, m.ntendon, m.nsensordata, m.nbuffer,
+                 m.narena)
+        kept = self.__dict__.get("_data")
+        if kept is None or kept[0] != sizes:
+            kept = self._data = (sizes, mujoco.MjData(m))
+        return kept[1]
 
     def initial_state(self, m: Any, d: Any, params: TwinParams) -> np.ndarray:
         """Full physics state at rest on the trajectory start, belts pre-loaded by gravity."""
@@ -266,14 +339,19 @@ class Twin:
         payload = 0.0
         if per_cycle.payload > 0 and self.variant.chain.payload > 0:
             payload = per_cycle.payload * float(rng.standard_normal())
-        ctrl = self.controls(faults, gains, rng)
+        # one cycle at a time: the control buffer and the physics data are the twin's own,
+        # rewritten every cycle (initial_state resets the data)
+        kept = self.__dict__.get("_cycle_controls")
+        if kept is None:
+            kept = self._cycle_controls = self._control_columns().copy()
+        ctrl = self._fill_controls(kept, faults, gains, rng, dirty=True)
         pieces = []
         state = None
         data = None
         for a, b, params in self.segments(faults):
             m = self.model(gains, fric, params, payload)
             if data is None:
-                data = mujoco.MjData(m)
+                data = self._physics_data(m)
                 state = self.initial_state(m, data, params)
             assert state is not None  # set with `data` on the first segment
             states, sens = rollout.rollout(m, data, state[None], ctrl[None, a:b])
@@ -351,7 +429,11 @@ def _feedforward(robot: Any, fine: Trajectory, kind: str) -> np.ndarray:
     starts = np.ones(len(rows), dtype=bool)
     starts[1:] = (rows[1:] != rows[:-1]).any(axis=1)
     first = np.flatnonzero(starts)
-    torque = feedforward(robot, fine.q[first], fine.qd[first], fine.qdd[first], kind)
+    # in blocks of rows: the dynamics' temporaries stay small, in cache and reused, instead of
+    # fresh memory for every one (row by row the same torques)
+    torque = np.concatenate([
+        feedforward(robot, fine.q[block], fine.qd[block], fine.qdd[block], kind)
+        for block in np.array_split(first, max(1, -(-len(first) // FEEDFORWARD_BLOCK)))])
     return torque[np.cumsum(starts) - 1]
 
 
