@@ -10,6 +10,8 @@ The gate (robodiag.guard) composes and judges through :func:`hydra_session` and
 from __future__ import annotations
 
 import contextlib
+import functools
+import gc
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -47,10 +49,24 @@ def register_configs() -> None:
         from robodiag import schema
 
         version.setbase(VERSION_BASE)
+        _freeze_long_lived()  # the modules imported so far, before the plugins load
         schema.register_configs()
         _store_hydra_only()
         _share_config_store()
+        _lazy_interpolation_map()
+        _freeze_long_lived()
         _registered = True
+
+
+def _freeze_long_lived() -> None:
+    """Leave the objects made so far (the imported modules, the plugins' registrations, the
+    ConfigStore) out of every later garbage collection: they live as long as the process.
+
+    A full collection walks every tracked object; the first one would come while the plugins
+    load (about 30 ms, charged to whichever module is being imported then), and each later
+    one would walk these again. Frozen objects are still freed by reference counting.
+    """
+    gc.freeze()
 
 
 def _store_hydra_only() -> None:
@@ -112,6 +128,41 @@ def _share_config_store() -> None:
 
 def _same_store(store: Any, memo: dict[int, Any]) -> Any:
     return store
+
+
+def _lazy_interpolation_map() -> None:
+    """From now on in this process, Hydra builds a config's map of the known choices only when
+    one of its defaults is an interpolation (``- db: ${...}``), the only reader of the map.
+
+    Hydra 1.3 builds it for every config of the defaults tree, each time a config node of
+    every choice known so far: quadratic in the number of config groups, about a quarter of
+    a composition here. The defaults lists are the same; under another Hydra release nothing
+    changes. Set once, for every thread and composition alike (nothing to restore).
+    """
+    import hydra
+    from hydra._internal import defaults_list
+
+    if not hydra.__version__.startswith(SHARED_DEFAULTS_HYDRA):
+        return
+    build = defaults_list._create_interpolation_map
+    if hasattr(build, "__wrapped__"):  # set before
+        return
+
+    @functools.wraps(build)
+    def interpolation_map(overrides: Any, defaults: list[Any], self_added: bool) -> Any:
+        if any(_maybe_interpolation(d) for d in defaults):
+            return build(overrides, defaults, self_added)
+        return None  # no default is an interpolation: nothing reads the map
+
+    defaults_list._create_interpolation_map = interpolation_map  # type: ignore[assignment]
+
+
+def _maybe_interpolation(default: Any) -> bool:
+    """True unless the defaults-list entry surely names no interpolation."""
+    try:
+        return bool(default.is_interpolation())
+    except Exception:  # what Hydra would decide later: build the map, as it does
+        return True
 
 
 def config_repository() -> ConfigRepository:
