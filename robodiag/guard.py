@@ -73,13 +73,15 @@ if TYPE_CHECKING:
     from robodiag.validate import Judgements
 
 
-def _preflight(cfg: Any, judgements: Judgements | None = None) -> None:
+def _preflight(cfg: Any, judgements: Judgements | None = None,
+               plain: dict[str, Any] | None = None) -> None:
     """Judge the settings of the run before Hydra makes a run dir: what the task would judge
     first (schema, registry, every planned stage's own check), so bad values fail at once.
 
     With `judgements` (a sweep's), each check runs once for equal settings: the plan once per
     pipeline and stage, each planned stage's check once per equal settings of the keys it
-    reads, each component once per equal parameters (robodiag.validate.Judgements)."""
+    reads, each component once per equal parameters (robodiag.validate.Judgements).
+    `plain`: the config without its ``hydra`` node as plain containers, unresolved."""
     from hydra.core.hydra_config import HydraConfig
 
     from robodiag.validate import Judgements
@@ -87,7 +89,7 @@ def _preflight(cfg: Any, judgements: Judgements | None = None) -> None:
     judgements = judgements or Judgements()
     HydraConfig.instance().set_config(cfg)
     with _without_hydra(cfg) as task:
-        _judge_task(task, judgements)
+        _judge_task(task, judgements, plain)
 
 
 @contextlib.contextmanager
@@ -104,7 +106,8 @@ def _without_hydra(cfg: Any) -> Iterator[Any]:
         content.update(saved)
 
 
-def _judge_task(task: Any, judgements: Judgements) -> None:
+def _judge_task(task: Any, judgements: Judgements, plain: dict[str, Any] | None = None
+                ) -> None:
     """The preflight's checks of the task's config (:func:`_preflight`)."""
     from omegaconf import DictConfig, OmegaConf, open_dict
 
@@ -114,7 +117,7 @@ def _judge_task(task: Any, judgements: Judgements) -> None:
     from robodiag.validate import check_components, check_config, digest, plain_dict
 
     with open_dict(task):
-        check_config(task, judgements)
+        check_config(task, judgements, plain)
     if isinstance(task.get("tracking"), DictConfig):
         judgements.once("tracking", OmegaConf.to_container(task.tracking, resolve=True),
                         lambda: check_settings(task.tracking))
@@ -224,7 +227,7 @@ def _judged_check(inv: Invocation, launcher: str, reference: dict[str, Any]) -> 
                               f"(hydra/launcher={'|'.join(LAUNCHERS)})")
         judge_hydra(hydra_node, reference, inv.config_dir, overrides)
         if preflight and inv.runs_jobs:
-            _preflight(node, judgements)
+            _preflight(node, judgements, cfg)  # cfg: the node's, without `hydra` (popped)
 
     return check
 

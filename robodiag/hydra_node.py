@@ -131,7 +131,8 @@ def judge_choices(hydra_node: dict[str, Any]) -> None:
             raise ConfigError(f"config choice '{group}={option}' is refused: groups and options "
                               "are plain names ([A-Za-z0-9_-]); put your own configs in a "
                               "--config-dir")
-        if option is not None and str(option) not in repository.get_group_options(path):
+        # a plain name: the config <group>/<option> exists, as it is listed among the options
+        if option is not None and not repository.config_exists(f"{path}/{option}"):
             raise ConfigError(f"config choice '{group}={option}' is refused: it is not an option "
                               "of a config group")
 

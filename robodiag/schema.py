@@ -122,8 +122,19 @@ def config_dirs() -> tuple[Path, ...]:
     return (conf_dir(), *(Path(e.removeprefix("file://")) for e in search_path_entries()))
 
 
-def _has_yaml(group: str, option: str) -> bool:
-    return any((d / group / f"{option}.yaml").is_file() for d in config_dirs())
+def _yaml_options(group: str) -> set[str]:
+    """The options of `group` that a YAML file on the search path holds."""
+    import os
+
+    options: set[str] = set()
+    for directory in config_dirs():
+        try:
+            with os.scandir(directory / group) as found:
+                options.update(e.name[:-5] for e in found
+                               if e.name.endswith(".yaml") and e.is_file())
+        except (FileNotFoundError, NotADirectoryError):
+            continue
+    return options
 
 
 def _plain_default(value: Any) -> tuple[bool, Any]:
@@ -192,13 +203,14 @@ def register_configs() -> None:
     cs.store(name="robodiag_schema", node=root_schema())
     cs.store(name=PLUGIN_DEFAULTS, node={"defaults": plugin_defaults()})
     for name, group in registry.groups().items():
-        if group.schema is not None and not _has_yaml(name, "default"):
+        in_yaml = _yaml_options(name)
+        if group.schema is not None and "default" not in in_yaml:
             cs.store(group=name, name="default", node=group.schema)
         if group.kind is not None:
             for option in registry.names(group.kind):
                 # installed plugins' components only (not ones a script or test registers)
                 installed = registry.get(group.kind, option).plugin in plugin_packages()
-                if installed and not _has_yaml(name, option):
+                if installed and option not in in_yaml:
                     cs.store(group=name, name=option, node=component_node(group.kind, option))
     cs.store(group="tracking", name="tracking_schema", node=TrackingSchema)
     # the default option, named by its backend: the schema's own defaults

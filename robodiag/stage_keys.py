@@ -90,17 +90,26 @@ def undeclared_setting(key: str, schema: type) -> str | None:
     return None
 
 
+#: The stage definitions whose declared keys passed :func:`check_declared`, by id (the value
+#: keeps each alive, so no other object takes its id). The root schema is fixed per process.
+_declared_ok: dict[int, Any] = {}
+
+
 def check_declared(definitions: Iterable[Any]) -> None:
     """Every dotted config key the stage definitions declare names a setting of its group
-    (where the group's settings are a dataclass); PipelineError naming the plugin if not."""
+    (where the group's settings are a dataclass); PipelineError naming the plugin if not.
+    Each definition is checked once per process."""
     from robodiag.errors import PipelineError
     from robodiag.schema import root_schema
 
     schema = root_schema()
     for sd in definitions:
+        if _declared_ok.get(id(sd)) is sd:
+            continue
         for key in sd.config:
             bad = undeclared_setting(key, schema) if "." in key else None
             if bad is not None:
                 raise PipelineError(
                     f"stage plugin '{sd.name}' declares config key '{key}', but '{bad}' is no "
                     f"setting of its group; fix the key in the plugin's @stage(config=...)")
+        _declared_ok[id(sd)] = sd

@@ -111,8 +111,8 @@ def check_group_schemas(cfg: DictConfig, judgements: Judgements | None = None) -
 def _check_schema(group: str, schema: Any, node: DictConfig) -> None:
     from omegaconf.errors import OmegaConfBaseException
 
-    try:
-        OmegaConf.merge(OmegaConf.structured(schema), node)
+    try:  # onto a template of its own: OmegaConf.merge would copy the template first
+        OmegaConf.structured(schema).merge_with(node)
     except OmegaConfBaseException as exc:
         key = f"{group}.{exc.full_key}" if getattr(exc, "full_key", None) else group
         reason = str(exc).splitlines()[0]
@@ -146,17 +146,20 @@ def pipeline_stages(cfg: DictConfig) -> list[str]:
     return [*stages, *(s for s in BUILTIN_STAGES if s not in stages)]
 
 
-def check_config(cfg: DictConfig, judgements: Judgements | None = None) -> None:
+def check_config(cfg: DictConfig, judgements: Judgements | None = None,
+                 plain: dict[str, Any] | None = None) -> None:
     """Validate a composed config: robot and stage chosen, no forbidden keys, components known.
 
     With `judgements`, a group's schema and a component's parameters are judged once for
-    equal settings (a sweep's jobs)."""
+    equal settings (a sweep's jobs). `plain`: `cfg` as plain containers, unresolved, if the
+    caller has it (``OmegaConf.to_container(cfg)``)."""
     from dataclasses import fields
 
     from robodiag.schema import component_groups, root_schema
 
     judgements = judgements or Judgements()
-    plain = OmegaConf.to_container(cfg, resolve=False)
+    if plain is None:
+        plain = plain_dict(cfg)
     scan_callables(plain)
     check_finite(plain)
     known = {f.name for f in fields(root_schema())} | {"stage"}

@@ -47,3 +47,20 @@ def test_the_lazy_map_of_known_choices_composes_what_hydra_composes(tmp_path, mo
     monkeypatch.setattr(defaults_list, "_create_interpolation_map", lazy.__wrapped__)  # Hydra's
     hydras = [OmegaConf.to_yaml(compose(where, overrides)) for where, overrides in runs]
     assert ours == hydras
+
+
+def test_a_recorded_choice_must_name_an_option_not_a_group_or_nothing():
+    import pytest
+
+    from robodiag.errors import ConfigError
+    from robodiag.guard import judge, parse_argv
+
+    # groups this run chooses nothing of (Hydra records its own choices over any set here)
+    for made_up in ("robot=not_there", "hydra=launcher", "robot=..", "task=delta_pick_place"):
+        group, _, option = made_up.partition("=")
+        argv = ["+stage=plugins", f"+hydra.runtime.choices.{group}={option}"]
+        if option == "delta_pick_place":  # a real option is kept
+            judge(parse_argv(argv))
+            continue
+        with pytest.raises(ConfigError, match="is refused"):
+            judge(parse_argv(argv))
