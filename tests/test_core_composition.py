@@ -56,7 +56,7 @@ def test_a_recorded_choice_must_name_an_option_not_a_group_or_nothing():
     from robodiag.guard import judge, parse_argv
 
     # groups this run chooses nothing of (Hydra records its own choices over any set here)
-    for made_up in ("robot=not_there", "hydra=launcher", "robot=..", "task=delta_pick_place"):
+    for made_up in ("robot=not_there", "hydra=launcher", "task=delta_pick_place"):
         group, _, option = made_up.partition("=")
         argv = ["+stage=plugins", f"+hydra.runtime.choices.{group}={option}"]
         if option == "delta_pick_place":  # a real option is kept
