@@ -10,6 +10,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import textwrap
@@ -27,7 +28,7 @@ from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
 from robodiag.pipeline import PlannedStage, plan, stage_map
 from robodiag.plain import as_dict
-from robodiag.stage_keys import check_declared, key_groups, select_keys, select_plain
+from robodiag.stage_keys import check_declared, key_groups, select_plain
 from robodiag.tracking import (
     COMPUTED_TAG,
     DIGEST_TAG,
@@ -60,20 +61,23 @@ class FaultDetected(RobodiagError):
     exit_code = 3
 
 
-def _component_tags(cfg: DictConfig, keys: set[str]) -> dict[str, str]:
-    """``component.<group>: <name>`` for the named config groups among `keys`."""
-    tags = {}
-    for key in sorted(keys):
-        node = cfg.get(key)
-        if isinstance(node, DictConfig) and isinstance(node.get("name"), str) and key not in (
-            "robot", "pipeline", "tracking"
-        ):
-            tags[f"component.{key}"] = node.get("name")
-    return tags
+def _group_names(plain: Mapping[str, Any]) -> dict[str, str]:
+    """The ``name`` of each top-level group of a resolved config that has one."""
+    return {key: node["name"] for key, node in plain.items()
+            if isinstance(node, dict) and isinstance(node.get("name"), str)}
 
 
-def _flat_params(resolved: DictConfig) -> dict[str, str]:
-    container = OmegaConf.to_container(resolved)
+def _component_tags(names: Mapping[str, str], keys: set[str]) -> dict[str, str]:
+    """``component.<group>: <name>`` for the named config groups among `keys` (`names`:
+    :func:`_group_names` of the run's config)."""
+    return {f"component.{key}": names[key] for key in sorted(keys)
+            if key in names and key not in ("robot", "pipeline", "tracking")}
+
+
+def _flat_params(resolved: Mapping[str, Any]) -> dict[str, str]:
+    """Every leaf of a resolved mapping (a config node or plain dicts) as ``dotted.key``:
+    its text, other values as JSON."""
+    container = OmegaConf.to_container(resolved) if isinstance(resolved, DictConfig) else resolved
     flat: dict[str, str] = {}
 
     def walk(prefix: str, value: Any) -> None:
@@ -140,15 +144,45 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     write_text(path, json.dumps(data, indent=2, default=artifacts.json_default))
 
 
-def _stage_config(resolved: DictConfig, keys: tuple[str, ...],
-                  fleet_wide: bool = False) -> DictConfig:
+def _stage_plain(resolved: dict[str, Any], keys: tuple[str, ...],
+                 fleet_wide: bool = False) -> dict[str, Any]:
     """The keys a stage reads (whole groups or dotted sub-keys), from the already resolved
-    config; without ``robot.unit`` for a `fleet_wide` stage (its result serves every unit)."""
-    node = select_keys(resolved, keys)
+    config as plain dicts (not copied); without ``robot.unit`` for a `fleet_wide` stage (its
+    result serves every unit)."""
+    node = select_plain(resolved, keys)
     robot = node.get("robot")
-    if fleet_wide and isinstance(robot, DictConfig) and "unit" in robot:
-        node.robot = OmegaConf.masked_copy(robot, [str(k) for k in robot if k != "unit"])
+    if fleet_wide and isinstance(robot, dict) and "unit" in robot:
+        node["robot"] = {k: v for k, v in robot.items() if k != "unit"}
     return node
+
+
+#: A config path :func:`_select` walks itself: dotted keys, no brackets or relative parts.
+_DOTTED = re.compile(r"[^.\[\]]+(\.[^.\[\]]+)*")
+
+
+def _select(resolved: dict[str, Any], path: str) -> Any:
+    """``OmegaConf.select(<resolved as a config node>, path, default=None)`` on the plain
+    resolved config: the value, its mapping or list as plain containers (not copied)."""
+    node: Any = resolved
+    if _DOTTED.fullmatch(path):
+        for part in path.split("."):
+            if not isinstance(node, dict) or part not in node:
+                return None
+            node = node[part]
+        if not isinstance(node, str) or ("${" not in node and node != "???"):
+            return node
+    # another path, or a value OmegaConf would read again (missing, an interpolation)
+    found = OmegaConf.select(OmegaConf.create(resolved), path, default=None)
+    return OmegaConf.to_container(found) if OmegaConf.is_config(found) else found
+
+
+def yaml_text(resolved: dict[str, Any]) -> str:
+    """A plain resolved config as ``OmegaConf.to_yaml`` writes the config node made of it."""
+    import yaml
+    from omegaconf._utils import get_omega_conf_dumper
+
+    return str(yaml.dump(resolved, default_flow_style=False, allow_unicode=True,
+                         sort_keys=False, Dumper=get_omega_conf_dumper()))
 
 
 class Runner:
@@ -167,8 +201,10 @@ class Runner:
         # every line a sweep job prints says which job it is
         self.tag = f"robodiag[job {job}]: " if multirun and job is not None else "robodiag: "
         self.computed: list[str] = []  # stages whose results this run wrote to its run dir
-        self._plain = as_dict(cfg)  # resolved; `resolved` is its config node, made when read
-        self._resolved: DictConfig | None = None
+        #: the run's config with every value resolved, as plain dicts (follow-ups update it);
+        #: each stage gets a config node of the keys it reads
+        self._plain = as_dict(cfg)
+        self._names = _group_names(self._plain)
         self.run_dir = run_dir
         self.quiet = bool(cfg.get("quiet", False))
         pipeline = cfg.pipeline
@@ -180,7 +216,7 @@ class Runner:
         self._check_follow_ups(pipeline.get("follow_ups") or {})
         for ps in self.order:  # settings a stage can judge alone are judged before any runs
             if ps.definition.check is not None and not checked:
-                # the keys it reads, as _stage_config gives them, without a node of the whole
+                # the keys it reads, as _stage_plain gives them, without a node of the whole
                 ps.definition.check(OmegaConf.create(select_plain(self._plain,
                                                                   ps.definition.config)))
         robot = cfg.get("robot")
@@ -191,13 +227,6 @@ class Runner:
         self.verdicts: dict[str, str] = {}
         #: the run that computed (or reused) each artifact made so far
         self.producers: dict[str, str] = {}
-
-    @property
-    def resolved(self) -> DictConfig:
-        """The run's config with every value resolved (follow-ups update it)."""
-        if self._resolved is None:
-            self._resolved = OmegaConf.create(self._plain)
-        return self._resolved
 
     def execute(self) -> dict[str, Any]:
         """Run the planned stages; return the summary (also written to summary.json)."""
@@ -226,10 +255,10 @@ class Runner:
             "stage": self.target,
             "code_version": code_version(),
             **({"robot.unit": self.unit} if self.unit else {}),
-            **_component_tags(self.cfg, key_groups(k for ps in self.order
-                                                  for k in ps.definition.config)),
+            **_component_tags(self._names, key_groups(k for ps in self.order
+                                                     for k in ps.definition.config)),
         }
-        config_yaml = OmegaConf.to_yaml(self.resolved)
+        config_yaml = yaml_text(self._plain)
         base_tags.update({f"choice.{g}": o for g, o in self.choices.items()})
         base_tags["asked"] = " ".join(self.asked) or "defaults"
         if self.unit is not None:
@@ -292,18 +321,18 @@ class Runner:
     def _work_hours(self, tracker: Any) -> dict[str, Any]:
         """Fill unset ``schedule.work_hours``: a unit's hours from the store plus this run's
         ``session_hours`` (0 without a unit); for a unit, the figures its summary records."""
-        schedule = self.resolved.get("schedule")
-        if not isinstance(schedule, DictConfig):
+        schedule = self._plain.get("schedule")
+        if not isinstance(schedule, dict):
             return {}
         session = float(schedule.get("session_hours") or 0.0)
         if schedule.get("work_hours") is None:
             stored = tracker.unit_hours(self.robot, self.unit) if self.unit else 0.0
-            schedule.work_hours = stored + session
-            due = schedule.work_hours >= float(schedule.get("health_every_work_hours", 0.0))
-            schedule.health_due = due
+            schedule["work_hours"] = stored + session
+            due = schedule["work_hours"] >= float(schedule.get("health_every_work_hours", 0.0))
+            schedule["health_due"] = due
         if not self.unit:
             return {}
-        return {"work_hours": float(schedule.work_hours), "session_hours": session}
+        return {"work_hours": float(schedule["work_hours"]), "session_hours": session}
 
     def _command(self) -> str:
         """The command this run answers, from what was asked (for its description)."""
@@ -317,12 +346,11 @@ class Runner:
         params: dict[str, str] = {}
         for override in self.asked:
             key = override.partition("=")[0].replace("/", ".")
-            value = OmegaConf.select(self.resolved, key, default=None)
-            if isinstance(value, DictConfig):
+            value = _select(self._plain, key) if key else None
+            if isinstance(value, dict):
                 params.update({f"{key}.{k}": v for k, v in _flat_params(value).items()})
             elif key:
-                params[key] = value if isinstance(value, str) else json.dumps(
-                    OmegaConf.to_container(value) if OmegaConf.is_config(value) else value)
+                params[key] = value if isinstance(value, str) else json.dumps(value)
         return params
 
     def _run_name(self, stage: str) -> str:
@@ -348,7 +376,8 @@ class Runner:
         """Run or reuse one stage; its summary goes to ``stages.<name>.summary``, and to the
         top of `summary` too for the stage asked for and a follow-up (`headline`)."""
         sd = ps.definition
-        stage_cfg = _stage_config(self.resolved, sd.config, sd.fleet_wide)
+        plain_cfg = _stage_plain(self._plain, sd.config, sd.fleet_wide)
+        stage_cfg = OmegaConf.create(plain_cfg)
         inputs = {name: produced[name] for name in sd.needs}
         input_fps = {name: fingerprints[name] for name in sd.needs}
         sources = list(sd.sources(stage_cfg)) if sd.sources else []
@@ -362,7 +391,7 @@ class Runner:
         fp = fingerprint(sd.name, as_dict(stage_cfg), input_fps)
         stage_dir = self.run_dir / "stages" / ps.name
         tags = {k: v for k, v in base_tags.items() if not k.startswith("component.")}
-        tags.update(_component_tags(self.cfg, key_groups(sd.config)))
+        tags.update(_component_tags(self._names, key_groups(sd.config)))
         tags.update({"stage": ps.name, "plugin": sd.name, "fingerprint": fp,
                      "robodiag.kind": "stage",
                      "code_version": code_version(stage_package(sd.name))})
@@ -548,7 +577,7 @@ class Runner:
     def _condition(self, name: str, summary: dict[str, Any]) -> bool:
         if name in summary:
             return bool(summary[name])
-        return bool(OmegaConf.select(self.resolved, name, default=None))
+        return bool(_select(self._plain, name))
 
     def _follow_ups(self, summary: dict[str, Any]) -> list[PlannedStage]:
         """Stages a pipeline runs after the target when a condition holds (first match)."""
@@ -566,8 +595,11 @@ class Runner:
             done = {ps.name for ps in self.order}
             passed = {str(path): summary.get(str(key))
                       for path, key in (rule.get("with") or {}).items()}
-            for path, value in passed.items():  # what the judging stage found, for the next
-                OmegaConf.update(self.resolved, path, value, force_add=True)
+            if passed:  # what the judging stage found, for the next, as OmegaConf sets it
+                node = OmegaConf.create(self._plain)
+                for path, value in passed.items():
+                    OmegaConf.update(node, path, value, force_add=True)
+                self._plain = as_dict(node, resolve=False)
             if passed:
                 summary["follow_up"]["with"] = passed
             self._say(f"{when}: running follow-up stage '{then}'"
@@ -578,7 +610,8 @@ class Runner:
                        if ps.name not in done]
             for ps in planned:  # the settings passed on are judged before the stages run
                 if passed and ps.definition.check is not None:
-                    ps.definition.check(_stage_config(self.resolved, ps.definition.config))
+                    ps.definition.check(OmegaConf.create(_stage_plain(
+                        self._plain, ps.definition.config)))
             return planned
         return []
 
