@@ -35,9 +35,15 @@ def cache_dir() -> Path:
     return Path(base).expanduser() / "robodiag"
 
 
+@cache
+def _mlflow_version() -> str:
+    """The installed MLflow's version (read from its package metadata once per process)."""
+    return metadata.version("mlflow")
+
+
 def template_path() -> Path:
     """The template of the installed MLflow version (it may not exist yet)."""
-    return cache_dir() / f"mlflow-{metadata.version('mlflow')}-store.db"
+    return cache_dir() / f"mlflow-{_mlflow_version()}-store.db"
 
 
 def schema_revision(db: Path) -> str | None:
@@ -86,11 +92,11 @@ def _build(path: Path) -> None:
 def ensure_template() -> Path:
     """The template of the installed MLflow, built once (under a file lock) if missing or
     not at the revision MLflow itself migrates to."""
-    from filelock import FileLock
-
     path = template_path()
     if path.is_file() and template_revision() is not None:
         return path
+    from filelock import FileLock
+
     path.parent.mkdir(parents=True, exist_ok=True)
     with FileLock(str(path) + ".lock", timeout=300):
         if path.is_file() and schema_revision(path) is not None:
