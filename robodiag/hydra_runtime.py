@@ -361,7 +361,8 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
     configured): the same job runtime, output dir, saved configs, callbacks, working dir and
     return value, without two copies of the ``hydra`` node that Hydra makes and drops (the
     task's config is copied without it; Hydra's global config is copied once, then given
-    the output dir as the original gets it)."""
+    the output dir as the original gets it); the configs saved as ``OmegaConf.to_yaml``
+    writes them (robodiag.config_yaml)."""
     import copy
 
     import hydra
@@ -379,11 +380,12 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
         JobStatus,
         _check_hydra_context,
         _flush_loggers,
-        _save_config,
         configure_log,
         env_override,
     )
     from omegaconf import OmegaConf, open_dict, read_write
+
+    from robodiag.config_yaml import save_node
 
     _check_hydra_context(context)
     callbacks = context.callbacks
@@ -419,9 +421,9 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
         if config.hydra.output_subdir is not None:
             hydra_output = (Path(config.hydra.runtime.output_dir)
                             / Path(config.hydra.output_subdir))
-            _save_config(task_cfg, "config.yaml", hydra_output)
-            _save_config(hydra_cfg, "hydra.yaml", hydra_output)
-            _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
+            save_node(task_cfg, "config.yaml", hydra_output)
+            save_node(hydra_cfg, "hydra.yaml", hydra_output)
+            save_node(config.hydra.overrides.task, "overrides.yaml", hydra_output)
         with env_override(hydra_cfg.hydra.job.env_set):
             callbacks.on_job_start(config=config, task_function=task)
             try:

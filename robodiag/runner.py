@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from robodiag import artifacts
 from robodiag.atomic import write_text
+from robodiag.config_yaml import yaml_text
 from robodiag.context import StageContext
 from robodiag.errors import BadInput, PipelineError, RobodiagError
 from robodiag.fingerprint import code_version, file_digest, fingerprint, stage_package
@@ -174,15 +175,6 @@ def _select(resolved: dict[str, Any], path: str) -> Any:
     # another path, or a value OmegaConf would read again (missing, an interpolation)
     found = OmegaConf.select(OmegaConf.create(resolved), path, default=None)
     return OmegaConf.to_container(found) if OmegaConf.is_config(found) else found
-
-
-def yaml_text(resolved: dict[str, Any]) -> str:
-    """A plain resolved config as ``OmegaConf.to_yaml`` writes the config node made of it."""
-    import yaml
-    from omegaconf._utils import get_omega_conf_dumper
-
-    return str(yaml.dump(resolved, default_flow_style=False, allow_unicode=True,
-                         sort_keys=False, Dumper=get_omega_conf_dumper()))
 
 
 class Runner:
