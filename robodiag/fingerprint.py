@@ -33,12 +33,11 @@ def code_version(package: str | None = None) -> str:
     installing another plugin changes no fingerprint of this one's. Any edit to those
     sources (committed or not, in a checkout or an installed wheel) changes it.
     """
+    if package and package != "robodiag":  # the core's part read once for every package
+        return f"{code_version()}+{package}.{_source_digest(package)}"
     from robodiag import __version__
 
-    version = f"{__version__}+src{_source_digest('robodiag')}"
-    if package and package != "robodiag":
-        version += f"+{package}.{_source_digest(package)}"
-    return version
+    return f"{__version__}+src{_source_digest('robodiag')}"
 
 
 def stage_package(plugin: str) -> str:

@@ -59,10 +59,11 @@ def source_tags() -> dict[str, str]:
     root = str(Path(__file__).resolve().parent)
     tags = {"mlflow.source.type": "LOCAL", "mlflow.source.name": "robodiag",
             "mlflow.user": _user()}
-    commit = _git(root, "rev-parse", "HEAD")
+    # the commit, then the branch ("HEAD" when detached), from one git process
+    commit, _, branch = _git(root, "rev-parse", "HEAD", "--abbrev-ref", "HEAD").partition("\n")
     if commit:
         tags["mlflow.source.git.commit"] = commit
-        if branch := _git(root, "rev-parse", "--abbrev-ref", "HEAD"):
+        if branch:
             tags["mlflow.source.git.branch"] = branch
         if remote := _git(root, "config", "--get", "remote.origin.url"):
             tags["mlflow.source.git.repoURL"] = remote
