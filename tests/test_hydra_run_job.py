@@ -76,3 +76,54 @@ def test_run_job_is_hydras(composed: Any, chdir: bool, fail: bool) -> None:
     assert hydras["status"] == ("FAILED" if fail else "COMPLETED")
     assert (hydras["seen"]["cwd"] == hydras["seen"]["output_dir"]) is chdir
     assert ours == hydras
+
+
+def _same_copy(ours: Any, theirs: Any, source: Any, parents: tuple[Any, Any]) -> int:
+    """Assert `ours` and `theirs` (copy.deepcopy) are the same copy of `source`, node by
+    node; the number of nodes compared."""
+    assert type(ours) is type(theirs) is type(source) and ours is not source
+    assert set(ours.__dict__) == set(theirs.__dict__) == set(source.__dict__)
+    count = 1
+    for key, value in ours.__dict__.items():
+        other, original = theirs.__dict__[key], source.__dict__[key]
+        if key == "_parent":
+            assert value is parents[0] and other is parents[1]
+        elif key == "_metadata":
+            assert type(value) is type(other) and value.__dict__ == other.__dict__
+            assert value is not original and value.flags is not original.flags
+            assert value.resolver_cache is not original.resolver_cache
+        elif key == "_val":
+            assert value is other is original  # values are shared, as OmegaConf copies them
+        elif key == "_content" and isinstance(value, (dict, list)):
+            assert type(value) is type(other) and len(value) == len(other)
+            if isinstance(value, dict):
+                assert list(value) == list(other) == list(original)
+                pairs = zip(value.values(), other.values(), original.values(), strict=True)
+            else:
+                pairs = zip(value, other, original, strict=True)
+            for mine, theirs_child, child in pairs:
+                count += _same_copy(mine, theirs_child, child, (ours, theirs))
+        else:
+            assert value == other
+    return count
+
+
+def test_deep_copy_is_copy_deepcopy(composed: Any) -> None:
+    from omegaconf import open_dict
+
+    from robodiag.hydra_runtime import deep_copy
+
+    source = copy.deepcopy(composed)
+    hydra_node = OmegaConf.masked_copy(source, "hydra")
+    hydra_node.hydra._set_parent(source)  # as Hydra's global config holds it
+    for node in (source, hydra_node, source.robot):
+        parent = node._get_parent()
+        assert _same_copy(deep_copy(node), copy.deepcopy(node), node, (parent, parent)) > 50
+    copied = deep_copy(source)
+    with open_dict(copied):
+        copied.robot.name = "changed"
+        copied.extra = {"a": [1, 2]}
+    OmegaConf.set_readonly(copied.robot, True)
+    assert source.robot.name != "changed" and "extra" not in source
+    assert not OmegaConf.is_readonly(source.robot)
+    assert OmegaConf.to_yaml(deep_copy(source)) == OmegaConf.to_yaml(source)
