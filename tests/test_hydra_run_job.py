@@ -98,9 +98,8 @@ def _same_copy(ours: Any, theirs: Any, source: Any, parents: tuple[Any, Any]) ->
             assert type(value) is type(other) and len(value) == len(other)
             if isinstance(value, dict):
                 assert list(value) == list(other) == list(original)
-                pairs = zip(value.values(), other.values(), original.values(), strict=True)
-            else:
-                pairs = zip(value, other, original, strict=True)
+                value, other, original = (list(d.values()) for d in (value, other, original))
+            pairs = zip(value, other, original, strict=True)
             for mine, theirs_child, child in pairs:
                 count += _same_copy(mine, theirs_child, child, (ours, theirs))
         else:
