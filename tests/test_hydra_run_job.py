@@ -96,10 +96,11 @@ def _same_copy(ours: Any, theirs: Any, source: Any, parents: tuple[Any, Any]) ->
             assert value is other is original  # values are shared, as OmegaConf copies them
         elif key == "_content" and isinstance(value, (dict, list)):
             assert type(value) is type(other) and len(value) == len(other)
+            children: list[list[Any]] = [list(d.values()) if isinstance(d, dict) else list(d)
+                                         for d in (value, other, original)]
             if isinstance(value, dict):
                 assert list(value) == list(other) == list(original)
-                value, other, original = (list(d.values()) for d in (value, other, original))
-            pairs = zip(value, other, original, strict=True)
+            pairs = zip(*children, strict=True)
             for mine, theirs_child, child in pairs:
                 count += _same_copy(mine, theirs_child, child, (ours, theirs))
         else:
