@@ -40,15 +40,18 @@ _registered = False
 
 
 def register_configs() -> None:
-    """Hydra's version base set, and robodiag's schemas, plugin groups and pipelines in
-    Hydra's ConfigStore (robodiag.schema.register_configs): once per process."""
+    """Hydra's version base set, config files read by libyaml
+    (robodiag.yaml_reading), and robodiag's schemas, plugin groups and pipelines in Hydra's
+    ConfigStore (robodiag.schema.register_configs): once per process."""
     global _registered
     if not _registered:
         from hydra import version
 
         from robodiag import schema
+        from robodiag.yaml_reading import read_configs_with_libyaml
 
         version.setbase(VERSION_BASE)
+        read_configs_with_libyaml()
         _freeze_long_lived()  # the modules imported so far, before the plugins load
         schema.register_configs()
         _store_hydra_only()

@@ -1,0 +1,66 @@
+"""Config files read by libyaml's parser, with OmegaConf's own loading rules.
+
+``OmegaConf.load`` (every config file Hydra composes, and robodiag's own) reads YAML with
+PyYAML's pure-Python parser, and builds a new loader class for every file. The loader
+:func:`libyaml_loader` gives is PyYAML's C parser behind the same rules: OmegaConf's
+resolvers (its float forms, no timestamps) and its refusal of a duplicate key. It reads the
+project's configs about seven times faster into the same containers
+(tests/test_yaml_reading.py compares both loaders on every YAML file of the project and on
+edge cases). Without PyYAML's C extension nothing changes.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from typing import Any
+
+
+@cache
+def libyaml_loader() -> Any:
+    """OmegaConf's YAML loader on libyaml's parser; None without PyYAML's C extension."""
+    import yaml
+    from omegaconf._utils import get_yaml_loader
+
+    if not getattr(yaml, "__with_libyaml__", False):
+        return None
+    rules = get_yaml_loader()
+
+    class OmegaConfCLoader(yaml.CSafeLoader):
+        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+            keys = set()  # as OmegaConf's own loader: a key twice is an error
+            for key_node, _ in node.value:
+                if key_node.tag != yaml.resolver.BaseResolver.DEFAULT_SCALAR_TAG:
+                    continue
+                if key_node.value in keys:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping", node.start_mark,
+                        f"found duplicate key {key_node.value}", key_node.start_mark)
+                keys.add(key_node.value)
+            return super().construct_mapping(node, deep=deep)
+
+    OmegaConfCLoader.yaml_implicit_resolvers = {
+        first: list(resolvers) for first, resolvers in rules.yaml_implicit_resolvers.items()}
+    return OmegaConfCLoader
+
+
+def read_configs_with_libyaml() -> None:
+    """From now on in this process, ``OmegaConf.load`` and ``OmegaConf.create`` of YAML text
+    read with :func:`libyaml_loader` (set once, for every thread; nothing to restore)."""
+    from omegaconf import _utils
+
+    loader = libyaml_loader()
+    if loader is None or hasattr(_utils.get_yaml_loader, "__wrapped__"):
+        return
+
+    def get_yaml_loader() -> Any:
+        return loader
+
+    get_yaml_loader.__wrapped__ = _utils.get_yaml_loader  # type: ignore[attr-defined]
+    _utils.get_yaml_loader = get_yaml_loader
+
+
+def omegaconf_loader() -> Any:
+    """OmegaConf's own loader (pure Python), whether or not libyaml reads the configs."""
+    from omegaconf import _utils
+
+    return getattr(_utils.get_yaml_loader, "__wrapped__", _utils.get_yaml_loader)()
