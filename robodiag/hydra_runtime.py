@@ -40,19 +40,21 @@ _registered = False
 
 
 def register_configs() -> None:
-    """Hydra's version base set, config files read by libyaml
-    (robodiag.yaml_reading), and robodiag's schemas, plugin groups and pipelines in Hydra's
-    ConfigStore (robodiag.schema.register_configs): once per process."""
+    """Hydra's version base set, config files read by libyaml (robodiag.yaml_reading) and
+    config nodes copied by robodiag.node_copy, and robodiag's schemas, plugin groups and
+    pipelines in Hydra's ConfigStore (robodiag.schema.register_configs): once per process."""
     global _registered
     if not _registered:
         from hydra import version
 
         from robodiag import schema
+        from robodiag.node_copy import copy_nodes_with_deep_copy
         from robodiag.yaml_reading import read_configs_with_libyaml
 
         version.setbase(VERSION_BASE)
         read_configs_with_libyaml()
         _freeze_long_lived()  # the modules imported so far, before the plugins load
+        copy_nodes_with_deep_copy()
         schema.register_configs()
         _store_hydra_only()
         _share_config_store()
@@ -437,6 +439,7 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
     )
     from omegaconf import OmegaConf, open_dict, read_write
 
+    from robodiag import node_copy
     from robodiag.config_yaml import save_node
 
     _check_hydra_context(context)
@@ -455,7 +458,7 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
         ret = JobReturn()
         task_cfg = _copy_without_hydra(config)
         ret.cfg = task_cfg
-        hydra_cfg: Any = deep_copy(global_cfg.cfg)
+        hydra_cfg: Any = node_copy.deep_copy(global_cfg.cfg)
         ret.hydra_cfg = hydra_cfg
         overrides = OmegaConf.to_container(config.hydra.overrides.task)
         assert isinstance(overrides, list)
@@ -497,6 +500,8 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
 def _copy_without_hydra(config: Any) -> Any:
     """A deep copy of `config` without its ``hydra`` node (Hydra copies the whole config,
     then deletes that node from the copy); `config` is left as it was, keys in order."""
+    from robodiag.node_copy import deep_copy
+
     content = config.__dict__["_content"]
     saved = dict(content)
     content.pop("hydra", None)
@@ -505,75 +510,6 @@ def _copy_without_hydra(config: Any) -> Any:
     finally:
         content.clear()
         content.update(saved)
-
-
-#: The OmegaConf release whose nodes' ``__deepcopy__`` :func:`deep_copy` does node by node;
-#: under another one it is ``copy.deepcopy``.
-DEEP_COPY_OMEGACONF = "2.3."
-
-
-def deep_copy(config: Any) -> Any:
-    """``copy.deepcopy(config)`` of a config node, the same copy (every node, its metadata,
-    flags and resolver cache copied; values shared, as OmegaConf's ``__deepcopy__`` shares
-    them) made without ``copy.deepcopy``'s general machinery: a few times faster. A node of
-    a kind it does not know is copied by ``copy.deepcopy``."""
-    import copy
-
-    import omegaconf
-
-    if not omegaconf.__version__.startswith(DEEP_COPY_OMEGACONF):
-        return copy.deepcopy(config)
-    try:
-        return _copied(config, config.__dict__["_parent"], _node_kinds())
-    except _UnknownNode:
-        return copy.deepcopy(config)
-
-
-class _UnknownNode(Exception):
-    """A config node that :func:`deep_copy` leaves to ``copy.deepcopy``."""
-
-
-def _node_kinds() -> tuple[tuple[type, ...], tuple[type, ...]]:
-    """The container classes and the value-node classes :func:`_copied` copies."""
-    from omegaconf import DictConfig, ListConfig, nodes
-
-    values = (nodes.AnyNode, nodes.StringNode, nodes.PathNode, nodes.IntegerNode,
-              nodes.BytesNode, nodes.FloatNode, nodes.BooleanNode, nodes.EnumNode)
-    return (DictConfig, ListConfig), values
-
-
-def _copied(node: Any, parent: Any, kinds: tuple[tuple[type, ...], tuple[type, ...]]) -> Any:
-    """A copy of `node` under `parent`, as its ``__deepcopy__`` makes it (DictConfig,
-    ListConfig and the value nodes of OmegaConf 2.3)."""
-    import copy
-    from collections import defaultdict
-
-    kind = type(node)
-    containers, values = kinds
-    if kind not in containers and kind not in values:
-        raise _UnknownNode(kind.__name__)
-    source = node.__dict__
-    res = object.__new__(kind)
-    attrs = res.__dict__
-    attrs.update(source)  # e.g. an EnumNode's enum_type, shared as its __deepcopy__ does
-    metadata = object.__new__(type(source["_metadata"]))
-    metadata.__dict__.update(source["_metadata"].__dict__)
-    if metadata.flags is not None:  # flag name -> True, False or None
-        metadata.flags = dict(metadata.flags)
-    metadata.resolver_cache = (copy.deepcopy(metadata.resolver_cache)
-                               if metadata.resolver_cache else defaultdict(dict))
-    attrs["_metadata"] = metadata
-    attrs["_parent"] = parent
-    if kind in values:
-        attrs["_flags_cache"] = None  # a copied value node starts without one
-        return res
-    attrs["_flags_cache"] = copy.deepcopy(source["_flags_cache"])
-    content = source["_content"]
-    if isinstance(content, dict):
-        attrs["_content"] = {key: _copied(value, res, kinds) for key, value in content.items()}
-    elif isinstance(content, list):
-        attrs["_content"] = [_copied(value, res, kinds) for value in content]
-    return res  # None, a missing value or an interpolation: the text as it is
 
 
 def run_sweep(config_dir: str | None, overrides: list[str], master: Any,

@@ -111,7 +111,7 @@ def _same_copy(ours: Any, theirs: Any, source: Any, parents: tuple[Any, Any]) ->
 def test_deep_copy_is_copy_deepcopy(composed: Any) -> None:
     from omegaconf import open_dict
 
-    from robodiag.hydra_runtime import deep_copy
+    from robodiag.node_copy import deep_copy
 
     source = copy.deepcopy(composed)
     hydra_node = OmegaConf.masked_copy(source, "hydra")
