@@ -114,7 +114,8 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
     process, in the same run. CPU time (user + system) of the command against that of the
     rollouts, so that the machine's other processes count less; the least of
     :data:`ACQUIRE_ROUNDS` interleaved rounds on each side; wall times printed too. The
-    simulation side alone (the stage's function in process) is printed between them."""
+    simulation side alone (the stage's function in process, in the same rounds) is printed
+    between them."""
     import resource
     import subprocess
     import sys
@@ -133,15 +134,18 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
     plan = [([], int(acq["reference_cycles"]), STREAMS["reference"], start_of(acq)),
             (faults, int(acq["cycles"]), STREAMS["recordings"], recordings_start(acq, twin))]
 
-    cpu0, wall0 = time.process_time(), time.perf_counter()
-    for f, count, stream, start in plan:
-        simulate_recording(twin, cfg.sensors, f, count, seed, stream, start_min=start)
-    stage_cpu, stage_wall = time.process_time() - cpu0, time.perf_counter() - wall0
+    def stage_seconds() -> tuple[float, float]:
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        for f, count, stream, start in plan:
+            simulate_recording(twin, cfg.sensors, f, count, seed, stream, start_min=start)
+        return time.process_time() - cpu0, time.perf_counter() - wall0
 
     raw: list[tuple[float, float]] = []
+    stage: list[tuple[float, float]] = []
     cli: list[tuple[float, float]] = []
     for n in range(ACQUIRE_ROUNDS):
         raw.append(rollout_seconds(twin, plan, seed))
+        stage.append(stage_seconds())
         store = tmp_path / f"store{n}"
         args = [sys.executable, "-m", "robodiag", "+robot=delta_drv90l", "+stage=acquire",
                 f"tracking.path={store / 'mlflow.db'}", f"tracking.artifacts={store / 'art'}",
@@ -155,6 +159,7 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
         cli.append(((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
                     wall))
     raw_cpu, raw_wall = min(raw)
+    stage_cpu, stage_wall = min(stage)
     cli_cpu, cli_wall = min(cli)
     cycles = sum(count for _, count, _, _ in plan)
     load = os.getloadavg()
@@ -163,7 +168,8 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
     print(f"[bench]   raw mujoco.rollout of the same cycles: {raw_cpu:.2f} s CPU "
           f"({raw_wall:.2f} s wall; rounds {', '.join(f'{c:.2f}' for c, _ in raw)})")
     print(f"[bench]   the stage's simulation in process: {stage_cpu:.2f} s CPU "
-          f"({stage_wall:.2f} s wall), {stage_cpu / raw_cpu:.2f}x the rollouts")
+          f"({stage_wall:.2f} s wall; rounds {', '.join(f'{c:.2f}' for c, _ in stage)}), "
+          f"{stage_cpu / raw_cpu:.2f}x the rollouts")
     print(f"[bench]   the command on a new store: {cli_cpu:.2f} s CPU ({cli_wall:.2f} s wall; "
           f"rounds {', '.join(f'{c:.2f}' for c, _ in cli)}), {cli_cpu / raw_cpu:.2f}x the "
           f"rollouts (asserted <= {ACQUIRE_ROLLOUTS}x)")
