@@ -17,7 +17,7 @@ pytestmark = pytest.mark.skipif(not yaml.__with_libyaml__, reason="PyYAML has no
 #: Text where YAML 1.1's implicit types, OmegaConf's float forms and quoting meet.
 EDGE_CASES = [
     "a: 1e3\nb: 1.0e-3\nc: .5\nd: -.inf\ne: .nan\nf: 1_000\ng: 0o17\nh: 017\ni: 0x1F\n",
-    "a: yes\nb: off\nc: ~\nd: null\ne: 'true'\nf: \"1.0\"\ng: 2001-12-14\nh: 12:30:45\n",
+    "a: yes\nb: off\nc: ~\nd: null\ne: 'true'\nf: \"1.0\"\ng: 1999-12-14\nh: 12:30:45\n",
     "a: [1, 2.5, x, {b: c}]\nd:\n  - e\n  - f: ${g}\n  - '${h:i}'\n",
     "j: |\n  two\n  lines\nk: >\n  folded\n  text\n",
     "ünï: cödé\nemoji: \"\\U0001F600\"\ntab: \"a\\tb\"\nempty: ''\n? complex\n: key\n",
