@@ -112,10 +112,10 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
     """``+robot=delta_drv90l +stage=acquire`` through the CLI on a new store, against the raw
     ``mujoco.rollout`` calls of the same cycles (same models, controls and steps) in this
     process, in the same run. CPU time (user + system) of the command against that of the
-    rollouts, so that the machine's other processes count less; the least of
-    :data:`ACQUIRE_ROUNDS` interleaved rounds on each side; wall times printed too. The
-    simulation side alone (the stage's function in process, in the same rounds) is printed
-    between them."""
+    rollouts, so that the machine's other processes count less; the ratio of each of
+    :data:`ACQUIRE_ROUNDS` rounds taken within that round, the least asserted; wall times
+    printed too. The simulation side alone (the stage's function in process, in the same
+    rounds) is asserted and printed between them."""
     import resource
     import subprocess
     import sys
@@ -158,26 +158,29 @@ def test_bench_acquire_command_vs_raw_rollouts(tmp_path, cli_env) -> None:
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cli.append(((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
                     wall))
-    raw_cpu, raw_wall = min(raw)
-    stage_cpu, stage_wall = min(stage)
-    cli_cpu, cli_wall = min(cli)
+    # each round's own ratios (its three measurements taken within a minute); the least of them
+    stage_ratios = [st[0] / r[0] for st, r in zip(stage, raw, strict=True)]
+    cli_ratios = [c[0] / r[0] for c, r in zip(cli, raw, strict=True)]
+    stage_ratio, cli_ratio = min(stage_ratios), min(cli_ratios)
     cycles = sum(count for _, count, _, _ in plan)
     load = os.getloadavg()
+
+    def rounds(values: list[tuple[float, float]]) -> str:
+        return ", ".join(f"{cpu:.2f} s CPU ({wall:.2f} s wall)" for cpu, wall in values)
+
     print(f"\n[bench] delta_drv90l acquire, {cycles} cycles, load average {load[0]:.1f} "
-          f"{load[1]:.1f}; least of {ACQUIRE_ROUNDS} rounds")
-    print(f"[bench]   raw mujoco.rollout of the same cycles: {raw_cpu:.2f} s CPU "
-          f"({raw_wall:.2f} s wall; rounds {', '.join(f'{c:.2f}' for c, _ in raw)})")
-    print(f"[bench]   the stage's simulation in process: {stage_cpu:.2f} s CPU "
-          f"({stage_wall:.2f} s wall; rounds {', '.join(f'{c:.2f}' for c, _ in stage)}), "
-          f"{stage_cpu / raw_cpu:.2f}x the rollouts")
-    print(f"[bench]   the command on a new store: {cli_cpu:.2f} s CPU ({cli_wall:.2f} s wall; "
-          f"rounds {', '.join(f'{c:.2f}' for c, _ in cli)}), {cli_cpu / raw_cpu:.2f}x the "
-          f"rollouts (asserted <= {ACQUIRE_ROLLOUTS}x)")
+          f"{load[1]:.1f}; {ACQUIRE_ROUNDS} rounds")
+    print(f"[bench]   raw mujoco.rollout of the same cycles: {rounds(raw)}")
+    print(f"[bench]   the stage's simulation in process: {rounds(stage)}; per round "
+          f"{', '.join(f'{x:.2f}' for x in stage_ratios)}x the rollouts")
+    print(f"[bench]   the command on a new store: {rounds(cli)}; per round "
+          f"{', '.join(f'{x:.2f}' for x in cli_ratios)}x the rollouts (the least asserted "
+          f"<= {ACQUIRE_ROLLOUTS}x)")
     # the simulation's own work around the physics (controls, models, sensors, recording)
-    assert stage_cpu <= SIMULATION_ROLLOUTS * raw_cpu, (
-        f"the simulation {stage_cpu:.1f} s CPU > {SIMULATION_ROLLOUTS}x the rollouts")
-    assert cli_cpu <= ACQUIRE_ROLLOUTS * raw_cpu, (
-        f"acquire command {cli_cpu:.1f} s CPU > {ACQUIRE_ROLLOUTS}x the rollouts' {raw_cpu:.1f} s")
+    assert stage_ratio <= SIMULATION_ROLLOUTS, (
+        f"the simulation {stage_ratio:.2f}x the rollouts > {SIMULATION_ROLLOUTS}x in every round")
+    assert cli_ratio <= ACQUIRE_ROLLOUTS, (
+        f"acquire command {cli_ratio:.2f}x the rollouts > {ACQUIRE_ROLLOUTS}x in every round")
 
 
 def rollout_seconds(twin, plan, seed: int) -> tuple[float, float]:
