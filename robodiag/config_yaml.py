@@ -70,14 +70,35 @@ def _dumpers() -> tuple[Any, Any]:
 
 
 def yaml_text(container: Any) -> str:
-    """A plain config (``OmegaConf.to_container(node, enum_to_str=True)``) as
-    ``OmegaConf.to_yaml`` writes its node."""
+    """A plain config (``OmegaConf.to_container(node)``) as ``OmegaConf.to_yaml`` writes its
+    node: an Enum member by its name, as ``enum_to_str=True`` gives it."""
     import yaml
 
     python, fast = _dumpers()
-    dumper = fast if fast is not None and libyaml_writes_alike(container) else python
+    if fast is not None and libyaml_writes_alike(container):
+        dumper = fast
+    else:
+        dumper, container = python, _enum_names(container)
     return str(yaml.dump(container, default_flow_style=False, allow_unicode=True,
                          sort_keys=False, Dumper=dumper))
+
+
+def _enum_names(value: Any) -> Any:
+    """`value` with every Enum member (a value or a key) replaced by its name; a container
+    without one is kept as it is (one met twice is still written once, as an alias)."""
+    from enum import Enum
+
+    if isinstance(value, Enum):
+        return value.name
+    if isinstance(value, dict):
+        named = {_enum_names(k): _enum_names(v) for k, v in value.items()}
+        pairs = zip(value.items(), named.items(), strict=False)
+        kept = len(named) == len(value) and all(k is nk and v is nv for (k, v), (nk, nv) in pairs)
+        return value if kept else named
+    if isinstance(value, list):
+        items = [_enum_names(v) for v in value]
+        return value if all(a is b for a, b in zip(items, value, strict=True)) else items
+    return value
 
 
 def node_yaml(node: Any) -> str:

@@ -103,3 +103,17 @@ def test_other_containers_go_to_omegaconfs() -> None:
         assert not libyaml_writes_alike(container)
     assert yaml_text({"a": shared, "b": shared}) == _dump({"a": shared, "b": shared},
                                                           _dumpers()[0])
+
+
+def test_an_enum_is_written_by_its_name_as_omegaconf_writes_it() -> None:
+    from enum import Enum
+
+    from omegaconf import OmegaConf
+
+    from robodiag.config_yaml import yaml_text
+
+    class Colour(Enum):
+        RED = 1
+
+    node = OmegaConf.create({"a": Colour.RED, "b": [Colour.RED, 2], "c": {"d": "x"}})
+    assert yaml_text(OmegaConf.to_container(node)) == OmegaConf.to_yaml(node)
