@@ -35,9 +35,8 @@ that uses Hydra's internals.
 
 from __future__ import annotations
 
-import contextlib
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -57,7 +56,7 @@ from robodiag.hydra_node import (
     judge_hydra,
     resolved,
 )
-from robodiag.hydra_runtime import compose, compose_hydra, compose_sweep
+from robodiag.hydra_runtime import compose, compose_hydra, compose_sweep, without_hydra
 from robodiag.overrides import (
     MAX_SWEEP_COMPOSES,
     check_override_names,
@@ -88,22 +87,8 @@ def _preflight(cfg: Any, judgements: Judgements | None = None,
 
     judgements = judgements or Judgements()
     HydraConfig.instance().set_config(cfg)
-    with _without_hydra(cfg) as task:
+    with without_hydra(cfg) as task:
         _judge_task(task, judgements, plain)
-
-
-@contextlib.contextmanager
-def _without_hydra(cfg: Any) -> Iterator[Any]:
-    """`cfg` without its ``hydra`` node while the block runs (what a task sees of it), with
-    every other node as it is: no copy of the config, the node put back after."""
-    content = cfg.__dict__["_content"]
-    saved = dict(content)
-    content.pop("hydra", None)
-    try:
-        yield cfg
-    finally:
-        content.clear()
-        content.update(saved)
 
 
 def _judge_task(task: Any, judgements: Judgements, plain: dict[str, Any] | None = None

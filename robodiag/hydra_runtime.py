@@ -456,7 +456,8 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
     chdir = None
     try:
         ret = JobReturn()
-        task_cfg = _copy_without_hydra(config)
+        with without_hydra(config) as task_node:  # Hydra copies, then deletes it
+            task_cfg = node_copy.deep_copy(task_node)
         ret.cfg = task_cfg
         hydra_cfg: Any = node_copy.deep_copy(global_cfg.cfg)
         ret.hydra_cfg = hydra_cfg
@@ -497,20 +498,18 @@ def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
             os.chdir(old_cwd)
 
 
-def _copy_without_hydra(config: Any) -> Any:
-    """A deep copy of `config` without its ``hydra`` node (Hydra copies the whole config,
-    then deletes that node from the copy); `config` is left as it was, keys in order."""
-    from robodiag.node_copy import deep_copy
-
-    content = config.__dict__["_content"]
+@contextlib.contextmanager
+def without_hydra(cfg: Any) -> Iterator[Any]:
+    """`cfg` without its ``hydra`` node while the block runs (what a task sees of it), with
+    every other node as it is, keys in order: no copy of the config, the node put back after."""
+    content = cfg.__dict__["_content"]
     saved = dict(content)
     content.pop("hydra", None)
     try:
-        return deep_copy(config)
+        yield cfg
     finally:
         content.clear()
         content.update(saved)
-
 
 def run_sweep(config_dir: str | None, overrides: list[str], master: Any,
               task: Callable[[Any], Any], loader: Callable[[Any], Any]) -> None:

@@ -208,8 +208,8 @@ class Runner:
         self._check_follow_ups(pipeline.get("follow_ups") or {})
         for ps in self.order:  # settings a stage can judge alone are judged before any runs
             if ps.definition.check is not None and not checked:
-                # the keys it reads, as _stage_plain gives them, without a node of the whole
-                ps.definition.check(OmegaConf.create(select_plain(self._plain,
+                # the keys it reads, as the stage gets them, without a node of the whole
+                ps.definition.check(OmegaConf.create(_stage_plain(self._plain,
                                                                   ps.definition.config)))
         robot = cfg.get("robot")
         self.robot = str(robot.get("name")) if isinstance(robot, DictConfig) else "none"
@@ -592,7 +592,6 @@ class Runner:
                 for path, value in passed.items():
                     OmegaConf.update(node, path, value, force_add=True)
                 self._plain = as_dict(node, resolve=False)
-            if passed:
                 summary["follow_up"]["with"] = passed
             self._say(f"{when}: running follow-up stage '{then}'"
                       + (f" with {', '.join(f'{k}={v}' for k, v in passed.items())}"

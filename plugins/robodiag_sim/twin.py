@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -264,8 +264,9 @@ class Twin:
             friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
             coulomb_slope=self.coulomb_slope,
         )
-        key = (tuple(opts.kp), tuple(opts.kd), tuple(opts.backlash), tuple(opts.belt_tension),
-               robot.chain.payload, np.asarray(params.length_scale).tobytes())
+        # every option but the friction (written into a copy below), and the robot it is of
+        key = (repr(replace(opts, friction_scale=[], friction_add=[])), robot.chain.payload,
+               np.asarray(params.length_scale).tobytes())
         cache: dict[tuple, Any] = self.__dict__.setdefault("_models", {})
         if key not in cache:
             if len(cache) >= MODEL_CACHE:
