@@ -68,12 +68,16 @@ def test_a_reused_model_with_new_friction_is_the_compiled_one(beagle) -> None:
 
 
 def test_controls_of_other_gains_are_their_own(beagle) -> None:
-    """The servo column's kept velocity term belongs to the twin's gains only."""
+    """The servo column, kept for the twin's own gains, is what those gains give afresh; other
+    gains get their own."""
     gains = type(beagle.gains)(beagle.gains.kp * 4.0, beagle.gains.kd * 2.0)
     n = beagle.robot.n_joints
-    expected = beagle.fine.q + (gains.kd * beagle.fine.qd + beagle.tau_ff) / gains.kp
-    assert beagle.controls([], beagle.gains)[:, :n].tobytes() != expected.tobytes()
-    assert beagle.controls([], gains)[:, :n].tobytes() == expected.tobytes()
+    def servo(g):  # the servo column's set-point, computed afresh
+        return beagle.fine.q + (g.kd * beagle.fine.qd + beagle.tau_ff) / g.kp
+
+    assert beagle.controls([], beagle.gains)[:, :n].tobytes() == servo(beagle.gains).tobytes()
+    assert beagle.controls([], gains)[:, :n].tobytes() == servo(gains).tobytes()
+    assert servo(gains).tobytes() != servo(beagle.gains).tobytes()
 
 
 def test_start_controls_are_the_first_row_of_the_controls(beagle) -> None:
