@@ -4,9 +4,12 @@
 PyYAML's pure-Python parser, and builds a new loader class for every file. The loader
 :func:`libyaml_loader` gives is PyYAML's C parser behind the same rules: OmegaConf's
 resolvers (its float forms, no timestamps) and its refusal of a duplicate key. It reads the
-project's configs about seven times faster into the same containers
+project's configs into the same containers, without a Python parser
 (tests/test_yaml_reading.py compares both loaders on every YAML file of the project and on
-edge cases). Without PyYAML's C extension nothing changes.
+edge cases). Two differences are known, both in text no config needs: a tab right after a
+key's colon is refused by the Python parser and read by libyaml, a lone surrogate escape
+(``"\\ud800"``) the other way round; the gate judges what was read either way. Without
+PyYAML's C extension nothing changes.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Where the suite's CPU time goes: ``python -m pytest -p cpu_per_test`` (from ``tests/``'s
-parent, with ``tests`` on the path, as ``conftest.py`` puts it) prints, at the end, the CPU time
+"""Where the suite's CPU time goes: ``python -m pytest -p tests.cpu_per_test`` (from
+``tests/``'s parent) prints, at the end, the CPU time
 (user + system) of the tests, of the commands they started and waited for, and of the files
 that cost most. Works with the xdist workers (each test's figures travel with its report)."""
 

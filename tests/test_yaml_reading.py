@@ -89,3 +89,13 @@ def test_omegaconf_reads_with_libyaml_once_set(tmp_path: Path) -> None:
     assert cfg.a == 1000.0 and cfg.b[1] == 1000.0
     with pytest.raises(yaml.constructor.ConstructorError):
         OmegaConf.create("a: 1\na: 2\n")
+
+
+@pytest.mark.parametrize("text, python_reads", [("a: \t1\n", False), ('a: "\\ud800"\n', True)])
+def test_the_known_differences_are_those_the_module_names(text: str, python_reads: bool) -> None:
+    """Each parser refuses what the other reads, in text no config needs (module doc)."""
+    refusing, reading = ((libyaml_loader(), omegaconf_loader()) if python_reads
+                         else (omegaconf_loader(), libyaml_loader()))
+    with pytest.raises(yaml.YAMLError):
+        yaml.load(text, Loader=refusing)
+    assert isinstance(yaml.load(text, Loader=reading), dict)
