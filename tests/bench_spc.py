@@ -219,9 +219,10 @@ HELD_OUT = [(11, "belt", 0.3, 13), (17, "friction", 0.8, 19), (23, "none", 0.0, 
 @pytest.mark.benchmark
 @pytest.mark.parametrize(("fit_seed", "fault", "severity", "seed"), HELD_OUT)
 def test_spc_paths_on_held_out_recordings(fit_seed, fault, severity, seed) -> None:
-    """The core and default-judge stage paths on baselines and recordings of other seeds,
-    faults and sizes, against one memory read in the same run; the core path's bound asserted
-    (the stage path measured 28-44x the read on these: printed only)."""
+    """The core and default-judge stage paths on baselines and recordings of other seeds and
+    fault severities (same sizes and fault kinds), against one memory read in the same run;
+    the core path's bound asserted (the stage path measured 28-44x the read on these: printed
+    only)."""
     from robodiag_spc.settings import SpcSettings
     from threadpoolctl import threadpool_limits
 
