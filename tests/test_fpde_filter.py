@@ -81,3 +81,21 @@ def test_filter_config_and_length_errors():
     f = create("filter", "interval", n_intervals=10).fit(100)
     with pytest.raises(DataError, match="50 samples per cycle, the bounds 100"):
         f.apply(values, lower[:50], upper[:50])
+
+
+def test_equal_intervals_read_as_blocks_give_what_the_padded_layout_gives():
+    rng = np.random.default_rng(4)
+    values = rng.normal(size=(3, 400, 5))
+    values[1, 17, 2] = np.nan
+    lower, upper = -np.full((400, 5), 1.5), np.full((400, 5), 1.5)
+    ignore = rng.random((3, 400, 5)) < 0.05
+    blocks = create("filter", "interval", n_intervals=8).fit(400)
+    padded = create("filter", "interval", n_intervals=8).fit(400)
+    assert blocks.equal_
+    padded.equal_ = False  # the layout of intervals of unequal length
+    for key, value in blocks.apply(values, lower, upper, ignore).items():
+        assert np.array_equal(value, padded.apply(values, lower, upper, ignore)[key],
+                              equal_nan=True), key
+    mask = rng.random((3, 400, 5)) < 0.01
+    assert np.array_equal(blocks.any_within(mask), padded.any_within(mask))
+    assert blocks.any_within(mask).shape == (3, 8, 5)

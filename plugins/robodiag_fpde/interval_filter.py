@@ -51,7 +51,16 @@ class IntervalFilter:
         self.n_samples_ = int(n_samples)
         self.edges_ = interval_edges(n_samples, self.n_intervals)
         self.index_, self.valid_ = interval_index(n_samples, self.n_intervals)
+        self.equal_ = bool(self.valid_.all())  # N divides S: interval j is a block of samples
         return self
+
+    def any_within(self, mask: np.ndarray) -> np.ndarray:
+        """(C, N, K): per interval, whether any of its samples of `mask` (C, S, K) is set."""
+        if self.equal_:
+            blocks = mask.reshape(mask.shape[0], self.n_intervals, -1, mask.shape[2])
+        else:
+            blocks = mask[:, self.index_] & self.valid_[None, :, :, None]
+        return np.asarray(blocks.any(axis=2))
 
     def apply(
         self,
@@ -74,20 +83,26 @@ class IntervalFilter:
                 f"recording has {values.shape[1]} samples per cycle, the bounds {self.n_samples_}"
             )
         excess = np.maximum(values - upper[None], lower[None] - values)
-        excess = np.where(np.isnan(excess), np.inf, excess)  # NaN is never within bounds
+        np.copyto(excess, np.inf, where=np.isnan(excess))  # NaN is never within bounds
         if ignore is not None:
-            excess = np.where(ignore, -np.inf, excess)
-        gathered = excess[:, self.index_, :]  # (C, N, L, V)
-        valid = self.valid_[None, :, :, None]
-        outside = (gathered > 0) & valid
+            np.copyto(excess, -np.inf, where=ignore)
+        c, n, width = values.shape[0], self.n_intervals, self.index_.shape[1]
+        if self.equal_:  # the intervals tile the motion: a view, nothing gathered
+            gathered = excess.reshape(c, n, width, -1)  # (C, N, L, V)
+            masked = gathered
+            outside = gathered > 0
+        else:
+            gathered = excess[:, self.index_, :]
+            valid = self.valid_[None, :, :, None]
+            masked = np.where(valid, gathered, -np.inf)
+            outside = masked > 0
         counts = self.valid_.sum(axis=1)[None, :, None]
-        ratio = 1.0 - outside.sum(axis=2) / counts
+        ratio = 1.0 - np.count_nonzero(outside, axis=2) / counts
         faulty = ratio < self.threshold
         if skip is not None:
             faulty &= ~np.asarray(skip, dtype=bool)[None, :, None]
-        masked = np.where(valid, gathered, -np.inf)
         pos = masked.argmax(axis=2)  # (C, N, V)
-        ci = self.index_[np.arange(self.n_intervals)[None, :, None], pos]
+        ci = self.index_[np.arange(n)[None, :, None], pos]
         cv = np.take_along_axis(values, ci, axis=1)
         dev = np.take_along_axis(masked, pos[:, :, None, :], axis=2)[:, :, 0]
         return {
