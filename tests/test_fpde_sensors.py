@@ -79,3 +79,24 @@ def test_bad_ranges_are_config_errors():
         create("sensor_check", "plausibility", ranges={"q_fb": [1.0, -1.0]}).fit(DT)
     with pytest.raises(ConfigError, match="sensor_check.stuck_window must be >= 2, got 1"):
         create("sensor_check", "plausibility", stuck_window=1).fit(DT)
+
+
+@pytest.mark.parametrize("window", [2, 3, 4, 7, 100, 101, 900])
+@pytest.mark.parametrize("layout", ["cycles, samples, channels", "channels first"])
+def test_maybe_flat_is_the_window_definition(window: int, layout: str) -> None:
+    """No step above the tolerance within the window shortened by one sample at each end,
+    clipped to the motion, sample by sample."""
+    from robodiag_fpde.sensors import _maybe_flat
+
+    rng = np.random.default_rng(window)
+    x = np.round(rng.normal(size=(2, 400, 3)), 1)  # quantised: flat runs of every length
+    x[0, 100:260, 1] = 0.25
+    if layout == "channels first":
+        x = np.ascontiguousarray(np.moveaxis(x, 2, 0)).transpose(1, 2, 0)
+    steps = np.abs(np.diff(x, axis=1)) > 1e-9  # step j between samples j and j + 1
+    expected = np.zeros(x.shape, dtype=bool)
+    for i in range(x.shape[1]):
+        first = max(i - window // 2 + 1, 0)
+        last = max(min(i + (window - 1) // 2 - 1, x.shape[1] - 1), first)
+        expected[:, i] = ~steps[:, first:last].any(axis=1)
+    assert np.array_equal(_maybe_flat(x, window, 1e-9), expected)

@@ -25,7 +25,7 @@ def reason_text(mask: int) -> str:
 
 
 def cumulative_trapezoid(vel: np.ndarray, dt: float) -> np.ndarray:
-    """Trapezoidal integral of (C, S) samples along axis 1, starting at 0."""
+    """Trapezoidal integral of (C, S, ...) samples along axis 1, starting at 0."""
     inc = 0.5 * (vel[:, 1:] + vel[:, :-1]) * dt
     return np.concatenate([np.zeros_like(vel[:, :1]), np.cumsum(inc, axis=1)], axis=1)
 
@@ -34,14 +34,20 @@ def _maybe_flat(x: np.ndarray, window: int, tolerance: float) -> np.ndarray:
     """(C, S, K) False where the `window` samples about a sample of `x` (C, S, K) surely
     spread over more than `tolerance`: two neighbours inside it differ by more (checked on
     the window shortened by one sample at each end, so whatever its centring)."""
-    step = np.zeros(x.shape, dtype=np.int32)
-    step[:, 1:] = np.abs(np.diff(x, axis=1)) > tolerance  # step j: between samples j-1, j
-    count = np.cumsum(step, axis=1)
-    at = np.arange(x.shape[1])
-    first = np.maximum(at - window // 2 + 1, 0)  # the shortened window [first, last]
-    last = np.minimum(at + (window - 1) // 2 - 1, x.shape[1] - 1)
-    last = np.maximum(last, first)
-    return (count[:, last] - count[:, first]) == 0  # no step j with first < j <= last
+    before, after = window // 2 - 1, (window - 1) // 2 - 1
+    if after < 0:  # a window of two: the shortened window is empty
+        return np.ones(x.shape, dtype=bool)
+    along = np.ascontiguousarray(np.moveaxis(x, 1, -1))  # (C, K, S): samples last
+    samples = along.shape[-1]
+    # count[i]: steps j <= i (step j: between samples j-1 and j), padded with `before` copies
+    # of the first count and `after` of the last, so that the shortened window of sample i,
+    # [i - before, i + after] clipped to the motion, holds no step j with first < j <= last
+    # when padded[i + before + after] == padded[i]
+    padded = np.zeros(along.shape[:-1] + (before + samples + after,), dtype=np.int32)
+    steps = np.abs(np.diff(along, axis=-1)) > tolerance
+    np.cumsum(steps, axis=-1, dtype=np.int32, out=padded[..., before + 1 : before + samples])
+    padded[..., before + samples :] = padded[..., before + samples - 1 : before + samples]
+    return np.moveaxis(padded[..., before + after :] == padded[..., :samples], -1, 1)
 
 
 @component("sensor_check", "plausibility")
@@ -107,26 +113,31 @@ class PlausibilityCheck:
         lo = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[0] for kind in kinds])
         hi = np.array([self.ranges_.get(kind, (-np.inf, np.inf))[1] for kind in kinds])
         bits |= (finite & ((data < lo) | (data > hi))).view(np.uint8) << 1
-        filled = np.where(finite, data, desired[None])
+        filled = data.copy(order="K")  # in the recording's layout
+        np.copyto(filled, np.broadcast_to(desired[None], data.shape), where=~finite)
         w = self.stuck_window
-        planned = maximum_filter1d(desired, w, axis=0) - minimum_filter1d(desired, w, axis=0)
-        moving = planned >= self.stuck_motion
-        if (_maybe_flat(filled, w, self.stuck_tolerance) & moving[None]).any():
-            spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
-            bits |= ((spread <= self.stuck_tolerance) & moving[None]).view(np.uint8) << 2
-        for p, v in pairs:
-            tol = float(self.tolerance_.get(kinds[p], np.inf))
-            integral = cumulative_trapezoid(filled[:, :, v], self.sample_time_)
-            drift = filled[:, :, p] - filled[:, :1, p] - integral
+        maybe = _maybe_flat(filled, w, self.stuck_tolerance)
+        if maybe.any():  # a stuck signal is possible there, where the plan moves
+            planned = maximum_filter1d(desired, w, axis=0) - minimum_filter1d(desired, w, axis=0)
+            moving = planned >= self.stuck_motion
+            if (maybe & moving[None]).any():
+                spread = maximum_filter1d(filled, w, axis=1) - minimum_filter1d(filled, w, axis=1)
+                bits |= ((spread <= self.stuck_tolerance) & moving[None]).view(np.uint8) << 2
+        if pairs:  # all pairs at once, (C, S, pairs)
+            p, v = (list(columns) for columns in zip(*pairs, strict=True))
+            tol = np.array([float(self.tolerance_.get(kinds[i], np.inf)) for i in p])
+            pos, vel = filled[:, :, p], filled[:, :, v]
+            drift = pos - pos[:, :1] - cumulative_trapezoid(vel, self.sample_time_)
             bad = np.abs(drift) > tol
-            off_p = np.abs(filled[:, :, p] - desired[None, :, p]) / scale[None, :, p]
-            off_v = np.abs(filled[:, :, v] - desired[None, :, v]) / scale[None, :, v]
-            n_bad = np.maximum(bad.sum(axis=1), 1)
-            blame_p = (np.where(bad, off_p, 0).sum(axis=1) / n_bad) >= (
-                np.where(bad, off_v, 0).sum(axis=1) / n_bad
-            )
-            bits[:, :, p] |= (bad & blame_p[:, None]).view(np.uint8) << 3
-            bits[:, :, v] |= (bad & ~blame_p[:, None]).view(np.uint8) << 3
+            if bad.any():  # blame the member of the pair farther from its plan
+                off_p = np.abs(pos - desired[None, :, p]) / scale[None, :, p]
+                off_v = np.abs(vel - desired[None, :, v]) / scale[None, :, v]
+                n_bad = np.maximum(bad.sum(axis=1), 1)
+                blame_p = (np.where(bad, off_p, 0).sum(axis=1) / n_bad) >= (
+                    np.where(bad, off_v, 0).sum(axis=1) / n_bad
+                )
+                bits[:, :, p] |= (bad & blame_p[:, None]).view(np.uint8) << 3
+                bits[:, :, v] |= (bad & ~blame_p[:, None]).view(np.uint8) << 3
         flags = bits != 0
         if self.latch:
             flags = np.maximum.accumulate(flags, axis=1)
