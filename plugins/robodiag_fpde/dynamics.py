@@ -64,8 +64,24 @@ def control_residual(
     coulomb = np.array([j.coulomb for j in robot.chain.joints])
     viscous = np.array([j.viscous for j in robot.chain.joints])
     qdd = np.gradient(qd, dt, axis=-2)
-    model = robot.rnea(q, qd, qdd) + coulomb * np.tanh(qd / 1e-2) + viscous * qd
+    model = _inverse_dynamics(robot, q, qd, qdd) + coulomb * np.tanh(qd / 1e-2) + viscous * qd
     return uniform_filter1d(model - tau, max(int(window), 1), axis=-2, mode="nearest")
+
+
+def _inverse_dynamics(robot: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """The robot's joint torques (..., n): of a revolute chain entry by entry
+    (`robodiag_fpde.frames`), samples last; of another robot by its own ``rnea``."""
+    from robodiag_fpde.frames import inverse_dynamics
+
+    chain = getattr(robot, "chain", None)
+    if chain is None or not hasattr(chain, "joints"):
+        return np.asarray(robot.rnea(q, qd, qdd))
+    shape = np.shape(q)
+
+    def flat(x: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(np.asarray(x, dtype=float).reshape(-1, shape[-1]).T)
+
+    return inverse_dynamics(chain, flat(q), flat(qd), flat(qdd)).T.reshape(shape)
 
 
 def residual_threshold(residual: np.ndarray, margin: float, floor: float = 1e-3) -> np.ndarray:

@@ -72,59 +72,22 @@ def channel_of(variable: str) -> str:
 class ChainPass:
     """One forward-kinematics pass of a serial revolute chain over joint values (..., n).
 
-    The tool point, its velocity, its positional Jacobian and its per-link bases all come from
-    the same joint frames, so a caller needing several of them computes the frames once. The
-    samples are kept on the last axis (every array (..., S), contiguous): per joint, one matrix
-    product of the previous frame with the joint's constant columns gives its rotation
-    (Rodrigues: ``F (I + sin q K + (1 - cos q) K^2)``), its axis in the world, the origin of
-    its frame and the direction of the link before it.
+    The sines and versines of the joint angles are computed once; the tool point, its
+    velocity, its positional Jacobian and its per-link bases come from them
+    (`robodiag_fpde.frames`), the joint frames only when a Jacobian or the bases are asked
+    for, and `take` restricts the pass to some samples without computing anything again.
+    Arrays keep the samples on the last axis (every array (..., S), contiguous).
     """
 
     def __init__(self, chain: Any, q: np.ndarray, lengths: np.ndarray | None = None) -> None:
-        from robodiag.robot.description import rpy_matrix
+        from robodiag_fpde.frames import trig
 
         q = np.asarray(q, dtype=float)
         self.lead = q.shape[:-1]
-        joints = chain.joints
-        flat = q.reshape(-1, q.shape[-1]).T  # (n, S)
-        raw = [np.asarray(j.offset, dtype=float) for j in joints[1:]] + [
-            np.asarray(chain.tool, dtype=float)]
-        norms = [float(np.linalg.norm(o)) for o in raw]
-        units = [o / m if m > 0 else 0.0 * o for o, m in zip(raw, norms, strict=True)]
-        offsets = raw
-        if lengths is not None:
-            lengths = np.asarray(lengths, dtype=float)
-            offsets = [o * (lengths[i] / m) if m > 0 else o
-                       for i, (o, m) in enumerate(zip(raw, norms, strict=True))]
-        sin, one_cos = np.sin(flat), 1.0 - np.cos(flat)
-        samples = flat.shape[1]
-        z = np.empty((len(joints), 3, samples))
-        p = np.empty((len(joints), 3, samples))
-        d = np.empty((len(joints), 3, samples))
-        pos = np.broadcast_to(np.asarray(joints[0].offset, dtype=float)[:, None], (3, samples))
-        rot: np.ndarray | None = None  # (3 rows, 3 columns, S)
-        for i, joint in enumerate(joints):
-            f = rpy_matrix(joint.rpy)
-            k = _skew(joint.axis)
-            fk = f @ k
-            cols = [f, fk, fk @ k, (f @ joint.axis)[:, None]]
-            if rot is not None:  # the previous frame also carries the link before this joint
-                cols += [offsets[i - 1][:, None], units[i - 1][:, None]]
-            parts = np.concatenate(cols, axis=1)  # (3, C)
-            if rot is None:
-                out = np.broadcast_to(parts[..., None], parts.shape + (samples,))
-            else:
-                out = parts.T[None] @ rot  # (3 rows, C, S)
-                pos = pos + out[:, 10]
-                d[i - 1] = out[:, 11]
-            rot = out[:, 0:3] + sin[i] * out[:, 3:6] + one_cos[i] * out[:, 6:9]
-            z[i] = out[:, 9]
-            p[i] = pos
-        assert rot is not None  # a chain has at least one joint
-        last = np.stack([offsets[-1], units[-1]], axis=0)[None] @ rot  # (3, 2, S)
-        d[-1] = last[:, 1]
-        self._tool = pos + last[:, 0]  # (3, S)
-        self._z, self._p, self._d = z, p, d  # (n, 3, S) joint axes, origins, link directions
+        self._chain, self._lengths = chain, lengths
+        self._angles = trig(_joint_rows(q))  # (2n, S)
+        self._tool_entries: list[Any] | None = None
+        self._frames: tuple[np.ndarray, ...] | None = None
 
     def _out(self, a: np.ndarray) -> np.ndarray:
         """(k..., S) -> (..., k...) in the caller's sample layout."""
@@ -132,36 +95,70 @@ class ChainPass:
         return np.ascontiguousarray(a).reshape(self.lead + a.shape[1:])
 
     @property
+    def _n(self) -> int:
+        return self._angles.shape[0] // 2
+
+    def _dense(self) -> tuple[np.ndarray, ...]:
+        """(n, 3, S) joint axes z, origins p and link directions d; (3, S) the tool point."""
+        if self._frames is None:
+            from robodiag_fpde.frames import joint_frames
+
+            self._frames = joint_frames(self._chain, self._angles, self._lengths)
+        return self._frames
+
+    def _tool_rows(self) -> list[Any]:
+        """The tool point's entries: arrays (S,) or constants."""
+        if self._tool_entries is None:
+            if self._frames is not None:
+                self._tool_entries = list(self._frames[3])
+            else:
+                from robodiag_fpde.frames import tool_point
+
+                self._tool_entries = tool_point(self._chain, self._angles, self._lengths)
+        return self._tool_entries
+
+    @property
     def tool(self) -> np.ndarray:
         """Tool-point position (..., 3)."""
-        return self._out(self._tool)
+        return _stacked(self._tool_rows(), self.lead)
+
+    def tool_of(self, rows: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Tool-point positions (..., 3) of `rows` of the leading axes."""
+        picked = [np.reshape(e, self.lead)[rows] if isinstance(e, np.ndarray) else e
+                  for e in self._tool_rows()]
+        shape = np.broadcast_shapes(*(np.shape(r) for r in rows))
+        return _stacked([np.ravel(e) if isinstance(e, np.ndarray) else e for e in picked],
+                        shape)
 
     def take(self, rows: np.ndarray | tuple[np.ndarray, ...]) -> ChainPass:
-        """The same pass restricted to `rows` of the leading axes (no new frames)."""
-        out = object.__new__(ChainPass)
+        """The same pass restricted to `rows` of the leading axes (no new sines)."""
         key = rows if isinstance(rows, tuple) else (rows,)
-
-        def pick(a: np.ndarray) -> np.ndarray:
-            full = a.reshape(a.shape[:-1] + self.lead)[(slice(None),) * (a.ndim - 1) + key]
-            out.lead = full.shape[a.ndim - 1:]
-            return np.ascontiguousarray(full.reshape(a.shape[:-1] + (-1,)))
-
-        out._tool, out._z, out._p, out._d = (pick(a) for a in (self._tool, self._z, self._p,
-                                                               self._d))
+        out = object.__new__(ChainPass)
+        picked = self._angles.reshape((self._angles.shape[0],) + self.lead)[
+            (slice(None),) + key]
+        out.lead = picked.shape[1:]
+        out._chain, out._lengths = self._chain, self._lengths
+        out._angles = np.ascontiguousarray(picked.reshape(picked.shape[0], -1))
+        out._tool_entries, out._frames = None, None
         return out
-
-    def _samples(self, x: np.ndarray) -> np.ndarray:
-        """Joint values (..., n) of the caller's layout as (n, S)."""
-        return np.asarray(x, dtype=float).reshape(-1, self._z.shape[0]).T
-
-    def _columns(self) -> np.ndarray:
-        """``z_i x (tool - p_i)`` of every joint: (n, 3, S)."""
-        return _cross(self._z, self._tool[None] - self._p)
 
     def velocity(self, qd: np.ndarray) -> np.ndarray:
         """Tool-point velocity (..., 3), the sum of ``z_i x (tool - p_i) qd_i``."""
-        cols = self._columns()
-        return self._out((cols * self._samples(qd)[:, None]).sum(axis=0))
+        from robodiag_fpde.frames import tool_motion
+
+        tool, velocity = tool_motion(self._chain, self._angles, _joint_rows(qd), self._lengths)
+        if self._tool_entries is None:
+            self._tool_entries = tool
+        return _stacked(velocity, self.lead)
+
+    def _samples(self, x: np.ndarray) -> np.ndarray:
+        """Joint values (..., n) of the caller's layout as (n, S)."""
+        return np.asarray(x, dtype=float).reshape(-1, self._n).T
+
+    def _columns(self) -> np.ndarray:
+        """``z_i x (tool - p_i)`` of every joint: (n, 3, S)."""
+        z, p, _, tool = self._dense()
+        return _cross(z, tool[None] - p)
 
     def jacobian(self) -> np.ndarray:
         """Positional Jacobian (..., 3, n): column i is ``z_i x (tool - p_i)``."""
@@ -174,11 +171,12 @@ class ChainPass:
         ω_i = Σ_{j <= i} qd_j z_j (the tool point is affine in the link lengths). Velocity None
         without `qd`.
         """
-        dpos = self._out(self._d)
+        z, _, d, _ = self._dense()
+        dpos = self._out(d)
         if qd is None:
             return dpos, None
-        omega = np.cumsum(self._z * self._samples(qd)[:, None], axis=0)
-        return dpos, self._out(_cross(omega, self._d))
+        omega = np.cumsum(z * self._samples(qd)[:, None], axis=0)
+        return dpos, self._out(_cross(omega, d))
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -188,19 +186,34 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-2)
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    x, y, z = v
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+def _chain(robot: Kinematics) -> Any:
+    """`robot`'s revolute chain (a RobotModel's), or None."""
+    chain = getattr(robot, "chain", None)
+    if chain is None or not hasattr(chain, "joints") or not hasattr(chain, "tool"):
+        return None
+    return chain
+
+
+def _joint_rows(x: np.ndarray) -> np.ndarray:
+    """Joint values (..., n) as contiguous rows (n, S)."""
+    x = np.asarray(x, dtype=float)
+    return np.ascontiguousarray(x.reshape(-1, x.shape[-1]).T)
+
+
+def _stacked(entries: list[Any], lead: tuple[int, ...]) -> np.ndarray:
+    """Entries (arrays (S,) or constants) as one array (..., len(entries)) of layout `lead`."""
+    out = np.empty((int(np.prod(lead, dtype=int)), len(entries)))
+    for k, entry in enumerate(entries):
+        out[:, k] = entry
+    return out.reshape(lead + (len(entries),))
 
 
 def chain_pass(robot: Kinematics, q: np.ndarray,
                lengths: np.ndarray | None = None) -> ChainPass | None:
     """A `ChainPass` of `robot` (a RobotModel's revolute chain); None for other robots, which
     are asked through the `Kinematics` methods instead."""
-    chain = getattr(robot, "chain", None)
-    if chain is None or not hasattr(chain, "joints") or not hasattr(chain, "tool"):
-        return None
-    return ChainPass(chain, q, lengths)
+    chain = _chain(robot)
+    return None if chain is None else ChainPass(chain, q, lengths)
 
 
 def ee_trajectory(
@@ -209,12 +222,24 @@ def ee_trajectory(
     qd: np.ndarray,
     axes: tuple[str, ...],
     lengths: np.ndarray | None = None,
+    frames: ChainPass | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """End-effector position and velocity along `axes`, shapes (..., len(axes)) each."""
+    """End-effector position and velocity along `axes`, shapes (..., len(axes)) each.
+
+    `frames`: the `ChainPass` of `q` (with `lengths`) where the caller has it already.
+    """
     cols = axis_index(axes)
-    fk = chain_pass(robot, q, lengths)
-    if fk is not None:  # one pass of the frames for both
-        return fk.tool[..., cols], fk.velocity(qd)[..., cols]
+    if frames is not None:
+        return frames.tool[..., cols], frames.velocity(qd)[..., cols]
+    chain = _chain(robot)
+    if chain is not None:  # the tool point and its velocity alone, from one pass
+        from robodiag_fpde.frames import tool_motion, trig
+
+        q = np.asarray(q, dtype=float)
+        lead = q.shape[:-1]
+        tool, velocity = tool_motion(chain, trig(_joint_rows(q)), _joint_rows(qd), lengths)
+        return (_stacked([tool[c] for c in cols], lead),
+                _stacked([velocity[c] for c in cols], lead))
     pos = np.asarray(robot.ee_position(q, lengths=lengths))[..., cols]
     vel = np.asarray(robot.ee_velocity(q, qd, lengths=lengths))[..., cols]
     return pos, vel

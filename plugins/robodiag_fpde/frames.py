@@ -1,0 +1,311 @@
+"""Joint frames and inverse dynamics of a serial revolute chain over many samples.
+
+Written once on entries (`robodiag_fpde.tape`): per chain, the constants fold away the terms
+its geometry makes zero or trivial (a chain whose joints turn about coordinate axes, a planar
+arm say, keeps a few operations per joint of a full 3 x 3 product per sample), and the
+operations left are replayed on the samples. The results equal those of the robot model
+(``robodiag.robot.kinematics``) to rounding; the tests compare them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from robodiag_fpde.tape import (
+    Entry,
+    Matrix,
+    Program,
+    Tape,
+    Vector,
+    add,
+    cross,
+    dot,
+    minus,
+    mul,
+    plus,
+    rotate,
+    rotate_back,
+    scaled,
+    times,
+)
+
+
+@dataclass(frozen=True)
+class JointConstants:
+    """What one joint contributes, in the frame before it: its fixed rotation F, F K and F K²
+    (K the skew matrix of its axis: the joint's rotation is ``F + sin q F K + (1 - cos q) F K²``)
+    as nested lists of floats, its axis (in its own frame, and F a in the frame before), the
+    offset and unit direction of the link before it (none for the first), and its link's
+    mass, centre of mass and inertia about it (own frame) and reflected rotor inertia."""
+
+    fixed: list[list[float]]
+    fixed_k: list[list[float]]
+    fixed_kk: list[list[float]]
+    own_axis: list[float]
+    axis: list[float]
+    offset: list[float] | None
+    unit: list[float] | None
+    mass: float
+    com: list[float]
+    inertia: list[list[float]]
+    armature: float
+
+
+@dataclass(frozen=True)
+class ChainConstants:
+    """A chain's constants: per joint, the base position, the tool offset and its direction,
+    the tool's point mass and gravity."""
+
+    joints: tuple[JointConstants, ...]
+    base: list[float]
+    tool_offset: list[float]
+    tool_unit: list[float]
+    payload: float
+    gravity: list[float]
+    programs: dict[str, Program] = field(default_factory=dict, compare=False)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+#: Constants of the chains seen last, by (id of the chain, lengths): (chain, constants). The
+#: chain is kept with them, so an id is never that of another chain.
+_CONSTANTS: dict[tuple[int, tuple[float, ...] | None], tuple[Any, ChainConstants]] = {}
+_KEPT = 8
+
+
+def chain_constants(chain: Any, lengths: np.ndarray | None = None) -> ChainConstants:
+    """The constants of `chain` whose link offsets (joint i -> i+1, last: the tool) are
+    rescaled to `lengths` (n,), or as described; computed once per chain and lengths."""
+    key = (id(chain), None if lengths is None else tuple(np.asarray(lengths, float).tolist()))
+    hit = _CONSTANTS.get(key)
+    if hit is not None and hit[0] is chain:
+        return hit[1]
+    made = _chain_constants(chain, lengths)
+    if len(_CONSTANTS) >= _KEPT:
+        _CONSTANTS.pop(next(iter(_CONSTANTS)))
+    _CONSTANTS[key] = (chain, made)
+    return made
+
+
+def _chain_constants(chain: Any, lengths: np.ndarray | None) -> ChainConstants:
+    from robodiag.robot.description import rpy_matrix
+
+    joints = chain.joints
+    raw = [np.asarray(j.offset, dtype=float) for j in joints[1:]] + [
+        np.asarray(chain.tool, dtype=float)]
+    norms = [float(np.linalg.norm(o)) for o in raw]
+    units = [o / m if m > 0 else 0.0 * o for o, m in zip(raw, norms, strict=True)]
+    offsets = raw
+    if lengths is not None:
+        lengths = np.asarray(lengths, dtype=float)
+        offsets = [o * (lengths[i] / m) if m > 0 else o
+                   for i, (o, m) in enumerate(zip(raw, norms, strict=True))]
+    out = []
+    for i, joint in enumerate(joints):
+        f = rpy_matrix(joint.rpy)
+        axis = np.asarray(joint.axis, dtype=float)
+        k = _skew(axis)
+        out.append(JointConstants(
+            f.tolist(), (f @ k).tolist(), (f @ k @ k).tolist(), axis.tolist(),
+            (f @ axis).tolist(), offsets[i - 1].tolist() if i else None,
+            units[i - 1].tolist() if i else None, float(joint.mass),
+            np.asarray(joint.com, dtype=float).tolist(),
+            np.asarray(joint.inertia, dtype=float).tolist(), float(joint.armature)))
+    return ChainConstants(tuple(out), np.asarray(joints[0].offset, dtype=float).tolist(),
+                          offsets[-1].tolist(), units[-1].tolist(),
+                          float(getattr(chain, "payload", 0.0)),
+                          np.asarray(chain.gravity, dtype=float).tolist())
+
+
+def _frames(chain_k: ChainConstants, sin: Sequence[Entry], versine: Sequence[Entry]
+            ) -> tuple[list[tuple[Matrix, Vector]], Vector]:
+    """Every joint's world rotation (after its turn) and origin, and the tool point, of
+    joints whose angles have sines `sin` and versines (1 - cos) `versine`."""
+    rot: Matrix = [[float(a == b) for b in range(3)] for a in range(3)]
+    pos: Vector = list(chain_k.base)
+    frames = []
+    for i, joint in enumerate(chain_k.joints):
+        if joint.offset is not None:
+            pos = plus(pos, rotate(rot, joint.offset))
+        turn = [[add(add(f, mul(sin[i], fk)), mul(versine[i], fkk))
+                 for f, fk, fkk in zip(*rows, strict=True)]
+                for rows in zip(joint.fixed, joint.fixed_k, joint.fixed_kk, strict=True)]
+        rot = times(rot, turn)
+        frames.append((rot, pos))
+    return frames, plus(pos, rotate(rot, chain_k.tool_offset))
+
+
+def _frames_program(chain_k: ChainConstants) -> Program:
+    """Inputs: the joints' sines, then their versines; outputs: the axes, origins and link
+    directions of the joints (n x 3 each) and the tool point (3)."""
+    n = len(chain_k.joints)
+    tape = Tape(2 * n)
+    angles = tape.symbols()
+    frames, tool = _frames(chain_k, angles[:n], angles[n:])
+    units = [j.unit for j in chain_k.joints[1:] if j.unit is not None] + [chain_k.tool_unit]
+    z = [rotate(rot, joint.own_axis) for joint, (rot, _) in zip(chain_k.joints, frames,
+                                                                strict=True)]
+    d = [rotate(rot, unit) for unit, (rot, _) in zip(units, frames, strict=True)]
+    return tape.program([z, [pos for _, pos in frames], d, tool])
+
+
+def _position_program(chain_k: ChainConstants) -> Program:
+    """Inputs: the joints' sines, then their versines; outputs: the tool point (3)."""
+    n = len(chain_k.joints)
+    tape = Tape(2 * n)
+    angles = tape.symbols()
+    return tape.program(_frames(chain_k, angles[:n], angles[n:])[1])
+
+
+def _tool_program(chain_k: ChainConstants) -> Program:
+    """Inputs: the joints' sines, versines and velocities; outputs: the tool point (3) and its
+    velocity (3), the sum over the joints of ``qd_i z_i x (tool - p_i)``."""
+    n = len(chain_k.joints)
+    tape = Tape(3 * n)
+    inputs = tape.symbols()
+    frames, tool = _frames(chain_k, inputs[:n], inputs[n:2 * n])
+    velocity: Vector = [0.0, 0.0, 0.0]
+    for i, (joint, (rot, pos)) in enumerate(zip(chain_k.joints, frames, strict=True)):
+        lever = cross(rotate(rot, joint.own_axis), minus(tool, pos))
+        velocity = plus(velocity, scaled(lever, inputs[2 * n + i]))
+    return tape.program([tool, velocity])
+
+
+def _dynamics_program(chain_k: ChainConstants, armature: bool) -> Program:
+    """Inputs: the joints' sines, versines, velocities and accelerations; outputs: the joint
+    torques (n) of world-frame Newton-Euler, the gravity trick, the tool's point mass, and
+    with `armature` the reflected rotor inertia."""
+    n = len(chain_k.joints)
+    tape = Tape(4 * n)
+    inputs = tape.symbols()
+    sin, versine, qd, qdd = (inputs[k * n:(k + 1) * n] for k in range(4))
+    frames, tool = _frames(chain_k, sin, versine)
+    w: Vector = [0.0, 0.0, 0.0]
+    dw: Vector = [0.0, 0.0, 0.0]
+    acc: Vector = [-g + 0.0 for g in chain_k.gravity]  # the base accelerates against gravity
+    prev: Vector = list(chain_k.base)
+    forces, moments, coms, axes = [], [], [], []
+    for i, (joint, (rot, pos)) in enumerate(zip(chain_k.joints, frames, strict=True)):
+        r = minus(pos, prev)
+        acc = plus(acc, plus(cross(dw, r), cross(w, cross(w, r))))
+        z = rotate(rot, joint.own_axis)
+        dw = plus(dw, plus(scaled(z, qdd[i]), scaled(cross(w, z), qd[i])))
+        w = plus(w, scaled(z, qd[i]))
+        c = rotate(rot, joint.com)
+        force = scaled(plus(acc, plus(cross(dw, c), cross(w, cross(w, c)))), joint.mass)
+        inertia_dw = rotate(rot, rotate(joint.inertia, rotate_back(rot, dw)))
+        inertia_w = rotate(rot, rotate(joint.inertia, rotate_back(rot, w)))
+        moment = plus(inertia_dw, cross(w, inertia_w))
+        if i == n - 1 and chain_k.payload > 0:
+            rp = minus(tool, pos)
+            f_p = scaled(plus(acc, plus(cross(dw, rp), cross(w, cross(w, rp)))),
+                         chain_k.payload)
+            moment = plus(moment, cross(minus(rp, c), f_p))
+            force = plus(force, f_p)
+        forces.append(force)
+        moments.append(moment)
+        coms.append(c)
+        axes.append(z)
+        prev = pos
+    tau: list[Entry] = [0.0] * n
+    f_next: Vector = [0.0, 0.0, 0.0]
+    n_next: Vector = [0.0, 0.0, 0.0]
+    for i in range(n - 1, -1, -1):
+        moment = plus(plus(moments[i], cross(coms[i], forces[i])), n_next)
+        if i + 1 < n:
+            moment = plus(moment, cross(minus(frames[i + 1][1], frames[i][1]), f_next))
+        f_next, n_next = plus(forces[i], f_next), moment
+        tau[i] = dot(moment, axes[i])
+        if armature:
+            tau[i] = add(tau[i], mul(qdd[i], chain_k.joints[i].armature))
+    return tape.program(tau)
+
+
+def program(chain_k: ChainConstants, name: str) -> Program:
+    """The chain's program `name` (``frames``, ``position``, ``tool``, ``dynamics``,
+    ``dynamics+armature``), recorded on first use."""
+    found = chain_k.programs.get(name)
+    if found is None:
+        build = {"frames": _frames_program, "position": _position_program,
+                 "tool": _tool_program, "dynamics": lambda k: _dynamics_program(k, False),
+                 "dynamics+armature": lambda k: _dynamics_program(k, True)}[name]
+        found = chain_k.programs[name] = build(chain_k)
+    return found
+
+
+def trig(flat: np.ndarray) -> np.ndarray:
+    """Sines then versines (1 - cos) of joint values (n, S): (2n, S), what the frames read.
+
+    Both from the tangent of the half angle t: ``sin q = 2t / (1 + t²)``, ``1 - cos q =
+    2t² / (1 + t²)``, within two units in the last place of numpy's sine and cosine; numpy's
+    tangent costs a fraction of its sine and cosine.
+    """
+    n = flat.shape[0]
+    out = np.empty((2 * n, flat.shape[1]))
+    half = np.tan(0.5 * flat)
+    scale = 2.0 / (1.0 + half * half)
+    np.multiply(half, scale, out=out[:n])
+    np.multiply(half * half, scale, out=out[n:])
+    return out
+
+
+def _dense(entries: list[Any], out: np.ndarray) -> None:
+    """Write entries (arrays (S,) or constants) into the rows of `out`."""
+    for row, entry in zip(out, entries, strict=True):
+        row[...] = entry
+
+
+def joint_frames(
+    chain: Any, angles: np.ndarray, lengths: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every joint's axis z_i, origin p_i and link direction d_i (n, 3, S) and the tool point
+    (3, S) of joints whose `trig` is `angles` (2n, S).
+
+    d_i is the unit direction of link i (joint i -> i+1, the last one to the tool) in the world.
+    """
+    chain_k = chain_constants(chain, lengths)
+    n, samples = angles.shape[0] // 2, angles.shape[1]
+    z, p, d, tool = program(chain_k, "frames").run(list(angles))
+    arrays = [np.empty((n, 3, samples)) for _ in range(3)]
+    for entries, out in zip((z, p, d), arrays, strict=True):
+        for i in range(n):
+            _dense(entries[i], out[i])
+    tool_out = np.empty((3, samples))
+    _dense(tool, tool_out)
+    return arrays[0], arrays[1], arrays[2], tool_out
+
+
+def tool_point(chain: Any, angles: np.ndarray, lengths: np.ndarray | None = None
+               ) -> list[Any]:
+    """The tool point, 3 entries (arrays (S,) or constants), of joints whose `trig` is
+    `angles` (2n, S)."""
+    return program(chain_constants(chain, lengths), "position").run(list(angles))
+
+
+def tool_motion(
+    chain: Any, angles: np.ndarray, qd: np.ndarray, lengths: np.ndarray | None = None
+) -> tuple[list[Any], list[Any]]:
+    """The tool point and its velocity, each 3 entries (arrays (S,) or constants), of joints
+    whose `trig` is `angles` (2n, S) moving at `qd` (n, S)."""
+    tool, velocity = program(chain_constants(chain, lengths), "tool").run([*angles, *qd])
+    return tool, velocity
+
+
+def inverse_dynamics(
+    chain: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, armature: bool = True
+) -> np.ndarray:
+    """Joint torques (n, S) of joint positions, velocities and accelerations (n, S) each, as
+    the robot model's ``rnea``: world-frame Newton-Euler with the tool's point mass and, if
+    `armature`, the reflected rotor inertia."""
+    chain_k = chain_constants(chain)
+    recorded = program(chain_k, "dynamics+armature" if armature else "dynamics")
+    tau = np.empty(np.shape(q))
+    _dense(recorded.run([*trig(q), *qd, *qdd]), tau)
+    return tau
