@@ -12,7 +12,7 @@ from robodiag.recording import Recording
 from robodiag_fpde.interval_filter import IntervalFilter
 from robodiag_fpde.reasoning import ComponentReasoner
 from robodiag_fpde.sensors import PlausibilityCheck, cumulative_trapezoid
-from robodiag_fpde.variables import Kinematics, channel_of, ee_trajectory
+from robodiag_fpde.variables import ChainPass, Kinematics, chain_pass, channel_of, ee_trajectory
 
 EE_SOURCES = ("auto", "measured", "model")
 
@@ -142,7 +142,7 @@ def run_fpde(
         )
     first = 0 if measured else 2 * a
     channels = (ee_ch if measured else []) + joint_ch
-    data = rec.select_channels(channels).data.astype(float)  # (C, S, K)
+    data = rec.select_channels(channels).data.astype(float, copy=False)  # (C, S, K), a copy
     desired = np.asarray(bounds["desired"])[:, first:]
     half = 0.5 * (np.asarray(bounds["upper"]) - np.asarray(bounds["lower"]))[:, first:]
     scale = np.maximum(half, 1e-9)
@@ -157,8 +157,9 @@ def run_fpde(
 
     ignore = np.zeros_like(flags)
     clean = data.copy()
+    flagged = np.asarray(flags.any(axis=(0, 1)))  # (K,)
     for p, v in pairs:
-        if not (flags[:, :, p].any() or flags[:, :, v].any()):
+        if not (flagged[p] or flagged[v]):
             continue
         cp, cv_, ip, iv = repair(
             data[:, :, p], data[:, :, v], flags[:, :, p], flags[:, :, v],
@@ -167,18 +168,22 @@ def run_fpde(
         clean[:, :, p], clean[:, :, v] = cp, cv_
         ignore[:, :, p], ignore[:, :, v] = ip, iv
     q, qd = clean[:, :, k0 : k0 + n], clean[:, :, k0 + n : k0 + 2 * n]
+    frames = chain_pass(robot, q)  # the joint frames, for every kinematic step below
     if measured:
         bad_ee = flags[:, :, : 2 * a]
         if bad_ee.any():  # an implausible camera sample: the joint-sensor kinematics instead
             cyc = np.flatnonzero(bad_ee.any(axis=(1, 2)))
-            fk = np.concatenate(ee_trajectory(robot, q[cyc], qd[cyc], axes), axis=2)
+            fk = np.concatenate(ee_trajectory(
+                robot, q[cyc], qd[cyc], axes, frames=None if frames is None else frames.take(cyc)
+            ), axis=2)
             clean[cyc, :, : 2 * a] = np.where(bad_ee[cyc], fk, clean[cyc, :, : 2 * a])
         ee_pos, ee_vel = clean[:, :, :a], clean[:, :, a : 2 * a]
-        _camera_vs_encoders(robot, clean, flags, reasons, k0, n, axes, interval_filter,
-                            reasoner.link_tolerance)
+        if _camera_vs_encoders(robot, clean, flags, reasons, k0, n, axes, interval_filter,
+                               reasoner.link_tolerance, frames):
+            frames = chain_pass(robot, q)  # of the corrected encoders
         values, ign = clean, ignore
     else:
-        ee_pos, ee_vel = ee_trajectory(robot, q, qd, axes)
+        ee_pos, ee_vel = ee_trajectory(robot, q, qd, axes, frames=frames)
         values = np.concatenate([ee_pos, ee_vel, q, qd], axis=2)
         ign = np.concatenate([np.zeros_like(ignore[:, :, : 2 * a]), ignore], axis=2)
 
@@ -200,9 +205,9 @@ def run_fpde(
     found = reasoner.reason(
         filtered, interval_filter.index_, interval_filter.valid_, values,
         np.asarray(bounds["desired"]), 0.5 * (upper - lower), measured, consistency,
+        frames=frames,
     )
-    in_interval = flags[:, interval_filter.index_] & interval_filter.valid_[None, :, :, None]
-    sensor = in_interval.any(axis=2)
+    sensor = interval_filter.any_within(flags)  # (C, N, K)
     faults = fault_lists(found, sensor, channels, axes)
     return {
         "axes": list(axes),
@@ -226,9 +231,10 @@ def run_fpde(
 def _camera_vs_encoders(
     robot: Kinematics, clean: np.ndarray, flags: np.ndarray, reasons: np.ndarray, k0: int,
     n: int, axes: tuple[str, ...], interval_filter: IntervalFilter, link_tolerance: float,
-) -> None:
+    frames: ChainPass | None,
+) -> bool:
     """Flag and correct, in place, encoders the end-effector observation contradicts (the
-    corrected encoder stays judged)."""
+    corrected encoder stays judged); True if any was. `frames`: those of the encoders."""
     from robodiag_fpde.redundancy import encoder_offsets
     from robodiag_fpde.sensors import REASONS
 
@@ -237,13 +243,15 @@ def _camera_vs_encoders(
     index, valid = interval_filter.index_, interval_filter.valid_
     gate = 0.5 * link_tolerance * lengths[lengths > 0].min()
     q, qd = clean[:, :, k0 : k0 + n], clean[:, :, k0 + n : k0 + 2 * n]
-    suspect, offset = encoder_offsets(robot, q, qd, clean[:, :, :a], axes, index, valid, gate)
+    suspect, offset = encoder_offsets(robot, q, qd, clean[:, :, :a], axes, index, valid, gate,
+                                      frames=frames)
     bit = 1 << REASONS.index("camera")
     for c, j, i in np.argwhere(suspect):
         samples = index[j][valid[j]]
         flags[c, samples, k0 + i] = True
         reasons[c, k0 + i] |= bit
         clean[c, samples, k0 + i] += offset[c, j, i]
+    return bool(suspect.any())
 
 
 def _consistency(

@@ -8,6 +8,7 @@ import numpy as np
 from robodiag.registry import component
 from robodiag_fpde.checks import check_range
 from robodiag_fpde.variables import (
+    ChainPass,
     Kinematics,
     axis_index,
     chain_pass,
@@ -65,6 +66,7 @@ class ComponentReasoner:
         half: np.ndarray,
         ee_observed: bool = True,
         consistency: np.ndarray | None = None,
+        frames: ChainPass | None = None,
     ) -> dict[str, np.ndarray]:
         """Isolate faults in the intervals where an end-effector variable is faulty.
 
@@ -77,6 +79,8 @@ class ComponentReasoner:
                 without it there is no link reasoning.
             consistency: (C, N, n) per interval, the largest dynamic residual of each joint in
                 units of its healthy threshold (`robodiag_fpde.dynamics`), or None.
+            frames: the `ChainPass` of the joints of `values` (C, S) where the caller has it
+                (every kinematic quantity of the measured joints is taken from it).
 
         Orientation faults: where some joint is dynamically inconsistent (> 1), those joints
         within `root_ratio` of the worst one; otherwise, among the joints outside their bounds,
@@ -106,7 +110,8 @@ class ComponentReasoner:
         delta = np.zeros((c, nint, n))
         if ee_observed:
             link, link_estimate, link_explains, delta = self._links(
-                ee_faulty, ee_var, index, valid, q, qd, values[..., :a], values[..., a : 2 * a]
+                ee_faulty, ee_var, index, valid, q, qd, values[..., :a], values[..., a : 2 * a],
+                frames,
             )
         named = None  # the joints named by their dynamics, where some are
         if consistency is not None:
@@ -124,14 +129,18 @@ class ComponentReasoner:
         # the bounds' greedy explanation only where the dynamics name no joint (it would be
         # replaced there; each interval is explained on its own)
         greedy = candidates if named is None else candidates & ~named.any(axis=-1, keepdims=True)
-        joint = self._joints(greedy, index, valid, values, desired, half, delta)
+        joint = self._joints(greedy, index, valid, values, desired, half, delta, frames)
         if named is not None:
             joint = np.where(named.any(axis=-1, keepdims=True), named, joint)
 
         # sensitivity of each end-effector coordinate to each joint at its characteristic instant
         ci = np.maximum(filtered["ci"][:, :, : 2 * a], 0)  # (C, N, 2A)
-        q_at = np.take_along_axis(q[:, :, None, :], ci[:, :, :, None], axis=1)  # (C,N,2A,n)
-        jac = np.abs(jacobian(self.robot_, q_at, self.axes_))  # (C, N, 2A, A, n)
+        if frames is not None:
+            cycle = np.arange(c)[:, None, None]
+            jac = np.abs(frames.take((cycle, ci)).jacobian()[..., axis_index(self.axes_), :])
+        else:
+            q_at = np.take_along_axis(q[:, :, None, :], ci[:, :, :, None], axis=1)  # (C,N,2A,n)
+            jac = np.abs(jacobian(self.robot_, q_at, self.axes_))  # (C, N, 2A, A, n)
         row = np.tile(np.arange(a), 2)
         sens = np.take_along_axis(jac, row[None, None, :, None, None], axis=3)[:, :, :, 0, :]
         sens = sens / np.maximum(sens.max(axis=-1, keepdims=True), 1e-12)
@@ -157,7 +166,7 @@ class ComponentReasoner:
             "modelling": ee_var & ~explained,
         }
 
-    def _joints(self, candidates, index, valid, values, desired, half, delta):
+    def _joints(self, candidates, index, valid, values, desired, half, delta, frames=None):
         """Greedy minimal set of out-of-bounds joints that explains the end-effector.
 
         The end-effector predicted for a joint set is the desired one, plus the shift of the
@@ -188,28 +197,36 @@ class ComponentReasoner:
         contrib[pair_m, pair_k] = np.concatenate([pos, vel], axis=-1) - base[pair_m, 0]
         shifted = np.flatnonzero(delta[cyc, itv].any(axis=-1))
         if shifted.size:
-            dpos, dvel = link_bases(robot, q_m[shifted], qd_m[shifted], axes)  # (K, L, n, A)
+            if frames is not None:
+                cols = axis_index(axes)
+                dpos, dvel = (b[..., cols] for b in frames.take(
+                    (cyc[shifted, None], samples[shifted])).bases(qd_m[shifted]))
+            else:
+                dpos, dvel = link_bases(robot, q_m[shifted], qd_m[shifted], axes)  # (K,L,n,A)
             shift = np.einsum("klia,ki->kla", np.concatenate([dpos, dvel], axis=-1),
                               delta[cyc[shifted], itv[shifted]])
             base = base.copy()
             base[shifted, 0] += shift
         scale = np.maximum(half[samples][..., : 2 * a], 1e-12)[:, None]
+        # in units of the bounds: the deviation no chosen joint explains, and each joint's
+        # contribution (padding samples: zero)
+        gap = (obs - base) / scale  # (M, 1, L, 2A)
+        share = contrib / scale  # (M, n, L, 2A)
+        if not mask.all():
+            gap, share = np.where(mask, gap, 0.0), np.where(mask, share, 0.0)
 
-        def residual(member):  # member (M, K, n) -> worst and summed squared error (M, K)
-            pred = base + np.einsum("mkn,mnle->mkle", member.astype(float), contrib)
-            err = np.where(mask, (obs - pred) / scale, 0.0)
-            return np.abs(err).max(axis=(2, 3)), (err**2).sum(axis=(2, 3))
+        def residual(err):  # (M, K, L, 2A) -> worst and summed squared error (M, K)
+            return np.abs(err).max(axis=(2, 3)), np.einsum("mkle,mkle->mk", err, err)
 
-        worst, energy = (x[:, 0] for x in residual(np.zeros((len(cyc), 1, n), dtype=bool)))
+        worst, energy = (x[:, 0] for x in residual(gap))
         need = self.joint_gain * energy  # each joint must explain this share of the deviation
         chosen = np.zeros((len(cyc), n), dtype=bool)
-        eye = np.eye(n, dtype=bool)
         pick = np.arange(len(cyc))
         for _ in range(n):
             active = worst > 1.0  # some end-effector sample still unexplained
             if not active.any():
                 break
-            w_new, e_new = residual(chosen[:, None, :] | eye)
+            w_new, e_new = residual(gap - share)  # each joint added to those chosen
             e_new = np.where(chosen | ~cand, np.inf, e_new)
             best = e_new.argmin(axis=-1)
             e_best = e_new[pick, best]
@@ -219,10 +236,11 @@ class ComponentReasoner:
             energy = np.where(take, e_best, energy)
             if not take.any():
                 break
+            gap = gap - np.where(take[:, None, None, None], share[pick, best][:, None], 0.0)
         joint[cyc, itv] = chosen
         return joint
 
-    def _links(self, ee_faulty, ee_var, index, valid, q, qd, ee_pos, ee_vel):
+    def _links(self, ee_faulty, ee_var, index, valid, q, qd, ee_pos, ee_vel, frames=None):
         """Translational faults, computed on the samples of the faulty intervals only."""
         robot, axes, lengths = self.robot_, self.axes_, self.link_lengths_
         n, a = robot.n_joints, len(axes)
@@ -238,8 +256,10 @@ class ComponentReasoner:
         mask = valid[itv][..., None]  # (M, L, 1)
         qg, qdg = q[rows], qd[rows]
         cols = axis_index(axes)
-        fk = chain_pass(robot, qg)  # the frames once, for the model's position and velocity
-        pos_model = (fk.tool if fk is not None else np.asarray(robot.ee_position(qg)))[..., cols]
+        # the frames once, for the model's position and velocity
+        fk = None if frames is not None else chain_pass(robot, qg)
+        pos_model = (frames.tool_of(rows) if frames is not None else fk.tool if fk is not None
+                     else np.asarray(robot.ee_position(qg)))[..., cols]
         r = np.where(mask, ee_pos[rows] - pos_model, 0.0)  # (M, L, A)
         # a link outside l(1 +- k) moves the tool point by at least k * l: intervals whose
         # observed end-effector stays within half of that of the joint-sensor kinematics
@@ -255,8 +275,11 @@ class ComponentReasoner:
         # the end-effector is off the joint-sensor kinematics, not on the whole interval
         mask = mask[keep] & off[keep]
         r = np.where(mask, r[keep], 0.0)
+        if frames is not None:
+            fk = frames.take(rows)  # of the intervals kept
+        elif fk is not None:
+            fk = fk.take(keep)
         if fk is not None:
-            fk = fk.take(keep)  # of the intervals kept
             vel_model = fk.velocity(qdg)[..., cols]
             dpos, dvel = (b[..., cols] for b in fk.bases(qdg))  # (M, L, n, A)
         else:
@@ -292,6 +315,8 @@ class ComponentReasoner:
             chosen[pick[take], best[take]] = True
             energy = np.where(take, e_best, energy)
             active &= take
+            if not active.any():
+                break
         delta = _solve_masked(gram, rhs, chosen)
         found = chosen & (np.abs(delta) > self.link_tolerance * lengths)
         delta = np.where(found, delta, 0.0)

@@ -11,7 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from robodiag_fpde.variables import Kinematics, axis_index, chain_pass, jacobian, link_bases
+from robodiag_fpde.variables import (
+    ChainPass,
+    Kinematics,
+    axis_index,
+    chain_pass,
+    jacobian,
+    link_bases,
+)
 
 
 def encoder_offsets(
@@ -24,6 +31,7 @@ def encoder_offsets(
     valid: np.ndarray,
     gate: float,
     explain: float = 0.9,
+    frames: ChainPass | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Encoders the end-effector observation contradicts, per interval.
 
@@ -32,6 +40,7 @@ def encoder_offsets(
         index, valid: the interval layout (N, L).
         gate: distance (m) from the joint-sensor kinematics beyond which a sample is off.
         explain: share of the off-kinematics energy the encoder offset must explain.
+        frames: the `ChainPass` of `q` where the caller has it.
 
     Returns:
         suspect (C, N, n) bool and offset (C, N, n) rad: the angle to add to the encoder.
@@ -40,7 +49,7 @@ def encoder_offsets(
     c, nint = q.shape[0], index.shape[0]
     suspect = np.zeros((c, nint, n), dtype=bool)
     offset = np.zeros((c, nint, n))
-    fk = chain_pass(robot, q)  # positions only: the frames, without velocities
+    fk = frames if frames is not None else chain_pass(robot, q)
     tool = fk.tool if fk is not None else np.asarray(robot.ee_position(q))
     r_all = ee_pos - tool[..., axis_index(axes)]
     off_all = np.linalg.norm(r_all, axis=-1) >= gate  # (C, S)
