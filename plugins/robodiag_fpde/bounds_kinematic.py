@@ -56,16 +56,11 @@ class KinematicBounds:
         k = self.k
         td, tdv = ee_trajectory(robot, q, qd, axes)
         rep = self.repeatability_factor * np.abs(np.asarray(robot.repeatability, dtype=float))
-        half = np.concatenate(
-            [
-                np.maximum(k * np.abs(td), self.ee_floor),
-                np.maximum(k * np.abs(tdv), self.ee_velocity_floor),
-                np.maximum(k * np.abs(q), rep[None, :]),
-                np.maximum(k * np.abs(qd), self.joint_velocity_floor),
-            ],
-            axis=1,
-        )
+        n, a = robot.n_joints, len(axes)
+        floor = np.concatenate([np.full(a, self.ee_floor), np.full(a, self.ee_velocity_floor),
+                                rep, np.full(n, self.joint_velocity_floor)])
         desired = np.concatenate([td, tdv, q, qd], axis=1)
+        half = np.maximum(k * np.abs(desired), floor)
         self.axes_ = axes
         self.variables_ = variable_names(axes, robot.n_joints)
         self.t_ = t
