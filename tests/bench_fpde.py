@@ -3,8 +3,9 @@
 - speed: bounds + sensor check + interval filter + reasoning for one 5 s, 1 kHz, 3-joint
   motion of the Beagle 2 twin, against one vectorised kinematics pass over the same motion
   (the robot model's end-effector position and velocity) and a per-point loop over the same
-  samples (the in-bounds test of every sample and variable), CPU time, in the same run: the
-  ratios are asserted, the times printed;
+  samples (the in-bounds test of every sample and variable), CPU time, in the same run (the
+  kinematics pass and FPDE timed in turn, round after round): the ratios of the best times are
+  asserted, the times printed;
 - evaluation: >= 200 seeded random fault scenarios simulated by the MuJoCo twin (joint, link,
   sensor, several at once, healthy), FPDE reports scored per interval against the twin's truth;
   the scenarios are those of stage `sim.scenarios`.
@@ -12,6 +13,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from pathlib import Path
@@ -93,37 +95,47 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
     loop = 1000 * min(_timed(lambda: per_point_in_bounds(rec, b)) for _ in range(5))
     q_fb = rec.select_channels([f"q_fb_{i + 1}" for i in range(robot.n_joints)]).data
     qd_fb = rec.select_channels([f"qd_fb_{i + 1}" for i in range(robot.n_joints)]).data
+
     def kinematics_pass():
         return robot.ee_position(q_fb), robot.ee_velocity(q_fb, qd_fb)
 
-    kinematics = 1000 * min(_timed(kinematics_pass) for _ in range(15))
     fused = 1000 * min(_timed(lambda: ee_trajectory(robot, q_fb, qd_fb, ("x", "y")))
                        for _ in range(15))
+    # the reference and both isolations measured in turn, round after round, so that each
+    # best time comes from the same minutes of the machine
+    isolations = ("kinematic", "dynamic")
+    for isolation in isolations:
+        assert once(isolation)["fault_detected"][0]
+    times: dict[str, list[float]] = {"kinematics": [], **{i: [] for i in isolations}}
+    for _ in range(ROUNDS):
+        times["kinematics"] += [_timed(kinematics_pass) for _ in range(3)]
+        for isolation in isolations:
+            times[isolation] += [_timed(functools.partial(once, isolation))
+                                 for _ in range(3)]
+    kinematics = 1000 * min(times["kinematics"])
     load = os.getloadavg()
     print(f"\nreferences (CPU time of this thread, load average {load[0]:.1f} {load[1]:.1f}):")
     print(f"  one vectorised kinematics pass over the motion (the robot model's ee_position and "
-          f"ee_velocity of {q_fb.shape[1]} samples): best of 15 {kinematics:.1f} ms")
+          f"ee_velocity of {q_fb.shape[1]} samples): best of {len(times['kinematics'])} "
+          f"{kinematics:.1f} ms")
     print(f"  (FPDE's own pass, one set of joint frames for both: {fused:.1f} ms)")
     print(f"  per-point loop, in-bounds test of {t.size} samples x {len(b.variables_)} "
           f"variables: best of 5 {loop:.1f} ms")
-    for isolation in ("kinematic", "dynamic"):
-        once(isolation)
-        times = []
-        for _ in range(15):
-            start = time.thread_time()
-            det = once(isolation)
-            times.append(time.thread_time() - start)
-        best, median = 1000 * min(times), 1000 * np.median(times)
+    for isolation in isolations:
+        best, median = 1000 * min(times[isolation]), 1000 * np.median(times[isolation])
         print(f"FPDE bounds+sensor check+filter+reasoning, 5 s 1 kHz 3 joints, "
-              f"isolation={isolation}: best of 15 {best:.1f} ms (median {median:.1f} ms), "
-              f"{best / kinematics:.2f}x the kinematics pass (asserted <= {KINEMATICS_PASSES}x), "
-              f"{best / fused:.1f}x FPDE's own pass, {best / loop:.2f}x the per-point loop")
-        assert det["fault_detected"][0]
+              f"isolation={isolation}: best of {len(times[isolation])} {best:.1f} ms (median "
+              f"{median:.1f} ms), {best / kinematics:.2f}x the kinematics pass (asserted <= "
+              f"{KINEMATICS_PASSES}x), {best / fused:.1f}x FPDE's own pass, "
+              f"{best / loop:.2f}x the per-point loop")
         # the whole engine costs no more than a few Python passes over the samples would
         assert best < 4 * loop, f"{best:.1f} ms >= 4x the per-point loop's {loop:.1f} ms"
         assert best <= KINEMATICS_PASSES * kinematics, (
             f"{best:.1f} ms > {KINEMATICS_PASSES}x the kinematics pass ({kinematics:.1f} ms)")
 
+
+#: Rounds of the speed benchmark: three times the reference, then three times each isolation.
+ROUNDS = 8
 
 #: Most times one kinematics pass over the motion that FPDE may take (bounds of the planned
 #: motion, sensor check, filter, reasoning, and with dynamic isolation the joints' Newton-Euler
