@@ -17,7 +17,9 @@ Where Python is told not to write bytecode (``PYTHONDONTWRITEBYTECODE``), the ru
 module is compiled again by each of the hundreds of commands the suite runs. A run on several
 workers gives each of them (and the commands they start) one BLAS thread: a worker per core
 already keeps every core busy, and BLAS threads that wait for a busy core cost far more than
-they gain (a batch of small SVDs took ten times as long).
+they gain (a batch of small SVDs took ten times as long). A process that runs tests is tuned
+as the ``robodiag`` command tunes itself (robodiag.command_tuning): the suite composes
+hundreds of configs in its own processes.
 """
 
 from __future__ import annotations
@@ -81,6 +83,10 @@ def pytest_configure(config: pytest.Config) -> None:
     if not hasattr(config, "workerinput") and (config.getoption("numprocesses", 0) or 0) > 1:
         wanted.update(_one_blas_thread())
     config.stash[_OLD_ENVIRONMENT] = _set_environment(wanted)
+    if hasattr(config, "workerinput") or config.getoption("dist", "no") == "no":
+        from robodiag.command_tuning import tune_for_command
+
+        tune_for_command()  # the processes that run tests, not one that hands them out
 
 
 def _set_environment(values: dict[str, str | None]) -> dict[str, str | None]:

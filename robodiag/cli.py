@@ -63,9 +63,13 @@ def without_gl() -> None:
 
 def entry() -> NoReturn:
     """Console entry (``robodiag``, ``python -m robodiag``): :func:`drop_working_dir` and
-    :func:`without_gl`, then :func:`main`, then :func:`leave`."""
+    :func:`without_gl`, the process tuned for a short command
+    (robodiag.command_tuning.tune_for_command), then :func:`main`, then :func:`leave`."""
     drop_working_dir()
     without_gl()
+    from robodiag.command_tuning import tune_for_command
+
+    tune_for_command()
     leave(main())
 
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import gc
 import os
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
@@ -37,41 +37,43 @@ PRIMARY_CONFIG = "config"
 HYDRA_ONLY_CONFIG = "robodiag_hydra_only"
 
 _registered = False
+_registering = threading.RLock()
+#: Called once robodiag's configs are registered (:func:`after_registering`).
+_after_registered: list[Callable[[], None]] = []
 
 
 def register_configs() -> None:
-    """Hydra's version base set, config files read by libyaml (robodiag.yaml_reading) and
-    config nodes copied by robodiag.node_copy, and robodiag's schemas, plugin groups and
-    pipelines in Hydra's ConfigStore (robodiag.schema.register_configs): once per process."""
+    """Register robodiag's configs with Hydra, once per process (thread-safe): Hydra's version
+    base, and robodiag's schemas, plugin groups and pipelines (robodiag.schema.register_configs)
+    and :data:`HYDRA_ONLY_CONFIG` in Hydra's ConfigStore.
+
+    What a library user of robodiag needs before composing; nothing else of Hydra, OmegaConf
+    or the interpreter changes (the CLI's own tuning is robodiag.command_tuning).
+    """
     global _registered
-    if not _registered:
+    with _registering:
+        if _registered:
+            return
         from hydra import version
 
         from robodiag import schema
-        from robodiag.node_copy import copy_nodes_with_deep_copy
-        from robodiag.yaml_reading import read_configs_with_libyaml
 
         version.setbase(VERSION_BASE)
-        read_configs_with_libyaml()
-        _freeze_long_lived()  # the modules imported so far, before the plugins load
-        copy_nodes_with_deep_copy()
         schema.register_configs()
         _store_hydra_only()
-        _share_config_store()
-        _lazy_interpolation_map()
-        _freeze_long_lived()
         _registered = True
+        for then in _after_registered:
+            then()
+        _after_registered.clear()
 
 
-def _freeze_long_lived() -> None:
-    """Leave the objects made so far (the imported modules, the plugins' registrations, the
-    ConfigStore) out of every later garbage collection: they live as long as the process.
-
-    A full collection walks every tracked object; the first one would come while the plugins
-    load (about 30 ms, charged to whichever module is being imported then), and each later
-    one would walk these again. Frozen objects are still freed by reference counting.
-    """
-    gc.freeze()
+def after_registering(then: Callable[[], None]) -> None:
+    """Call `then()` once :func:`register_configs` has registered (now, if it has)."""
+    with _registering:
+        if _registered:
+            then()
+        else:
+            _after_registered.append(then)
 
 
 def _store_hydra_only() -> None:
@@ -117,17 +119,27 @@ def hydra_session(config_dir: str | None) -> Iterator[Any]:
         GlobalHydra.instance().clear()
 
 
-def _share_config_store() -> None:
+#: The Hydra release whose internals :func:`share_config_store` and
+#: :func:`lazy_interpolation_map` were verified on; under another one they change nothing.
+TUNED_HYDRA = "1.3."
+
+
+def share_config_store() -> None:
     """From now on in this process, a copy of Hydra's ConfigStore is the store itself.
 
     Every composition copies the config repository it reads from (``CachingConfigRepository``),
     and with it the structured-config source's ConfigStore: every schema and option stored,
     one process-wide singleton, which the composition only reads (each config it loads is
     a copy, ``ConfigStore.load``). Sharing it composes the same configs without that copy.
-    Set once, for every thread and every later composition alike (nothing to restore).
+    It also makes Hydra's ``Singleton.get_state()`` hold the store itself, not a snapshot.
+    Set once, for every thread and every later composition alike (nothing to restore); under
+    a Hydra release other than :data:`TUNED_HYDRA` nothing changes.
     """
+    import hydra
     from hydra.core.config_store import ConfigStore
 
+    if not hydra.__version__.startswith(TUNED_HYDRA):
+        return
     ConfigStore.__deepcopy__ = _same_store  # type: ignore[attr-defined]
 
 
@@ -135,19 +147,20 @@ def _same_store(store: Any, memo: dict[int, Any]) -> Any:
     return store
 
 
-def _lazy_interpolation_map() -> None:
+def lazy_interpolation_map() -> None:
     """From now on in this process, Hydra builds a config's map of the known choices only when
     one of its defaults is an interpolation (``- db: ${...}``), the only reader of the map.
 
     Hydra 1.3 builds it for every config of the defaults tree, each time a config node of
     every choice known so far: quadratic in the number of config groups, about a quarter of
-    a composition here. The defaults lists are the same; under another Hydra release nothing
-    changes. Set once, for every thread and composition alike (nothing to restore).
+    a composition here. The defaults lists are the same; under a Hydra release other than
+    :data:`TUNED_HYDRA` nothing changes. Set once, for every thread and composition alike
+    (nothing to restore).
     """
     import hydra
     from hydra._internal import defaults_list
 
-    if not hydra.__version__.startswith(SHARED_DEFAULTS_HYDRA):
+    if not hydra.__version__.startswith(TUNED_HYDRA):
         return
     build = defaults_list._create_interpolation_map
     if hasattr(build, "__wrapped__"):  # set before

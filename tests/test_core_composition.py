@@ -35,9 +35,9 @@ def test_a_defaults_list_interpolation_still_chooses_its_option(tmp_path):
 def test_the_lazy_map_of_known_choices_composes_what_hydra_composes(tmp_path, monkeypatch):
     from hydra._internal import defaults_list
 
-    from robodiag.hydra_runtime import compose, register_configs
+    from robodiag.hydra_runtime import compose, lazy_interpolation_map
 
-    register_configs()
+    lazy_interpolation_map()  # as the command line tunes itself (robodiag.command_tuning)
     lazy = defaults_list._create_interpolation_map
     assert lazy.__wrapped__ is not lazy
     config_dir = _config_dir(tmp_path)
