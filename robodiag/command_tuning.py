@@ -6,8 +6,8 @@ work for the rest of the process. The composed configs are the same (tests/test_
 tests/test_yaml_reading.py, tests/test_core_composition.py compare them with and without).
 
 Only the command line applies it: importing robodiag or calling it as a library
-(``robodiag.run``, ``robodiag.testing.compose``, the live monitor in a service) changes none
-of this in the host process.
+(``robodiag.run``, ``robodiag.testing.compose``) changes none of this in the host process
+(tests/test_hydra_runtime_tuning.py).
 """
 
 from __future__ import annotations
