@@ -108,7 +108,8 @@ NODE_COPIERS = ("omegaconf.basecontainer", "omegaconf.omegaconf", "hydra.core.co
 def copy_nodes_with_deep_copy() -> None:
     """From now on in this process, OmegaConf and Hydra's ConfigStore copy a config node with
     :func:`deep_copy` (the same copy, a few times faster); every other copy is
-    ``copy``'s own. Set once, for every thread and composition alike (nothing to restore)."""
+    ``copy``'s own. Set once, for every thread and composition alike (nothing to restore).
+    The command line's tuning (robodiag.command_tuning) applies it."""
     import importlib
 
     for name in NODE_COPIERS:

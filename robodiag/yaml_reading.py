@@ -48,7 +48,9 @@ def libyaml_loader() -> Any:
 
 def read_configs_with_libyaml() -> None:
     """From now on in this process, ``OmegaConf.load`` and ``OmegaConf.create`` of YAML text
-    read with :func:`libyaml_loader` (set once, for every thread; nothing to restore)."""
+    read with :func:`libyaml_loader`: the same containers, without a Python parser and a new
+    loader class per file (set once, for every thread; nothing to restore). The command
+    line's tuning (robodiag.command_tuning) applies it."""
     from omegaconf import _utils
 
     loader = libyaml_loader()
