@@ -550,7 +550,11 @@ def _alarm(signum: int, frame: Any) -> None:
 
 
 def run_batch(names: list[str], d: str, out: str) -> None:
-    """Run `names` in this process; write {name: {code, err}} and the peak RSS to `out`."""
+    """Run `names` in this process, tuned as the command tunes its own; write {name: {code,
+    err}} and the peak RSS to `out`."""
+    from robodiag.command_tuning import tune_for_command
+
+    tune_for_command()
     from robodiag import app
 
     signal.signal(signal.SIGALRM, _alarm)
