@@ -3,7 +3,8 @@
 A command composes a few configs and exits within seconds; :func:`tune_for_command` makes
 that start-up cheaper by changing how Hydra, OmegaConf and the interpreter's garbage collector
 work for the rest of the process. The composed configs are the same (tests/test_node_copy.py,
-tests/test_yaml_reading.py, tests/test_core_composition.py compare them with and without).
+tests/test_yaml_reading.py, tests/test_core_composition.py and
+tests/test_hydra_runtime_tuning.py compare them with and without).
 
 Only the command line applies it: importing robodiag or calling it as a library
 (``robodiag.run``, ``robodiag.testing.compose``) changes none of this in the host process
