@@ -62,10 +62,19 @@ def record():  # run by the command's exit (robodiag.cli.leave runs the exit han
     from hydra.core.config_store import ConfigStore
     stored = ConfigStore.instance().repo["robodiag_hydra_only.yaml"]  # made by registering
     STATE.write_text(json.dumps({
-        "frozen": gc.get_freeze_count(), "patched": patched(),
+        "frozen": gc.get_freeze_count(), "patched": patched(), "at_compose": at_compose,
         "registered_frozen": not any(o is stored for o in gc.get_objects())}))
 
 atexit.register(record)
+from robodiag import hydra_runtime
+session, at_compose = hydra_runtime.hydra_session, []
+
+def first_session(*args, **kwargs):  # what is tuned when the command first sets Hydra up
+    if not at_compose:
+        at_compose.append(patched())
+    return session(*args, **kwargs)
+
+hydra_runtime.hydra_session = first_session
 sys.argv = ["robodiag", "+stage=plugins", f"hydra.run.dir={sys.argv[2]}", "quiet=true"]
 from robodiag.cli import entry
 entry()
@@ -96,6 +105,7 @@ def test_the_command_tunes_its_own_process(tmp_path: Path) -> None:
     assert seen["frozen"] > 0
     assert seen["registered_frozen"]  # frozen again once the configs were registered
     assert seen["patched"] == TUNED
+    assert seen["at_compose"] == [TUNED]  # tuned before it composed
 
 
 def test_two_threads_register_once(monkeypatch: pytest.MonkeyPatch) -> None:
