@@ -129,7 +129,7 @@ def test_payload_enters_the_dynamics() -> None:
 def test_a_planar_chain_records_fewer_operations_than_a_tilted_one() -> None:
     def per_joint(chain: ChainSpec) -> float:
         constants = chain_constants(chain)
-        return len(program(constants, "frames").steps) / len(constants.joints)
+        return len(program(constants, "jacobian").steps) / len(constants.joints)
 
     assert per_joint(shipped("beagle2").chain) < 0.5 * per_joint(tilted_chain())
 

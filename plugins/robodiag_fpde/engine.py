@@ -27,7 +27,7 @@ def check_recording(rec: Recording, bounds: dict[str, Any]) -> None:
             f"has {planned}; record the same task, or rebuild the bounds for this task"
         )
     dt = float(bounds["sample_time"])
-    if not np.isclose(rec.sample_time, dt, rtol=1e-6, atol=0.0):
+    if not abs(rec.sample_time - dt) <= 1e-6 * abs(dt):  # np.isclose(rtol=1e-6, atol=0)
         raise DataError(
             f"{where} is sampled every {rec.sample_time} s, the planned motion every {dt} s; "
             "resample the recording or rebuild the bounds"

@@ -142,18 +142,36 @@ def _frames(chain_k: ChainConstants, sin: Sequence[Entry], versine: Sequence[Ent
     return frames, plus(pos, rotate(rot, chain_k.tool_offset))
 
 
-def _frames_program(chain_k: ChainConstants) -> Program:
-    """Inputs: the joints' sines, then their versines; outputs: the axes, origins and link
-    directions of the joints (n x 3 each) and the tool point (3)."""
+def _jacobian_program(chain_k: ChainConstants) -> Program:
+    """Inputs: the joints' sines, then their versines; outputs: the positional Jacobian of the
+    tool point, 3 rows of n columns, column i ``z_i x (tool - p_i)``."""
     n = len(chain_k.joints)
     tape = Tape(2 * n)
     angles = tape.symbols()
     frames, tool = _frames(chain_k, angles[:n], angles[n:])
+    columns = [cross(rotate(rot, joint.own_axis), minus(tool, pos))
+               for joint, (rot, pos) in zip(chain_k.joints, frames, strict=True)]
+    return tape.program([[column[a] for column in columns] for a in range(3)])
+
+
+def _bases_program(chain_k: ChainConstants, velocity: bool) -> Program:
+    """Inputs: the joints' sines, versines and (with `velocity`) velocities; outputs: per link
+    (n), the tool point's position per metre of the link, its direction d_i = R_i u_i (3),
+    and with `velocity` the velocity per metre, ω_i x d_i with ω_i = Σ_{j <= i} qd_j z_j."""
+    n = len(chain_k.joints)
+    tape = Tape((3 if velocity else 2) * n)
+    inputs = tape.symbols()
+    frames, _ = _frames(chain_k, inputs[:n], inputs[n:2 * n])
     units = [j.unit for j in chain_k.joints[1:] if j.unit is not None] + [chain_k.tool_unit]
-    z = [rotate(rot, joint.own_axis) for joint, (rot, _) in zip(chain_k.joints, frames,
-                                                                strict=True)]
-    d = [rotate(rot, unit) for unit, (rot, _) in zip(units, frames, strict=True)]
-    return tape.program([z, [pos for _, pos in frames], d, tool])
+    directions = [rotate(rot, unit) for unit, (rot, _) in zip(units, frames, strict=True)]
+    if not velocity:
+        return tape.program(directions)
+    omega: Vector = [0.0, 0.0, 0.0]
+    speeds = []
+    for i, (joint, (rot, _)) in enumerate(zip(chain_k.joints, frames, strict=True)):
+        omega = plus(omega, scaled(rotate(rot, joint.own_axis), inputs[2 * n + i]))
+        speeds.append(cross(omega, directions[i]))
+    return tape.program([directions, speeds])
 
 
 def _position_program(chain_k: ChainConstants) -> Program:
@@ -229,13 +247,16 @@ def _dynamics_program(chain_k: ChainConstants, armature: bool) -> Program:
 
 
 def program(chain_k: ChainConstants, name: str) -> Program:
-    """The chain's program `name` (``frames``, ``position``, ``tool``, ``dynamics``,
-    ``dynamics+armature``), recorded on first use."""
+    """The chain's program `name` (``position``, ``tool``, ``jacobian``, ``directions``,
+    ``bases``, ``dynamics``, ``dynamics+armature``), recorded on first use."""
     found = chain_k.programs.get(name)
     if found is None:
-        build = {"frames": _frames_program, "position": _position_program,
-                 "tool": _tool_program, "dynamics": lambda k: _dynamics_program(k, False),
-                 "dynamics+armature": lambda k: _dynamics_program(k, True)}[name]
+        build = {"position": _position_program, "tool": _tool_program,
+                 "jacobian": _jacobian_program,
+                 "directions": lambda k: _bases_program(k, velocity=False),
+                 "bases": lambda k: _bases_program(k, velocity=True),
+                 "dynamics": lambda k: _dynamics_program(k, armature=False),
+                 "dynamics+armature": lambda k: _dynamics_program(k, armature=True)}[name]
         found = chain_k.programs[name] = build(chain_k)
     return found
 
@@ -262,24 +283,22 @@ def _dense(entries: list[Any], out: np.ndarray) -> None:
         row[...] = entry
 
 
-def joint_frames(
-    chain: Any, angles: np.ndarray, lengths: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Every joint's axis z_i, origin p_i and link direction d_i (n, 3, S) and the tool point
-    (3, S) of joints whose `trig` is `angles` (2n, S).
+def jacobian_entries(chain: Any, angles: np.ndarray, lengths: np.ndarray | None = None
+                     ) -> list[list[Any]]:
+    """The tool point's positional Jacobian, 3 rows of n entries, of joints whose `trig` is
+    `angles` (2n, S)."""
+    return program(chain_constants(chain, lengths), "jacobian").run(list(angles))
 
-    d_i is the unit direction of link i (joint i -> i+1, the last one to the tool) in the world.
-    """
+
+def link_bases(chain: Any, angles: np.ndarray, qd: np.ndarray | None = None,
+               lengths: np.ndarray | None = None) -> tuple[list[Any], list[Any] | None]:
+    """Per link, the tool point's position and (with `qd` (n, S)) velocity per metre of the
+    link, n x 3 entries each, of joints whose `trig` is `angles` (2n, S)."""
     chain_k = chain_constants(chain, lengths)
-    n, samples = angles.shape[0] // 2, angles.shape[1]
-    z, p, d, tool = program(chain_k, "frames").run(list(angles))
-    arrays = [np.empty((n, 3, samples)) for _ in range(3)]
-    for entries, out in zip((z, p, d), arrays, strict=True):
-        for i in range(n):
-            _dense(entries[i], out[i])
-    tool_out = np.empty((3, samples))
-    _dense(tool, tool_out)
-    return arrays[0], arrays[1], arrays[2], tool_out
+    if qd is None:
+        return program(chain_k, "directions").run(list(angles)), None
+    directions, speeds = program(chain_k, "bases").run([*angles, *qd])
+    return directions, speeds
 
 
 def tool_point(chain: Any, angles: np.ndarray, lengths: np.ndarray | None = None

@@ -7,6 +7,7 @@ end-effector velocity axes, the joint positions and the joint velocities.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Protocol
 
 import numpy as np
@@ -73,10 +74,9 @@ class ChainPass:
     """One forward-kinematics pass of a serial revolute chain over joint values (..., n).
 
     The sines and versines of the joint angles are computed once; the tool point, its
-    velocity, its positional Jacobian and its per-link bases come from them
-    (`robodiag_fpde.frames`), the joint frames only when a Jacobian or the bases are asked
-    for, and `take` restricts the pass to some samples without computing anything again.
-    Arrays keep the samples on the last axis (every array (..., S), contiguous).
+    velocity, its positional Jacobian and its per-link bases are each computed from them when
+    asked (`robodiag_fpde.frames`), and `take` restricts the pass to some samples without new
+    trigonometry.
     """
 
     def __init__(self, chain: Any, q: np.ndarray, lengths: np.ndarray | None = None) -> None:
@@ -86,49 +86,25 @@ class ChainPass:
         self.lead = q.shape[:-1]
         self._chain, self._lengths = chain, lengths
         self._angles = trig(_joint_rows(q))  # (2n, S)
-        self._tool_entries: list[Any] | None = None
-        self._frames: tuple[np.ndarray, ...] | None = None
+        self._tool: list[Any] | None = None  # entries of the tool point, once computed
 
-    def _out(self, a: np.ndarray) -> np.ndarray:
-        """(k..., S) -> (..., k...) in the caller's sample layout."""
-        a = np.moveaxis(a, -1, 0)
-        return np.ascontiguousarray(a).reshape(self.lead + a.shape[1:])
+    def _tool_entries(self) -> list[Any]:
+        if self._tool is None:
+            from robodiag_fpde.frames import tool_point
 
-    @property
-    def _n(self) -> int:
-        return self._angles.shape[0] // 2
-
-    def _dense(self) -> tuple[np.ndarray, ...]:
-        """(n, 3, S) joint axes z, origins p and link directions d; (3, S) the tool point."""
-        if self._frames is None:
-            from robodiag_fpde.frames import joint_frames
-
-            self._frames = joint_frames(self._chain, self._angles, self._lengths)
-        return self._frames
-
-    def _tool_rows(self) -> list[Any]:
-        """The tool point's entries: arrays (S,) or constants."""
-        if self._tool_entries is None:
-            if self._frames is not None:
-                self._tool_entries = list(self._frames[3])
-            else:
-                from robodiag_fpde.frames import tool_point
-
-                self._tool_entries = tool_point(self._chain, self._angles, self._lengths)
-        return self._tool_entries
+            self._tool = tool_point(self._chain, self._angles, self._lengths)
+        return self._tool
 
     @property
     def tool(self) -> np.ndarray:
         """Tool-point position (..., 3)."""
-        return _stacked(self._tool_rows(), self.lead)
+        return _stacked(self._tool_entries(), self.lead)
 
     def tool_of(self, rows: tuple[np.ndarray, ...]) -> np.ndarray:
         """Tool-point positions (..., 3) of `rows` of the leading axes."""
-        picked = [np.reshape(e, self.lead)[rows] if isinstance(e, np.ndarray) else e
-                  for e in self._tool_rows()]
         shape = np.broadcast_shapes(*(np.shape(r) for r in rows))
-        return _stacked([np.ravel(e) if isinstance(e, np.ndarray) else e for e in picked],
-                        shape)
+        return _stacked([np.reshape(e, self.lead)[rows].ravel() if isinstance(e, np.ndarray)
+                         else e for e in self._tool_entries()], shape)
 
     def take(self, rows: np.ndarray | tuple[np.ndarray, ...]) -> ChainPass:
         """The same pass restricted to `rows` of the leading axes (no new sines)."""
@@ -139,7 +115,7 @@ class ChainPass:
         out.lead = picked.shape[1:]
         out._chain, out._lengths = self._chain, self._lengths
         out._angles = np.ascontiguousarray(picked.reshape(picked.shape[0], -1))
-        out._tool_entries, out._frames = None, None
+        out._tool = None
         return out
 
     def velocity(self, qd: np.ndarray) -> np.ndarray:
@@ -147,22 +123,15 @@ class ChainPass:
         from robodiag_fpde.frames import tool_motion
 
         tool, velocity = tool_motion(self._chain, self._angles, _joint_rows(qd), self._lengths)
-        if self._tool_entries is None:
-            self._tool_entries = tool
+        if self._tool is None:
+            self._tool = tool
         return _stacked(velocity, self.lead)
-
-    def _samples(self, x: np.ndarray) -> np.ndarray:
-        """Joint values (..., n) of the caller's layout as (n, S)."""
-        return np.asarray(x, dtype=float).reshape(-1, self._n).T
-
-    def _columns(self) -> np.ndarray:
-        """``z_i x (tool - p_i)`` of every joint: (n, 3, S)."""
-        z, p, _, tool = self._dense()
-        return _cross(z, tool[None] - p)
 
     def jacobian(self) -> np.ndarray:
         """Positional Jacobian (..., 3, n): column i is ``z_i x (tool - p_i)``."""
-        return self._out(np.swapaxes(self._columns(), 0, 1))
+        from robodiag_fpde.frames import jacobian_entries
+
+        return _stacked(jacobian_entries(self._chain, self._angles, self._lengths), self.lead)
 
     def bases(self, qd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """Tool-point position and velocity per metre of each link: (..., n, 3) each.
@@ -171,19 +140,12 @@ class ChainPass:
         ω_i = Σ_{j <= i} qd_j z_j (the tool point is affine in the link lengths). Velocity None
         without `qd`.
         """
-        z, _, d, _ = self._dense()
-        dpos = self._out(d)
-        if qd is None:
-            return dpos, None
-        omega = np.cumsum(z * self._samples(qd)[:, None], axis=0)
-        return dpos, self._out(_cross(omega, d))
+        from robodiag_fpde.frames import link_bases as bases_of
 
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product over axis -2 (3 components, samples last) of broadcastable arrays."""
-    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
-    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-2)
+        directions, speeds = bases_of(self._chain, self._angles,
+                                      None if qd is None else _joint_rows(qd), self._lengths)
+        return (_stacked(directions, self.lead),
+                None if speeds is None else _stacked(speeds, self.lead))
 
 
 def _chain(robot: Kinematics) -> Any:
@@ -201,11 +163,15 @@ def _joint_rows(x: np.ndarray) -> np.ndarray:
 
 
 def _stacked(entries: list[Any], lead: tuple[int, ...]) -> np.ndarray:
-    """Entries (arrays (S,) or constants) as one array (..., len(entries)) of layout `lead`."""
-    out = np.empty((int(np.prod(lead, dtype=int)), len(entries)))
-    for k, entry in enumerate(entries):
+    """Entries (arrays (S,) or constants), nested (k,) or (k, m), as one array (..., k) or
+    (..., k, m) of the samples' layout `lead`."""
+    nested = isinstance(entries[0], list)
+    inner = (len(entries), len(entries[0])) if nested else (len(entries),)
+    flat = [e for row in entries for e in row] if nested else entries
+    out = np.empty((math.prod(lead), len(flat)))
+    for k, entry in enumerate(flat):
         out[:, k] = entry
-    return out.reshape(lead + (len(entries),))
+    return out.reshape(lead + inner)
 
 
 def chain_pass(robot: Kinematics, q: np.ndarray,
