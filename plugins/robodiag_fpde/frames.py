@@ -1,9 +1,9 @@
-"""Joint frames and inverse dynamics of a serial revolute chain over many samples.
+"""Kinematics and inverse dynamics of a serial revolute chain over many samples.
 
 Written once on entries (`robodiag_fpde.tape`): per chain, the constants fold away the terms
-its geometry makes zero or trivial (a chain whose joints turn about coordinate axes, a planar
-arm say, keeps a few operations per joint of a full 3 x 3 product per sample), and the
-operations left are replayed on the samples. The results equal those of the robot model
+its geometry makes zero or trivial (of a chain whose joints turn about coordinate axes, a
+planar arm say, a few operations per joint are left of a full 3 x 3 product per sample), and
+the operations left are replayed on the samples. The results equal those of the robot model
 (``robodiag.robot.kinematics``) to rounding; the tests compare them.
 """
 
@@ -38,14 +38,13 @@ from robodiag_fpde.tape import (
 class JointConstants:
     """What one joint contributes, in the frame before it: its fixed rotation F, F K and F K²
     (K the skew matrix of its axis: the joint's rotation is ``F + sin q F K + (1 - cos q) F K²``)
-    as nested lists of floats, its axis (in its own frame, and F a in the frame before), the
-    offset and unit direction of the link before it (none for the first), and its link's
-    mass, centre of mass and inertia about it (own frame) and reflected rotor inertia."""
+    as nested lists of floats, its axis in its own frame, the offset and unit direction of the
+    link before it (none for the first), and its link's mass, centre of mass and inertia about
+    it (own frame) and reflected rotor inertia."""
 
     fixed: list[list[float]]
     fixed_k: list[list[float]]
     fixed_kk: list[list[float]]
-    own_axis: list[float]
     axis: list[float]
     offset: list[float] | None
     unit: list[float] | None
@@ -114,7 +113,7 @@ def _chain_constants(chain: Any, lengths: np.ndarray | None) -> ChainConstants:
         k = _skew(axis)
         out.append(JointConstants(
             f.tolist(), (f @ k).tolist(), (f @ k @ k).tolist(), axis.tolist(),
-            (f @ axis).tolist(), offsets[i - 1].tolist() if i else None,
+            offsets[i - 1].tolist() if i else None,
             units[i - 1].tolist() if i else None, float(joint.mass),
             np.asarray(joint.com, dtype=float).tolist(),
             np.asarray(joint.inertia, dtype=float).tolist(), float(joint.armature)))
@@ -149,7 +148,7 @@ def _jacobian_program(chain_k: ChainConstants) -> Program:
     tape = Tape(2 * n)
     angles = tape.symbols()
     frames, tool = _frames(chain_k, angles[:n], angles[n:])
-    columns = [cross(rotate(rot, joint.own_axis), minus(tool, pos))
+    columns = [cross(rotate(rot, joint.axis), minus(tool, pos))
                for joint, (rot, pos) in zip(chain_k.joints, frames, strict=True)]
     return tape.program([[column[a] for column in columns] for a in range(3)])
 
@@ -169,7 +168,7 @@ def _bases_program(chain_k: ChainConstants, velocity: bool) -> Program:
     omega: Vector = [0.0, 0.0, 0.0]
     speeds = []
     for i, (joint, (rot, _)) in enumerate(zip(chain_k.joints, frames, strict=True)):
-        omega = plus(omega, scaled(rotate(rot, joint.own_axis), inputs[2 * n + i]))
+        omega = plus(omega, scaled(rotate(rot, joint.axis), inputs[2 * n + i]))
         speeds.append(cross(omega, directions[i]))
     return tape.program([directions, speeds])
 
@@ -191,7 +190,7 @@ def _tool_program(chain_k: ChainConstants) -> Program:
     frames, tool = _frames(chain_k, inputs[:n], inputs[n:2 * n])
     velocity: Vector = [0.0, 0.0, 0.0]
     for i, (joint, (rot, pos)) in enumerate(zip(chain_k.joints, frames, strict=True)):
-        lever = cross(rotate(rot, joint.own_axis), minus(tool, pos))
+        lever = cross(rotate(rot, joint.axis), minus(tool, pos))
         velocity = plus(velocity, scaled(lever, inputs[2 * n + i]))
     return tape.program([tool, velocity])
 
@@ -213,7 +212,7 @@ def _dynamics_program(chain_k: ChainConstants, armature: bool) -> Program:
     for i, (joint, (rot, pos)) in enumerate(zip(chain_k.joints, frames, strict=True)):
         r = minus(pos, prev)
         acc = plus(acc, plus(cross(dw, r), cross(w, cross(w, r))))
-        z = rotate(rot, joint.own_axis)
+        z = rotate(rot, joint.axis)
         dw = plus(dw, plus(scaled(z, qdd[i]), scaled(cross(w, z), qd[i])))
         w = plus(w, scaled(z, qd[i]))
         c = rotate(rot, joint.com)
@@ -277,12 +276,6 @@ def trig(flat: np.ndarray) -> np.ndarray:
     return out
 
 
-def _dense(entries: list[Any], out: np.ndarray) -> None:
-    """Write entries (arrays (S,) or constants) into the rows of `out`."""
-    for row, entry in zip(out, entries, strict=True):
-        row[...] = entry
-
-
 def jacobian_entries(chain: Any, angles: np.ndarray, lengths: np.ndarray | None = None
                      ) -> list[list[Any]]:
     """The tool point's positional Jacobian, 3 rows of n entries, of joints whose `trig` is
@@ -326,5 +319,6 @@ def inverse_dynamics(
     chain_k = chain_constants(chain)
     recorded = program(chain_k, "dynamics+armature" if armature else "dynamics")
     tau = np.empty(np.shape(q))
-    _dense(recorded.run([*trig(q), *qd, *qdd]), tau)
+    for row, torque in zip(tau, recorded.run([*trig(q), *qd, *qdd]), strict=True):
+        row[...] = torque  # an array (S,) or a constant
     return tau

@@ -211,21 +211,6 @@ def ee_trajectory(
     return pos, vel
 
 
-def trajectory_and_bases(
-    robot: Kinematics, q: np.ndarray, qd: np.ndarray, axes: tuple[str, ...]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """`ee_trajectory` and `link_bases` of the same joint values, from one pass of the frames."""
-    cols = axis_index(axes)
-    fk = chain_pass(robot, q)
-    if fk is None:
-        bpos, bvel = link_bases(robot, q, qd, axes)
-        assert bvel is not None  # link_bases with its velocity
-        return (*ee_trajectory(robot, q, qd, axes), bpos, bvel)
-    dpos, dvel = fk.bases(qd)
-    assert dvel is not None  # bases() with qd gives the velocity term
-    return fk.tool[..., cols], fk.velocity(qd)[..., cols], dpos[..., cols], dvel[..., cols]
-
-
 def link_bases(
     robot: Kinematics, q: np.ndarray, qd: np.ndarray, axes: tuple[str, ...],
     velocity: bool = True,
