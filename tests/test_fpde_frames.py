@@ -160,3 +160,22 @@ def test_tape_folds_constants_and_replays_what_is_left() -> None:
     assert np.array_equal(third, a * b - 2.0 * a)
     with pytest.raises(ValueError, match="takes 2 inputs"):
         program.run([a])
+
+
+def test_tape_carries_signs_into_differences() -> None:
+    tape = Tape(2)
+    x, y = tape.symbols()
+    minus_x = mul(x, -1.0)  # no operation: a sign
+    out = [add(1.0, minus_x),  # 1 - x
+           add(minus_x, mul(y, -3.0)),  # -(x + 3 y)
+           sub(minus_x, minus_x),  # -x - (-x)
+           minus_x]  # a negated output is materialised
+    program = tape.program(out)
+    names = [step[0].__name__ for step in program.steps]
+    assert names.count("multiply") == 1  # 3 y; no product by -1
+    a, b = np.array([1.0, 2.0, -3.0]), np.array([0.5, 4.0, 2.0])
+    one_minus, sum_, zero, negative = program.run([a, b])
+    assert np.array_equal(one_minus, 1.0 - a)
+    assert np.array_equal(sum_, -(a + 3.0 * b))
+    assert np.array_equal(zero, np.zeros(3))
+    assert np.array_equal(negative, -a)

@@ -1,10 +1,12 @@
 """Arithmetic on entries, recorded once and replayed over many samples.
 
-An entry is a constant (a float) or a symbol: a quantity with one value per sample. Running a
-computation on entries folds what the constants decide (a product with 0.0 vanishes, with 1.0
-is its other factor, constants combine) and records only the operations left on symbols, in
-order, as a `Program`. Replaying the program on arrays (S,) does those operations alone, so a
-formula written for the general case costs, per sample, what its non-trivial terms cost.
+An entry is a constant (a float) or a symbol: a quantity with one value per sample, a
+register of its tape, possibly negated. Running a computation on entries folds what the
+constants decide (a product with 0.0 vanishes, with 1.0 is its other factor, constants
+combine, a sign moves into the next sum as a difference) and records only the operations
+left on registers, in order, as a `Program`. Replaying the program on arrays (S,) does those
+operations alone, so a formula written for the general case costs, per sample, what its
+non-trivial terms cost.
 """
 
 from __future__ import annotations
@@ -17,12 +19,15 @@ import numpy as np
 
 
 class Symbol:
-    """A quantity with one value per sample: register `index` of its tape."""
+    """A quantity with one value per sample: register `index` of its tape, negated or not."""
 
-    __slots__ = ("index", "tape")
+    __slots__ = ("index", "negated", "tape")
 
-    def __init__(self, tape: Tape, index: int) -> None:
-        self.tape, self.index = tape, index
+    def __init__(self, tape: Tape, index: int, negated: bool = False) -> None:
+        self.tape, self.index, self.negated = tape, index, negated
+
+    def __neg__(self) -> Symbol:
+        return Symbol(self.tape, self.index, not self.negated)
 
 
 #: A constant or a symbol.
@@ -43,20 +48,31 @@ class Tape:
 
     def __post_init__(self) -> None:
         self.size = self.inputs
+        self._made: dict[tuple[Any, ...], int] = {}  # each operation recorded once
 
     def symbols(self) -> list[Symbol]:
         """The input symbols, in register order."""
         return [Symbol(self, i) for i in range(self.inputs)]
 
-    def record(self, fn: Callable[..., Any], a: Entry, b: Entry) -> Symbol:
-        out = Symbol(self, self.size)
-        self.size += 1
-        self.steps.append((fn, out.index, _operand(a), _operand(b)))
-        return out
+    def record(self, fn: Callable[..., Any], a: int | float, b: int | float,
+               negated: bool = False) -> Symbol:
+        """The symbol of ``fn(a, b)`` (registers or constants), negated if asked; an operation
+        recorded before (sums and products in either order) gives its register again."""
+        operands = [(type(x) is int, x) for x in (a, b)]  # a register is never a constant
+        if fn is np.add or fn is np.multiply:
+            operands.sort()
+        key = (fn, *operands)
+        found = self._made.get(key)
+        if found is None:
+            found = self._made[key] = self.size
+            self.size += 1
+            self.steps.append((fn, found, a, b))
+        return Symbol(self, found, negated)
 
     def program(self, outputs: Any) -> Program:
         """The program computing `outputs` (nested lists of entries) from the inputs; steps
         whose results nothing reads are left out."""
+        outputs = self._signs_applied(outputs, {})
         wanted = {e.index for e in _flatten(outputs) if isinstance(e, Symbol)}
         needed = set(wanted)
         kept = []
@@ -78,9 +94,15 @@ class Tape:
                                                                           strict=True)]
         return Program(self.inputs, self.size, steps, _registers(outputs))
 
-
-def _operand(x: Entry) -> int | float:
-    return x.index if isinstance(x, Symbol) else float(x)
+    def _signs_applied(self, nested: Any, done: dict[int, Symbol]) -> Any:
+        """`nested` with every negated symbol replaced by a register holding its value."""
+        if isinstance(nested, (list, tuple)):
+            return [self._signs_applied(item, done) for item in nested]
+        if isinstance(nested, Symbol) and nested.negated:
+            if nested.index not in done:
+                done[nested.index] = self.record(np.subtract, 0.0, nested.index)
+            return done[nested.index]
+        return nested
 
 
 def _flatten(nested: Any) -> list[Any]:
@@ -127,42 +149,59 @@ def is_zero(x: Entry) -> bool:
 
 
 def mul(a: Entry, b: Entry) -> Entry:
-    """``a * b``; exact zeros and ones of a constant factor are folded."""
+    """``a * b``; exact zeros and ones of a constant factor are folded, signs carried."""
     if is_zero(a) or is_zero(b):
         return 0.0
-    if type(a) is float and a == 1.0:
-        return b
-    if type(b) is float and b == 1.0:
-        return a
+    if isinstance(a, Symbol) and isinstance(b, Symbol):
+        return a.tape.record(np.multiply, a.index, b.index, a.negated != b.negated)
     if isinstance(a, Symbol):
-        return a.tape.record(np.multiply, a, b)
+        return _times_constant(a, b)
     if isinstance(b, Symbol):
-        return b.tape.record(np.multiply, a, b)
+        return _times_constant(b, a)
     return a * b
 
 
+def _times_constant(x: Symbol, factor: Entry) -> Symbol:
+    """``x * factor`` for a constant factor: its sign carried, a unit factor folded."""
+    assert not isinstance(factor, Symbol)
+    negated = x.negated != (factor < 0)
+    if abs(factor) == 1.0:
+        return Symbol(x.tape, x.index, negated)
+    return x.tape.record(np.multiply, x.index, abs(factor), negated)
+
+
 def add(a: Entry, b: Entry) -> Entry:
-    """``a + b``; an exact zero term is dropped."""
+    """``a + b``; an exact zero term is dropped, a negated term makes a difference."""
     if is_zero(a):
         return b
     if is_zero(b):
         return a
-    if isinstance(a, Symbol):
-        return a.tape.record(np.add, a, b)
-    if isinstance(b, Symbol):
-        return b.tape.record(np.add, a, b)
-    return a + b
+    if not isinstance(a, Symbol) and not isinstance(b, Symbol):
+        return float(a) + float(b)
+    if not isinstance(a, Symbol):
+        a, b = b, a
+    assert isinstance(a, Symbol)
+    tape = a.tape
+    if not isinstance(b, Symbol):  # a register and a constant
+        if a.negated:  # c - x
+            return tape.record(np.subtract, float(b), a.index)
+        return tape.record(np.add, a.index, float(b))
+    if a.negated and b.negated:  # -(x + y)
+        return tape.record(np.add, a.index, b.index, negated=True)
+    if a.negated:  # y - x
+        return tape.record(np.subtract, b.index, a.index)
+    if b.negated:  # x - y
+        return tape.record(np.subtract, a.index, b.index)
+    return tape.record(np.add, a.index, b.index)
+
+
+def neg(a: Entry) -> Entry:
+    return -a
 
 
 def sub(a: Entry, b: Entry) -> Entry:
-    """``a - b``; an exact zero term is dropped."""
-    if is_zero(b):
-        return a
-    if isinstance(a, Symbol):
-        return a.tape.record(np.subtract, a, b)
-    if isinstance(b, Symbol):
-        return b.tape.record(np.subtract, a, b)
-    return a - b
+    """``a - b``."""
+    return add(a, neg(b))
 
 
 Vector = list[Entry]
