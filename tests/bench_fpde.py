@@ -118,7 +118,7 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
     print(f"  one vectorised kinematics pass over the motion (the robot model's ee_position and "
           f"ee_velocity of {q_fb.shape[1]} samples): best of {len(times['kinematics'])} "
           f"{kinematics:.1f} ms")
-    print(f"  (FPDE's own pass, one set of joint frames for both: {fused:.1f} ms)")
+    print(f"  (FPDE's own pass of the tool point and its velocity: {fused:.1f} ms)")
     print(f"  per-point loop, in-bounds test of {t.size} samples x {len(b.variables_)} "
           f"variables: best of 5 {loop:.1f} ms")
     for isolation in isolations:
