@@ -23,7 +23,8 @@ TESTS = Path(__file__).resolve().parent
 CONF = str(TESTS / "conf")
 #: Runs robodiag's CLI with the toy plugins registered, in a child process.
 TOY_CLI = ("import sys; sys.path.insert(0, {tests!r}); import toy_plugins; "
-           "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")
+           "from robodiag.command_tuning import tune_for_command; tune_for_command(); "
+           "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")  # as the command
 
 
 def _as_from_a_terminal() -> None:

@@ -231,6 +231,7 @@ def test_the_preset_overrides_payload_fires_without_the_gate(tmp_path):
     marker = tmp_path / "marker"
     _write(tmp_path, {"conf/hydra/job_logging/evil.yaml": JOB_LOGGING}, marker)
     no_gate = ("import sys, robodiag.guard as g; g.judge = lambda inv: None; "
+               "from robodiag.command_tuning import tune_for_command; tune_for_command(); "
                "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     subprocess.run([sys.executable, "-c", no_gate, "-m", "+stage=plugins", "tracking=none",
@@ -328,6 +329,7 @@ def test_the_sweep_payload_fires_without_the_gate(tmp_path):
     robot, evil = _user_conf(tmp_path, marker)
     robot.write_text(evil)
     no_gate = ("import sys, robodiag.guard as g; g.judge = lambda inv: None; "
+               "from robodiag.command_tuning import tune_for_command; tune_for_command(); "
                "from robodiag.cli import main; sys.exit(main(sys.argv[1:]))")
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     subprocess.run([sys.executable, "-c", no_gate, "-m", "--config-dir", str(tmp_path / "conf"),
