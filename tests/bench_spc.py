@@ -2,8 +2,8 @@
 
 Run: python -m pytest tests/bench_spc.py -m benchmark -s
 The stage and core paths are measured against one read of the same 19 float64 channels from
-memory (CPU time of one thread, so that other processes on the machine count less), the
-rules against a per-point loop.
+memory (CPU time of one thread, so that other processes on the machine count less; the three
+timed in turn, round after round), the rules against a per-point loop.
 End to end = preprocessing (19 channels) + PCA projection + Xbar-R groups and limits + all 8
 Nelson rules + per-rule counts, over many 2411-sample cycles, through the functions the
 ``spc.detect`` stage calls (`detection.scan`: the channels a few cycles at a time, then
@@ -101,6 +101,20 @@ def best_cpu(fn, repeats: int = REPEATS) -> float:
     return best_time(fn, repeats, clock=time.thread_time)
 
 
+def best_in_turn(fns, rounds: int) -> list[float]:
+    """Best CPU seconds of this thread of each of `fns`, timed one after the other in each of
+    `rounds` rounds (after one untimed call of each)."""
+    for fn in fns:
+        fn()
+    best = [float("inf")] * len(fns)
+    for _ in range(rounds):
+        for k, fn in enumerate(fns):
+            start = time.thread_time()
+            fn()
+            best[k] = min(best[k], time.thread_time() - start)
+    return best
+
+
 #: Most times one read of the 19 channels from memory that each path may take: the core path
 #: (scores, Xbar-R, 8 rules, counts) and the default judge's stage path (+ per-sample T²/SPE,
 #: MPCA and its contributions). One read runs at about 225 M samples/s on the shared 2-core
@@ -141,9 +155,9 @@ def test_spc_stage_and_core_path_vs_memory_read() -> None:
     with threadpool_limits(1):
         channels = model.preprocess.transform(rec)  # the same 19 float64 channels
         assert channels.shape == (CYCLES, rec.n_samples, 19)
-        t_read = best_cpu(channels.sum, CPU_REPEATS)
-        t_core = best_cpu(core, CPU_REPEATS)
-        t_stage = best_cpu(stage, CPU_REPEATS)
+        # the read and the two paths timed in turn, round after round, so that each best
+        # time comes from the same minutes of the machine
+        t_read, t_core, t_stage = best_in_turn((channels.sum, core, stage), CPU_REPEATS)
         wall_stage = best_time(stage)
     load = os.getloadavg()
     read_rate = samples / t_read
@@ -239,11 +253,11 @@ def test_spc_paths_on_held_out_recordings(fit_seed, fault, severity, seed) -> No
     samples = rec.n_cycles * rec.n_samples
     with threadpool_limits(1):
         channels = model.preprocess.transform(rec)
-        t_read = best_cpu(channels.sum, CPU_REPEATS)
-        t_core = best_cpu(lambda: rules.counts(
-            monitor(model, scan(model, rec, charts=False).y, rules).flags), CPU_REPEATS)
-        t_stage = best_cpu(lambda: monitor(
-            model, scan(model, rec, sample_contributions=False).y, rules), CPU_REPEATS)
+        t_read, t_core, t_stage = best_in_turn((
+            channels.sum,
+            lambda: rules.counts(monitor(model, scan(model, rec, charts=False).y, rules).flags),
+            lambda: monitor(model, scan(model, rec, sample_contributions=False).y, rules),
+        ), CPU_REPEATS)
     print(f"\nheld out: baseline seed {fit_seed}, {fault} {severity} seed {seed}: read "
           f"{samples / t_read / 1e6:.0f} M samples/s; core {samples / t_core / 1e6:.2f} M "
           f"({t_core / t_read:.1f}x); stage {samples / t_stage / 1e6:.2f} M "
