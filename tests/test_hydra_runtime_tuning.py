@@ -26,21 +26,18 @@ import omegaconf.basecontainer as basecontainer
 import omegaconf.omegaconf as omegaconf_module
 from hydra._internal import defaults_list
 
-def patched():
-    now = {"get_yaml_loader": utils.get_yaml_loader,
-           "basecontainer.copy": basecontainer.copy,
-           "omegaconf.copy": omegaconf_module.copy,
-           "config_store.copy": config_store.copy,
-           "ConfigStore.__deepcopy__": vars(config_store.ConfigStore).get("__deepcopy__"),
-           "_create_interpolation_map": defaults_list._create_interpolation_map}
-    return [name for name, value in now.items() if value is not ORIGINAL[name]]
-
-ORIGINAL = {"get_yaml_loader": utils.get_yaml_loader,
+def current():
+    return {"get_yaml_loader": utils.get_yaml_loader,
             "basecontainer.copy": basecontainer.copy,
             "omegaconf.copy": omegaconf_module.copy,
             "config_store.copy": config_store.copy,
             "ConfigStore.__deepcopy__": vars(config_store.ConfigStore).get("__deepcopy__"),
             "_create_interpolation_map": defaults_list._create_interpolation_map}
+
+def patched():
+    return [name for name, value in current().items() if value is not ORIGINAL[name]]
+
+ORIGINAL = current()
 """
 
 LIBRARY_USE = ORIGINALS + """
