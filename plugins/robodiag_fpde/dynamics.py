@@ -69,19 +69,16 @@ def control_residual(
 
 
 def _inverse_dynamics(robot: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """The robot's joint torques (..., n): of a revolute chain entry by entry
-    (`robodiag_fpde.frames`), samples last; of another robot by its own ``rnea``."""
+    """The robot's joint torques (..., n): of a revolute chain by FPDE's own Newton-Euler
+    (`robodiag_fpde.frames`), of another robot by its ``rnea``."""
     from robodiag_fpde.frames import inverse_dynamics
+    from robodiag_fpde.variables import joint_rows, revolute_chain
 
-    chain = getattr(robot, "chain", None)
-    if chain is None or not hasattr(chain, "joints"):
+    chain = revolute_chain(robot)
+    if chain is None:
         return np.asarray(robot.rnea(q, qd, qdd))
-    shape = np.shape(q)
-
-    def flat(x: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(np.asarray(x, dtype=float).reshape(-1, shape[-1]).T)
-
-    return inverse_dynamics(chain, flat(q), flat(qd), flat(qdd)).T.reshape(shape)
+    tau = inverse_dynamics(chain, joint_rows(q), joint_rows(qd), joint_rows(qdd))
+    return tau.T.reshape(np.shape(q))
 
 
 def residual_threshold(residual: np.ndarray, margin: float, floor: float = 1e-3) -> np.ndarray:

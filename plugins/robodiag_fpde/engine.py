@@ -12,7 +12,13 @@ from robodiag.recording import Recording
 from robodiag_fpde.interval_filter import IntervalFilter
 from robodiag_fpde.reasoning import ComponentReasoner
 from robodiag_fpde.sensors import PlausibilityCheck, cumulative_trapezoid
-from robodiag_fpde.variables import ChainPass, Kinematics, chain_pass, channel_of, ee_trajectory
+from robodiag_fpde.variables import (
+    Kinematics,
+    KinematicsPass,
+    channel_of,
+    ee_trajectory,
+    kinematics_pass,
+)
 
 EE_SOURCES = ("auto", "measured", "model")
 
@@ -168,19 +174,18 @@ def run_fpde(
         clean[:, :, p], clean[:, :, v] = cp, cv_
         ignore[:, :, p], ignore[:, :, v] = ip, iv
     q, qd = clean[:, :, k0 : k0 + n], clean[:, :, k0 + n : k0 + 2 * n]
-    frames = chain_pass(robot, q)  # the joint frames, for every kinematic step below
+    frames = kinematics_pass(robot, q)  # of the joint sensors, for every step below
     if measured:
         bad_ee = flags[:, :, : 2 * a]
         if bad_ee.any():  # an implausible camera sample: the joint-sensor kinematics instead
             cyc = np.flatnonzero(bad_ee.any(axis=(1, 2)))
-            fk = np.concatenate(ee_trajectory(
-                robot, q[cyc], qd[cyc], axes, frames=None if frames is None else frames.take(cyc)
-            ), axis=2)
+            fk = np.concatenate(ee_trajectory(robot, q[cyc], qd[cyc], axes,
+                                              frames=frames.take(cyc)), axis=2)
             clean[cyc, :, : 2 * a] = np.where(bad_ee[cyc], fk, clean[cyc, :, : 2 * a])
         ee_pos, ee_vel = clean[:, :, :a], clean[:, :, a : 2 * a]
         if _camera_vs_encoders(robot, clean, flags, reasons, k0, n, axes, interval_filter,
                                reasoner.link_tolerance, frames):
-            frames = chain_pass(robot, q)  # of the corrected encoders
+            frames = kinematics_pass(robot, q)  # of the corrected encoders
         values, ign = clean, ignore
     else:
         ee_pos, ee_vel = ee_trajectory(robot, q, qd, axes, frames=frames)
@@ -231,7 +236,7 @@ def run_fpde(
 def _camera_vs_encoders(
     robot: Kinematics, clean: np.ndarray, flags: np.ndarray, reasons: np.ndarray, k0: int,
     n: int, axes: tuple[str, ...], interval_filter: IntervalFilter, link_tolerance: float,
-    frames: ChainPass | None,
+    frames: KinematicsPass,
 ) -> bool:
     """Flag and correct, in place, encoders the end-effector observation contradicts (the
     corrected encoder stays judged); True if any was. `frames`: those of the encoders."""
@@ -242,8 +247,8 @@ def _camera_vs_encoders(
     lengths = np.asarray(robot.link_lengths, dtype=float)
     index, valid = interval_filter.index_, interval_filter.valid_
     gate = 0.5 * link_tolerance * lengths[lengths > 0].min()
-    q, qd = clean[:, :, k0 : k0 + n], clean[:, :, k0 + n : k0 + 2 * n]
-    suspect, offset = encoder_offsets(robot, q, qd, clean[:, :, :a], axes, index, valid, gate,
+    q = clean[:, :, k0 : k0 + n]
+    suspect, offset = encoder_offsets(robot, q, clean[:, :, :a], axes, index, valid, gate,
                                       frames=frames)
     bit = 1 << REASONS.index("camera")
     for c, j, i in np.argwhere(suspect):

@@ -8,13 +8,11 @@ import numpy as np
 from robodiag.registry import component
 from robodiag_fpde.checks import check_range
 from robodiag_fpde.variables import (
-    ChainPass,
     Kinematics,
+    KinematicsPass,
     axis_index,
-    chain_pass,
     ee_trajectory,
-    jacobian,
-    link_bases,
+    kinematics_pass,
 )
 
 
@@ -66,7 +64,7 @@ class ComponentReasoner:
         half: np.ndarray,
         ee_observed: bool = True,
         consistency: np.ndarray | None = None,
-        frames: ChainPass | None = None,
+        frames: KinematicsPass | None = None,
     ) -> dict[str, np.ndarray]:
         """Isolate faults in the intervals where an end-effector variable is faulty.
 
@@ -79,8 +77,9 @@ class ComponentReasoner:
                 without it there is no link reasoning.
             consistency: (C, N, n) per interval, the largest dynamic residual of each joint in
                 units of its healthy threshold (`robodiag_fpde.dynamics`), or None.
-            frames: the `ChainPass` of the joints of `values` (C, S) where the caller has it
-                (every kinematic quantity of the measured joints is taken from it).
+            frames: the kinematics pass of the joints of `values` (C, S) where the caller
+                has it (`kinematics_pass`); every kinematic quantity of the measured joints is
+                taken from it.
 
         Orientation faults: where some joint is dynamically inconsistent (> 1), those joints
         within `root_ratio` of the worst one; otherwise, among the joints outside their bounds,
@@ -102,6 +101,8 @@ class ComponentReasoner:
         joint_pos = faulty[:, :, 2 * a : 2 * a + n]
         joint_vel = faulty[:, :, 2 * a + n : 2 * a + 2 * n]
         q, qd = values[..., 2 * a : 2 * a + n], values[..., 2 * a + n :]
+        if frames is None:
+            frames = kinematics_pass(self.robot_, q)
         candidates = (joint_pos | joint_vel) & ee_faulty[:, :, None]
         c, nint = ee_faulty.shape
         link = np.zeros((c, nint, n), dtype=bool)
@@ -110,7 +111,7 @@ class ComponentReasoner:
         delta = np.zeros((c, nint, n))
         if ee_observed:
             link, link_estimate, link_explains, delta = self._links(
-                ee_faulty, ee_var, index, valid, q, qd, values[..., :a], values[..., a : 2 * a],
+                ee_faulty, ee_var, index, valid, qd, values[..., :a], values[..., a : 2 * a],
                 frames,
             )
         named = None  # the joints named by their dynamics, where some are
@@ -135,12 +136,8 @@ class ComponentReasoner:
 
         # sensitivity of each end-effector coordinate to each joint at its characteristic instant
         ci = np.maximum(filtered["ci"][:, :, : 2 * a], 0)  # (C, N, 2A)
-        if frames is not None:
-            cycle = np.arange(c)[:, None, None]
-            jac = np.abs(frames.take((cycle, ci)).jacobian()[..., axis_index(self.axes_), :])
-        else:
-            q_at = np.take_along_axis(q[:, :, None, :], ci[:, :, :, None], axis=1)  # (C,N,2A,n)
-            jac = np.abs(jacobian(self.robot_, q_at, self.axes_))  # (C, N, 2A, A, n)
+        at = frames.take((np.arange(c)[:, None, None], ci))  # (C, N, 2A) instants
+        jac = np.abs(at.jacobian()[..., axis_index(self.axes_), :])  # (C, N, 2A, A, n)
         row = np.tile(np.arange(a), 2)
         sens = np.take_along_axis(jac, row[None, None, :, None, None], axis=3)[:, :, :, 0, :]
         sens = sens / np.maximum(sens.max(axis=-1, keepdims=True), 1e-12)
@@ -166,7 +163,7 @@ class ComponentReasoner:
             "modelling": ee_var & ~explained,
         }
 
-    def _joints(self, candidates, index, valid, values, desired, half, delta, frames=None):
+    def _joints(self, candidates, index, valid, values, desired, half, delta, frames):
         """Greedy minimal set of out-of-bounds joints that explains the end-effector.
 
         The end-effector predicted for a joint set is the desired one, plus the shift of the
@@ -197,12 +194,9 @@ class ComponentReasoner:
         contrib[pair_m, pair_k] = np.concatenate([pos, vel], axis=-1) - base[pair_m, 0]
         shifted = np.flatnonzero(delta[cyc, itv].any(axis=-1))
         if shifted.size:
-            if frames is not None:
-                cols = axis_index(axes)
-                dpos, dvel = (b[..., cols] for b in frames.take(
-                    (cyc[shifted, None], samples[shifted])).bases(qd_m[shifted]))
-            else:
-                dpos, dvel = link_bases(robot, q_m[shifted], qd_m[shifted], axes)  # (K,L,n,A)
+            cols = axis_index(axes)
+            dpos, dvel = (b[..., cols] for b in frames.take(  # (K, L, n, A)
+                (cyc[shifted, None], samples[shifted])).bases(qd_m[shifted]))
             shift = np.einsum("klia,ki->kla", np.concatenate([dpos, dvel], axis=-1),
                               delta[cyc[shifted], itv[shifted]])
             base = base.copy()
@@ -240,7 +234,7 @@ class ComponentReasoner:
         joint[cyc, itv] = chosen
         return joint
 
-    def _links(self, ee_faulty, ee_var, index, valid, q, qd, ee_pos, ee_vel, frames=None):
+    def _links(self, ee_faulty, ee_var, index, valid, qd, ee_pos, ee_vel, frames):
         """Translational faults, computed on the samples of the faulty intervals only."""
         robot, axes, lengths = self.robot_, self.axes_, self.link_lengths_
         n, a = robot.n_joints, len(axes)
@@ -254,37 +248,24 @@ class ComponentReasoner:
             return link, estimate, explains_all, delta_all
         rows = (cyc[:, None], index[itv])  # (M, L) samples of each faulty interval
         mask = valid[itv][..., None]  # (M, L, 1)
-        qg, qdg = q[rows], qd[rows]
         cols = axis_index(axes)
-        # the frames once, for the model's position and velocity
-        fk = None if frames is not None else chain_pass(robot, qg)
-        pos_model = (frames.tool_of(rows) if frames is not None else fk.tool if fk is not None
-                     else np.asarray(robot.ee_position(qg)))[..., cols]
-        r = np.where(mask, ee_pos[rows] - pos_model, 0.0)  # (M, L, A)
+        r = np.where(mask, ee_pos[rows] - frames.tool_of(rows)[..., cols], 0.0)  # (M, L, A)
         # a link outside l(1 +- k) moves the tool point by at least k * l: intervals whose
         # observed end-effector stays within half of that of the joint-sensor kinematics
         # cannot hold a translational fault
         gate = 0.5 * self.link_tolerance * lengths[lengths > 0].min()
         off = np.linalg.norm(r, axis=-1, keepdims=True) >= gate  # (M, L, 1)
         keep = off.any(axis=(1, 2))
-        cyc, itv, rows, qg, qdg = (cyc[keep], itv[keep], (rows[0][keep], rows[1][keep]),
-                                   qg[keep], qdg[keep])
+        cyc, itv, rows = cyc[keep], itv[keep], (rows[0][keep], rows[1][keep])
         if cyc.size == 0:
             return link, estimate, explains_all, delta_all
         # a fault that starts or ends inside the interval: fit the link on the samples where
         # the end-effector is off the joint-sensor kinematics, not on the whole interval
         mask = mask[keep] & off[keep]
         r = np.where(mask, r[keep], 0.0)
-        if frames is not None:
-            fk = frames.take(rows)  # of the intervals kept
-        elif fk is not None:
-            fk = fk.take(keep)
-        if fk is not None:
-            vel_model = fk.velocity(qdg)[..., cols]
-            dpos, dvel = (b[..., cols] for b in fk.bases(qdg))  # (M, L, n, A)
-        else:
-            vel_model = np.asarray(robot.ee_velocity(qg, qdg))[..., cols]
-            dpos, dvel = link_bases(robot, qg, qdg, axes)
+        fk, qdg = frames.take(rows), qd[rows]  # of the intervals kept
+        vel_model = fk.velocity(qdg)[..., cols]
+        dpos, dvel = (b[..., cols] for b in fk.bases(qdg))  # (M, L, n, A)
         rv = np.where(mask, ee_vel[rows] - vel_model, 0.0)
         d = np.where(mask[..., None], dpos, 0.0)
         dv = np.where(mask[..., None], dvel, 0.0)

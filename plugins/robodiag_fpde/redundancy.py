@@ -11,36 +11,28 @@ from __future__ import annotations
 
 import numpy as np
 
-from robodiag_fpde.variables import (
-    ChainPass,
-    Kinematics,
-    axis_index,
-    chain_pass,
-    jacobian,
-    link_bases,
-)
+from robodiag_fpde.variables import Kinematics, KinematicsPass, axis_index, kinematics_pass
 
 
 def encoder_offsets(
     robot: Kinematics,
     q: np.ndarray,
-    qd: np.ndarray,
     ee_pos: np.ndarray,
     axes: tuple[str, ...],
     index: np.ndarray,
     valid: np.ndarray,
     gate: float,
     explain: float = 0.9,
-    frames: ChainPass | None = None,
+    frames: KinematicsPass | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Encoders the end-effector observation contradicts, per interval.
 
     Args:
-        q, qd: (C, S, n) joint sensors; ee_pos: (C, S, A) observed tool point along `axes`.
+        q: (C, S, n) joint sensors; ee_pos: (C, S, A) observed tool point along `axes`.
         index, valid: the interval layout (N, L).
         gate: distance (m) from the joint-sensor kinematics beyond which a sample is off.
         explain: share of the off-kinematics energy the encoder offset must explain.
-        frames: the `ChainPass` of `q` where the caller has it.
+        frames: the kinematics pass of `q` where the caller has it.
 
     Returns:
         suspect (C, N, n) bool and offset (C, N, n) rad: the angle to add to the encoder.
@@ -49,9 +41,8 @@ def encoder_offsets(
     c, nint = q.shape[0], index.shape[0]
     suspect = np.zeros((c, nint, n), dtype=bool)
     offset = np.zeros((c, nint, n))
-    fk = frames if frames is not None else chain_pass(robot, q)
-    tool = fk.tool if fk is not None else np.asarray(robot.ee_position(q))
-    r_all = ee_pos - tool[..., axis_index(axes)]
+    fk = frames if frames is not None else kinematics_pass(robot, q)
+    r_all = ee_pos - fk.tool[..., axis_index(axes)]
     off_all = np.linalg.norm(r_all, axis=-1) >= gate  # (C, S)
     grid = off_all[:, index] & valid[None]  # (C, N, L)
     cyc, itv = np.nonzero(grid.any(axis=-1))
@@ -60,13 +51,8 @@ def encoder_offsets(
     rows = (cyc[:, None], index[itv])
     mask = grid[cyc, itv][..., None]  # (M, L, 1)
     r = np.where(mask, r_all[rows], 0.0)  # (M, L, A)
-    if fk is not None:  # the Jacobian and link bases from the frames already computed
-        part = fk.take(rows)
-        cols = axis_index(axes)
-        jac_rows, dpos = part.jacobian()[..., cols, :], part.bases()[0][..., cols]
-    else:
-        jac_rows = jacobian(robot, q[rows], axes)
-        dpos, _ = link_bases(robot, q[rows], qd[rows], axes, velocity=False)
+    part, cols = fk.take(rows), axis_index(axes)  # the Jacobian and link bases of those rows
+    jac_rows, dpos = part.jacobian()[..., cols, :], part.bases()[0][..., cols]
     jac = np.where(mask[..., None], jac_rows, 0.0)  # (M, L, A, n)
     dpos = np.where(mask[..., None], dpos, 0.0)  # (M, L, n, A)
     energy = np.einsum("mla,mla->m", r, r)

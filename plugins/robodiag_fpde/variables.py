@@ -85,7 +85,7 @@ class ChainPass:
         q = np.asarray(q, dtype=float)
         self.lead = q.shape[:-1]
         self._chain, self._lengths = chain, lengths
-        self._angles = trig(_joint_rows(q))  # (2n, S)
+        self._angles = trig(joint_rows(q))  # (2n, S)
         self._tool: list[Any] | None = None  # entries of the tool point, once computed
 
     def _tool_entries(self) -> list[Any]:
@@ -122,7 +122,7 @@ class ChainPass:
         """Tool-point velocity (..., 3), the sum of ``z_i x (tool - p_i) qd_i``."""
         from robodiag_fpde.frames import tool_motion
 
-        tool, velocity = tool_motion(self._chain, self._angles, _joint_rows(qd), self._lengths)
+        tool, velocity = tool_motion(self._chain, self._angles, joint_rows(qd), self._lengths)
         if self._tool is None:
             self._tool = tool
         return _stacked(velocity, self.lead)
@@ -143,12 +143,61 @@ class ChainPass:
         from robodiag_fpde.frames import link_bases as bases_of
 
         directions, speeds = bases_of(self._chain, self._angles,
-                                      None if qd is None else _joint_rows(qd), self._lengths)
+                                      None if qd is None else joint_rows(qd), self._lengths)
         return (_stacked(directions, self.lead),
                 None if speeds is None else _stacked(speeds, self.lead))
 
 
-def _chain(robot: Kinematics) -> Any:
+class ModelPass:
+    """The `ChainPass` interface for a robot known only by its `Kinematics` methods: the tool
+    point and its velocity from ``ee_position``/``ee_velocity``, the Jacobian by central
+    differences, the per-link bases from the tool point's affinity in the link lengths."""
+
+    def __init__(self, robot: Kinematics, q: np.ndarray, lengths: np.ndarray | None = None,
+                 step: float = 1e-6) -> None:
+        self._robot, self._lengths, self._step = robot, lengths, step
+        self._q = np.asarray(q, dtype=float)
+        self.lead = self._q.shape[:-1]
+
+    @property
+    def tool(self) -> np.ndarray:
+        return np.asarray(self._robot.ee_position(self._q, lengths=self._lengths))
+
+    def tool_of(self, rows: tuple[np.ndarray, ...]) -> np.ndarray:
+        return self.take(rows).tool
+
+    def take(self, rows: np.ndarray | tuple[np.ndarray, ...]) -> ModelPass:
+        return ModelPass(self._robot, self._q[rows], self._lengths, self._step)
+
+    def velocity(self, qd: np.ndarray) -> np.ndarray:
+        return np.asarray(self._robot.ee_velocity(self._q, qd, lengths=self._lengths))
+
+    def jacobian(self) -> np.ndarray:
+        """(..., 3, n), one ``ee_position`` call over every displaced joint."""
+        n, q = self._robot.n_joints, self._q
+        eye = np.eye(n) * self._step
+        both = np.concatenate([q[..., None, :] + eye, q[..., None, :] - eye], axis=-2)
+        pos = np.asarray(self._robot.ee_position(both, lengths=self._lengths))  # (..., 2n, 3)
+        return np.swapaxes((pos[..., :n, :] - pos[..., n:, :]) / (2 * self._step), -1, -2)
+
+    def bases(self, qd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """(..., n, 3) each: column i is the tool point with link i of unit length and the
+        others of zero length, minus that with all of zero length."""
+        n = self._robot.n_joints
+        units = np.vstack([np.zeros(n), np.eye(n)])  # all zero, then each link alone
+        pos = [np.asarray(self._robot.ee_position(self._q, lengths=u)) for u in units]
+        dpos = np.stack([p - pos[0] for p in pos[1:]], axis=-2)
+        if qd is None:
+            return dpos, None
+        vel = [np.asarray(self._robot.ee_velocity(self._q, qd, lengths=u)) for u in units]
+        return dpos, np.stack([v - vel[0] for v in vel[1:]], axis=-2)
+
+
+#: One kinematics pass of some joint values, whichever the robot.
+KinematicsPass = ChainPass | ModelPass
+
+
+def revolute_chain(robot: Kinematics) -> Any:
     """`robot`'s revolute chain (a RobotModel's), or None."""
     chain = getattr(robot, "chain", None)
     if chain is None or not hasattr(chain, "joints") or not hasattr(chain, "tool"):
@@ -156,7 +205,7 @@ def _chain(robot: Kinematics) -> Any:
     return chain
 
 
-def _joint_rows(x: np.ndarray) -> np.ndarray:
+def joint_rows(x: np.ndarray) -> np.ndarray:
     """Joint values (..., n) as contiguous rows (n, S)."""
     x = np.asarray(x, dtype=float)
     return np.ascontiguousarray(x.reshape(-1, x.shape[-1]).T)
@@ -174,12 +223,12 @@ def _stacked(entries: list[Any], lead: tuple[int, ...]) -> np.ndarray:
     return out.reshape(lead + inner)
 
 
-def chain_pass(robot: Kinematics, q: np.ndarray,
-               lengths: np.ndarray | None = None) -> ChainPass | None:
-    """A `ChainPass` of `robot` (a RobotModel's revolute chain); None for other robots, which
-    are asked through the `Kinematics` methods instead."""
-    chain = _chain(robot)
-    return None if chain is None else ChainPass(chain, q, lengths)
+def kinematics_pass(robot: Kinematics, q: np.ndarray,
+                    lengths: np.ndarray | None = None) -> KinematicsPass:
+    """One kinematics pass of `robot` over joint values `q` (..., n): a `ChainPass` of a
+    RobotModel's revolute chain, a `ModelPass` of another robot."""
+    chain = revolute_chain(robot)
+    return ChainPass(chain, q, lengths) if chain is not None else ModelPass(robot, q, lengths)
 
 
 def ee_trajectory(
@@ -188,27 +237,16 @@ def ee_trajectory(
     qd: np.ndarray,
     axes: tuple[str, ...],
     lengths: np.ndarray | None = None,
-    frames: ChainPass | None = None,
+    frames: KinematicsPass | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """End-effector position and velocity along `axes`, shapes (..., len(axes)) each.
 
-    `frames`: the `ChainPass` of `q` (with `lengths`) where the caller has it already.
+    `frames`: the pass of `q` (with `lengths`) where the caller has it already.
     """
     cols = axis_index(axes)
-    if frames is not None:
-        return frames.tool[..., cols], frames.velocity(qd)[..., cols]
-    chain = _chain(robot)
-    if chain is not None:  # the tool point and its velocity alone, from one pass
-        from robodiag_fpde.frames import tool_motion, trig
-
-        q = np.asarray(q, dtype=float)
-        lead = q.shape[:-1]
-        tool, velocity = tool_motion(chain, trig(_joint_rows(q)), _joint_rows(qd), lengths)
-        return (_stacked([tool[c] for c in cols], lead),
-                _stacked([velocity[c] for c in cols], lead))
-    pos = np.asarray(robot.ee_position(q, lengths=lengths))[..., cols]
-    vel = np.asarray(robot.ee_velocity(q, qd, lengths=lengths))[..., cols]
-    return pos, vel
+    fk = frames if frames is not None else kinematics_pass(robot, q, lengths)
+    velocity = fk.velocity(qd)[..., cols]  # first: a ChainPass keeps the tool point it makes
+    return fk.tool[..., cols], velocity
 
 
 def link_bases(
@@ -217,39 +255,14 @@ def link_bases(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """End-effector position/velocity per metre of each link: shapes (..., n, axes).
 
-    The tool point of a serial chain whose link offsets are scaled to `lengths` is affine in
-    the lengths, so column i is FK with link i of unit length and the others of zero length,
-    minus FK with all links of zero length. `velocity=False`: positions only (None).
+    The tool point of a serial chain whose link offsets are scaled to some lengths is affine
+    in the lengths. `velocity=False`: positions only (None).
     """
-    n = robot.n_joints
     cols = axis_index(axes)
-    fk = chain_pass(robot, q)
-    if fk is not None:  # from one pass of the frames
-        dpos, dvel = fk.bases(qd if velocity else None)
-        return dpos[..., cols], None if dvel is None else dvel[..., cols]
-    units = np.vstack([np.zeros(n), np.eye(n)])  # all zero, then each link alone
-    pos = [np.asarray(robot.ee_position(q, lengths=u))[..., cols] for u in units]
-    dpos = np.stack([p - pos[0] for p in pos[1:]], axis=-2)
-    if not velocity:
-        return dpos, None
-    vel = [np.asarray(robot.ee_velocity(q, qd, lengths=u))[..., cols] for u in units]
-    return dpos, np.stack([v - vel[0] for v in vel[1:]], axis=-2)
+    dpos, dvel = kinematics_pass(robot, q).bases(qd if velocity else None)
+    return dpos[..., cols], None if dvel is None else dvel[..., cols]
 
 
-def jacobian(
-    robot: Kinematics, q: np.ndarray, axes: tuple[str, ...], step: float = 1e-6
-) -> np.ndarray:
-    """Positional Jacobian of the tool point: (..., axes, n).
-
-    Of a RobotModel's revolute chain from its frames (``z_i x (tool - p_i)``); of another
-    robot by central differences of its ``ee_position``.
-    """
-    n = robot.n_joints
-    cols = axis_index(axes)
-    fk = chain_pass(robot, q)
-    if fk is not None:
-        return fk.jacobian()[..., cols, :]
-    eye = np.eye(n) * step
-    both = np.concatenate([q[..., None, :] + eye, q[..., None, :] - eye], axis=-2)
-    pos = np.asarray(robot.ee_position(both))[..., cols]  # one FK call: (..., 2n, A)
-    return np.swapaxes((pos[..., :n, :] - pos[..., n:, :]) / (2 * step), -1, -2)
+def jacobian(robot: Kinematics, q: np.ndarray, axes: tuple[str, ...]) -> np.ndarray:
+    """Positional Jacobian of the tool point: (..., axes, n)."""
+    return kinematics_pass(robot, q).jacobian()[..., axis_index(axes), :]
