@@ -162,13 +162,8 @@ class T2SpeChart:
         p = self.components_
         return bool(np.allclose(p @ p.T, np.eye(p.shape[0]), rtol=0.0, atol=1e-10))
 
-    def statistics(self, x: np.ndarray,
-                   scores: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(T², SPE) per sample of `x` (cycles, samples, channels), each (cycles, samples).
-
-        `scores`, when the caller has them: (x − mean_trajectory_) @ components_.T of `x`
-        (cycles, samples, components), not computed again.
-        """
+    def statistics(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T², SPE) per sample of `x` (cycles, samples, channels), each (cycles, samples)."""
         if not hasattr(self, "mean_trajectory_"):
             raise DataError("chart 't2_spe' is not fitted; run the spc baseline first")
         x = np.asarray(x, dtype=np.float64)
@@ -177,27 +172,22 @@ class T2SpeChart:
         t2 = np.empty(x.shape[:2])
         spe = np.empty(x.shape[:2])
         dev = np.empty(x.shape[1:])
-        own = np.empty((x.shape[1], self.components_.shape[0])) if scores is None else None
+        scores = np.empty((x.shape[1], self.components_.shape[0]))
         for cyc in range(x.shape[0]):  # one cycle at a time: its deviations stay in cache
             np.subtract(x[cyc], self.mean_trajectory_, out=dev)
-            if own is None:
-                assert scores is not None
-                t2[cyc], spe[cyc] = self.deviation_statistics(dev, scores[cyc], known=True)
-            else:
-                t2[cyc], spe[cyc] = self.deviation_statistics(dev, own)
+            t2[cyc], spe[cyc] = self.deviation_statistics(dev, scores)
         return t2, spe
 
-    def deviation_statistics(self, dev: np.ndarray, scores: np.ndarray, known: bool = False
+    def deviation_statistics(self, dev: np.ndarray, scores: np.ndarray
                              ) -> tuple[np.ndarray, np.ndarray]:
         """(T², SPE) per sample of the deviations `dev` (..., samples, channels) from the mean
         trajectory; components orthonormal (:attr:`orthonormal`).
 
-        Their scores are written into `scores` (..., samples, components), or read from it when
-        `known`. With orthonormal components |e|² = |d|² − |t|², without forming e.
+        Their scores are written into `scores` (..., samples, components). With orthonormal
+        components |e|² = |d|² − |t|², without forming e.
         """
         p = self.components_
-        if not known:
-            np.matmul(dev, p.T, out=scores)
+        np.matmul(dev, p.T, out=scores)
         squares = scores * scores
         t2 = (squares / self.score_var_).sum(axis=-1)
         if p.shape[0] >= p.shape[1]:  # no residual space: SPE is 0, not rounding noise

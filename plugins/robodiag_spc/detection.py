@@ -91,7 +91,7 @@ def scan(model: SpcModel, rec: Recording, charts: bool = True,
             out.y[cycles] -= to_t2
         else:
             out.y[cycles] = model.projection.transform(z)
-            t2, spe = t2_chart.statistics(z, None if to_t2 is None else out.y[cycles] + to_t2)
+            t2, spe = t2_chart.statistics(z)
         assert out.t2 is not None and out.spe is not None
         out.t2[cycles], out.spe[cycles] = t2, spe
         if out.contributions is not None:
