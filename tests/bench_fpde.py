@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
+from timed_rounds import in_turn
 
 from robodiag.testing import compose, config_file
 
@@ -106,12 +107,8 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
     isolations = ("kinematic", "dynamic")
     for isolation in isolations:
         assert once(isolation)["fault_detected"][0]
-    times: dict[str, list[float]] = {"kinematics": [], **{i: [] for i in isolations}}
-    for _ in range(ROUNDS):
-        times["kinematics"] += [_timed(kinematics_pass) for _ in range(3)]
-        for isolation in isolations:
-            times[isolation] += [_timed(functools.partial(once, isolation))
-                                 for _ in range(3)]
+    times = in_turn({"kinematics": kinematics_pass,
+                     **{i: functools.partial(once, i) for i in isolations}}, ROUNDS, repeats=3)
     kinematics = 1000 * min(times["kinematics"])
     load = os.getloadavg()
     print(f"\nreferences (CPU time of this thread, load average {load[0]:.1f} {load[1]:.1f}):")
@@ -132,6 +129,48 @@ def test_bench_speed_bounds_filter_reasoning_one_motion(tmp_path):
         assert best < 4 * loop, f"{best:.1f} ms >= 4x the per-point loop's {loop:.1f} ms"
         assert best <= KINEMATICS_PASSES * kinematics, (
             f"{best:.1f} ms > {KINEMATICS_PASSES}x the kinematics pass ({kinematics:.1f} ms)")
+
+
+def test_bench_speed_on_held_out_scenarios(tmp_path):
+    """FPDE per motion (``fpde.detect``'s engine, 32-cycle chunks) on the `sim.scenarios` of a
+    seed the speed benchmark never uses (FPDE_BENCH_SPEED_SEED, default 29: joint, link,
+    sensor, several-at-once and healthy motions), against the robot model's kinematics pass
+    of one of those motions, timed in turn; printed, and asserted within the same bound."""
+    from robodiag_fpde.stages import detect_recording
+    from test_fpde_stages import run
+
+    from robodiag.robot.model import load_robot
+
+    seed = int(os.environ.get("FPDE_BENCH_SPEED_SEED", "29"))
+    reference, scenarios = simulate_scenarios(tmp_path, seed)
+    cfg = fpde_config()
+    bounds = run("fpde.bounds", {"reference": reference}, cfg, tmp_path)["fpde_bounds"]
+    robot = load_robot(cfg.robot)
+    one = scenarios.select_cycles([0])
+    q_fb = one.select_channels([f"q_fb_{i + 1}" for i in range(robot.n_joints)]).data
+    qd_fb = one.select_channels([f"qd_fb_{i + 1}" for i in range(robot.n_joints)]).data
+
+    def kinematics_pass():
+        return robot.ee_position(q_fb), robot.ee_velocity(q_fb, qd_fb)
+
+    def detect(isolation: str) -> None:
+        cfg.fpde.isolation = isolation
+        detect_recording(scenarios, bounds, cfg, keep_values=False)
+
+    isolations = ("kinematic", "dynamic")
+    times = in_turn({"kinematics": kinematics_pass,
+                     **{i: functools.partial(detect, i) for i in isolations}}, 3,
+                    repeats={"kinematics": 5, **{i: 1 for i in isolations}})
+    kinematics = 1000 * min(times["kinematics"])
+    load = os.getloadavg()
+    print(f"\nheld out: {scenarios.n_cycles} scenarios of seed {seed}, load average "
+          f"{load[0]:.1f}; one kinematics pass of a motion {kinematics:.1f} ms")
+    for isolation in isolations:
+        best = 1000 * min(times[isolation]) / scenarios.n_cycles
+        print(f"  FPDE isolation={isolation}: {best:.1f} ms per motion, "
+              f"{best / kinematics:.2f}x the pass (asserted <= {KINEMATICS_PASSES}x)")
+        assert best <= KINEMATICS_PASSES * kinematics, (
+            f"{best:.1f} ms a motion > {KINEMATICS_PASSES}x the pass ({kinematics:.1f} ms)")
 
 
 #: Rounds of the speed benchmark: three times the reference, then three times each isolation.

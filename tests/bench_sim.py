@@ -102,8 +102,10 @@ def cli_env(tmp_path_factory) -> dict[str, str]:
     return env
 
 
-#: Rounds of the acquire benchmark: each runs the raw rollouts, then the command; the least
-#: CPU time of each side is compared, so that a slower minute of the machine counts once.
+#: Rounds of the acquire benchmark: each runs the raw rollouts, the stage in process, then the
+#: command; each round's own ratios are taken (its measurements within a minute), the least
+#: asserted, so that a slower minute of the machine counts once. The stage in process reuses
+#: the compiled models the rollouts asked for; the command compiles its own.
 ACQUIRE_ROUNDS = 3
 
 

@@ -23,6 +23,7 @@ from robodiag_spc.detection import monitor, scan
 from robodiag_spc.model import fit_model
 from robodiag_spc.rules import NelsonRules
 from spc_support import loop_nelson
+from timed_rounds import in_turn
 
 from robodiag.testing import synthetic_recording as make_recording
 
@@ -96,25 +97,6 @@ def test_spc_throughput_vs_loop() -> None:
     assert rate_rules >= 50 * rate_loop, "the vectorised rules are < 50x the per-point loop"
 
 
-def best_cpu(fn, repeats: int = REPEATS) -> float:
-    """Best of `repeats` CPU seconds of this thread (time others' processes take is left out)."""
-    return best_time(fn, repeats, clock=time.thread_time)
-
-
-def best_in_turn(fns, rounds: int) -> list[float]:
-    """Best CPU seconds of this thread of each of `fns`, timed one after the other in each of
-    `rounds` rounds (after one untimed call of each)."""
-    for fn in fns:
-        fn()
-    best = [float("inf")] * len(fns)
-    for _ in range(rounds):
-        for k, fn in enumerate(fns):
-            start = time.thread_time()
-            fn()
-            best[k] = min(best[k], time.thread_time() - start)
-    return best
-
-
 #: Most times one read of the 19 channels from memory that each path may take: the core path
 #: (scores, Xbar-R, 8 rules, counts) and the default judge's stage path (+ per-sample T²/SPE,
 #: MPCA and its contributions). One read runs at about 225 M samples/s on the shared 2-core
@@ -157,7 +139,8 @@ def test_spc_stage_and_core_path_vs_memory_read() -> None:
         assert channels.shape == (CYCLES, rec.n_samples, 19)
         # the read and the two paths timed in turn, round after round, so that each best
         # time comes from the same minutes of the machine
-        t_read, t_core, t_stage = best_in_turn((channels.sum, core, stage), CPU_REPEATS)
+        times = in_turn({"read": channels.sum, "core": core, "stage": stage}, CPU_REPEATS)
+        t_read, t_core, t_stage = (min(times[k]) for k in ("read", "core", "stage"))
         wall_stage = best_time(stage)
     load = os.getloadavg()
     read_rate = samples / t_read
@@ -253,11 +236,14 @@ def test_spc_paths_on_held_out_recordings(fit_seed, fault, severity, seed) -> No
     samples = rec.n_cycles * rec.n_samples
     with threadpool_limits(1):
         channels = model.preprocess.transform(rec)
-        t_read, t_core, t_stage = best_in_turn((
-            channels.sum,
-            lambda: rules.counts(monitor(model, scan(model, rec, charts=False).y, rules).flags),
-            lambda: monitor(model, scan(model, rec, sample_contributions=False).y, rules),
-        ), CPU_REPEATS)
+        times = in_turn({
+            "read": channels.sum,
+            "core": lambda: rules.counts(
+                monitor(model, scan(model, rec, charts=False).y, rules).flags),
+            "stage": lambda: monitor(model, scan(model, rec, sample_contributions=False).y,
+                                     rules),
+        }, CPU_REPEATS)
+        t_read, t_core, t_stage = (min(times[k]) for k in ("read", "core", "stage"))
     print(f"\nheld out: baseline seed {fit_seed}, {fault} {severity} seed {seed}: read "
           f"{samples / t_read / 1e6:.0f} M samples/s; core {samples / t_core / 1e6:.2f} M "
           f"({t_core / t_read:.1f}x); stage {samples / t_stage / 1e6:.2f} M "
