@@ -25,6 +25,8 @@ def tune_for_command() -> None:
     - OmegaConf and Hydra's ConfigStore copy config nodes with robodiag.node_copy;
     - a copy of Hydra's ConfigStore is the store itself, and Hydra builds a config's map of
       known choices only when a default is an interpolation (robodiag.hydra_runtime);
+    - a job's saved configs are written by libyaml where it writes alike
+      (robodiag.config_yaml);
     - the objects alive now, and again those alive once robodiag's configs are registered,
       are left out of every later garbage collection (:func:`freeze_long_lived`).
     """
@@ -32,6 +34,7 @@ def tune_for_command() -> None:
     if _tuned:
         return
     from robodiag import hydra_runtime
+    from robodiag.config_yaml import save_job_configs_with_libyaml
     from robodiag.node_copy import copy_nodes_with_deep_copy
     from robodiag.yaml_reading import read_configs_with_libyaml
 
@@ -40,6 +43,7 @@ def tune_for_command() -> None:
     copy_nodes_with_deep_copy()
     hydra_runtime.share_config_store()
     hydra_runtime.lazy_interpolation_map()
+    save_job_configs_with_libyaml()
     freeze_long_lived()  # the modules imported so far, before the plugins load
     hydra_runtime.after_registering(freeze_long_lived)  # the plugins and the ConfigStore
 

@@ -114,3 +114,20 @@ def save_node(node: Any, filename: str, folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / filename, "w", encoding="utf-8") as file:
         file.write(node_yaml(node))
+
+
+#: The Hydra release whose ``hydra.core.utils._save_config`` :func:`save_node` replaces.
+SAVE_CONFIG_HYDRA = "1.3."
+
+
+def save_job_configs_with_libyaml() -> None:
+    """From now on in this process, Hydra's job writes its ``config.yaml``, ``hydra.yaml`` and
+    ``overrides.yaml`` with :func:`save_node`: the same text as its own ``_save_config`` (the
+    same arguments), by libyaml where it writes alike. Set once, for every thread and job
+    alike (nothing to restore); under a Hydra release other than :data:`SAVE_CONFIG_HYDRA`
+    nothing changes. The command line's tuning (robodiag.command_tuning) applies it."""
+    import hydra
+    from hydra.core import utils
+
+    if hydra.__version__.startswith(SAVE_CONFIG_HYDRA):
+        utils._save_config = save_node  # type: ignore[assignment]

@@ -400,6 +400,7 @@ def run_job(config_dir: str | None, overrides: list[str], cfg: Any,
     import hydra._internal.hydra as hydra_module
     from hydra._internal.callbacks import Callbacks
     from hydra.core.utils import configure_log
+    from hydra.core.utils import run_job as hydra_run_job
     from hydra.types import HydraContext, RunMode
     from omegaconf import open_dict, read_write
 
@@ -414,101 +415,12 @@ def run_job(config_dir: str | None, overrides: list[str], cfg: Any,
         hydra._print_debug_info(PRIMARY_CONFIG, [*overrides, "hydra.mode=RUN"], RunMode.RUN)
         callbacks = Callbacks(cfg)
         callbacks.on_run_start(config=cfg, config_name=PRIMARY_CONFIG)
-        done = _run_one_job(HydraContext(config_loader=hydra.config_loader,
-                                         callbacks=callbacks), task, cfg)
+        done = hydra_run_job(hydra_context=HydraContext(config_loader=hydra.config_loader,
+                                                        callbacks=callbacks),
+                             task_function=task, config=cfg, job_dir_key="hydra.run.dir",
+                             job_subdir_key=None, configure_logging=True)
         callbacks.on_run_end(config=cfg, config_name=PRIMARY_CONFIG, job_return=done)
         _ = done.return_value  # raises the task's exception, as Hydra.run does
-
-
-#: The Hydra release whose ``hydra.core.utils.run_job`` :func:`_run_one_job` follows step by
-#: step; under another one Hydra's own runs the job.
-RUN_JOB_HYDRA = "1.3."
-
-
-def _run_one_job(context: Any, task: Callable[[Any], Any], config: Any) -> Any:
-    """``hydra.core.utils.run_job`` of a single run (its dir ``hydra.run.dir``, logging
-    configured): the same job runtime, output dir, saved configs, callbacks, working dir and
-    return value, without two copies of the ``hydra`` node that Hydra makes and drops (the
-    task's config is copied without it; Hydra's global config is copied once, then given
-    the output dir as the original gets it); the configs saved as ``OmegaConf.to_yaml``
-    writes them (robodiag.config_yaml)."""
-    import hydra
-    from hydra import version
-    from hydra.core.utils import run_job as hydra_run_job
-
-    if not hydra.__version__.startswith(RUN_JOB_HYDRA) or not version.base_at_least("1.2"):
-        return hydra_run_job(hydra_context=context, task_function=task, config=config,
-                             job_dir_key="hydra.run.dir", job_subdir_key=None,
-                             configure_logging=True)
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.core.utils import (
-        JobReturn,
-        JobRuntime,
-        JobStatus,
-        _check_hydra_context,
-        _flush_loggers,
-        configure_log,
-        env_override,
-    )
-    from omegaconf import OmegaConf, open_dict, read_write
-
-    from robodiag import node_copy
-    from robodiag.config_yaml import save_node
-
-    _check_hydra_context(context)
-    callbacks = context.callbacks
-    old_cwd = os.getcwd()
-    global_cfg = HydraConfig.instance()
-    orig_hydra_cfg = global_cfg.cfg
-    global_cfg.set_config(config)  # for the run dir's interpolations
-    output_dir = str(OmegaConf.select(config, "hydra.run.dir"))
-    hydra_node: Any = global_cfg.cfg
-    for runtime in (config.hydra.runtime, hydra_node.hydra.runtime):
-        with read_write(runtime), open_dict(runtime):
-            runtime.output_dir = os.path.abspath(output_dir)
-    chdir = None
-    try:
-        ret = JobReturn()
-        with without_hydra(config) as task_node:  # Hydra copies, then deletes it
-            task_cfg = node_copy.deep_copy(task_node)
-        ret.cfg = task_cfg
-        hydra_cfg: Any = node_copy.deep_copy(global_cfg.cfg)
-        ret.hydra_cfg = hydra_cfg
-        overrides = OmegaConf.to_container(config.hydra.overrides.task)
-        assert isinstance(overrides, list)
-        ret.overrides = overrides
-        Path(output_dir).mkdir(parents=True, exist_ok=True)
-        chdir = hydra_cfg.hydra.job.chdir
-        if chdir is None:  # Hydra's default from version base 1.2 on
-            chdir = False
-        if chdir:
-            os.chdir(output_dir)
-            ret.working_dir = output_dir
-        else:
-            ret.working_dir = os.getcwd()
-        configure_log(config.hydra.job_logging, config.hydra.verbose)
-        if config.hydra.output_subdir is not None:
-            hydra_output = (Path(config.hydra.runtime.output_dir)
-                            / Path(config.hydra.output_subdir))
-            save_node(task_cfg, "config.yaml", hydra_output)
-            save_node(hydra_cfg, "hydra.yaml", hydra_output)
-            save_node(config.hydra.overrides.task, "overrides.yaml", hydra_output)
-        with env_override(hydra_cfg.hydra.job.env_set):
-            callbacks.on_job_start(config=config, task_function=task)
-            try:
-                ret.return_value = task(task_cfg)
-                ret.status = JobStatus.COMPLETED
-            except Exception as exc:  # noqa: BLE001 - the job's return, as Hydra keeps it
-                ret.return_value = exc
-                ret.status = JobStatus.FAILED
-        ret.task_name = JobRuntime.instance().get("name")
-        _flush_loggers()
-        callbacks.on_job_end(config=config, job_return=ret)
-        return ret
-    finally:
-        global_cfg.cfg = orig_hydra_cfg
-        if chdir:
-            os.chdir(old_cwd)
 
 
 @contextlib.contextmanager
@@ -523,6 +435,7 @@ def without_hydra(cfg: Any) -> Iterator[Any]:
     finally:
         content.clear()
         content.update(saved)
+
 
 def run_sweep(config_dir: str | None, overrides: list[str], master: Any,
               task: Callable[[Any], Any], loader: Callable[[Any], Any]) -> None:

@@ -4,7 +4,8 @@
 without ``copy.deepcopy``'s general machinery; :func:`copy_nodes_with_deep_copy` has
 OmegaConf and Hydra's ConfigStore use it for the nodes they copy (building a nested
 structured config copies each node into its parent; a composition copies every config it
-loads). tests/test_hydra_run_job.py and tests/test_node_copy.py compare them with
+loads; a job copies its config). tests/test_hydra_run_job.py and tests/test_node_copy.py
+compare them with
 ``copy.deepcopy``.
 """
 
@@ -101,8 +102,9 @@ class _NodeCopying:
 
 #: The modules whose ``copy.deepcopy`` of a config node :func:`copy_nodes_with_deep_copy`
 #: makes :func:`deep_copy`: a node set into another, the first config of a merge, a config
-#: Hydra's ConfigStore hands out.
-NODE_COPIERS = ("omegaconf.basecontainer", "omegaconf.omegaconf", "hydra.core.config_store")
+#: Hydra's ConfigStore hands out, a job's config and Hydra's own (``run_job``).
+NODE_COPIERS = ("omegaconf.basecontainer", "omegaconf.omegaconf", "hydra.core.config_store",
+                "hydra.core.utils")
 
 
 def copy_nodes_with_deep_copy() -> None:

@@ -1,5 +1,7 @@
-"""A judged config's job runs as Hydra's own ``run_job`` runs it: the same saved configs, the
-same config for the task and in Hydra's global state, the same working dir and return."""
+"""A judged config's job runs with Hydra's own ``run_job``, as the command tunes it (node
+copies by robodiag.node_copy, saved configs by robodiag.config_yaml) and as Hydra ships it:
+the same saved configs, the same config for the task and in Hydra's global state, the same
+working dir and return."""
 
 from __future__ import annotations
 
@@ -21,15 +23,22 @@ def composed(tmp_path_factory: pytest.TempPathFactory) -> Any:
                           "+hydra.job.env_set.ROBODIAG_TEST_JOB=set"])
 
 
-def _run(which: str, cfg: Any, chdir: bool, fail: bool) -> dict[str, Any]:
-    """Run a recording task on `cfg` through Hydra's run_job or robodiag's; what it saw."""
+def _hydras_save_config(cfg: Any, filename: str, output_dir: Path) -> None:
+    """``hydra.core.utils._save_config`` as Hydra 1.3 ships it."""
+    output_dir.mkdir(parents=True, exist_ok=True)
+    with open(str(output_dir / filename), "w", encoding="utf-8") as file:
+        file.write(OmegaConf.to_yaml(cfg))
+
+
+def _run(cfg: Any, chdir: bool, fail: bool) -> dict[str, Any]:
+    """Run a recording task on `cfg` through Hydra's run_job; what it saw and left."""
     from hydra._internal.callbacks import Callbacks
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.utils import run_job
     from hydra.types import HydraContext
     from omegaconf import open_dict, read_write
 
-    from robodiag.hydra_runtime import _run_one_job, hydra_session
+    from robodiag.hydra_runtime import hydra_session
 
     with read_write(cfg.hydra), open_dict(cfg.hydra):
         cfg.hydra.job.chdir = chdir
@@ -50,11 +59,8 @@ def _run(which: str, cfg: Any, chdir: bool, fail: bool) -> dict[str, Any]:
     before, cwd = HydraConfig.instance().cfg, os.getcwd()
     with hydra_session(None) as hydra:
         context = HydraContext(config_loader=hydra.config_loader, callbacks=Callbacks(cfg))
-        if which == "hydra":
-            ret = run_job(hydra_context=context, task_function=task, config=cfg,
-                          job_dir_key="hydra.run.dir", job_subdir_key=None)
-        else:
-            ret = _run_one_job(context, task, cfg)
+        ret = run_job(hydra_context=context, task_function=task, config=cfg,
+                      job_dir_key="hydra.run.dir", job_subdir_key=None)
     assert HydraConfig.instance().cfg is before and os.getcwd() == cwd  # both put back
     saved = Path(cfg.hydra.runtime.output_dir) / ".hydra"
     files = {p.name: p.read_text() for p in sorted(saved.iterdir())}
@@ -68,9 +74,20 @@ def _run(which: str, cfg: Any, chdir: bool, fail: bool) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize(("chdir", "fail"), [(False, False), (True, True)])
-def test_run_job_is_hydras(composed: Any, chdir: bool, fail: bool) -> None:
-    hydras = _run("hydra", copy.deepcopy(composed), chdir, fail)
-    ours = _run("robodiag", copy.deepcopy(composed), chdir, fail)
+def test_the_tuned_job_is_hydras(composed: Any, chdir: bool, fail: bool,
+                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import hydra.core.utils as utils
+
+    from robodiag.command_tuning import tune_for_command
+    from robodiag.config_yaml import save_node
+    from robodiag.node_copy import _NodeCopying
+
+    tune_for_command()  # as the command's process is (a no-op where the suite's already is)
+    assert utils._save_config is save_node and isinstance(utils.copy, _NodeCopying)
+    ours = _run(copy.deepcopy(composed), chdir, fail)
+    monkeypatch.setattr(utils, "_save_config", _hydras_save_config)
+    monkeypatch.setattr(utils, "copy", copy)
+    hydras = _run(copy.deepcopy(composed), chdir, fail)
     assert set(hydras["files"]) == {"config.yaml", "hydra.yaml", "overrides.yaml"}
     assert hydras["seen"]["env"] == "set" and not hydras["seen"]["hydra"]
     assert hydras["status"] == ("FAILED" if fail else "COMPLETED")

@@ -21,6 +21,7 @@ from robodiag import hydra_runtime, node_copy
 ORIGINALS = """
 import gc, json, sys
 import hydra.core.config_store as config_store
+import hydra.core.utils as job_utils
 import omegaconf._utils as utils
 import omegaconf.basecontainer as basecontainer
 import omegaconf.omegaconf as omegaconf_module
@@ -32,7 +33,8 @@ def current():
             "omegaconf.copy": omegaconf_module.copy,
             "config_store.copy": config_store.copy,
             "ConfigStore.__deepcopy__": vars(config_store.ConfigStore).get("__deepcopy__"),
-            "_create_interpolation_map": defaults_list._create_interpolation_map}
+            "_create_interpolation_map": defaults_list._create_interpolation_map,
+            "job_utils.copy": job_utils.copy, "_save_config": job_utils._save_config}
 
 def patched():
     return [name for name, value in current().items() if value is not ORIGINAL[name]]
@@ -78,7 +80,8 @@ entry()
 """
 
 TUNED = ["get_yaml_loader", "basecontainer.copy", "omegaconf.copy", "config_store.copy",
-         "ConfigStore.__deepcopy__", "_create_interpolation_map"]
+         "ConfigStore.__deepcopy__", "_create_interpolation_map", "job_utils.copy",
+         "_save_config"]
 
 
 def _python(code: str, *args: str, cwd: Path) -> str:
@@ -206,3 +209,22 @@ def test_nodes_are_copied_by_copy_deepcopy_under_another_omegaconf(
     assert by_copy is not node and by_copy == node
     assert OmegaConf.to_yaml(by_copy) == OmegaConf.to_yaml(by_node)
     assert _composed() == composed
+
+
+def test_a_job_saves_its_configs_as_hydra_does_under_another_hydra(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import hydra
+    import hydra.core.utils as job_utils
+
+    from robodiag.config_yaml import save_job_configs_with_libyaml, save_node
+
+    def hydras(cfg: object, filename: str, output_dir: Path) -> None:  # stands for Hydra's own
+        raise AssertionError("not called")
+
+    monkeypatch.setattr(job_utils, "_save_config", hydras)
+    monkeypatch.setattr(hydra, "__version__", "1.4.0")
+    save_job_configs_with_libyaml()
+    assert job_utils._save_config is hydras
+    monkeypatch.setattr(hydra, "__version__", "1.3.2")
+    save_job_configs_with_libyaml()
+    assert job_utils._save_config is save_node
