@@ -72,40 +72,45 @@ def _dumpers() -> tuple[Any, Any]:
 def yaml_text(container: Any) -> str:
     """A plain config (``OmegaConf.to_container(node)``) as ``OmegaConf.to_yaml`` writes its
     node: an Enum member by its name, as ``enum_to_str=True`` gives it."""
-    import yaml
-
-    python, fast = _dumpers()
-    if fast is not None and libyaml_writes_alike(container):
-        dumper = fast
-    else:
-        dumper, container = python, _enum_names(container)
-    return str(yaml.dump(container, default_flow_style=False, allow_unicode=True,
-                         sort_keys=False, Dumper=dumper))
-
-
-def _enum_names(value: Any) -> Any:
-    """`value` with every Enum member (a value or a key) replaced by its name; a container
-    without one is kept as it is (one met twice is still written once, as an alias)."""
-    from enum import Enum
-
-    if isinstance(value, Enum):
-        return value.name
-    if isinstance(value, dict):
-        named = {_enum_names(k): _enum_names(v) for k, v in value.items()}
-        pairs = zip(value.items(), named.items(), strict=False)
-        kept = len(named) == len(value) and all(k is nk and v is nv for (k, v), (nk, nv) in pairs)
-        return value if kept else named
-    if isinstance(value, list):
-        items = [_enum_names(v) for v in value]
-        return value if all(a is b for a, b in zip(items, value, strict=True)) else items
-    return value
+    return _written(container, enums_named=False)
 
 
 def node_yaml(node: Any) -> str:
     """``OmegaConf.to_yaml(node)``: a config node as YAML, interpolations kept."""
     from omegaconf import OmegaConf
 
-    return yaml_text(OmegaConf.to_container(node, resolve=False, enum_to_str=True))
+    return _written(OmegaConf.to_container(node, resolve=False, enum_to_str=True),
+                    enums_named=True)
+
+
+def _written(container: Any, enums_named: bool) -> str:
+    """`container` as YAML: by libyaml's emitter where it writes alike, else by OmegaConf's
+    dumper, every Enum by its name (`enums_named`: they are already)."""
+    import yaml
+
+    python, fast = _dumpers()
+    if fast is not None and libyaml_writes_alike(container):
+        dumper = fast
+    else:
+        dumper = python
+        if not enums_named:
+            container = _enum_names(container)
+    return str(yaml.dump(container, default_flow_style=False, allow_unicode=True,
+                         sort_keys=False, Dumper=dumper))
+
+
+def _enum_names(value: Any) -> Any:
+    """A copy of `value` with every Enum member (a value or a key) replaced by its name, each
+    container its own (one met twice is written twice, as OmegaConf writes it)."""
+    from enum import Enum
+
+    if isinstance(value, Enum):
+        return value.name
+    if isinstance(value, dict):
+        return {_enum_names(k): _enum_names(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_enum_names(v) for v in value]
+    return value
 
 
 def save_node(node: Any, filename: str, folder: Path) -> None:
@@ -116,18 +121,18 @@ def save_node(node: Any, filename: str, folder: Path) -> None:
         file.write(node_yaml(node))
 
 
-#: The Hydra release whose ``hydra.core.utils._save_config`` :func:`save_node` replaces.
-SAVE_CONFIG_HYDRA = "1.3."
-
 
 def save_job_configs_with_libyaml() -> None:
     """From now on in this process, Hydra's job writes its ``config.yaml``, ``hydra.yaml`` and
     ``overrides.yaml`` with :func:`save_node`: the same text as its own ``_save_config`` (the
     same arguments), by libyaml where it writes alike. Set once, for every thread and job
-    alike (nothing to restore); under a Hydra release other than :data:`SAVE_CONFIG_HYDRA`
-    nothing changes. The command line's tuning (robodiag.command_tuning) applies it."""
+    alike (nothing to restore); under a Hydra release other than
+    :data:`robodiag.hydra_runtime.TUNED_HYDRA` nothing changes. The command line's tuning
+    (robodiag.command_tuning) applies it."""
     import hydra
     from hydra.core import utils
 
-    if hydra.__version__.startswith(SAVE_CONFIG_HYDRA):
+    from robodiag.hydra_runtime import TUNED_HYDRA
+
+    if hydra.__version__.startswith(TUNED_HYDRA):
         utils._save_config = save_node  # type: ignore[assignment]

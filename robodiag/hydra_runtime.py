@@ -119,8 +119,9 @@ def hydra_session(config_dir: str | None) -> Iterator[Any]:
         GlobalHydra.instance().clear()
 
 
-#: The Hydra release whose internals :func:`share_config_store` and
-#: :func:`lazy_interpolation_map` were verified on; under another one they change nothing.
+#: The Hydra release whose internals :func:`share_config_store`,
+#: :func:`lazy_interpolation_map` and robodiag.config_yaml's job files were verified on;
+#: under another one they change nothing.
 TUNED_HYDRA = "1.3."
 
 
@@ -168,19 +169,11 @@ def lazy_interpolation_map() -> None:
 
     @functools.wraps(build)
     def interpolation_map(overrides: Any, defaults: list[Any], self_added: bool) -> Any:
-        if any(_maybe_interpolation(d) for d in defaults):
+        if any(default.is_interpolation() for default in defaults):
             return build(overrides, defaults, self_added)
         return None  # no default is an interpolation: nothing reads the map
 
     defaults_list._create_interpolation_map = interpolation_map  # type: ignore[assignment]
-
-
-def _maybe_interpolation(default: Any) -> bool:
-    """True unless the defaults-list entry surely names no interpolation."""
-    try:
-        return bool(default.is_interpolation())
-    except Exception:  # what Hydra would decide later: build the map, as it does
-        return True
 
 
 def config_repository() -> ConfigRepository:

@@ -101,8 +101,10 @@ def test_other_containers_go_to_omegaconfs() -> None:
     for container in ({"a": shared, "b": shared}, {"a": (1, 2)}, {"a": b"bytes"},
                       {1.5: "float key"}, {"tab": "a\tb"}, {"break": "a\nb"}, ["a list"]):
         assert not libyaml_writes_alike(container)
-    assert yaml_text({"a": shared, "b": shared}) == _dump({"a": shared, "b": shared},
-                                                          _dumpers()[0])
+    from omegaconf import OmegaConf
+
+    twice = {"a": shared, "b": shared}  # written twice, no alias, as OmegaConf writes it
+    assert yaml_text(twice) == OmegaConf.to_yaml(OmegaConf.create(twice))
 
 
 def test_an_enum_is_written_by_its_name_as_omegaconf_writes_it() -> None:
