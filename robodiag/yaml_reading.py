@@ -2,9 +2,9 @@
 
 ``OmegaConf.load`` (every config file Hydra composes, and robodiag's own) reads YAML with
 PyYAML's pure-Python parser, and builds a new loader class for every file. The loader
-:func:`libyaml_loader` gives is PyYAML's C parser behind the same rules: OmegaConf's
-resolvers (its float forms, no timestamps) and its refusal of a duplicate key. It reads the
-project's configs into the same containers, without a Python parser
+:func:`libyaml_loader` gives is PyYAML's C parser in front of OmegaConf's own loader class:
+its resolvers (its float forms, no timestamps), constructors and refusal of a duplicate key.
+It reads the project's configs into the same containers, without a Python parser
 (tests/test_yaml_reading.py compares both loaders on every YAML file of the project and on
 edge cases). Two differences are known, both in text no config needs: a tab right after a
 key's colon is refused by the Python parser and read by libyaml, a lone surrogate escape
@@ -26,23 +26,18 @@ def libyaml_loader() -> Any:
 
     if not getattr(yaml, "__with_libyaml__", False):
         return None
-    rules = get_yaml_loader()
+    rules = get_yaml_loader()  # its constructors, resolvers and duplicate-key refusal
 
-    class OmegaConfCLoader(yaml.CSafeLoader):
-        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
-            keys = set()  # as OmegaConf's own loader: a key twice is an error
-            for key_node, _ in node.value:
-                if key_node.tag != yaml.resolver.BaseResolver.DEFAULT_SCALAR_TAG:
-                    continue
-                if key_node.value in keys:
-                    raise yaml.constructor.ConstructorError(
-                        "while constructing a mapping", node.start_mark,
-                        f"found duplicate key {key_node.value}", key_node.start_mark)
-                keys.add(key_node.value)
-            return super().construct_mapping(node, deep=deep)
+    from yaml.cyaml import CParser
 
-    OmegaConfCLoader.yaml_implicit_resolvers = {
-        first: list(resolvers) for first, resolvers in rules.yaml_implicit_resolvers.items()}
+    class OmegaConfCLoader(CParser, rules):  # type: ignore[misc, valid-type]
+        """OmegaConf's loader with libyaml's parser and composer in front of its own."""
+
+        def __init__(self, stream: Any) -> None:
+            CParser.__init__(self, stream)
+            yaml.constructor.SafeConstructor.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
+
     return OmegaConfCLoader
 
 

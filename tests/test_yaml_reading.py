@@ -23,6 +23,7 @@ EDGE_CASES = [
     "ünï: cödé\nemoji: \"\\U0001F600\"\ntab: \"a\\tb\"\nempty: ''\n? complex\n: key\n",
     "defaults:\n  - _self_\n  - override hydra/launcher: basic\n  - robot@x.y: null\n",
     "a: &anchor {b: 1}\nc: *anchor\nd: !!str 12\ne: !!float 3\n",
+    "out: !!python/object/apply:pathlib.Path [runs, a]\n",  # a constructor OmegaConf adds
     "",
     "# only a comment\n",
 ]
