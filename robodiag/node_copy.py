@@ -11,6 +11,9 @@ compare them with
 
 from __future__ import annotations
 
+import copy
+from collections import defaultdict
+from functools import cache
 from typing import Any
 
 #: The OmegaConf release whose nodes' ``__deepcopy__`` :func:`deep_copy` does node by node;
@@ -23,8 +26,6 @@ def deep_copy(config: Any) -> Any:
     flags and resolver cache copied; values shared, as OmegaConf's ``__deepcopy__`` shares
     them) made without ``copy.deepcopy``'s general machinery: a few times faster. A node of
     a kind it does not know is copied by ``copy.deepcopy``."""
-    import copy
-
     import omegaconf
 
     if not omegaconf.__version__.startswith(DEEP_COPY_OMEGACONF):
@@ -39,6 +40,7 @@ class _UnknownNode(Exception):
     """A config node that :func:`deep_copy` leaves to ``copy.deepcopy``."""
 
 
+@cache
 def _node_kinds() -> tuple[tuple[type, ...], tuple[type, ...]]:
     """The container classes and the value-node classes :func:`_copied` copies."""
     from omegaconf import DictConfig, ListConfig, nodes
@@ -51,9 +53,6 @@ def _node_kinds() -> tuple[tuple[type, ...], tuple[type, ...]]:
 def _copied(node: Any, parent: Any, kinds: tuple[tuple[type, ...], tuple[type, ...]]) -> Any:
     """A copy of `node` under `parent`, as its ``__deepcopy__`` makes it (DictConfig,
     ListConfig and the value nodes of OmegaConf 2.3)."""
-    import copy
-    from collections import defaultdict
-
     kind = type(node)
     containers, values = kinds
     if kind not in containers and kind not in values:
@@ -93,11 +92,16 @@ class _NodeCopying:
         return getattr(self._module, name)
 
     def deepcopy(self, value: Any, memo: dict[int, Any] | None = None) -> Any:
-        from omegaconf import Node
-
-        if memo is None and isinstance(value, Node):
+        if memo is None and isinstance(value, _node_class()):
             return deep_copy(value)
         return self._module.deepcopy(value, memo)
+
+
+@cache
+def _node_class() -> type:
+    from omegaconf import Node
+
+    return Node
 
 
 #: The modules whose ``copy.deepcopy`` of a config node :func:`copy_nodes_with_deep_copy`
