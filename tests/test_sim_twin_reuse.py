@@ -7,7 +7,7 @@ import pytest
 from omegaconf import OmegaConf
 from robodiag_sim.acquire import build_twin, simulate_recording
 from robodiag_sim.faults import EncoderBias, Fault, TwinParams
-from robodiag_sim.mjcf_twin import TwinOptions, twin_mjcf
+from robodiag_sim.mjcf_twin import twin_mjcf
 
 from robodiag.robot import kinematics
 from robodiag.testing import config_file
@@ -53,15 +53,9 @@ def test_a_reused_model_with_new_friction_is_the_compiled_one(beagle) -> None:
     for minutes, params in ((0.0, TwinParams(n)), (90.0, TwinParams(n)), (5.0, worn),
                             (400.0, worn), (30.0, bent), (31.0, bent)):
         fric = beagle.friction_factors(minutes)
-        tension, band = beagle.belt_state(params)
-        opts = TwinOptions(
-            timestep=beagle.timestep, kp=list(beagle.gains.kp), kd=list(beagle.gains.kd),
-            backlash=list(band), belt_tension=list(tension),
-            friction_scale=[tuple(fric[i] * params.friction_scale[i]) for i in range(n)],
-            friction_add=[tuple(params.friction_add[i]) for i in range(n)],
-            coulomb_slope=beagle.coulomb_slope)
         robot = beagle.variant.with_parameters(length_scale=params.length_scale)
-        compiled = mujoco.MjModel.from_xml_string(twin_mjcf(robot, opts))
+        compiled = mujoco.MjModel.from_xml_string(
+            twin_mjcf(robot, beagle.options(beagle.gains, fric, params)))
         assert model_arrays(beagle.model(beagle.gains, fric, params)) == model_arrays(compiled)
     # friction faults and drift reuse one compiled model, a longer link needs its own
     assert len(beagle._models) == 2
@@ -118,6 +112,24 @@ def test_feedforward_by_blocks_of_distinct_rows_is_the_whole_motions(beagle, kin
     from robodiag.robot.control import feedforward
 
     fine = beagle.fine
-    assert len(fine.t) > 2 * FEEDFORWARD_BLOCK  # several blocks, dwells among them
+    rows = np.concatenate([fine.q, fine.qd, fine.qdd], axis=1)
+    distinct = 1 + int((rows[1:] != rows[:-1]).any(axis=1).sum())
+    assert distinct > 2 * FEEDFORWARD_BLOCK and distinct < len(fine.t)  # blocks; dwells
     whole = feedforward(beagle.robot, fine.q, fine.qd, fine.qdd, kind)
     assert _feedforward(beagle.robot, fine, kind).tobytes() == whole.tobytes()
+
+
+def test_a_cycle_after_a_faulty_one_is_a_fresh_twins(beagle) -> None:
+    """The control buffer and physics data a twin reuses from cycle to cycle keep nothing of
+    the cycle before: a healthy cycle after a collision equals it on a new twin, bit for bit."""
+    from robodiag_sim.faults import build_faults
+
+    sensors = load("sensors", "beagle2")
+    collision = build_faults(OmegaConf.create({"faults": [
+        {"name": "collision", "joint": 2, "severity": 5.0, "onset": 1.0, "duration": 0.1},
+        {"name": "servo_offset", "joint": 1, "severity": 4.0, "onset": 2.0, "duration": 0.3},
+    ]}), beagle.robot)
+    simulate_recording(beagle, sensors, collision, 1, 6, 1)
+    after = simulate_recording(beagle, sensors, [], 1, 6, 1)
+    fresh = build_twin(load("robot", "beagle2"), load("task", "beagle2_deploy"))
+    assert after.data.tobytes() == simulate_recording(fresh, sensors, [], 1, 6, 1).data.tobytes()

@@ -127,6 +127,16 @@ class Twin:
         self.ripple = self._ripple()
         self.cycle_minutes = self.samples * self.sample_time / 60.0
         self.coulomb_slope = self._coulomb_slope()
+        n = robot.n_joints
+        # what every cycle shares: zero servo, disturbance, friction and span columns and the
+        # ripple, the velocity term of the twin's own gains' servo setpoint, the compiled
+        # models by option set (`model`); made once a cycle runs: its control buffer and data
+        self._controls0 = np.zeros((self.steps, 4 * n + len(span_joints(robot.chain))))
+        self._controls0[:, 3 * n : 4 * n] = self.ripple
+        self._kd_qd = gains.kd * self.fine.qd
+        self._models: dict[tuple, Any] = {}
+        self._cycle_controls: np.ndarray | None = None
+        self._data: tuple[tuple[int, ...], Any] | None = None
         check_stable(self)
 
     def _coulomb_slope(self) -> list[float]:
@@ -187,15 +197,7 @@ class Twin:
         return ctrl
 
     def _control_columns(self) -> np.ndarray:
-        """The control columns that are the same every cycle: zero servo, disturbance,
-        friction and span columns and the ripple; kept with the velocity term of the servo
-        setpoint of the twin's own gains."""
-        if getattr(self, "_controls0", None) is None:
-            n = self.robot.n_joints
-            spans = len(span_joints(self.robot.chain))
-            self._controls0 = np.zeros((self.steps, 4 * n + spans))
-            self._controls0[:, 3 * n : 4 * n] = self.ripple
-            self._kd_qd = self.gains.kd * self.fine.qd
+        """The control columns that are the same every cycle (not to be written)."""
         return self._controls0
 
     def _ripple(self) -> np.ndarray:
@@ -237,6 +239,21 @@ class Twin:
         """(tension factor, dead band half-width rad) per joint of this robot in a segment."""
         return self.unit.belt_tension * params.belt_tension, self.unit.backlash + params.backlash
 
+    def options(self, gains: Gains, fric: np.ndarray, params: TwinParams) -> TwinOptions:
+        """The MJCF options of a segment with gains `gains`, friction factors `fric` and the
+        fault parameters `params` (`model` compiles them)."""
+        tension, band = self.belt_state(params)
+        return TwinOptions(
+            timestep=self.timestep,
+            kp=list(gains.kp),
+            kd=list(gains.kd),
+            backlash=list(band),
+            belt_tension=list(tension),
+            friction_scale=[tuple(fric[i] * params.friction_scale[i]) for i in range(len(fric))],
+            friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
+            coulomb_slope=self.coulomb_slope,
+        )
+
     def model(self, gains: Gains, fric: np.ndarray, params: TwinParams,
               payload: float = 0.0) -> Any:
         """MuJoCo model of one segment: friction factors `fric`, `payload` kg more than nominal.
@@ -249,25 +266,15 @@ class Twin:
         import mujoco
 
         variant = self.variant
-        tension, band = self.belt_state(params)
         robot = variant.with_parameters(
             length_scale=params.length_scale,
             payload=max(variant.chain.payload + params.payload + payload, 0.0),
         )
-        opts = TwinOptions(
-            timestep=self.timestep,
-            kp=list(gains.kp),
-            kd=list(gains.kd),
-            backlash=list(band),
-            belt_tension=list(tension),
-            friction_scale=[tuple(fric[i] * params.friction_scale[i]) for i in range(len(fric))],
-            friction_add=[tuple(params.friction_add[i]) for i in range(len(fric))],
-            coulomb_slope=self.coulomb_slope,
-        )
+        opts = self.options(gains, fric, params)
         # every option but the friction (written into a copy below), and the robot it is of
         key = (repr(replace(opts, friction_scale=[], friction_add=[])), robot.chain.payload,
                np.asarray(params.length_scale).tobytes())
-        cache: dict[tuple, Any] = self.__dict__.setdefault("_models", {})
+        cache = self._models
         if key not in cache:
             if len(cache) >= MODEL_CACHE:
                 del cache[next(iter(cache))]
@@ -283,7 +290,7 @@ class Twin:
 
         sizes = (m.nq, m.nv, m.na, m.nu, m.nbody, m.njnt, m.ntendon, m.nsensordata, m.nbuffer,
                  m.narena)
-        kept = self.__dict__.get("_data")
+        kept = self._data
         if kept is None or kept[0] != sizes:
             kept = self._data = (sizes, mujoco.MjData(m))
         return kept[1]
@@ -342,7 +349,7 @@ class Twin:
             payload = per_cycle.payload * float(rng.standard_normal())
         # one cycle at a time: the control buffer and the physics data are the twin's own,
         # rewritten every cycle (initial_state resets the data)
-        kept = self.__dict__.get("_cycle_controls")
+        kept = self._cycle_controls
         if kept is None:
             kept = self._cycle_controls = self._control_columns().copy()
         ctrl = self._fill_controls(kept, faults, gains, rng, dirty=True)
