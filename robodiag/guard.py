@@ -112,7 +112,8 @@ def _judge_task(task: Any, judgements: Judgements, plain: dict[str, Any] | None 
         order = judgements.plans.get(plan_key)
         planned_now = order is None
         if order is None:  # the Runner plans and runs every planned stage's own check
-            order = judgements.plans[plan_key] = Runner(task, Path(".")).order
+            order = judgements.plans[plan_key] = Runner(task, Path("."),
+                                                        resolved=resolved).order
         for ps in order:
             if planned_now:
                 judgements.passed(f"stage:{ps.name}", _reads(resolved, ps))

@@ -182,9 +182,12 @@ class Runner:
 
     def __init__(self, cfg: DictConfig, run_dir: Path, multirun: bool = False,
                  job: str | None = None, choices: dict[str, Any] | None = None,
-                 overrides: list[str] | None = None, checked: bool = False) -> None:
+                 overrides: list[str] | None = None, checked: bool = False,
+                 resolved: dict[str, Any] | None = None) -> None:
         """`checked`: the planned stages' own checks passed on this very config (the gate's
-        preflight, robodiag.guard); they are not run again."""
+        preflight, robodiag.guard); they are not run again. `resolved`: `cfg` with every
+        value resolved as plain dicts, where the caller has it (kept, not copied: a run's
+        follow-ups update it)."""
         self.cfg = cfg
         self.choices = {g: str(o) for g, o in (choices or {}).items()
                         if o is not None and not g.startswith("hydra/")}
@@ -195,7 +198,7 @@ class Runner:
         self.computed: list[str] = []  # stages whose results this run wrote to its run dir
         #: the run's config with every value resolved, as plain dicts (follow-ups update it);
         #: each stage gets a config node of the keys it reads
-        self._plain = as_dict(cfg)
+        self._plain = as_dict(cfg) if resolved is None else resolved
         self._names = _group_names(self._plain)
         self.run_dir = run_dir
         self.quiet = bool(cfg.get("quiet", False))

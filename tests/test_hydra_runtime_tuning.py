@@ -117,7 +117,7 @@ def test_two_threads_register_once(monkeypatch: pytest.MonkeyPatch) -> None:
     def register() -> None:  # the first caller waits for a second one to come in too
         calls.append(threading.current_thread().name)
         if len(calls) == 1:
-            both_in.wait(timeout=0.5)
+            both_in.wait(timeout=0.2)  # the window the second would come in
         else:
             both_in.set()
 
