@@ -195,13 +195,9 @@ def add(a: Entry, b: Entry) -> Entry:
     return tape.record(np.add, a.index, b.index)
 
 
-def neg(a: Entry) -> Entry:
-    return -a
-
-
 def sub(a: Entry, b: Entry) -> Entry:
     """``a - b``."""
-    return add(a, neg(b))
+    return add(a, -b)
 
 
 Vector = list[Entry]
